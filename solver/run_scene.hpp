@@ -1,0 +1,59 @@
+// The solver library's entry points for its clients (runner/, api/): a scene as JSON in, a result as
+// JSON out, files written to a folder. Nothing here knows about SQLite, HTTP or queues.
+//
+// Contract:
+// - validate_scene() returns every problem of a scene (empty when valid); each names the JSON pointer
+//   of the offending key, the value and what was expected. Unknown keys are errors.
+// - resolve_scene() returns the scene with every default filled in: its canonical form. Hashing the
+//   resolved scene plus kSolverVersion identifies a run.
+// - static_reference_scene() is the static test (static_brazilian for shpb_brazilian, static_ucs for
+//   shpb_compression) of the same packing that gives the DIF denominator; null for static scenes.
+// - run_scene() runs it, writes out_dir/result.json and out_dir/run.h5, and returns the result.
+//   It throws SceneError for bad input and NumericalError when the state goes non-finite.
+#pragma once
+
+#include <filesystem>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace shpb::solver {
+
+extern const char* const kSolverVersion;
+
+struct InputError {
+  std::string path;     // JSON pointer of the offending key, e.g. "/contact/nb_N"
+  std::string message;  // names the value and what was expected
+};
+
+class SceneError : public std::runtime_error {
+ public:
+  explicit SceneError(std::vector<InputError> errors);
+  const std::vector<InputError>& errors() const { return errors_; }
+
+ private:
+  std::vector<InputError> errors_;
+};
+
+// The state went non-finite or left the domain: the message names the quantity, particle and step.
+class NumericalError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+std::vector<InputError> validate_scene(const nlohmann::json& scene);
+nlohmann::json resolve_scene(const nlohmann::json& scene);
+nlohmann::json static_reference_scene(const nlohmann::json& scene);
+
+struct RunOptions {
+  std::filesystem::path out_dir;          // result.json and run.h5 go here (created if missing)
+  std::filesystem::path packing_cache;    // folder of shared packings ("" = no cache)
+  double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
+};
+
+nlohmann::json run_scene(const nlohmann::json& scene, const RunOptions& options);
+
+}  // namespace shpb::solver

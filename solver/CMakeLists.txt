@@ -1,0 +1,13 @@
+# shpb_solver: the physics library (particles, contact bonds, FE bars, scenes, analysis, HDF5 output).
+# No SQLite, HTTP or queue code here.
+add_library(shpb_solver STATIC
+  version.cpp
+)
+target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")
+target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
+  PRIVATE HDF5::HDF5)
+
+# 1D finite-element bars, incident waves and the SHPB signal analysis.
+# (bar/wave/analysis sources are added here by their block)
+target_sources(shpb_solver PRIVATE bar.cpp wave.cpp analysis.cpp)

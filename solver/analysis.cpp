@@ -1,0 +1,1 @@
+#include "solver/analysis.hpp"

@@ -1,0 +1,26 @@
+// runner/run_hash: see run_hash.hpp.
+#include "runner/run_hash.hpp"
+
+#include <cstdio>
+
+namespace shpb::runner {
+
+uint64_t fnv1a64(const std::string& bytes) {
+  uint64_t h = 14695981039346656037ULL;  // FNV offset basis
+  for (unsigned char c : bytes) {
+    h ^= c;
+    h *= 1099511628211ULL;  // FNV prime
+  }
+  return h;
+}
+
+std::string canonical_text(const nlohmann::json& resolved_scene) { return resolved_scene.dump(); }
+
+std::string run_hash(const nlohmann::json& resolved_scene, const std::string& solver_version) {
+  const uint64_t h = fnv1a64("shpb-run\n" + solver_version + "\n" + canonical_text(resolved_scene));
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+}  // namespace shpb::runner

@@ -1,0 +1,44 @@
+// runner/scene_ops: what the runner needs from a physics engine, as plain function objects.
+//
+// The runner never calls the solver directly: the `shpb` executable injects the real solver
+// (api/solver_ops.cpp), the tests inject a fake that understands {"type":"fake", ...} scenes. So the
+// runner library and its tests build and run without the physics.
+//
+// compute() runs inside a forked child process (runner/worker.cpp): it may abort, hang or throw; it
+// must write ctx.out_dir/result.json and ctx.out_dir/run.h5 and return the result JSON.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+namespace shpb::runner {
+
+struct PathError {
+  std::string path;     // JSON pointer into the document that was checked
+  std::string message;  // the value and what was expected
+};
+
+struct ComputeContext {
+  std::filesystem::path out_dir;        // temporary folder of this attempt
+  std::filesystem::path packing_cache;  // shared packings folder under the data folder
+  double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();
+  int64_t run_id = 0;
+  int64_t lease_token = 0;  // unique per claim of a run
+  int attempt = 0;
+};
+
+struct SceneOps {
+  std::string solver_version;
+  std::function<std::vector<PathError>(const nlohmann::json&)> validate;
+  std::function<nlohmann::json(const nlohmann::json&)> resolve;
+  std::function<nlohmann::json(const nlohmann::json&)> static_reference;  // null for static scenes
+  std::function<nlohmann::json(const nlohmann::json&, const ComputeContext&)> compute;
+};
+
+}  // namespace shpb::runner

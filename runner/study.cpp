@@ -1,0 +1,231 @@
+// runner/study: see study.hpp.
+#include "runner/study.hpp"
+
+#include <map>
+#include <set>
+
+#include "runner/run_hash.hpp"
+
+namespace shpb::runner {
+
+using nlohmann::json;
+
+namespace {
+
+std::string escape_token(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    if (c == '~') out += "~0";
+    else if (c == '/') out += "~1";
+    else out += c;
+  }
+  return out;
+}
+
+std::string type_name(const json& v) { return v.type_name(); }
+
+// One value a study sets in the base scene: where in the scene, where in the study file, what.
+struct Override {
+  std::string pointer;
+  std::string location;
+  json value;
+};
+
+struct Axis {
+  std::vector<Override> choices;
+};
+
+}  // namespace
+
+std::string to_pointer(const std::string& path) {
+  if (!path.empty() && path[0] == '/') return path;
+  std::string out;
+  size_t start = 0;
+  while (true) {
+    const size_t dot = path.find('.', start);
+    out += "/" + escape_token(path.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  return out;
+}
+
+json scene_labels(const json& s) {
+  json l = json::object();
+  const auto get = [&](const char* ptr) -> json {
+    const json::json_pointer p(ptr);
+    return s.contains(p) ? s.at(p) : json();
+  };
+  json wave = get("/wave/preset");
+  if (wave.is_null()) wave = get("/wave/shape");
+  if (wave.is_null() && s.contains("wave")) wave = "custom";
+  l["wave"] = wave;
+  l["beta_n"] = get("/contact/beta_n");
+  l["beta_s"] = get("/contact/beta_s");
+  l["seed"] = get("/specimen/seed");
+  l["type"] = get("/type");
+  return l;
+}
+
+StudyParse plan_study_text(const std::string& text, const SceneOps& ops) {
+  json spec;
+  try {
+    spec = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return {std::nullopt, {{"", std::string("not valid JSON: ") + e.what()}}};
+  }
+  return plan_study(spec, ops);
+}
+
+StudyParse plan_study(const json& spec, const SceneOps& ops) {
+  std::vector<PathError> errors;
+  const auto err = [&](std::string path, std::string msg) { errors.push_back({std::move(path), std::move(msg)}); };
+  if (!spec.is_object()) return {std::nullopt, {{"", "a study must be a JSON object, got " + type_name(spec)}}};
+
+  static const std::set<std::string> known = {"name", "description", "base", "rows", "axes", "max_attempts",
+                                              "timeout_s"};
+  for (const auto& [key, value] : spec.items())
+    if (!known.count(key))
+      err("/" + escape_token(key),
+          "unknown key (expected one of: name, description, base, rows, axes, max_attempts, timeout_s)");
+
+  StudyPlan plan;
+  plan.spec = spec;
+  if (spec.contains("name")) {
+    if (!spec["name"].is_string()) err("/name", "expected a string, got " + type_name(spec["name"]));
+    else plan.name = spec["name"].get<std::string>();
+  }
+  if (spec.contains("description") && !spec["description"].is_string())
+    err("/description", "expected a string, got " + type_name(spec["description"]));
+  if (spec.contains("max_attempts")) {
+    const json& v = spec["max_attempts"];
+    if (!v.is_number_integer() || v.get<int64_t>() < 1 || v.get<int64_t>() > 100)
+      err("/max_attempts", "expected an integer in [1, 100], got " + v.dump());
+    else plan.max_attempts = v.get<int>();
+  }
+  if (spec.contains("timeout_s")) {
+    const json& v = spec["timeout_s"];
+    if (!v.is_number() || !(v.get<double>() > 0) || v.get<double>() > 7 * 86400.0)
+      err("/timeout_s", "expected a number of seconds in (0, 604800], got " + v.dump());
+    else plan.timeout_s = v.get<double>();
+  }
+  if (!spec.contains("base")) err("/base", "missing: the base scene (a JSON object) is required");
+  else if (!spec["base"].is_object()) err("/base", "expected a scene object, got " + type_name(spec["base"]));
+
+  // Explicit rows: each row is one point.
+  std::vector<std::vector<Override>> rows;
+  if (spec.contains("rows")) {
+    const json& r = spec["rows"];
+    if (!r.is_array() || r.empty()) err("/rows", "expected a non-empty array of objects {path: value}");
+    else
+      for (size_t i = 0; i < r.size(); ++i) {
+        const std::string loc = "/rows/" + std::to_string(i);
+        if (!r[i].is_object() || r[i].empty()) {
+          err(loc, "expected a non-empty object {path: value}, got " + r[i].dump());
+          continue;
+        }
+        std::vector<Override> row;
+        for (const auto& [key, value] : r[i].items()) {
+          if (key.empty()) err(loc, "empty path");
+          else row.push_back({to_pointer(key), loc + "/" + escape_token(key), value});
+        }
+        rows.push_back(std::move(row));
+      }
+  }
+  if (rows.empty()) rows.emplace_back();
+
+  std::vector<Axis> axes;
+  if (spec.contains("axes")) {
+    const json& a = spec["axes"];
+    if (!a.is_array()) err("/axes", "expected an array of {\"path\": ..., \"values\": [...]}");
+    else
+      for (size_t i = 0; i < a.size(); ++i) {
+        const std::string loc = "/axes/" + std::to_string(i);
+        if (!a[i].is_object()) {
+          err(loc, "expected an object {\"path\": ..., \"values\": [...]}, got " + a[i].dump());
+          continue;
+        }
+        for (const auto& [key, value] : a[i].items())
+          if (key != "path" && key != "values") err(loc + "/" + escape_token(key), "unknown key (expected path, values)");
+        const bool path_ok = a[i].contains("path") && a[i]["path"].is_string() && !a[i]["path"].get<std::string>().empty();
+        if (!path_ok) err(loc + "/path", "expected a non-empty string (dotted path or JSON pointer)");
+        const bool values_ok = a[i].contains("values") && a[i]["values"].is_array() && !a[i]["values"].empty();
+        if (!values_ok) err(loc + "/values", "expected a non-empty array of values");
+        if (!path_ok || !values_ok) continue;
+        Axis axis;
+        const std::string ptr = to_pointer(a[i]["path"].get<std::string>());
+        for (size_t j = 0; j < a[i]["values"].size(); ++j)
+          axis.choices.push_back({ptr, loc + "/values/" + std::to_string(j), a[i]["values"][j]});
+        axes.push_back(std::move(axis));
+      }
+  }
+
+  size_t total = rows.size();
+  for (const auto& axis : axes) {
+    total *= axis.choices.size();
+    if (total > static_cast<size_t>(kMaxRunsPerStudy)) break;
+  }
+  if (total > static_cast<size_t>(kMaxRunsPerStudy))
+    err("/axes", "the sweep expands to more than " + std::to_string(kMaxRunsPerStudy) + " runs");
+  if (!errors.empty()) return {std::nullopt, errors};
+
+  // Expand: rows x axis_0 x ... x axis_k (last fastest).
+  std::set<std::pair<std::string, std::string>> seen_errors;
+  std::map<std::string, int> static_by_hash;
+  for (size_t n = 0; n < total; ++n) {
+    std::vector<const Override*> overrides;
+    size_t rest = n;
+    std::vector<size_t> picks(axes.size());
+    for (size_t k = axes.size(); k-- > 0;) {
+      picks[k] = rest % axes[k].choices.size();
+      rest /= axes[k].choices.size();
+    }
+    for (const auto& o : rows[rest]) overrides.push_back(&o);
+    for (size_t k = 0; k < axes.size(); ++k) overrides.push_back(&axes[k].choices[picks[k]]);
+
+    json scene = spec["base"];
+    json point = json::object();
+    bool set_ok = true;
+    for (const Override* o : overrides) {
+      try {
+        scene[json::json_pointer(o->pointer)] = o->value;
+        point[o->pointer] = o->value;
+      } catch (const json::exception& e) {
+        if (seen_errors.insert({o->location, "p"}).second)
+          err(o->location, "cannot set scene path " + o->pointer + ": " + e.what());
+        set_ok = false;
+      }
+    }
+    if (!set_ok) continue;
+    for (const auto& e : ops.validate(scene)) {
+      std::string where = "/base" + e.path;
+      for (const Override* o : overrides)
+        if (e.path == o->pointer || e.path.rfind(o->pointer + "/", 0) == 0) where = o->location + e.path.substr(o->pointer.size());
+      if (seen_errors.insert({where, e.message}).second) err(where, e.message);
+      set_ok = false;
+    }
+    if (!set_ok || errors.size() > 200) continue;
+    try {
+      PlannedRun run;
+      run.scene = ops.resolve(scene);
+      run.hash = run_hash(run.scene, ops.solver_version);
+      run.labels = scene_labels(run.scene);
+      run.labels["point"] = point;
+      const json ref = ops.static_reference(run.scene);
+      if (!ref.is_null()) {
+        json resolved_ref = ops.resolve(ref);
+        const std::string h = run_hash(resolved_ref, ops.solver_version);
+        auto [it, inserted] = static_by_hash.try_emplace(h, static_cast<int>(plan.statics.size()));
+        if (inserted) plan.statics.push_back({std::move(resolved_ref), h});
+        run.static_index = it->second;
+      }
+      plan.runs.push_back(std::move(run));
+    } catch (const std::exception& e) {
+      err(overrides.empty() ? "/base" : overrides.back()->location, std::string("scene cannot be resolved: ") + e.what());
+    }
+  }
+  if (!errors.empty()) return {std::nullopt, errors};
+  return {std::move(plan), {}};
+}
+
+}  // namespace shpb::runner

@@ -1,0 +1,208 @@
+// runner/worker: see worker.hpp.
+#include "runner/worker.hpp"
+
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+
+namespace shpb::runner {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+namespace {
+
+volatile std::sig_atomic_t g_stop = 0;
+void on_stop_signal(int) { g_stop = 1; }
+
+void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
+
+std::string read_text(const fs::path& p, size_t limit = 4000) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  std::string s = ss.str();
+  if (s.size() > limit) s = s.substr(0, limit) + "...";
+  while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
+  return s;
+}
+
+[[noreturn]] void child_main(const Claim& claim, const SceneOps& ops, const ComputeContext& ctx) {
+  try {
+    json result = ops.compute(claim.scene, ctx);
+    if (auto bad = find_non_finite(result))
+      throw std::runtime_error("non-finite number in the result at " + (bad->empty() ? std::string("/") : *bad));
+    std::ofstream(ctx.out_dir / "result.json") << result.dump(2) << "\n";
+    std::_Exit(0);
+  } catch (const std::exception& e) {
+    std::ofstream(ctx.out_dir / "error.txt") << e.what() << "\n";
+    std::_Exit(3);
+  } catch (...) {
+    std::ofstream(ctx.out_dir / "error.txt") << "unknown exception\n";
+    std::_Exit(4);
+  }
+}
+
+AttemptOutcome reap_status(int status, const fs::path& out_dir) {
+  AttemptOutcome o;
+  if (WIFEXITED(status)) {
+    o.exit_status = WEXITSTATUS(status);
+    if (*o.exit_status == 0) {
+      try {
+        o.result = json::parse(read_text(out_dir / "result.json", std::string::npos));
+        o.kind = AttemptOutcome::Kind::ok;
+        return o;
+      } catch (const std::exception& e) {
+        o.error = std::string("result.json unreadable: ") + e.what();
+        return o;
+      }
+    }
+    const std::string msg = read_text(out_dir / "error.txt");
+    o.error = msg.empty() ? "exited with status " + std::to_string(*o.exit_status) : msg;
+  } else if (WIFSIGNALED(status)) {
+    const int sig = WTERMSIG(status);
+    o.exit_status = 128 + sig;
+    o.error = "killed by signal " + std::to_string(sig) + " (" + strsignal(sig) + ")";
+  }
+  return o;
+}
+
+}  // namespace
+
+std::optional<std::string> find_non_finite(const json& j, const std::string& path) {
+  if (j.is_number_float() && !std::isfinite(j.get<double>())) return path;
+  if (j.is_object())
+    for (const auto& [k, v] : j.items())
+      if (auto p = find_non_finite(v, path + "/" + k)) return p;
+  if (j.is_array())
+    for (size_t i = 0; i < j.size(); ++i)
+      if (auto p = find_non_finite(j[i], path + "/" + std::to_string(i))) return p;
+  return std::nullopt;
+}
+
+AttemptOutcome run_attempt(Store& store, const Claim& claim, const SceneOps& ops, const WorkerOptions& options,
+                           const fs::path& out_dir) {
+  ComputeContext ctx;
+  ctx.out_dir = out_dir;
+  ctx.packing_cache = store.packing_cache();
+  ctx.static_strength_MPa = claim.static_strength_MPa;
+  ctx.run_id = claim.run_id;
+  ctx.lease_token = claim.token;
+  ctx.attempt = claim.attempt;
+
+  std::cout.flush();
+  std::cerr.flush();
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) return {AttemptOutcome::Kind::failed, {}, std::string("fork failed: ") + strerror(errno), std::nullopt};
+  if (pid == 0) {
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) std::_Exit(5);  // the worker died before prctl took effect
+    signal(SIGTERM, SIG_DFL);
+    signal(SIGINT, SIG_DFL);
+    child_main(claim, ops, ctx);
+  }
+
+  using clock = std::chrono::steady_clock;
+  const auto start = clock::now();
+  auto last_beat = start;
+  const auto kill_child = [&] {
+    kill(pid, SIGKILL);
+    int st = 0;
+    waitpid(pid, &st, 0);
+  };
+  while (true) {
+    int status = 0;
+    const pid_t r = waitpid(pid, &status, WNOHANG);
+    if (r == pid) return reap_status(status, out_dir);
+    const auto now = clock::now();
+    if (g_stop) {
+      kill_child();
+      return {AttemptOutcome::Kind::stopped, {}, "worker stopped", std::nullopt};
+    }
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    if (elapsed > claim.timeout_s) {
+      kill_child();
+      std::ostringstream msg;
+      msg << "timed out after " << claim.timeout_s << " s (killed)";
+      return {AttemptOutcome::Kind::failed, {}, msg.str(), 128 + SIGKILL};
+    }
+    if (std::chrono::duration<double>(now - last_beat).count() >= options.lease_s / 3.0) {
+      last_beat = now;
+      try {
+        if (!store.heartbeat(claim, options.lease_s)) {
+          // Taken over after an expiry, or cancelled: the run is no longer ours.
+          kill_child();
+          return {AttemptOutcome::Kind::lease_lost, {}, "lease lost", std::nullopt};
+        }
+      } catch (const DbError& e) {
+        std::cerr << "shpb worker: heartbeat failed (will retry): " << e.what() << "\n";
+      }
+    }
+    sleep_s(0.01);
+  }
+}
+
+int run_worker(const fs::path& data_dir, const SceneOps& ops, const WorkerOptions& options, std::ostream& log) {
+  struct sigaction sa{};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGTERM, &sa, nullptr);
+  sigaction(SIGINT, &sa, nullptr);
+
+  Store store(data_dir);
+  const std::string owner = "pid " + std::to_string(getpid());
+  int attempts = 0;
+  while (!g_stop) {
+    std::optional<Claim> claim;
+    try {
+      claim = store.claim(owner, options.lease_s);
+    } catch (const DbError& e) {
+      log << "shpb worker: claim failed (will retry): " << e.what() << "\n";
+      sleep_s(options.poll_s);
+      continue;
+    }
+    if (!claim) {
+      if (options.exit_when_idle && !store.any_unfinished()) break;
+      sleep_s(options.poll_s);
+      continue;
+    }
+    const fs::path out_dir = store.tmp_dir() / (claim->hash + "-" + std::to_string(claim->token));
+    std::error_code ec;
+    fs::remove_all(out_dir, ec);
+    fs::create_directories(out_dir);
+    const AttemptOutcome o = run_attempt(store, *claim, ops, options, out_dir);
+    switch (o.kind) {
+      case AttemptOutcome::Kind::ok:
+        if (!store.complete(*claim, o.result, out_dir / "run.h5"))
+          log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
+              << ": result refused (lease taken over or run cancelled)\n";
+        break;
+      case AttemptOutcome::Kind::failed:
+        log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << o.error << "\n";
+        if (!store.fail_attempt(*claim, o.error, o.exit_status))
+          log << "shpb worker: run " << claim->run_id << ": failure not recorded (lease no longer ours)\n";
+        break;
+      case AttemptOutcome::Kind::lease_lost:
+        log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << ": lease lost, child stopped\n";
+        break;
+      case AttemptOutcome::Kind::stopped:
+        store.release(*claim);
+        break;
+    }
+    fs::remove_all(out_dir, ec);
+    if (options.max_runs > 0 && ++attempts >= options.max_runs) break;
+  }
+  return 0;
+}
+
+}  // namespace shpb::runner

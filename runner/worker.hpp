@@ -1,0 +1,50 @@
+// runner/worker: one worker process's loop, and the isolation of each attempt in a forked child.
+//
+// Loop: claim a run (BEGIN IMMEDIATE), fork a child that calls SceneOps::compute into a fresh attempt
+// folder DATA/tmp/HASH-TOKEN, and while it runs heartbeat the lease every lease_s/3 and enforce the run's
+// timeout. Then record: complete (token-checked, HDF5 renamed into DATA/runs/), fail_attempt (requeue or
+// park), or nothing when the lease was lost (someone else owns the run now).
+// The child is the blast wall: abort, segfault, exception, a non-finite number in the result or a hang
+// end the child only. The child dies with the worker (PR_SET_PDEATHSIG), so a kill -9 of the worker
+// leaves no orphan computing. The child never touches the database.
+// SIGTERM/SIGINT: the worker kills its child, gives the claim back (not counted) and exits 0.
+#pragma once
+
+#include <filesystem>
+#include <iosfwd>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "runner/scene_ops.hpp"
+#include "runner/store.hpp"
+
+namespace shpb::runner {
+
+struct WorkerOptions {
+  double lease_s = 30.0;
+  double poll_s = 0.5;           // sleep between empty claims
+  bool exit_when_idle = false;   // exit when nothing is queued or running anywhere
+  int max_runs = -1;             // exit after this many attempts (-1: no limit)
+};
+
+struct AttemptOutcome {
+  enum class Kind { ok, failed, lease_lost, stopped } kind = Kind::failed;
+  nlohmann::json result;
+  std::string error;
+  std::optional<int> exit_status;
+};
+
+// Runs one claimed attempt in a child process. Exposed for tests.
+AttemptOutcome run_attempt(Store& store, const Claim& claim, const SceneOps& ops, const WorkerOptions& options,
+                           const std::filesystem::path& out_dir);
+
+// The whole worker: returns the process exit code.
+int run_worker(const std::filesystem::path& data_dir, const SceneOps& ops, const WorkerOptions& options,
+               std::ostream& log);
+
+// The first non-finite number in a JSON document, as a JSON pointer ("" when all are finite).
+std::optional<std::string> find_non_finite(const nlohmann::json& j, const std::string& path = "");
+
+}  // namespace shpb::runner

@@ -2,6 +2,13 @@
 # No SQLite, HTTP or queue code here.
 add_library(shpb_solver STATIC
   version.cpp
+  neighbor.cpp
+  walls.cpp
+  world.cpp
+  timestep.cpp
+  packing.cpp
+  h5_file.cpp
+  shpb_coupling.cpp
 )
 target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")

@@ -1,0 +1,246 @@
+// Specimen genesis by frictionless radius expansion in a rigid cylinder (see packing.hpp).
+#include "solver/packing.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "solver/h5_file.hpp"
+
+namespace shpb::solver {
+
+namespace {
+
+// Uniform double in [0, 1) from the top 53 bits: the same on every platform, unlike
+// std::uniform_real_distribution whose algorithm is implementation-defined.
+double unit(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+struct Pass {
+  Packing packing;
+  double scale = 1.0;
+  double pressure = 0.0;
+  std::int64_t steps = 0;
+};
+
+double sphere_volume(double r) { return 4.0 / 3.0 * std::numbers::pi * r * r * r; }
+
+// One radius-expansion pass with n particles; returns the packing at the genesis pressure.
+Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
+  const double R = 0.5 * spec.diameter, H = spec.thickness;
+  const double volume = std::numbers::pi * R * R * H;
+  std::vector<double> base(n);
+  double solid = 0.0;
+  for (auto& r : base) {
+    r = spec.radius_min + (spec.radius_max - spec.radius_min) * unit(rng);
+    solid += sphere_volume(r);
+  }
+  // Start loose (solid fraction 0.35) at random positions; overlaps there are small and resolve.
+  double scale = std::cbrt(0.35 * volume / solid);
+
+  World world;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = base[i] * scale;
+    const double rho = (R - r) * std::sqrt(unit(rng)), phi = 2.0 * std::numbers::pi * unit(rng);
+    const double z = (H - 2.0 * r) * (unit(rng) - 0.5);
+    // Masses stay those of the final radii: genesis is quasi-static, so the mass only sets the
+    // time scale and keeping it fixed keeps the step fixed.
+    world.particles.add(Vec3(rho * std::cos(phi), rho * std::sin(phi), z), base[i], spec.density);
+    world.particles.radius.back() = r;
+  }
+  world.params.law.kn = spec.kn;
+  world.params.damping = 0.7;
+  world.params.rotation = false;
+  world.params.skin = 0.3 * spec.radius_max;
+  world.cylinders.push_back(CylinderWall{Vec3::Zero(), R, spec.kn, 0.0});
+  for (double side : {-1.0, 1.0}) {
+    PlaneWall cap;
+    cap.point = Vec3(0.0, 0.0, side * 0.5 * H);
+    cap.normal = Vec3(0.0, 0.0, -side);
+    cap.kn = spec.kn;
+    world.walls.push_back(cap);
+  }
+  // A dense frictionless packing has at most ~12 contacts per sphere plus walls: with 14 the
+  // Gershgorin bound 2/sqrt(14 * 2 kn / m_min) holds throughout; half of it is the genesis step.
+  const double m_min = spec.density * sphere_volume(spec.radius_min);
+  world.params.dt = 0.5 * 2.0 / std::sqrt(28.0 * spec.kn / m_min);
+  world.start();
+
+  const double lateral_area = 2.0 * std::numbers::pi * R * H, cap_area = std::numbers::pi * R * R;
+  const double target = spec.genesis_pressure;
+  double pressure = 0.0, grown = 0.0;
+  int settled = 0;
+  const int check_every = 10;
+  std::int64_t step = 0;
+  for (; step < spec.max_steps; ++step) {
+    world.step();
+    if (step % check_every != 0) continue;
+    const double p_lat = world.cylinders[0].radial_force / lateral_area;
+    const double p_ax = 0.5 * (world.walls[0].force.norm() + world.walls[1].force.norm()) / cap_area;
+    pressure = (2.0 * p_lat + p_ax) / 3.0;
+    const double error = (target - pressure) / target;
+    const double ke = world.kinetic_energy(), pe = world.elastic_energy();
+    if (std::abs(error) < spec.pressure_tolerance && ke < 1e-4 * pe) {
+      if (++settled >= 20) break;
+    } else {
+      settled = 0;
+    }
+    // Servo: grow (or shrink) all radii in proportion to the pressure error, at most 0.05 % per
+    // check, so the packing stays quasi-static.
+    const double rate = 5e-4 * std::clamp(error, -1.0, 1.0);
+    scale *= 1.0 + rate;
+    for (std::size_t i = 0; i < n; ++i) world.particles.radius[i] = base[i] * scale;
+    grown += std::abs(rate) * spec.radius_max * scale;
+    if (grown > 0.25 * world.params.skin) {
+      world.invalidate_neighbours();
+      grown = 0.0;
+    }
+  }
+  if (step >= spec.max_steps) {
+    std::ostringstream msg;
+    msg << "genesis did not reach the genesis pressure " << target << " Pa within " << spec.max_steps
+        << " steps (reached " << pressure << " Pa)";
+    throw std::runtime_error(msg.str());
+  }
+  Pass pass;
+  pass.packing.x = world.particles.x;
+  pass.packing.radius = world.particles.radius;
+  pass.scale = scale;
+  pass.pressure = pressure;
+  pass.steps = step;
+  return pass;
+}
+
+}  // namespace
+
+SpecimenSpec paper_specimen() { return SpecimenSpec{}; }
+
+Packing generate_packing(const SpecimenSpec& spec, PackingStats* stats) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const double R = 0.5 * spec.diameter;
+  const double volume = std::numbers::pi * R * R * spec.thickness;
+  const double rm = spec.radius_min, rM = spec.radius_max;
+  const double mean_volume = std::numbers::pi * (rM * rM * rM * rM - rm * rm * rm * rm) / (3.0 * (rM - rm));
+  // First guess: a solid fraction of 0.70 (frictionless spheres pressed into each other).
+  std::size_t n = static_cast<std::size_t>(std::llround(0.70 * volume / mean_volume));
+  std::mt19937_64 rng(spec.seed);
+  Pass pass = compact(spec, n, rng);
+  std::int64_t steps = pass.steps;
+  int passes = 1;
+  if (std::abs(pass.scale - 1.0) > spec.scale_tolerance) {
+    n = static_cast<std::size_t>(std::llround(static_cast<double>(n) * std::pow(pass.scale, 3.0)));
+    pass = compact(spec, n, rng);
+    steps += pass.steps;
+    passes = 2;
+  }
+  if (stats) {
+    stats->seed = spec.seed;
+    stats->radius_scale = pass.scale;
+    stats->pressure = pass.pressure;
+    stats->steps = steps;
+    stats->passes = passes;
+    stats->wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return pass.packing;
+}
+
+World bonded_world(const Packing& packing, const SpecimenSpec& spec, const WorldParams& params) {
+  World world;
+  world.params = params;
+  for (std::size_t i = 0; i < packing.x.size(); ++i)
+    world.particles.add(packing.x[i], packing.radius[i], params.density);
+  double mean_r = 0.0;
+  for (double r : packing.radius) mean_r += r;
+  mean_r /= static_cast<double>(std::max<std::size_t>(1, packing.radius.size()));
+  if (world.params.skin <= 0.0) world.params.skin = 0.2 * world.particles.max_radius();
+  world.bond_touching_pairs(spec.gap_tolerance * mean_r);
+  return world;
+}
+
+void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+  const Particles& p = world.particles;
+  double solid = 0.0;
+  for (double r : p.radius) solid += sphere_volume(r);
+  // Subtract the lens shared by each overlapping bonded pair (counted twice in the sum above):
+  // V = pi (R + r - d)^2 (d^2 + 2 d r - 3 r^2 + 2 d R + 6 r R - 3 R^2) / (12 d).
+  for (const auto& b : world.bonds) {
+    const double d = (p.x[b.j] - p.x[b.i]).norm();
+    const double a = p.radius[b.i], c = p.radius[b.j];
+    if (d >= a + c) continue;
+    const double h = a + c - d;
+    solid -= std::numbers::pi * h * h * (d * d + 2 * d * c - 3 * c * c + 2 * d * a + 6 * c * a - 3 * a * a) / (12 * d);
+  }
+  const double R = 0.5 * spec.diameter;
+  stats.particles = p.size();
+  stats.bonds = world.bonds.size();
+  stats.coordination = world.coordination_number();
+  stats.porosity = 1.0 - solid / (std::numbers::pi * R * R * spec.thickness);
+}
+
+void save_packing_text(const Packing& packing, const std::string& path) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write packing file " + path);
+  out << "# x y z r (m), one sphere per line\n";
+  out.precision(17);
+  for (std::size_t i = 0; i < packing.x.size(); ++i)
+    out << packing.x[i].x() << ' ' << packing.x[i].y() << ' ' << packing.x[i].z() << ' '
+        << packing.radius[i] << '\n';
+  if (!out) throw std::runtime_error("write failed for packing file " + path);
+}
+
+Packing load_packing_text(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read packing file " + path);
+  Packing packing;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream row(line);
+    double x, y, z, r;
+    std::string extra;
+    if (!(row >> x >> y >> z >> r) || (row >> extra) || !(r > 0.0) || !std::isfinite(x + y + z + r))
+      throw std::runtime_error(path + ":" + std::to_string(number) +
+                               ": expected four finite numbers 'x y z r' with r > 0");
+    packing.x.emplace_back(x, y, z);
+    packing.radius.push_back(r);
+  }
+  if (packing.x.empty()) throw std::runtime_error(path + ": no spheres");
+  return packing;
+}
+
+void save_packing_h5(const Packing& packing, const SpecimenSpec& spec, const std::string& path) {
+  auto file = h5::File::create(path);
+  std::vector<double> xyz;
+  xyz.reserve(3 * packing.x.size());
+  for (const auto& x : packing.x) xyz.insert(xyz.end(), {x.x(), x.y(), x.z()});
+  file.write("/packing/x", xyz, 3);
+  file.write("/packing/radius", packing.radius);
+  file.attr("/packing/x", "units", "m");
+  file.attr("/packing/radius", "units", "m");
+  file.attr("/packing", "layout_version", 1.0);
+  file.attr("/packing", "seed", static_cast<double>(spec.seed));
+  file.attr("/packing", "diameter_m", spec.diameter);
+  file.attr("/packing", "thickness_m", spec.thickness);
+  file.attr("/packing", "genesis_pressure_Pa", spec.genesis_pressure);
+}
+
+Packing load_packing_h5(const std::string& path) {
+  const auto file = h5::File::open_read(path);
+  const std::vector<double> xyz = file.read("/packing/x");
+  Packing packing;
+  packing.radius = file.read("/packing/radius");
+  if (xyz.size() != 3 * packing.radius.size())
+    throw std::runtime_error(path + ": /packing/x holds " + std::to_string(xyz.size()) +
+                             " values, expected 3 per radius (" + std::to_string(packing.radius.size()) + ")");
+  for (std::size_t i = 0; i < packing.radius.size(); ++i)
+    packing.x.emplace_back(xyz[3 * i], xyz[3 * i + 1], xyz[3 * i + 2]);
+  return packing;
+}
+
+}  // namespace shpb::solver

@@ -1,0 +1,86 @@
+// The SHPB apparatus around a particle specimen: incident and transmission bars (bar.hpp), the
+// incident stress history (wave.hpp), the rigid end faces and the virtual gauges. This is the one
+// place where the DEM specimen meets the FE bars (STYLE.md point 6).
+//
+// Geometry: bars along x. The incident bar's node 0 is its loaded free end; its last node carries
+// the rigid face a, a plane with normal +x touching the specimen's left-most particle surface. The
+// transmission bar's node 0 carries face b (normal -x) at the right-most surface; its last node is
+// free. A face's position is its reference position plus its end node's displacement; the force the
+// particles exert on it is added to that node (Newton's third law closes the coupling exactly).
+//
+// Leave-out rules (DESIGN.md 2.3): particles sleep until the incident front is within `wake_lead_s`
+// of face a, and sleep again once the loading window (wave duration plus `tail_s`) has passed; the
+// bars run alone then, carrying the waves to the gauges.
+//
+// Gauges record strain (tension > 0) every `sample_every` steps at 930 mm (incident) and 605 mm
+// (transmission) from the faces (Table 5).
+#pragma once
+
+#include <vector>
+
+#include "solver/bar.hpp"
+#include "solver/walls.hpp"
+#include "solver/wave.hpp"
+
+namespace shpb::solver {
+
+class World;
+
+struct SplitBarsDef {
+  BarSegment incident{8100.0, 200e9, 12.7e-3, 1.830};      // Table 3
+  BarSegment transmission{8100.0, 200e9, 12.7e-3, 1.218};  // Table 3
+  double element_length_m = 1e-3;
+  double incident_gauge_m = 0.930;       // from face a (Table 5)
+  double transmission_gauge_m = 0.605;   // from face b (Table 5)
+  Wave wave = HalfSine{100e6, 100e-6};
+  double face_kn = 0.0, face_ks = 0.0, face_mu = 0.0;  // particle-face springs
+  double wake_lead_s = 5e-6;
+  double tail_s = 60e-6;
+  int sample_every = 1;
+};
+
+struct GaugeRecord {
+  double dt_s = 0.0;                 // sampling interval
+  std::vector<double> incident;      // strain at the incident gauge
+  std::vector<double> transmission;  // strain at the transmission gauge
+  std::vector<double> face_a_N;      // force of the particles on face a (compression > 0)
+  std::vector<double> face_b_N;      // force of the particles on face b (compression > 0)
+};
+
+class SplitBars {
+ public:
+  // `specimen_min_x`/`specimen_max_x`: the x extent of the particle surfaces where the faces sit.
+  SplitBars(const SplitBarsDef& def, double specimen_min_x, double specimen_max_x);
+
+  // World::step hooks, in order: kick_drift before the particles move, compute_forces after their
+  // contact forces, kick at the end.
+  void kick_drift(double dt);
+  void compute_forces(World& world);
+  void kick(double dt);
+
+  double critical_dt() const;
+  double kinetic_energy() const;
+  double elastic_energy(const World& world) const;
+  double arrival_time() const;       // incident front at face a (s)
+  double sleep_time() const;         // end of the particle window (s)
+
+  const GaugeRecord& gauges() const { return gauges_; }
+  const SplitBarsDef& def() const { return def_; }
+  const Bar& incident() const { return incident_; }
+  const Bar& transmission() const { return transmission_; }
+
+ private:
+  void place_faces();
+
+  SplitBarsDef def_;
+  Bar incident_;
+  Bar transmission_;
+  PlaneWall face_a_, face_b_;
+  double face_a_x0_, face_b_x0_;
+  double gauge_incident_x_, gauge_transmission_x_;
+  double applied_previous_ = 0.0;    // force at node 0 of the previous step (N)
+  long counter_ = 0;
+  GaugeRecord gauges_;
+};
+
+}  // namespace shpb::solver

@@ -1,0 +1,334 @@
+// World::step and the force kernels of the bonded-particle model. The contact loop is the hot path:
+// one pass over a flat contact array, a pure law evaluation per contact (contact_law.hpp), and a
+// scatter of forces and torques. Pairs that carry nothing (open, unbonded, no shear history) are
+// skipped after the distance test.
+#include "solver/world.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <sstream>
+
+#include "solver/run_scene.hpp"
+#include "solver/shpb_coupling.hpp"
+
+namespace shpb::solver {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::uint64_t pair_key(std::int32_t i, std::int32_t j) {
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) |
+         static_cast<std::uint32_t>(j);
+}
+
+struct LoopTotals {
+  double friction = 0.0;
+  double released = 0.0;
+  std::int64_t bounded = 0;
+};
+
+// Evaluates one particle-particle contact and scatters its force and torques.
+// Returns the break mode for the caller to record as an event.
+inline BreakMode contact_force(const ContactLaw& law, Particles& p, Contact& c, double dt,
+                               bool rotation, LoopTotals& totals, Vec3& point) {
+  const Vec3 d = p.x[c.j] - p.x[c.i];
+  const double dist2 = d.squaredNorm();
+  const double ri = p.radius[c.i], rj = p.radius[c.j];
+  const double reach = ri + rj - c.h.delta0;
+  // Open and unbonded with no shear memory: nothing to do.
+  if (!c.h.bonded && dist2 >= reach * reach && c.h.fs.squaredNorm() == 0.0) return BreakMode::none;
+
+  const double dist = std::sqrt(dist2);
+  const Vec3 n = d / dist;
+  const double delta = ri + rj - dist;
+  const double ai = ri - 0.5 * delta, aj = rj - 0.5 * delta;  // lever arms to the contact point
+
+  Vec3 v_rel = p.v[c.j] - p.v[c.i];
+  if (rotation) v_rel -= aj * p.omega[c.j].cross(n) + ai * p.omega[c.i].cross(n);
+
+  const ContactResult r = evaluate(law, ContactKinematics{n, delta, v_rel, dt}, c.h);
+  totals.friction += r.dissipated;
+  totals.released += r.released;
+  totals.bounded += r.exponent_bounded ? 1 : 0;
+
+  const Vec3 force = r.fn * n + c.h.fs;  // on j
+  p.f[c.j] += force;
+  p.f[c.i] -= force;
+  if (rotation) {
+    const Vec3 nxfs = n.cross(c.h.fs);
+    p.torque[c.i] -= ai * nxfs;
+    p.torque[c.j] -= aj * nxfs;
+  }
+  if (r.broke != BreakMode::none) point = p.x[c.i] + ai * n;
+  return r.broke;
+}
+
+double contact_spring_energy(const ContactLaw& law, const Particles& p, const Contact& c) {
+  const double dist = (p.x[c.j] - p.x[c.i]).norm();
+  const double stretch = p.radius[c.i] + p.radius[c.j] - dist - c.h.delta0;
+  double e = law.ks > 0.0 ? 0.5 * c.h.fs.squaredNorm() / law.ks : 0.0;
+  if (c.h.bonded || stretch > 0.0) e += 0.5 * law.kn * stretch * stretch;
+  return e;
+}
+
+}  // namespace
+
+double EnergyLedger::relative_error() const {
+  const double in = initial + wall_work + bar_input;
+  const double out = kinetic + elastic + damping + friction + released;
+  const double scale = std::max({std::abs(in), std::abs(out), 1e-300});
+  return std::abs(in - out) / scale;
+}
+
+World::World() = default;
+World::~World() = default;
+World::World(World&&) noexcept = default;
+World& World::operator=(World&&) noexcept = default;
+
+void World::start() {
+  if (params.skin <= 0.0) params.skin = 0.2 * particles.max_radius();
+  verlet_ = VerletTracker(params.skin);
+  bond_keys_.clear();
+  for (const auto& b : bonds) bond_keys_.push_back(pair_key(b.i, b.j));
+  std::sort(bond_keys_.begin(), bond_keys_.end());
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    particles.f[i].setZero();
+    particles.torque[i].setZero();
+  }
+  update_neighbours();
+  compute_contact_forces();
+  compute_wall_forces();
+  if (bars) bars->compute_forces(*this);
+  energy = EnergyLedger{};
+  energy.kinetic = kinetic_energy();
+  energy.elastic = elastic_energy();
+  energy.initial = energy.kinetic + energy.elastic;
+}
+
+void World::step() {
+  const double dt = params.dt;
+  auto t0 = Clock::now();
+  if (bars) bars->kick_drift(dt);
+  if (particles_awake) {
+    kick(0.5 * dt);
+    drift(dt);
+  }
+  time += dt;
+  profile.integrate += seconds_since(t0);
+
+  if (particles_awake) {
+    t0 = Clock::now();
+    update_neighbours();
+    profile.neighbours += seconds_since(t0);
+
+    t0 = Clock::now();
+    for (std::size_t i = 0; i < particles.size(); ++i) {
+      particles.f[i].setZero();
+      particles.torque[i].setZero();
+    }
+    compute_contact_forces();
+    profile.contacts += seconds_since(t0);
+
+    t0 = Clock::now();
+    compute_wall_forces();
+    profile.walls += seconds_since(t0);
+  }
+
+  t0 = Clock::now();
+  if (bars) bars->compute_forces(*this);  // bar elements, the incident stress, face contacts
+  profile.bars += seconds_since(t0);
+
+  t0 = Clock::now();
+  if (particles_awake) {
+    apply_damping();
+    kick(0.5 * dt);
+    check_finite();
+  }
+  if (bars) bars->kick(dt);
+  ++steps;
+  profile.integrate += seconds_since(t0);
+}
+
+void World::kick(double half_dt) {
+  Particles& p = particles;
+  for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
+  if (params.rotation)
+    for (std::size_t i = 0; i < p.size(); ++i) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
+}
+
+void World::drift(double dt) {
+  Particles& p = particles;
+  for (std::size_t i = 0; i < p.size(); ++i) p.x[i] += dt * p.v[i];
+  for (auto& w : walls) w.point += dt * w.velocity;
+}
+
+void World::update_neighbours() {
+  if (!verlet_.needs_rebuild(particles)) return;
+  const std::vector<Pair> pairs = find_pairs(particles, params.skin);
+  std::vector<Contact> fresh;
+  fresh.reserve(pairs.size());
+  std::size_t old = 0;  // contacts are sorted by (i, j): merge to carry the shear history over
+  for (const auto& [i, j] : pairs) {
+    if (std::binary_search(bond_keys_.begin(), bond_keys_.end(), pair_key(i, j))) continue;
+    Contact c{i, j, ContactHistory{}};
+    while (old < contacts.size() && pair_key(contacts[old].i, contacts[old].j) < pair_key(i, j)) ++old;
+    if (old < contacts.size() && contacts[old].i == i && contacts[old].j == j) c.h = contacts[old].h;
+    fresh.push_back(c);
+  }
+  contacts.swap(fresh);
+  verlet_.mark_built(particles);
+  ++neighbour_builds;
+}
+
+void World::compute_contact_forces() {
+  const double dt = params.dt;
+  const bool rotation = params.rotation;
+  LoopTotals totals;
+  Vec3 point;
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    const BreakMode mode = contact_force(params.law, particles, bonds[b], dt, rotation, totals, point);
+    if (mode == BreakMode::none) continue;
+    events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
+    (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+  }
+  for (auto& c : contacts) contact_force(params.law, particles, c, dt, rotation, totals, point);
+  energy.friction += totals.friction;
+  energy.released += totals.released;
+  exponent_bounded += totals.bounded;
+}
+
+void World::compute_wall_forces() {
+  for (auto& w : walls) energy.friction += apply_plane_wall(w, particles, params.dt, params.rotation);
+  for (auto& c : cylinders) apply_cylinder_wall(c, particles);
+}
+
+void World::apply_damping() {
+  const double alpha = params.damping;
+  if (alpha <= 0.0) return;
+  Particles& p = particles;
+  const double dt = params.dt;
+  double lost = 0.0;
+  // Local non-viscous damping: each force component loses alpha |F| against the velocity.
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    for (int d = 0; d < 3; ++d) {
+      const double fd = alpha * std::abs(p.f[i][d]) * (p.v[i][d] > 0.0 ? 1.0 : p.v[i][d] < 0.0 ? -1.0 : 0.0);
+      p.f[i][d] -= fd;
+      lost += fd * p.v[i][d] * dt;
+      if (params.rotation) {
+        const double w = p.omega[i][d];
+        const double td = alpha * std::abs(p.torque[i][d]) * (w > 0.0 ? 1.0 : w < 0.0 ? -1.0 : 0.0);
+        p.torque[i][d] -= td;
+        lost += td * w * dt;
+      }
+    }
+  }
+  energy.damping += lost;
+}
+
+void World::check_finite() const {
+  const Particles& p = particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const char* what = nullptr;
+    if (!p.x[i].allFinite()) what = "position";
+    else if (!p.v[i].allFinite()) what = "velocity";
+    else if (!p.omega[i].allFinite()) what = "angular velocity";
+    if (what == nullptr) continue;
+    std::ostringstream msg;
+    msg << "non-finite particle " << what << " of particle " << i << " at step " << steps
+        << " (t = " << time << " s)";
+    throw NumericalError(msg.str());
+  }
+}
+
+void World::bond_touching_pairs(double gap_tolerance) {
+  bonds.clear();
+  contacts.clear();
+  for (const auto& [i, j] : find_pairs(particles, gap_tolerance)) {
+    Contact c{i, j, ContactHistory{}};
+    c.h.delta0 = particles.radius[i] + particles.radius[j] - (particles.x[j] - particles.x[i]).norm();
+    c.h.bonded = true;
+    bonds.push_back(c);
+  }
+  verlet_ = VerletTracker(params.skin);  // force a rebuild that excludes the new bonds
+}
+
+std::size_t World::intact_bonds() const {
+  return static_cast<std::size_t>(
+      std::count_if(bonds.begin(), bonds.end(), [](const Contact& c) { return c.h.bonded; }));
+}
+
+std::size_t World::active_contacts() const {
+  std::size_t n = 0;
+  const Particles& p = particles;
+  auto touching = [&](const Contact& c) {
+    if (c.h.bonded) return true;
+    const double reach = p.radius[c.i] + p.radius[c.j] - c.h.delta0;
+    return (p.x[c.j] - p.x[c.i]).squaredNorm() < reach * reach;
+  };
+  for (const auto& c : bonds) n += touching(c) ? 1 : 0;
+  for (const auto& c : contacts) n += touching(c) ? 1 : 0;
+  return n;
+}
+
+double World::coordination_number() const {
+  return particles.size() == 0 ? 0.0 : 2.0 * static_cast<double>(intact_bonds()) / static_cast<double>(particles.size());
+}
+
+void World::refresh_energy() {
+  energy.kinetic = kinetic_energy();
+  energy.elastic = elastic_energy();
+  energy.wall_work = 0.0;
+  for (const auto& w : walls) energy.wall_work += w.work;
+}
+
+double World::kinetic_energy() const {
+  const Particles& p = particles;
+  double e = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    e += 0.5 * p.mass[i] * p.v[i].squaredNorm();
+    if (p.inv_inertia[i] > 0.0) e += 0.5 * p.omega[i].squaredNorm() / p.inv_inertia[i];
+  }
+  if (bars) e += bars->kinetic_energy();
+  return e;
+}
+
+double World::elastic_energy() const {
+  double e = 0.0;
+  for (const auto& c : bonds) e += contact_spring_energy(params.law, particles, c);
+  for (const auto& c : contacts) e += contact_spring_energy(params.law, particles, c);
+  for (const auto& w : walls) e += plane_wall_energy(w, particles);
+  for (const auto& c : cylinders) e += cylinder_wall_energy(c, particles);
+  if (bars) e += bars->elastic_energy(*this);
+  return e;
+}
+
+std::uint64_t World::state_hash() const {
+  std::uint64_t h = 1469598103934665603ull;
+  auto mix = [&h](const void* data, std::size_t bytes) {
+    const auto* c = static_cast<const unsigned char*>(data);
+    for (std::size_t k = 0; k < bytes; ++k) {
+      h ^= c[k];
+      h *= 1099511628211ull;
+    }
+  };
+  const Particles& p = particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    mix(p.x[i].data(), 3 * sizeof(double));
+    mix(p.v[i].data(), 3 * sizeof(double));
+    mix(p.omega[i].data(), 3 * sizeof(double));
+  }
+  for (const auto& b : bonds) {
+    const unsigned char bonded = b.h.bonded ? 1 : 0;
+    mix(&bonded, 1);
+  }
+  return h;
+}
+
+}  // namespace shpb::solver

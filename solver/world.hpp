@@ -1,0 +1,128 @@
+// The bonded-particle world: particles, the contact arrays, walls, the energy ledger and the break
+// events, advanced by one explicit velocity-Verlet step (central difference with half-step
+// velocities). `step()` reads top to bottom as the pipeline of DESIGN.md / STYLE.md point 2.
+//
+// Integrator contract: before step(), x and v are at time t and f, torque hold the forces at t.
+// step() does v += dt/2 f/m, x += dt v, rebuilds the neighbour list if the skin is exceeded,
+// evaluates contact, bond and wall forces at t + dt (breaking bonds), applies local damping, then
+// v += dt/2 f/m: after it x, v, f are at t + dt.
+//
+// Contacts: `bonds` is the fixed list of pairs bonded at genesis (kept after breakage, because their
+// reference overlap delta0 stays, DESIGN.md 2.1); `contacts` holds every other pair within reach,
+// rebuilt from the cell grid with its shear history carried over.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "solver/contact_law.hpp"
+#include "solver/neighbor.hpp"
+#include "solver/particles.hpp"
+#include "solver/walls.hpp"
+
+namespace shpb::solver {
+
+class SplitBars;  // the SHPB bars and their coupling to the specimen (solver/shpb_coupling.hpp)
+
+struct Contact {
+  std::int32_t i = 0;
+  std::int32_t j = 0;
+  ContactHistory h;
+};
+
+struct BreakEvent {
+  double time = 0.0;      // (s)
+  Vec3 position;          // contact point (m)
+  BreakMode mode = BreakMode::none;
+  std::int32_t bond = 0;  // index into World::bonds
+};
+
+// Energies (J). Closed when initial + wall_work + bar_input = kinetic + elastic + dissipated + released.
+struct EnergyLedger {
+  double initial = 0.0;          // kinetic + elastic when the ledger was started
+  double kinetic = 0.0;          // translational + rotational, of the particles (and bars)
+  double elastic = 0.0;          // spring energy of contacts, bonds, walls (and bar strain)
+  double damping = 0.0;          // dissipated by local damping
+  double friction = 0.0;         // dissipated by Coulomb slip
+  double released = 0.0;         // spring energy lost when bonds broke
+  double wall_work = 0.0;        // work of the walls on the particles
+  double bar_input = 0.0;        // work of the applied incident stress on the bar
+  double relative_error() const;
+};
+
+struct StepProfile {  // wall-clock seconds spent in each stage since the world was made
+  double integrate = 0.0, neighbours = 0.0, contacts = 0.0, walls = 0.0, bars = 0.0;
+};
+
+struct WorldParams {
+  ContactLaw law;
+  double density = 2700.0;     // particle density (kg/m^3)
+  double damping = 0.0;        // local non-viscous damping coefficient alpha, 0..1
+  double skin = 0.0;           // Verlet skin (m); 0 picks 0.2 r_max
+  double dt = 0.0;             // time step (s)
+  bool rotation = true;        // integrate spins (off only for frictionless genesis)
+};
+
+class World {
+ public:
+  World();
+  ~World();
+  World(World&&) noexcept;
+  World& operator=(World&&) noexcept;
+
+  Particles particles;
+  std::vector<Contact> bonds;
+  std::vector<Contact> contacts;
+  std::vector<PlaneWall> walls;
+  std::vector<CylinderWall> cylinders;
+  std::unique_ptr<SplitBars> bars;
+
+  WorldParams params;
+  EnergyLedger energy;
+  std::vector<BreakEvent> events;  // appended by breaks; drained by the caller
+  StepProfile profile;
+  double time = 0.0;
+  std::int64_t steps = 0;
+  std::int64_t exponent_bounded = 0;   // rate exponents clipped at ContactLaw::kMaxExponent
+  std::int64_t broken_tension = 0;
+  std::int64_t broken_shear = 0;
+  std::int64_t neighbour_builds = 0;
+  bool particles_awake = true;         // false: skip all particle work (SHPB before the wave arrives)
+
+  // Forces a neighbour rebuild at the next step (radii changed, particles were moved by hand).
+  void invalidate_neighbours() { verlet_ = VerletTracker(params.skin); }
+
+  // Makes the current state the start of the run: forces at t, ledger initial energy.
+  void start();
+  void step();
+
+  // Bond every pair whose gap is below `gap_tolerance` (m), storing delta0 = current overlap.
+  void bond_touching_pairs(double gap_tolerance);
+  std::size_t active_contacts() const;   // bonded bonds + touching contacts
+  std::size_t intact_bonds() const;
+  double coordination_number() const;    // 2 * intact bonds / particles
+  std::uint64_t state_hash() const;      // FNV-1a over x, v, omega, bond states
+
+  // Brings the ledger's state terms (kinetic, elastic, wall work) up to the current state.
+  void refresh_energy();
+
+  // Energies of the current state (J).
+  double kinetic_energy() const;
+  double elastic_energy() const;
+
+ private:
+  void kick(double half_dt);
+  void drift(double dt);
+  void update_neighbours();
+  void compute_contact_forces();
+  void compute_wall_forces();
+  void apply_damping();
+  void check_finite() const;
+
+  VerletTracker verlet_;
+  std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
+};
+
+}  // namespace shpb::solver

@@ -9,6 +9,7 @@ function(shpb_add_test name)
 endfunction()
 
 # --- solver core ---
+shpb_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shpb_solver)
 
 # --- bars, waves, analysis ---
 shpb_add_test(test_bar SOURCES test_bar.cpp LIBS shpb_solver)

@@ -35,16 +35,11 @@ PoolReport run_pool(WorkerSpawner& spawner, int capacity, const std::function<bo
     }
     if (tick) tick();
   }
-  // Work is done: workers run with --exit-when-idle and leave on their own; wait for them briefly.
+  // Work is done: ask the workers to leave (SIGTERM: a worker gives back a claim it still holds) and reap.
+  spawner.stop_all();
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (running > 0 && std::chrono::steady_clock::now() < deadline) {
-    if (auto done = spawner.wait_any(poll_s)) {
-      --running;
-      if (done->second != 0) ++report.exited_nonzero;
-    }
-  }
-  if (running > 0) spawner.stop_all();
-  while (running > 0 && spawner.wait_any(1.0)) --running;
+  while (running > 0 && std::chrono::steady_clock::now() < deadline)
+    if (spawner.wait_any(poll_s)) --running;
   if (tick) tick();
   return report;
 }

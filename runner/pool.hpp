@@ -2,7 +2,7 @@
 //
 // The loop keeps `capacity` workers alive while work remains, reaps the ones that exit, replaces them
 // (up to a restart budget, so a worker that cannot start does not fork forever), calls tick() between
-// waits (the progress line), and when the work is done waits for the workers to leave by themselves.
+// waits (the progress line), and when the work is done stops the workers (SIGTERM) and reaps them.
 // Processes sit behind WorkerSpawner: ProcessSpawner runs `/proc/self/exe worker ...`; tests use a fake.
 #pragma once
 

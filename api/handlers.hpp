@@ -1,0 +1,62 @@
+// api/handlers: the HTTP API as plain functions (store + request -> status + body), testable without
+// sockets. api/server.cpp only moves bytes between cpp-httplib and dispatch().
+//
+// Routes (JSON everywhere; every error body is {"errors": [{"path", "message"}]}):
+//   POST /api/studies                 201 {"id", "runs", "new_runs", "requeued"}; 400 with the study's errors
+//   GET  /api/studies                 200 [status...]
+//   GET  /api/studies/{id}            200 status (state counts, progress); 404
+//   GET  /api/studies/{id}/table      ?format=csv|md|tex|json (default json) [&summary=1]; 400 bad format
+//   POST /api/studies/{id}/cancel     200 {"id", "cancelled_runs"}
+//   GET  /api/runs/{id}               200 run (scene, state, attempts, result, error)
+//   GET  /api/runs/{id}/h5            200 the HDF5 file (application/x-hdf5); 404 while absent
+//   GET  /api/health                  200 {"status": "ok", ...}
+// dispatch() also enforces the bearer token (401 when configured and missing or wrong) and the body size
+// limit (413), and answers 404 (unknown path) and 405 (known path, wrong method).
+// No SQL here: everything goes through runner::Store.
+#pragma once
+
+#include <cstddef>
+#include <map>
+#include <string>
+
+#include "runner/scene_ops.hpp"
+#include "runner/store.hpp"
+
+namespace shpb::api {
+
+struct HttpRequest {
+  std::string method;  // "GET", "POST"
+  std::string path;    // "/api/studies/3"
+  std::map<std::string, std::string> query;
+  std::string body;
+  std::string authorization;  // the Authorization header, "" when absent
+};
+
+struct HttpResponse {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::string file;  // when set, the body is this file's content (served by the transport)
+};
+
+struct ServiceContext {
+  runner::Store& store;
+  runner::SceneOps ops;
+  std::string token;                   // "" = no authentication (loopback only)
+  std::size_t max_body = 1 << 20;      // bytes
+};
+
+HttpResponse error_response(int status, const std::string& path, const std::string& message);
+
+HttpResponse handle_submit(ServiceContext& ctx, const std::string& body);
+HttpResponse handle_list(ServiceContext& ctx);
+HttpResponse handle_study(ServiceContext& ctx, const std::string& id);
+HttpResponse handle_table(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query);
+HttpResponse handle_cancel(ServiceContext& ctx, const std::string& id);
+HttpResponse handle_run(ServiceContext& ctx, const std::string& id);
+HttpResponse handle_run_h5(ServiceContext& ctx, const std::string& id);
+HttpResponse handle_health(ServiceContext& ctx);
+
+HttpResponse dispatch(ServiceContext& ctx, const HttpRequest& request);
+
+}  // namespace shpb::api

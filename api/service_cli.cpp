@@ -272,6 +272,12 @@ int study_command(const Args& args, std::ostream& out, std::ostream& err, const 
       else allow({"data"});
       if (p.positional.size() != 2) throw UsageError("study " + sub + " needs exactly one ID");
       const int64_t id = to_id(p.positional[1]);
+      std::optional<runner::Format> format;
+      if (sub == "export") {
+        if (!p.values.count("format")) throw UsageError("study export needs --format csv|md|tex|json|svg");
+        format = runner::parse_format(p.get("format"));
+        if (!format) throw UsageError("--format expects csv, md, tex, json or svg, got '" + p.get("format") + "'");
+      }
       runner::Store store(runner::resolve_data_dir(p.get("data")));
       if (!store.study_exists(id)) {
         err << "shpb study " << sub << ": no study with id " << id << "\n";
@@ -285,9 +291,6 @@ int study_command(const Args& args, std::ostream& out, std::ostream& err, const 
         out << json{{"id", id}, {"cancelled_runs", *store.cancel_study(id)}}.dump() << "\n";
         return 0;
       }
-      if (!p.values.count("format")) throw UsageError("study export needs --format csv|md|tex|json|svg");
-      const auto format = runner::parse_format(p.get("format"));
-      if (!format) throw UsageError("--format expects csv, md, tex, json or svg, got '" + p.get("format") + "'");
       const int rate = to_int("rate", p.get("rate", "2"), 1, 3);
       const auto rows = store.table_rows(id);
       const std::string text = *format == runner::Format::svg

@@ -1,0 +1,121 @@
+// tests/fake_scene_ops: see fake_scene_ops.hpp.
+#include "tests/fake_scene_ops.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <set>
+#include <thread>
+
+namespace shpb::testing {
+
+using nlohmann::json;
+
+namespace {
+
+void check_keys(const json& obj, const std::string& path, const std::set<std::string>& known,
+                std::vector<runner::PathError>& errors) {
+  for (const auto& [k, v] : obj.items())
+    if (!known.count(k)) errors.push_back({path + "/" + k, "unknown key"});
+}
+
+std::vector<runner::PathError> validate(const json& s) {
+  std::vector<runner::PathError> e;
+  if (!s.is_object()) return {{"", "expected an object"}};
+  check_keys(s, "", {"type", "wave", "contact", "specimen", "fake"}, e);
+  const std::string type = s.value("type", "");
+  if (type != "fake" && type != "fake_static") e.push_back({"/type", "expected \"fake\" or \"fake_static\""});
+  if (s.contains("wave")) {
+    if (!s["wave"].is_object()) e.push_back({"/wave", "expected an object"});
+    else {
+      check_keys(s["wave"], "/wave", {"preset"}, e);
+      const json& p = s["wave"].value("preset", json("wave1"));
+      if (!p.is_string() || (p != "wave1" && p != "wave2" && p != "wave3"))
+        e.push_back({"/wave/preset", "unknown wave preset " + p.dump() + " (expected wave1, wave2, wave3)"});
+    }
+  }
+  if (s.contains("contact")) {
+    check_keys(s["contact"], "/contact", {"beta_n", "beta_s"}, e);
+    for (const char* k : {"beta_n", "beta_s"})
+      if (s["contact"].contains(k) && (!s["contact"][k].is_number() || s["contact"][k].get<double>() < 0))
+        e.push_back({std::string("/contact/") + k, "expected a number >= 0, got " + s["contact"][k].dump()});
+  }
+  if (s.contains("specimen")) {
+    check_keys(s["specimen"], "/specimen", {"seed"}, e);
+    if (s["specimen"].contains("seed") && !s["specimen"]["seed"].is_number_integer())
+      e.push_back({"/specimen/seed", "expected an integer"});
+  }
+  if (s.contains("fake")) check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw"}, e);
+  return e;
+}
+
+json resolve(const json& s) {
+  json r = s;
+  if (!r.contains("wave")) r["wave"] = json::object();
+  if (!r["wave"].contains("preset")) r["wave"]["preset"] = "wave1";
+  for (const char* k : {"beta_n", "beta_s"})
+    if (!r["contact"].contains(k)) r["contact"][k] = 0;
+  if (!r["specimen"].contains("seed")) r["specimen"]["seed"] = 1;
+  if (!r["fake"].contains("sleep_s")) r["fake"]["sleep_s"] = 0.0;
+  if (!r["fake"].contains("strength")) r["fake"]["strength"] = r["type"] == "fake" ? 20.0 : 10.0;
+  return r;
+}
+
+json static_reference(const json& s) {
+  if (s.value("type", "") != "fake") return nullptr;
+  return {{"type", "fake_static"}, {"specimen", {{"seed", s["specimen"]["seed"]}}}, {"fake", {{"strength", 10.0}}}};
+}
+
+json compute(const json& s, const runner::ComputeContext& ctx) {
+  if (const char* log = std::getenv("SHPB_FAKE_LOG")) {
+    const std::string line = std::to_string(ctx.run_id) + " " + std::to_string(ctx.lease_token) + " " +
+                             std::to_string(ctx.attempt) + " " + std::to_string(getpid()) + "\n";
+    const int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) {
+      [[maybe_unused]] auto n = write(fd, line.data(), line.size());
+      close(fd);
+    }
+  }
+  const json& f = s["fake"];
+  std::this_thread::sleep_for(std::chrono::duration<double>(f.value("sleep_s", 0.0)));
+  if (f.value("crash", false)) std::abort();
+  if (f.value("hang", false))
+    while (true) std::this_thread::sleep_for(std::chrono::seconds(1));
+  if (f.value("throw", false)) throw std::runtime_error("fake solver failure");
+  std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";
+  const double strength = f.value("strength", 10.0);
+  json r = {{"scene", s}, {"wall_s", 0.5}, {"energy_error", 0.01}, {"lease_token", ctx.lease_token},
+            {"attempt", ctx.attempt}};
+  if (s["type"] == "fake_static") {
+    r["peak_stress_MPa"] = strength;
+  } else {
+    const std::string w = s["wave"]["preset"];
+    const double wave = w == "wave1" ? 1 : w == "wave2" ? 2 : 3;
+    r["dynamic_strength_MPa"] = f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
+    r["strain_rate_1_per_s"] = 10 * wave;
+    r["strain_rate_2_per_s"] = 20 * wave;
+    r["strain_rate_3_per_s"] = 30 * wave;
+    r["loading_rate_GPa_per_s"] = 100 * wave;
+    r["equilibrium_error"] = 0.05 * wave;
+    r["equilibrium_ok"] = wave < 3;
+  }
+  return r;
+}
+
+}  // namespace
+
+runner::SceneOps fake_scene_ops() {
+  runner::SceneOps ops;
+  ops.solver_version = "fake-1";
+  ops.validate = validate;
+  ops.resolve = resolve;
+  ops.static_reference = static_reference;
+  ops.compute = compute;
+  return ops;
+}
+
+}  // namespace shpb::testing

@@ -1,0 +1,16 @@
+// tests/fake_scene_ops: a stand-in solver for the service tests. It understands only
+//   {"type": "fake", "wave": {"preset"}, "contact": {"beta_n", "beta_s"}, "specimen": {"seed"},
+//    "fake": {"sleep_s", "strength", "crash", "hang", "nan", "throw"}}
+// and its static reference {"type": "fake_static", "specimen": {"seed"}, "fake": {...}} (one per seed).
+// compute() appends "run_id token attempt pid" to $SHPB_FAKE_LOG (O_APPEND, one write per line) so tests
+// can count executions, sleeps, then aborts / hangs / returns NaN / throws as asked, and writes
+// run.h5 containing "token N".
+#pragma once
+
+#include "runner/scene_ops.hpp"
+
+namespace shpb::testing {
+
+runner::SceneOps fake_scene_ops();
+
+}  // namespace shpb::testing

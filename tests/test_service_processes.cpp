@@ -1,0 +1,260 @@
+// Queue fault tests with real processes (the `shpb_fake` binary: the real service CLI over the fake
+// solver) and a real SQLite file: kill -9, SIGSTOP, concurrent claimers, poison runs, dedup, cancel.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <set>
+
+#include "runner/store.hpp"
+#include "tests/service_test_util.hpp"
+
+using nlohmann::json;
+using namespace shpb::testing;
+using shpb::runner::Store;
+
+namespace {
+
+struct Env {
+  TempDir dir;
+  fs::path data() const { return dir.path / "data"; }
+  fs::path log() const { return dir.path / "fake.log"; }
+  fs::path out() const { return dir.path / "out.txt"; }
+  fs::path err() const { return dir.path / "err.txt"; }
+  std::vector<std::string> env() const { return {"SHPB_FAKE_LOG=" + log().string()}; }
+  fs::path study(const json& j, const std::string& name = "study.json") const {
+    write_text(dir.path / name, j.dump());
+    return dir.path / name;
+  }
+  pid_t start(std::vector<std::string> args) const {
+    args.push_back("--data");
+    args.push_back(data().string());
+    return spawn_fake(args, out(), err(), env());
+  }
+  int run(const std::vector<std::string>& args, double timeout_s = 30) const {
+    const pid_t pid = start(args);
+    const int code = wait_exit(pid, timeout_s);
+    if (code < 0) kill_and_reap(pid);
+    return code;
+  }
+  pid_t worker(const std::string& lease = "1") const { return start({"worker", "--lease", lease, "--poll", "0.05"}); }
+  // Executions per run id, from the fake solver's log.
+  std::map<int64_t, int> executions() const {
+    std::map<int64_t, int> n;
+    for (const auto& l : lines_of(log())) ++n[std::stoll(l.substr(0, l.find(' ')))];
+    return n;
+  }
+  int64_t count(Store& s, const std::string& sql) const {
+    auto st = s.db().prepare(sql);
+    st.step();
+    return st.int64(0);
+  }
+};
+
+}  // namespace
+
+TEST(Reliability, KilledWorkerRunIsRequeuedAfterLeaseExpiryAndFinishesOnce) {
+  Env e;
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study({{{"sleep_s", 1.5}}})).string()}), 0);
+  Store store(e.data());
+  const pid_t w1 = e.worker("1");
+  ASSERT_TRUE(wait_until([&] { return e.count(store, "SELECT COUNT(*) FROM run WHERE state='running'") == 1; }, 10));
+  // Wait for the dynamic run (run 2; the static reference is run 1 and takes no time) to be in flight.
+  ASSERT_TRUE(wait_until([&] { return store.run_state(2) == "running"; }, 10));
+  kill_and_reap(w1);
+  EXPECT_EQ(store.run_state(2), "running");  // still leased to the dead worker
+  const pid_t w2 = e.worker("1");
+  ASSERT_TRUE(wait_until([&] { return e.count(store, "SELECT COUNT(*) FROM run WHERE state='done'") == 2; }, 15));
+  kill(w2, SIGTERM);
+  EXPECT_EQ(wait_exit(w2, 5), 0);
+  const json info = *store.run_info(2);
+  EXPECT_EQ(info["state"], "done");
+  EXPECT_EQ(info["attempts"], 2);
+  EXPECT_EQ(info["result"]["attempt"], 2);
+  EXPECT_EQ(e.executions()[2], 2);  // the killed attempt (whose child died with its worker) and the one that finished
+  EXPECT_EQ(e.count(store, "SELECT COUNT(*) FROM run WHERE state IN ('running', 'queued')"), 0);
+  EXPECT_TRUE(fs::exists(store.h5_path(info["hash"])));
+}
+
+TEST(Reliability, KilledCoordinatorLeavesTheStudyFullyStoredOrAbsent) {
+  Env e;
+  json values = json::array();
+  for (int i = 0; i < 3000; ++i) values.push_back(i);
+  const json big = {{"base", {{"type", "fake"}}}, {"axes", {{{"path", "contact.beta_n"}, {"values", values}}}}};
+  const fs::path file = e.study(big);
+  int stored = 0, absent = 0;
+  for (int delay_ms : {0, 5, 15, 30, 60, 120, 250, 400}) {
+    const pid_t pid = e.start({"study", "submit", file.string()});
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms));
+    kill_and_reap(pid);
+    if (!fs::exists(e.data() / "shpb.sqlite")) {
+      ++absent;
+      continue;
+    }
+    Store store(e.data());
+    auto st = store.db().prepare("SELECT s.id, (SELECT COUNT(*) FROM study_run WHERE study_id = s.id) FROM study s");
+    int64_t studies = 0;
+    while (st.step()) {
+      ++studies;
+      EXPECT_EQ(st.int64(1), 3001) << "study " << st.int64(0) << " is partially stored";  // 3000 runs + 1 reference
+    }
+    auto ic = store.db().prepare("PRAGMA integrity_check");
+    ic.step();
+    EXPECT_EQ(ic.text(0), "ok");
+    EXPECT_EQ(e.count(store, "SELECT COUNT(*) FROM run"), studies > 0 ? 3001 : 0);
+    stored += static_cast<int>(studies);
+  }
+  // Both outcomes must have been observed for the test to mean anything.
+  EXPECT_GT(stored, 0);
+  EXPECT_LT(stored, 8);
+  (void)absent;
+}
+
+TEST(Reliability, ManyConcurrentClaimersGiveEachAttemptExactlyOneHolder) {
+  Env e;
+  std::vector<json> fakes(60, json{{"sleep_s", 0.0}});
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study(fakes)).string()}), 0);
+  std::vector<pid_t> workers;
+  for (int i = 0; i < 12; ++i) workers.push_back(e.start({"worker", "--lease", "5", "--poll", "0.01", "--exit-when-idle"}));
+  for (pid_t w : workers) EXPECT_EQ(wait_exit(w, 30), 0);
+  Store store(e.data());
+  EXPECT_EQ(e.count(store, "SELECT COUNT(*) FROM run WHERE state='done'"), 61);
+  std::set<std::pair<int64_t, int64_t>> holders;
+  std::set<int64_t> pids;
+  for (const auto& l : lines_of(e.log())) {
+    std::istringstream in(l);
+    int64_t run = 0, token = 0, attempt = 0, pid = 0;
+    in >> run >> token >> attempt >> pid;
+    EXPECT_TRUE(holders.insert({run, token}).second) << "two holders of run " << run << " token " << token;
+    EXPECT_EQ(attempt, 1);
+    pids.insert(pid);
+  }
+  EXPECT_EQ(holders.size(), 61u);  // every run executed exactly once
+  const std::string err = slurp(e.err());
+  EXPECT_EQ(err.find("busy"), std::string::npos) << err;
+  EXPECT_EQ(err.find("locked"), std::string::npos) << err;
+}
+
+TEST(Reliability, PausedWorkerCannotOverwriteTheNewerResult) {
+  Env e;
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study({{{"sleep_s", 1.0}}})).string()}), 0);
+  Store store(e.data());
+  const pid_t a = e.worker("1");
+  ASSERT_TRUE(wait_until([&] { return store.run_state(2) == "running"; }, 10));
+  kill(a, SIGSTOP);  // its child keeps computing and finishes; the worker cannot record or heartbeat
+  const pid_t b = e.worker("1");
+  ASSERT_TRUE(wait_until([&] { return store.run_state(2) == "done"; }, 15));
+  const json newer = *store.run_info(2);
+  EXPECT_EQ(newer["attempts"], 2);
+  kill(a, SIGCONT);
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));  // a reaps its child and tries to complete
+  kill(a, SIGTERM);
+  kill(b, SIGTERM);
+  EXPECT_EQ(wait_exit(a, 5), 0);
+  EXPECT_EQ(wait_exit(b, 5), 0);
+  const json after = *store.run_info(2);
+  EXPECT_EQ(after["state"], "done");
+  EXPECT_EQ(after["result"]["lease_token"], newer["result"]["lease_token"]);
+  EXPECT_EQ(after["result"]["attempt"], 2);
+  EXPECT_EQ(slurp(store.h5_path(after["hash"])), "token " + std::to_string(after["result"]["lease_token"].get<int64_t>()) + "\n");
+  EXPECT_NE(slurp(e.err()).find("result refused"), std::string::npos);
+}
+
+TEST(Reliability, PoisonRunsAreRetriedUpToTheCapThenParkedWhileOthersFinish) {
+  Env e;
+  const json study = fake_study({{{"crash", true}}, {{"hang", true}}, {{"nan", true}}, {{"throw", true}}, json::object(),
+                                 json::object(), json::object()},
+                                /*max_attempts=*/2, /*timeout_s=*/0.5);
+  EXPECT_EQ(e.run({"study", "run", e.study(study).string(), "--workers", "2", "--lease", "2"}, 40), 1);
+  Store store(e.data());
+  const auto rows = store.table_rows(1);
+  ASSERT_EQ(rows.size(), 7u);
+  const char* expect_error[] = {"signal 6", "timed out after 0.5 s", "non-finite number in the result at /dynamic_strength_MPa",
+                                "fake solver failure"};
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(rows[i].state, "failed");
+    EXPECT_NE(rows[i].error.find(expect_error[i]), std::string::npos) << rows[i].error;
+    EXPECT_EQ((*store.run_info(rows[i].run_id))["attempts"], 2);
+    EXPECT_EQ(e.executions()[rows[i].run_id], 2);
+  }
+  EXPECT_EQ((*store.run_info(rows[0].run_id))["exit_status"], 134);
+  EXPECT_EQ((*store.run_info(rows[1].run_id))["exit_status"], 137);
+  for (int i = 4; i < 7; ++i) {
+    EXPECT_EQ(rows[i].state, "done");
+    ASSERT_TRUE(rows[i].dynamic_strength_MPa);
+    EXPECT_GT(*rows[i].dynamic_strength_MPa, 0);
+    EXPECT_EQ(e.executions()[rows[i].run_id], 1);
+  }
+  EXPECT_EQ(e.count(store, "SELECT COUNT(*) FROM run WHERE state IN ('running', 'queued')"), 0);
+  EXPECT_NE(slurp(e.err()).find("4 of 8 runs failed"), std::string::npos) << slurp(e.err());
+}
+
+TEST(Reliability, ResubmittedOrOverlappingStudiesComputeNothingTwice) {
+  Env e;
+  const json a = {{"base", {{"type", "fake"}}}, {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2, 3}}}}}};
+  json b = a;
+  b["axes"][0]["values"] = {2, 3, 4};
+  ASSERT_EQ(e.run({"study", "run", e.study(a, "a.json").string()}), 0);
+  ASSERT_EQ(e.run({"study", "run", e.study(a, "a.json").string()}), 0);
+  ASSERT_EQ(e.run({"study", "run", e.study(b, "b.json").string()}), 0);
+  const auto n = e.executions();
+  EXPECT_EQ(n.size(), 8u);  // seeds 1-4: 4 dynamic runs + 4 static references
+  for (const auto& [run, times] : n) EXPECT_EQ(times, 1) << "run " << run;
+  Store store(e.data());
+  EXPECT_EQ(store.table_rows(2).size(), 3u);
+  EXPECT_EQ(store.table_rows(3)[2].state, "done");
+  EXPECT_NE(slurp(e.err()).find("(0 new)"), std::string::npos);
+}
+
+TEST(Reliability, CancelStopsQueuedAndRunningRunsAndRefusesLateCompletion) {
+  Env e;
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study({{{"sleep_s", 30.0}}, {{"sleep_s", 30.0}}})).string()}), 0);
+  Store store(e.data());
+  const pid_t w = e.worker("0.6");
+  ASSERT_TRUE(wait_until([&] { return store.run_state(2) == "running"; }, 10));
+  ASSERT_EQ(e.run({"study", "cancel", "1"}), 0);
+  EXPECT_EQ(store.run_state(2), "cancelled");
+  EXPECT_EQ(store.run_state(3), "cancelled");
+  // The worker notices at its next heartbeat (lease/3), kills the child and goes idle.
+  ASSERT_TRUE(wait_until([&] { return slurp(e.err()).find("lease lost") != std::string::npos; }, 5));
+  EXPECT_EQ(store.run_state(2), "cancelled");
+  EXPECT_EQ(wait_exit(w, 0.1), -1);  // the worker is alive
+  kill(w, SIGTERM);
+  EXPECT_EQ(wait_exit(w, 5), 0);
+  EXPECT_EQ(e.executions()[3], 0);  // the queued run never started
+}
+
+TEST(Cli, StudyRunPrintsTheTableAndWritesExports) {
+  Env e;
+  const json study = {{"name", "mini"},
+                      {"base", {{"type", "fake"}}},
+                      {"rows", {{{"wave.preset", "wave1"}}, {{"wave.preset", "wave2"}}}},
+                      {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}};
+  ASSERT_EQ(e.run({"study", "run", e.study(study).string(), "--workers", "2"}), 0) << slurp(e.err());
+  const std::string out = slurp(e.out());
+  EXPECT_NE(out.find("| run | wave | beta'_n |"), std::string::npos) << out;
+  EXPECT_NE(out.find("| wave2 | 0 | 0 | 2 | 20 | 10 |"), std::string::npos) << out;
+  EXPECT_NE(out.find("DIF mean"), std::string::npos);  // two seeds per point: the summary table too
+  for (const char* ext : {"csv", "md", "tex", "json", "svg"})
+    EXPECT_TRUE(fs::exists(e.data() / "exports" / (std::string("study-1.") + ext))) << ext;
+  const json j = json::parse(slurp(e.data() / "exports" / "study-1.json"));
+  EXPECT_DOUBLE_EQ(j["runs"][0]["DIF"].get<double>(), 2.0);
+  EXPECT_EQ(e.run({"study", "export", "1", "--format", "csv", "--out", (e.dir.path / "t.csv").string()}), 0);
+  EXPECT_EQ(slurp(e.dir.path / "t.csv"), slurp(e.data() / "exports" / "study-1.csv"));
+}
+
+TEST(Cli, ErrorsExitNonZeroWithAOneLineReason) {
+  Env e;
+  EXPECT_EQ(e.run({"study", "submit", "x.json", "--bogus"}), 2);
+  EXPECT_NE(slurp(e.err()).find("unknown flag --bogus"), std::string::npos);
+  EXPECT_EQ(e.run({"study", "status", "42"}), 1);
+  EXPECT_NE(slurp(e.err()).find("no study with id 42"), std::string::npos);
+  EXPECT_EQ(e.run({"study", "submit", e.study({{"base", {{"type", "nope"}}}}).string()}), 1);
+  EXPECT_NE(slurp(e.err()).find("/base/type: "), std::string::npos);
+  EXPECT_NE(slurp(e.err()).find("nothing stored"), std::string::npos);
+  EXPECT_EQ(e.run({"study", "export", "1", "--format", "xls"}), 2);
+  EXPECT_EQ(e.run({"serve", "--bind", "0.0.0.0", "--workers", "0"}), 2);
+  EXPECT_NE(slurp(e.err()).find("needs a token"), std::string::npos);
+  EXPECT_EQ(e.run({"worker", "--help"}), 0);
+  EXPECT_EQ(e.run({"study", "--help"}), 0);
+  EXPECT_EQ(e.run({"serve", "--help"}), 0);
+}

@@ -60,6 +60,7 @@ TEST(Reliability, KilledWorkerRunIsRequeuedAfterLeaseExpiryAndFinishesOnce) {
   ASSERT_TRUE(wait_until([&] { return e.count(store, "SELECT COUNT(*) FROM run WHERE state='running'") == 1; }, 10));
   // Wait for the dynamic run (run 2; the static reference is run 1 and takes no time) to be in flight.
   ASSERT_TRUE(wait_until([&] { return store.run_state(2) == "running"; }, 10));
+  ASSERT_TRUE(wait_until([&] { return e.executions()[2] == 1; }, 10));  // its child is computing
   kill_and_reap(w1);
   EXPECT_EQ(store.run_state(2), "running");  // still leased to the dead worker
   const pid_t w2 = e.worker("1");

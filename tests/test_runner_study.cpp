@@ -1,6 +1,10 @@
 // Study parsing, validation (errors with their paths) and expansion; run hashes.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <sstream>
+#include <tuple>
+
 #include "runner/run_hash.hpp"
 #include "runner/study.hpp"
 #include "tests/fake_scene_ops.hpp"
@@ -101,4 +105,45 @@ TEST(Study, DottedPathsBecomePointers) {
   EXPECT_EQ(to_pointer("wave.preset"), "/wave/preset");
   EXPECT_EQ(to_pointer("/wave/preset"), "/wave/preset");
   EXPECT_EQ(to_pointer("type"), "/type");
+}
+
+// The shipped study files expand to the 18 (wave, beta'_n, beta'_s) points of the paper's Table 7.
+TEST(StudyFiles, PaperTable7AndQuickCoverTable7) {
+  SceneOps ops;  // structural check only: accept any scene, reference = the static Brazilian test
+  ops.solver_version = "t";
+  ops.validate = [](const json&) { return std::vector<PathError>{}; };
+  ops.resolve = [](const json& s) { return s; };
+  ops.static_reference = [](const json& s) {
+    json r = s;
+    r["type"] = "static_brazilian";
+    r.erase("wave");
+    r["contact"] = json::object();
+    return r;
+  };
+  const std::vector<std::tuple<std::string, int, int>> table7 = {
+      {"wave1", 0, 0}, {"wave1", 127000, 127000}, {"wave1", 254000, 254000}, {"wave1", 318000, 318000},
+      {"wave1", 318000, 1590000}, {"wave1", 1590000, 318000},
+      {"wave2", 0, 0}, {"wave2", 127000, 127000}, {"wave2", 254000, 254000}, {"wave2", 318000, 318000},
+      {"wave2", 318000, 1590000}, {"wave2", 1590000, 1590000},
+      {"wave3", 0, 0}, {"wave3", 127000, 127000}, {"wave3", 254000, 254000}, {"wave3", 318000, 318000},
+      {"wave3", 318000, 1590000}, {"wave3", 1590000, 1590000}};
+  for (const char* file : {"/studies/paper-table7.json", "/studies/quick.json"}) {
+    std::ifstream in(std::string(SHPB_SOURCE_DIR) + file);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const StudyParse p = plan_study_text(ss.str(), ops);
+    ASSERT_TRUE(p.plan) << file;
+    ASSERT_EQ(p.plan->runs.size(), 18u) << file;
+    EXPECT_EQ(p.plan->statics.size(), 1u);  // one packing: one shared static Brazilian reference
+    for (size_t i = 0; i < 18; ++i) {
+      const json& s = p.plan->runs[i].scene;
+      EXPECT_EQ(s["type"], "shpb_brazilian");
+      EXPECT_EQ(s["wave"]["preset"], std::get<0>(table7[i])) << file << " row " << i;
+      EXPECT_EQ(s["contact"]["beta_n"], std::get<1>(table7[i])) << file << " row " << i;
+      EXPECT_EQ(s["contact"]["beta_s"], std::get<2>(table7[i])) << file << " row " << i;
+      EXPECT_EQ(s["specimen"]["diameter_mm"], 12.7);
+    }
+    const double rmin = p.plan->runs[0].scene["specimen"]["radius_min_mm"];
+    EXPECT_DOUBLE_EQ(rmin, std::string(file) == "/studies/quick.json" ? 0.45 : 0.15);
+  }
 }

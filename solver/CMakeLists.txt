@@ -9,6 +9,11 @@ add_library(shpb_solver STATIC
   packing.cpp
   h5_file.cpp
   shpb_coupling.cpp
+  scene.cpp
+  scene_json.cpp
+  scene_run.cpp
+  run_output.cpp
+  run_scene.cpp
 )
 target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")

@@ -50,7 +50,7 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
     // Masses stay those of the final radii: genesis is quasi-static, so the mass only sets the
     // time scale and keeping it fixed keeps the step fixed.
     world.particles.add(Vec3(rho * std::cos(phi), rho * std::sin(phi), z), base[i], spec.density);
-    world.particles.radius.back() = r;
+    world.particles.radius.back() = world.particles.wall_radius.back() = r;
   }
   world.params.law.kn = spec.kn;
   world.params.damping = 0.7;
@@ -93,7 +93,8 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
     // check, so the packing stays quasi-static.
     const double rate = 5e-4 * std::clamp(error, -1.0, 1.0);
     scale *= 1.0 + rate;
-    for (std::size_t i = 0; i < n; ++i) world.particles.radius[i] = base[i] * scale;
+    for (std::size_t i = 0; i < n; ++i)
+      world.particles.radius[i] = world.particles.wall_radius[i] = base[i] * scale;
     grown += std::abs(rate) * spec.radius_max * scale;
     if (grown > 0.25 * world.params.skin) {
       world.invalidate_neighbours();
@@ -157,6 +158,15 @@ World bonded_world(const Packing& packing, const SpecimenSpec& spec, const World
   for (double r : packing.radius) mean_r += r;
   mean_r /= static_cast<double>(std::max<std::size_t>(1, packing.radius.size()));
   if (world.params.skin <= 0.0) world.params.skin = 0.2 * world.particles.max_radius();
+  // Flat faces: a particle pressed into the genesis walls protrudes beyond the nominal surface by
+  // its wall overlap; plane walls see it trimmed back to that surface.
+  const double R = 0.5 * spec.diameter, half = 0.5 * spec.thickness;
+  Particles& p = world.particles;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const double radial = std::hypot(p.x[i].x(), p.x[i].y()) + p.radius[i] - R;
+    const double axial = std::abs(p.x[i].z()) + p.radius[i] - half;
+    p.wall_radius[i] = p.radius[i] - std::max({0.0, radial, axial});
+  }
   world.bond_touching_pairs(spec.gap_tolerance * mean_r);
   return world;
 }

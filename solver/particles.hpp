@@ -22,6 +22,10 @@ struct Particles {
   std::vector<Vec3> f;        // force of the current step (N)
   std::vector<Vec3> torque;   // torque of the current step (N m)
   std::vector<double> radius; // (m)
+  // Radius seen by plane walls (m): the radius less the particle's protrusion beyond the nominal
+  // specimen surface left by genesis, so the specimen's ends and rim are flat, like ground rock
+  // faces, and a platen meets every surface particle at once (see packing.cpp).
+  std::vector<double> wall_radius;
   std::vector<double> mass;   // (kg)
   std::vector<double> inv_mass;
   std::vector<double> inv_inertia;
@@ -37,6 +41,7 @@ struct Particles {
     f.push_back(Vec3::Zero());
     torque.push_back(Vec3::Zero());
     radius.push_back(r);
+    wall_radius.push_back(r);
     mass.push_back(m);
     inv_mass.push_back(1.0 / m);
     inv_inertia.push_back(1.0 / (0.4 * m * r * r));

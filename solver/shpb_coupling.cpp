@@ -71,11 +71,7 @@ void SplitBars::compute_forces(World& world) {
 
   // Wake the specimen just before the front arrives; put it back to sleep after the loading window.
   const bool in_window = t >= arrival_time() - def_.wake_lead_s && t <= sleep_time();
-  if (in_window != world.particles_awake) {
-    world.particles_awake = in_window;
-    if (!in_window)
-      for (auto& v : world.particles.v) v.setZero();  // frozen: no kinetic energy is carried on
-  }
+  world.particles_awake = in_window;  // asleep: frozen in place, velocities kept for the ledger
 
   place_faces();
   double face_a = 0.0, face_b = 0.0;
@@ -88,12 +84,19 @@ void SplitBars::compute_forces(World& world) {
     transmission_.add_node_force(0, face_b);
   }
   if (counter_++ % def_.sample_every == 0) {
+    if (gauges_.incident.empty()) gauges_.t0_s = t;
     gauges_.dt_s = def_.sample_every * dt;
     gauges_.incident.push_back(incident_.strain_at(gauge_incident_x_));
     gauges_.transmission.push_back(transmission_.strain_at(gauge_transmission_x_));
     gauges_.face_a_N.push_back(-face_a);
     gauges_.face_b_N.push_back(face_b);
   }
+}
+
+void SplitBars::set_sampling(int every) {
+  def_.sample_every = every;
+  gauges_ = GaugeRecord{};
+  counter_ = 0;
 }
 
 void SplitBars::kick(double dt) {

@@ -40,6 +40,7 @@ struct SplitBarsDef {
 };
 
 struct GaugeRecord {
+  double t0_s = 0.0;                 // time of the first sample
   double dt_s = 0.0;                 // sampling interval
   std::vector<double> incident;      // strain at the incident gauge
   std::vector<double> transmission;  // strain at the transmission gauge
@@ -57,6 +58,9 @@ class SplitBars {
   void kick_drift(double dt);
   void compute_forces(World& world);
   void kick(double dt);
+
+  // Restarts the gauge records with one sample every `every` steps.
+  void set_sampling(int every);
 
   double critical_dt() const;
   double kinetic_energy() const;

@@ -47,7 +47,7 @@ TimeStepEstimate critical_time_step(const World& world) {
   // A wall is a spring to a fixed body: only the diagonal term (plus its lever-arm coupling).
   for (const auto& w : world.walls)
     for (std::size_t i = 0; i < p.size(); ++i)
-      if (p.radius[i] - (p.x[i] - w.point).dot(w.normal) > 0.0) {
+      if (p.wall_radius[i] - (p.x[i] - w.point).dot(w.normal) > 0.0) {
         trans[i] += std::max(w.kn, w.ks) / p.mass[i];
         if (rotation) rot[i] += w.ks * p.radius[i] * p.radius[i] * p.inv_inertia[i];
       }

@@ -13,7 +13,7 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
   const bool friction = w.mu > 0.0 && w.ks > 0.0;
   if (friction && w.shear.size() != p.size()) w.shear.assign(p.size(), Vec3::Zero());
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const double overlap = p.radius[i] - (p.x[i] - w.point).dot(w.normal);
+    const double overlap = p.wall_radius[i] - (p.x[i] - w.point).dot(w.normal);
     if (overlap <= 0.0) {
       if (friction && w.shear[i].squaredNorm() > 0.0) {
         lost += 0.5 * w.shear[i].squaredNorm() / w.ks;
@@ -25,7 +25,7 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
     const double fn = w.kn * overlap;
     Vec3 force = fn * w.normal;
     if (friction) {
-      const double arm = p.radius[i] - 0.5 * overlap;
+      const double arm = p.wall_radius[i] - 0.5 * overlap;
       Vec3 vc = p.v[i] - w.velocity;
       if (rotation) vc += p.omega[i].cross(-arm * w.normal);
       const Vec3 vt = vc - vc.dot(w.normal) * w.normal;
@@ -53,7 +53,7 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
 double plane_wall_energy(const PlaneWall& w, const Particles& p) {
   double e = 0.0;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    const double overlap = p.radius[i] - (p.x[i] - w.point).dot(w.normal);
+    const double overlap = p.wall_radius[i] - (p.x[i] - w.point).dot(w.normal);
     if (overlap > 0.0) e += 0.5 * w.kn * overlap * overlap;
     if (!w.shear.empty() && w.ks > 0.0) e += 0.5 * w.shear[i].squaredNorm() / w.ks;
   }

@@ -1,0 +1,221 @@
+// `shpb convergence`: one scene at several resolutions (particle size scale, time-step factor), as
+// error against run time (DESIGN.md 2.5). A particle size scale s multiplies the radii by s and the
+// micro-parameters so that the macroscopic properties stay those of the base scene: E ~ kn / r and
+// strength ~ nb / r^2 for geometrically similar packings, so kn, ks scale with s and nb, sb with
+// s^2 (the genesis overlaps, 4 sigma_0 r / kn of a radius, then stay the same too). Errors are
+// relative to the finest level (smallest s, then smallest dt factor).
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "api/cli.hpp"
+#include "solver/run_scene.hpp"
+#include "solver/scene_json.hpp"
+
+namespace shpb::api {
+
+namespace {
+
+using nlohmann::json;
+
+std::vector<double> parse_list(const std::string& flag, const std::string& text) {
+  std::vector<double> values;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    std::size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(item, &used);
+    } catch (...) {
+      used = 0;
+    }
+    if (used != item.size() || !(v > 0.0) || !std::isfinite(v))
+      throw std::invalid_argument(flag + ": '" + item + "' is not a positive number");
+    values.push_back(v);
+  }
+  if (values.empty()) throw std::invalid_argument(flag + ": empty list");
+  return values;
+}
+
+// The scene at particle size scale s and time-step factor f (of the automatic step).
+json scaled_scene(const json& resolved, double s, double f) {
+  json j = resolved;
+  j["specimen"]["radius_min_mm"] = resolved["specimen"]["radius_min_mm"].get<double>() * s;
+  j["specimen"]["radius_max_mm"] = resolved["specimen"]["radius_max_mm"].get<double>() * s;
+  j["contact"]["kn_MN_per_m"] = resolved["contact"]["kn_MN_per_m"].get<double>() * s;
+  j["contact"]["ks_MN_per_m"] = resolved["contact"]["ks_MN_per_m"].get<double>() * s;
+  j["contact"]["nb_N"] = resolved["contact"]["nb_N"].get<double>() * s * s;
+  j["contact"]["sb_N"] = resolved["contact"]["sb_N"].get<double>() * s * s;
+  j["solver"]["dt_safety"] = resolved["solver"]["dt_safety"].get<double>() * f;
+  return j;
+}
+
+const char* kQuantities[] = {"strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s",
+                             "strain_rate_3_per_s", "DIF"};
+
+}  // namespace
+
+int cmd_convergence(const Args& args, std::ostream& out, std::ostream& err) {
+  std::string scene_file, out_dir = "convergence", scales_text = "2,1.5,1", factors_text = "1";
+  std::string cache;
+  bool as_json = false;
+  for (std::size_t k = 0; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&]() -> std::string {
+      if (k + 1 >= args.size()) throw std::invalid_argument("flag " + a + " needs a value");
+      return args[++k];
+    };
+    if (a == "--help" || a == "-h") {
+      out << "usage: shpb convergence SCENE.json [--scales 2,1.5,1] [--dt-factors 1,0.5]\n"
+             "                        [--out DIR] [--packing-cache DIR] [--json]\n"
+             "Runs the scene at each particle size scale (radii x s; kn, ks x s; nb, sb x s^2 so the\n"
+             "macroscopic properties stay put) and time-step factor, and writes DIR/convergence.csv,\n"
+             "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities\n"
+             "of interest with their error relative to the finest level.\n";
+      return 0;
+    }
+    try {
+      if (a == "--scales") scales_text = value();
+      else if (a == "--dt-factors") factors_text = value();
+      else if (a == "--out") out_dir = value();
+      else if (a == "--packing-cache") cache = value();
+      else if (a == "--json") as_json = true;
+      else if (a.rfind("--", 0) == 0) throw std::invalid_argument("unknown flag " + a + " (expected --scales, --dt-factors, --out, --packing-cache, --json)");
+      else if (scene_file.empty()) scene_file = a;
+      else throw std::invalid_argument("unexpected argument '" + a + "'");
+    } catch (const std::invalid_argument& e) {
+      err << "shpb convergence: " << e.what() << "\n";
+      return 2;
+    }
+  }
+  if (scene_file.empty()) {
+    err << "shpb convergence: expected one scene file\n";
+    return 2;
+  }
+  std::vector<double> scales, factors;
+  try {
+    scales = parse_list("--scales", scales_text);
+    factors = parse_list("--dt-factors", factors_text);
+    for (double f : factors)
+      if (f > 1.0) throw std::invalid_argument("--dt-factors: " + std::to_string(f) + " > 1 would exceed the stable step");
+  } catch (const std::invalid_argument& e) {
+    err << "shpb convergence: " << e.what() << "\n";
+    return 2;
+  }
+  std::ifstream in(scene_file);
+  if (!in) {
+    err << "shpb convergence: cannot read scene file '" << scene_file << "'\n";
+    return 2;
+  }
+  json base;
+  try {
+    base = solver::resolve_scene(json::parse(in));
+  } catch (const std::exception& e) {
+    err << "shpb convergence: " << scene_file << ": " << e.what() << "\n";
+    return 2;
+  }
+  const bool shpb = base["type"].get<std::string>().rfind("shpb_", 0) == 0;
+  std::filesystem::create_directories(out_dir);
+
+  json rows = json::array();
+  for (double s : scales)
+    for (double f : factors) {
+      const json scene = scaled_scene(base, s, f);
+      solver::RunOptions options;
+      options.packing_cache = cache;
+      const auto t0 = std::chrono::steady_clock::now();
+      json row = {{"scale", s}, {"dt_factor", f}};
+      double static_MPa = std::nan("");
+      if (shpb) {
+        const json ref = solver::run_scene(solver::static_reference_scene(scene), options);
+        static_MPa = ref["peak_stress_MPa"].get<double>();
+        row["static_wall_s"] = ref["wall_s"];
+      }
+      options.static_strength_MPa = static_MPa;
+      const json r = solver::run_scene(scene, options);
+      row["particles"] = r["particles"];
+      row["steps"] = r["steps"];
+      row["dt_s"] = r["dt_s"];
+      row["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      row["energy_error"] = r["energy_error"];
+      row["strength_MPa"] = shpb ? r["dynamic_strength_MPa"] : r["peak_stress_MPa"];
+      if (shpb) {
+        for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
+          row[q] = r[q];
+      }
+      rows.push_back(row);
+      err << "convergence: scale " << s << " dt factor " << f << ": " << row["particles"] << " particles, "
+          << std::fixed << std::setprecision(1) << row["wall_s"].get<double>() << " s\n";
+    }
+  // Reference: the finest level (smallest scale, then smallest dt factor).
+  std::size_t ref = 0;
+  for (std::size_t k = 1; k < rows.size(); ++k) {
+    const auto key = [&](std::size_t i) { return std::make_pair(rows[i]["scale"].get<double>(), rows[i]["dt_factor"].get<double>()); };
+    if (key(k) < key(ref)) ref = k;
+  }
+  for (auto& row : rows)
+    for (const char* q : kQuantities)
+      if (row.contains(q) && rows[ref].contains(q)) {
+        const double v = row[q].get<double>(), v0 = rows[ref][q].get<double>();
+        row[std::string(q) + "_error"] = v0 != 0.0 ? std::abs(v - v0) / std::abs(v0) : 0.0;
+      }
+
+  // Table files.
+  std::vector<std::string> cols = {"scale", "dt_factor", "particles", "steps", "wall_s", "energy_error", "strength_MPa", "strength_MPa_error"};
+  if (shpb)
+    for (const char* q : {"strain_rate_1_per_s", "strain_rate_1_per_s_error", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF", "DIF_error"})
+      cols.push_back(q);
+  std::ofstream csv(out_dir + "/convergence.csv"), md(out_dir + "/convergence.md");
+  for (std::size_t c = 0; c < cols.size(); ++c) csv << (c ? "," : "") << cols[c];
+  csv << "\n";
+  md << "|";
+  for (const auto& c : cols) md << " " << c << " |";
+  md << "\n|";
+  for (std::size_t c = 0; c < cols.size(); ++c) md << "---|";
+  md << "\n";
+  for (const auto& row : rows) {
+    md << "|";
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+      std::ostringstream cell;
+      if (row.contains(cols[c])) cell << std::setprecision(4) << row[cols[c]].get<double>();
+      csv << (c ? "," : "") << cell.str();
+      md << " " << cell.str() << " |";
+    }
+    csv << "\n";
+    md << "\n";
+  }
+  csv.close();
+  md.close();
+  // Figure: strength error against run time (log-log), drawn by gnuplot.
+  {
+    std::ofstream dat(out_dir + "/convergence.dat");
+    for (const auto& row : rows)
+      if (row["strength_MPa_error"].get<double>() > 0.0)
+        dat << row["wall_s"].get<double>() << " " << row["strength_MPa_error"].get<double>() << " "
+            << row["particles"].get<long>() << "\n";
+    dat.close();
+    std::ofstream gp(out_dir + "/convergence.gp");
+    gp << "set terminal svg size 640,480\nset output '" << out_dir << "/convergence.svg'\n"
+       << "set logscale xy\nset xlabel 'run time (s)'\nset ylabel 'strength error relative to the finest level'\n"
+       << "set grid\nplot '" << out_dir << "/convergence.dat' using 1:2 with linespoints pt 7 title '"
+       << base["type"].get<std::string>() << "', '' using 1:2:3 with labels offset 1,1 notitle\n";
+    gp.close();
+    const int rc = std::system(("gnuplot '" + out_dir + "/convergence.gp' 2>/dev/null").c_str());
+    if (rc != 0) err << "convergence: gnuplot failed or missing (apt-get install gnuplot-nox): no SVG written\n";
+  }
+  if (as_json) out << rows.dump(2) << "\n";
+  else {
+    std::ifstream table(out_dir + "/convergence.md");
+    out << table.rdbuf();
+  }
+  return 0;
+}
+
+}  // namespace shpb::api

@@ -1,0 +1,118 @@
+// The JSON entry points of the solver (run_scene.hpp): validation, resolution, the static reference
+// of an SHPB scene, and a full run with its packing taken from (or added to) the packing cache.
+#include "solver/run_scene.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <unistd.h>
+
+#include "solver/packing.hpp"
+#include "solver/run_output.hpp"
+#include "solver/scene_json.hpp"
+#include "solver/scene_run.hpp"
+
+namespace shpb::solver {
+
+using nlohmann::json;
+
+namespace {
+
+// Version of the genesis algorithm: part of the packing cache key.
+constexpr int kPackingVersion = 1;
+
+Scene parse_or_throw(const json& scene) {
+  std::vector<InputError> errors;
+  Scene s = parse_scene(scene, errors);
+  if (!errors.empty()) throw SceneError(std::move(errors));
+  return s;
+}
+
+std::string hex64(std::uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+std::uint64_t fnv1a(const std::string& text) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : text) {
+    h ^= c;
+    h *= 1099511628211ull;
+  }
+  return h;
+}
+
+// The packing of a scene: loaded from the cache when this specimen and seed were made before.
+Packing scene_packing(const Scene& s, const std::filesystem::path& cache, PackingStats& stats, bool& cached) {
+  json key = scene_to_json(s).at("specimen");
+  key["packing_version"] = kPackingVersion;
+  key["kn_MN_per_m"] = s.contact.kn / 1e6;  // genesis compacts with the contact stiffness
+  const std::filesystem::path file = cache.empty() ? std::filesystem::path()
+                                                   : cache / ("packing-" + hex64(fnv1a(key.dump())) + ".h5");
+  cached = false;
+  if (!file.empty() && std::filesystem::exists(file)) {
+    cached = true;
+    stats.seed = s.specimen.seed;
+    return load_packing_h5(file.string());
+  }
+  SpecimenSpec spec = s.specimen;
+  spec.kn = s.contact.kn;
+  Packing packing = generate_packing(spec, &stats);
+  if (!file.empty()) {
+    std::filesystem::create_directories(cache);
+    const std::filesystem::path tmp = file.string() + ".tmp" + std::to_string(::getpid());
+    save_packing_h5(packing, spec, tmp.string());
+    std::filesystem::rename(tmp, file);  // atomic: concurrent workers never see half a file
+  }
+  return packing;
+}
+
+}  // namespace
+
+std::vector<InputError> validate_scene(const json& scene) {
+  std::vector<InputError> errors;
+  parse_scene(scene, errors);
+  return errors;
+}
+
+json resolve_scene(const json& scene) { return scene_to_json(parse_or_throw(scene)); }
+
+json static_reference_scene(const json& scene) {
+  Scene s = parse_or_throw(scene);
+  if (!is_shpb(s.type)) return nullptr;
+  s.type = s.type == SceneType::shpb_brazilian ? SceneType::static_brazilian : SceneType::static_ucs;
+  s.contact.beta_n_prime = 0.0;  // the static strength of the packing is that of the plain bond
+  s.contact.beta_s_prime = 0.0;
+  s.output = OutputParams{};
+  s.loading = StaticLoading{};
+  return scene_to_json(s);
+}
+
+json run_scene(const json& scene, const RunOptions& options) {
+  const Scene s = parse_or_throw(scene);
+  PackingStats stats;
+  bool cached = false;
+  const Packing packing = scene_packing(s, options.packing_cache, stats, cached);
+  World world = scene_world(s, packing);
+  measure_packing(world, s.specimen, stats);
+  RunRecord rec = is_shpb(s.type) ? run_shpb(s, std::move(world)) : run_static(s, std::move(world));
+  rec.packing = stats;
+
+  json result = result_json(rec, options.static_strength_MPa * 1e6);
+  result["packing"]["cached"] = cached;
+  if (!options.out_dir.empty()) {
+    std::filesystem::create_directories(options.out_dir);
+    write_run_h5(rec, result, options.out_dir / "run.h5");
+    if (!rec.snapshots.empty()) write_xdmf(rec, options.out_dir / "run.h5", options.out_dir / "run.xdmf");
+    const std::filesystem::path tmp = options.out_dir / "result.json.tmp";
+    {
+      std::ofstream out(tmp);
+      out << result.dump(2) << "\n";
+      if (!out) throw std::runtime_error("cannot write " + tmp.string());
+    }
+    std::filesystem::rename(tmp, options.out_dir / "result.json");
+  }
+  return result;
+}
+
+}  // namespace shpb::solver

@@ -19,6 +19,7 @@ if(SHPB_BUILD_BENCHMARKS)
   target_link_libraries(bench_contacts PRIVATE shpb_solver benchmark::benchmark)
 endif()
 shpb_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shpb_solver)
+shpb_add_test(test_scene SOURCES test_scene.cpp LIBS shpb_solver)
 
 # --- bars, waves, analysis ---
 shpb_add_test(test_bar SOURCES test_bar.cpp LIBS shpb_solver)

@@ -1,0 +1,155 @@
+// Scenes as data: JSON validation errors name their path, the resolved form round-trips, and the
+// physics checks of the scenes: an elastic Brazilian disk's centre stress against 2P/(pi D t), and
+// an elastic specimen between the bars in dynamic equilibrium.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "solver/run_scene.hpp"
+#include "solver/scene_json.hpp"
+#include "solver/scene_run.hpp"
+
+using namespace shpb::solver;
+using nlohmann::json;
+
+namespace {
+
+bool has_error(const std::vector<InputError>& errors, const std::string& path, const std::string& word) {
+  for (const auto& e : errors)
+    if (e.path == path && e.message.find(word) != std::string::npos) return true;
+  return false;
+}
+
+// A coarse specimen (radii x4: a few hundred particles) with micro-parameters scaled to keep the
+// paper's macroscopic properties (kn, ks x4; nb, sb x16), unbreakable when `elastic`.
+json coarse_scene(const std::string& type, bool elastic) {
+  const double s = 4.0;
+  json j = {{"type", type},
+            {"specimen", {{"radius_min_mm", 0.15 * s}, {"radius_max_mm", 0.225 * s}}},
+            {"contact", {{"kn_MN_per_m", 7.0 * s}, {"ks_MN_per_m", 2.57 * s},
+                         {"nb_N", elastic ? 1e20 : 0.95 * s * s}, {"sb_N", elastic ? 1e20 : 5.5 * s * s}}}};
+  return j;
+}
+
+}  // namespace
+
+TEST(SceneJson, ErrorsNameTheirPath) {
+  json j = {{"type", "shpb_brazilian"},
+            {"specimen", {{"radius_min_mm", "0.15"}, {"diamter_mm", 12.7}}},
+            {"contact", {{"friction", -1.0}}},
+            {"wave", {{"preset", "wave9"}}}};
+  const auto errors = validate_scene(j);
+  EXPECT_TRUE(has_error(errors, "/specimen/radius_min_mm", "expected a number"));
+  EXPECT_TRUE(has_error(errors, "/specimen/diamter_mm", "unknown key"));
+  EXPECT_TRUE(has_error(errors, "/contact/friction", "out of range"));
+  EXPECT_TRUE(has_error(errors, "/wave/preset", "wave1"));
+  EXPECT_EQ(errors.size(), 4u);
+}
+
+TEST(SceneJson, MissingCsvAndWrongSceneKeys) {
+  json j = {{"type", "static_ucs"}, {"wave", {{"shape", "csv"}, {"file", "/nonexistent/pulse.csv"}}}};
+  const auto errors = validate_scene(j);
+  EXPECT_TRUE(has_error(errors, "/wave/file", "/nonexistent/pulse.csv"));
+  EXPECT_TRUE(has_error(errors, "/wave", "static"));
+  EXPECT_TRUE(has_error(validate_scene({{"type", "shpb_brazlian"}}), "/type", "shpb_brazilian"));
+  EXPECT_TRUE(has_error(validate_scene({{"specimen", json::object()}}), "/type", "missing"));
+  EXPECT_TRUE(has_error(validate_scene({{"type", "static_ucs"}, {"specimen", {{"radius_min_mm", 0.3}, {"radius_max_mm", 0.2}}}}),
+                        "/specimen/radius_min_mm", "exceeds"));
+}
+
+TEST(SceneJson, ResolvedFormRoundTrips) {
+  for (const char* type : {"static_ucs", "static_brazilian", "shpb_brazilian", "shpb_compression"}) {
+    const json resolved = resolve_scene({{"type", type}});
+    EXPECT_EQ(resolve_scene(resolved), resolved) << type;
+    EXPECT_TRUE(validate_scene(resolved).empty()) << type;
+  }
+  const json trapezoid = resolve_scene({{"type", "shpb_brazilian"},
+                                        {"wave", {{"shape", "trapezoid"}, {"amplitude_MPa", 80.0}, {"rise_us", 40.0}}}});
+  EXPECT_EQ(trapezoid["wave"]["amplitude_MPa"], 80.0);
+  EXPECT_EQ(trapezoid["wave"]["rise_us"], 40.0);
+  EXPECT_EQ(resolve_scene(trapezoid), trapezoid);
+}
+
+TEST(SceneJson, StaticReferenceSharesThePacking) {
+  json a = {{"type", "shpb_brazilian"}, {"contact", {{"beta_n", 127000.0}}}, {"wave", {{"preset", "wave1"}}}};
+  json b = {{"type", "shpb_brazilian"}, {"contact", {{"beta_n", 318000.0}}}, {"wave", {{"preset", "wave3"}}}};
+  const json ra = static_reference_scene(a), rb = static_reference_scene(b);
+  EXPECT_EQ(ra, rb);
+  EXPECT_EQ(ra["type"], "static_brazilian");
+  EXPECT_EQ(ra["contact"]["beta_n"], 0.0);
+  EXPECT_EQ(static_reference_scene({{"type", "shpb_compression"}})["type"], "static_ucs");
+  EXPECT_TRUE(static_reference_scene({{"type", "static_ucs"}}).is_null());
+}
+
+TEST(StaticBrazilian, ElasticCentreStressMatchesClosedForm) {
+  std::vector<InputError> errors;
+  const Scene scene = parse_scene(coarse_scene("static_brazilian", true), errors);
+  ASSERT_TRUE(errors.empty());
+  SpecimenSpec spec = scene.specimen;
+  spec.kn = scene.contact.kn;
+  World world = scene_world(scene, generate_packing(spec));
+  const Particles& p = world.particles;
+  double lo = 1e9, hi = -1e9;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    lo = std::min(lo, p.x[i].x() - p.wall_radius[i]);
+    hi = std::max(hi, p.x[i].x() + p.wall_radius[i]);
+  }
+  for (double side : {1.0, -1.0}) {
+    PlaneWall w;
+    w.point = Vec3(side > 0 ? lo : hi, 0, 0);
+    w.normal = Vec3(side, 0, 0);
+    w.velocity = 0.05 * w.normal;
+    w.kn = scene.contact.kn;
+    world.walls.push_back(w);
+  }
+  world.params.damping = 0.7;
+  world.start();
+  world.params.dt = choose_time_step(world, 0.8, 0.0).chosen_s;
+  // Squeeze by 0.1 % of the diameter, then hold the platens and let the disk settle.
+  while (world.walls[1].point.x() - world.walls[0].point.x() > (hi - lo) * 0.999) world.step();
+  for (auto& w : world.walls) w.velocity.setZero();
+  for (int k = 0; k < 3000; ++k) world.step();
+  const double P = 0.5 * (std::abs(world.walls[0].force.x()) + std::abs(world.walls[1].force.x()));
+  const double D = scene.specimen.diameter, t = scene.specimen.thickness;
+  const Eigen::Matrix3d sigma = contact_stress(world, Vec3::Zero(), 0.3 * 0.5 * D, t);
+  const double closed = 2.0 * P / (std::numbers::pi * D * t);
+  EXPECT_GT(P, 0.0);
+  EXPECT_NEAR(sigma(1, 1), closed, 0.10 * closed) << "P = " << P << " N";
+}
+
+TEST(ShpbElastic, FaceForcesAgreeUnderASlowPulse) {
+  json j = coarse_scene("shpb_brazilian", true);
+  j["wave"] = {{"shape", "half_sine"}, {"amplitude_MPa", 20.0}, {"duration_us", 300.0}};
+  const json r = run_scene(j, RunOptions{});
+  EXPECT_LT(r["equilibrium_error"].get<double>(), 0.15);
+  EXPECT_TRUE(r["equilibrium_ok"].get<bool>());
+  EXPECT_EQ(r["bonds_broken_tension"].get<int>() + r["bonds_broken_shear"].get<int>(), 0);
+  EXPECT_LT(r["energy_error"].get<double>(), 0.02);
+}
+
+TEST(ShpbRun, WritesResultAndH5) {
+  const auto dir = std::filesystem::temp_directory_path() / "shpb_test_run";
+  std::filesystem::remove_all(dir);
+  json j = coarse_scene("shpb_brazilian", false);
+  j["wave"] = {{"preset", "wave2"}};
+  RunOptions options;
+  options.out_dir = dir;
+  options.static_strength_MPa = 10.0;
+  const json r = run_scene(j, options);
+  EXPECT_TRUE(std::filesystem::exists(dir / "run.h5"));
+  std::ifstream in(dir / "result.json");
+  const json stored = json::parse(in);
+  EXPECT_EQ(stored["dynamic_strength_MPa"], r["dynamic_strength_MPa"]);
+  EXPECT_GT(r["dynamic_strength_MPa"].get<double>(), 0.0);
+  EXPECT_NEAR(r["DIF"].get<double>(), r["dynamic_strength_MPa"].get<double>() / 10.0, 1e-12);
+  for (const char* key : {"scene", "particles", "contacts", "bonds", "bonds_broken_tension", "bonds_broken_shear",
+                          "steps", "dt_s", "dt_limited_by", "wall_s", "energy_error", "exponent_bounded",
+                          "strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s",
+                          "loading_rate_GPa_per_s", "equilibrium_error", "equilibrium_ok"})
+    EXPECT_TRUE(r.contains(key)) << key;
+  EXPECT_GT(r["bonds_broken_tension"].get<int>(), r["bonds_broken_shear"].get<int>());
+  std::filesystem::remove_all(dir);
+}

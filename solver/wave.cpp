@@ -17,8 +17,11 @@ namespace {
 
 // ---------------------------------------------------------------------------------------------
 // PRESETS: the paper's three incident waves (Fig. 13, shown only as a figure, no numbers given).
-// Initial guesses read off the figure, to be tuned by simulation against Table 7. Keep them in this
-// one table. Each must last less than 2 * 930 mm / c = 374 us (see max_separable_duration).
+// The shapes (rise, plateau, fall) are kept from a reading of the figure; each amplitude was found
+// by a secant search on log(amplitude) so that the beta' = 0 Brazilian SHPB run with the
+// calibrated micro-parameters gives Table 7's beta' = 0 strain rate by method (1): 12.3, 25.3 and
+// 62.5 1/s (README "Incident wave presets" gives the search and the rates reached). Each must last
+// less than 2 * 930 mm / c = 374 us (see max_separable_duration).
 // ---------------------------------------------------------------------------------------------
 struct PresetRow {
   const char* name;
@@ -28,9 +31,9 @@ struct PresetRow {
   double fall_us;
 };
 constexpr std::array<PresetRow, 3> kPresets{{
-    {"wave1", 60.0, 120.0, 60.0, 60.0},
-    {"wave2", 110.0, 100.0, 60.0, 60.0},
-    {"wave3", 250.0, 60.0, 60.0, 60.0},
+    {"wave1", 162.0, 120.0, 60.0, 60.0},
+    {"wave2", 298.0, 100.0, 60.0, 60.0},
+    {"wave3", 728.0, 60.0, 60.0, 60.0},
 }};
 
 struct StressVisitor {

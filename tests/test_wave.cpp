@@ -69,7 +69,7 @@ TEST(Wave, PresetsAreTheTableAndSeparateAtTheGauge) {
     EXPECT_LT(duration(w), limit) << name;
   }
   const auto w2 = std::get<Trapezoid>(preset_wave("wave2"));
-  EXPECT_DOUBLE_EQ(w2.amplitude_Pa, 110e6);
+  EXPECT_DOUBLE_EQ(w2.amplitude_Pa, 298e6);
   EXPECT_DOUBLE_EQ(w2.rise_s, 100e-6);
   try {
     (void)preset_wave("wave9");

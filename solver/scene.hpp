@@ -23,11 +23,14 @@ inline bool is_shpb(SceneType type) {
   return type == SceneType::shpb_brazilian || type == SceneType::shpb_compression;
 }
 
+// Defaults: the calibrated set of README "Calibration". The paper's Table 2 (kn 10.4 MN/m,
+// ks 3.82 MN/m, nb 0.9 N, sb 4.1 N) gives E 36 GPa and UCS 81 MPa with this genesis, so kn and ks
+// were scaled together by 0.673 (E) and nb, sb raised (TS, UCS); mu and the genesis are the paper's.
 struct ContactParams {           // Table 2 and Eqs. 12-14
-  double kn = 10.4e6;            // (N/m)
-  double ks = 3.82e6;            // (N/m)
-  double nb = 0.9;               // (N)
-  double sb = 4.1;               // (N)
+  double kn = 7.0e6;             // (N/m)
+  double ks = 2.57e6;            // (N/m)
+  double nb = 0.95;              // (N)
+  double sb = 5.5;               // (N)
   double friction = 0.5;
   double beta_n_prime = 0.0;     // dimensionless beta'_n; beta_n = beta'_n / c_s
   double beta_s_prime = 0.0;

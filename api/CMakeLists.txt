@@ -7,7 +7,7 @@ set(SHPB_API_SOURCES
   handlers.cpp
   server.cpp
 )
-list(APPEND SHPB_API_SOURCES cli_solver.cpp cli_convergence.cpp)
+list(APPEND SHPB_API_SOURCES cli_solver.cpp cli_convergence.cpp cli_bench.cpp)
 add_library(shpb_api STATIC ${SHPB_API_SOURCES})
 target_include_directories(shpb_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shpb_api PUBLIC shpb_runner shpb_solver PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

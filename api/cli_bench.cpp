@@ -1,0 +1,236 @@
+// `shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--json]`: times the
+// bonded-particle step on a freshly generated specimen (nothing cached) and prints the figures of
+// issue 6: particles, contacts, ns per contact-step (the contact and bond force loop), ns per
+// particle-step and particle-steps per second (the whole step), packing time, peak memory.
+//
+// The specimen is the paper's (Table 2: radii 0.15-0.225 mm, 12.7 x 12.7 mm, 4.28 GPa genesis); for
+// --particles N its radii are scaled by cbrt(N_paper / N) at the same 12.7 mm size, where N_paper is
+// genesis' own first estimate for the paper radii (0.70 solid fraction), so N is approximate. The
+// run: Table 2 contact parameters, beta' = 0, no damping, a small random velocity field from a fixed
+// seed (0.01 m/s per component: it vibrates, nothing breaks), dt = 0.8 dt_crit, single thread.
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <fstream>
+#include <iomanip>
+#include <numbers>
+#include <ostream>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "api/cli.hpp"
+#include "solver/packing.hpp"
+#include "solver/timestep.hpp"
+#include "solver/world.hpp"
+
+namespace shpb::api {
+
+namespace {
+
+struct BenchOptions {
+  std::int64_t particles = 0;  // 0: the paper specimen as it is
+  std::int64_t steps = 2000;
+  double genesis_pressure = solver::paper_specimen().genesis_pressure;
+  std::uint64_t seed = 1;
+  bool json = false;
+  bool help = false;
+};
+
+class BadFlag : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+std::int64_t parse_int(const std::string& flag, const std::string& text, std::int64_t lo, std::int64_t hi) {
+  std::int64_t v = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi)
+    throw BadFlag(flag + ": expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                  "], got '" + text + "'");
+  return v;
+}
+
+double parse_positive(const std::string& flag, const std::string& text) {
+  std::size_t used = 0;
+  double v = 0.0;
+  try {
+    v = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || !std::isfinite(v) || !(v > 0.0))
+    throw BadFlag(flag + ": expected a positive number, got '" + text + "'");
+  return v;
+}
+
+BenchOptions parse(const Args& args) {
+  BenchOptions o;
+  for (std::size_t k = 0; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&]() -> const std::string& {
+      if (k + 1 >= args.size()) throw BadFlag(a + ": needs a value");
+      return args[++k];
+    };
+    if (a == "--help" || a == "-h") o.help = true;
+    else if (a == "--json") o.json = true;
+    else if (a == "--particles") o.particles = parse_int(a, value(), 100, 100'000'000);
+    else if (a == "--steps") o.steps = parse_int(a, value(), 1, 1'000'000'000);
+    else if (a == "--seed") o.seed = static_cast<std::uint64_t>(parse_int(a, value(), 0, INT64_MAX));
+    else if (a == "--genesis-pressure-GPa") o.genesis_pressure = 1e9 * parse_positive(a, value());
+    else throw BadFlag("unknown flag '" + a + "' (expected --particles N, --steps S, "
+                       "--genesis-pressure-GPa P, --seed K, --json)");
+  }
+  return o;
+}
+
+// Genesis' first particle-count estimate for a spec (packing.cpp: 0.70 solid fraction).
+double estimated_count(const solver::SpecimenSpec& s) {
+  const double R = 0.5 * s.diameter, volume = std::numbers::pi * R * R * s.thickness;
+  const double a = s.radius_min, b = s.radius_max;
+  const double mean_volume = std::numbers::pi * (b * b * b * b - a * a * a * a) / (3.0 * (b - a));
+  return 0.70 * volume / mean_volume;
+}
+
+// Peak resident set size (VmHWM) in MB, 0 where /proc is missing.
+double peak_rss_mb() {
+  std::ifstream in("/proc/self/status");
+  std::string key;
+  while (in >> key) {
+    if (key == "VmHWM:") {
+      double kb = 0.0;
+      in >> kb;
+      return kb / 1024.0;
+    }
+    std::string rest;
+    std::getline(in, rest);
+  }
+  return 0.0;
+}
+
+void usage(std::ostream& out) {
+  out << "usage: shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--json]\n"
+         "  Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm;\n"
+         "  --particles N scales the radii by cbrt(N_paper/N)), shakes it gently and times S steps\n"
+         "  (default 2000) single-threaded: ns per contact-step, particle-steps per second, memory.\n";
+}
+
+}  // namespace
+
+int cmd_bench(const Args& args, std::ostream& out, std::ostream& err) {
+  BenchOptions o;
+  try {
+    o = parse(args);
+  } catch (const BadFlag& e) {
+    err << "shpb bench: " << e.what() << "\n";
+    return 2;
+  }
+  if (o.help) {
+    usage(out);
+    return 0;
+  }
+  using Clock = std::chrono::steady_clock;
+
+  solver::SpecimenSpec spec = solver::paper_specimen();
+  spec.seed = o.seed;
+  spec.genesis_pressure = o.genesis_pressure;
+  const double n_paper = estimated_count(spec);
+  if (o.particles > 0) {
+    const double f = std::cbrt(n_paper / static_cast<double>(o.particles));
+    spec.radius_min *= f;
+    spec.radius_max *= f;
+  }
+  solver::PackingStats stats;
+  const solver::Packing packing = solver::generate_packing(spec, &stats);
+
+  solver::WorldParams wp;
+  wp.law = solver::ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 0.0};  // Table 2, beta' = 0
+  wp.density = spec.density;
+  wp.damping = 0.0;
+  solver::World world = solver::bonded_world(packing, spec, wp);
+  solver::measure_packing(world, spec, stats);
+
+  std::mt19937_64 rng(o.seed ^ 0x5eedbe7cull);
+  auto unit = [&rng]() { return 2.0 * (static_cast<double>(rng() >> 11) * 0x1.0p-53) - 1.0; };
+  const double speed = 0.01;  // m/s
+  for (auto& v : world.particles.v) v = speed * solver::Vec3(unit(), unit(), unit());
+  const solver::TimeStepEstimate est = solver::choose_time_step(world, 0.8, 0.0);
+  world.params.dt = est.chosen_s;
+  world.start();
+  world.profile = solver::StepProfile{};
+
+  const auto t0 = Clock::now();
+  for (std::int64_t s = 0; s < o.steps; ++s) world.step();
+  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+  world.refresh_energy();
+
+  const auto n = static_cast<double>(world.particles.size());
+  const auto steps = static_cast<double>(o.steps);
+  const auto contacts = static_cast<double>(world.active_contacts());
+  const double rss = peak_rss_mb();
+  const solver::StepProfile& pr = world.profile;
+  const double timed = pr.integrate + pr.neighbours + pr.contacts + pr.walls + pr.bars;
+  auto fraction = [timed](double t) { return timed > 0.0 ? t / timed : 0.0; };
+
+  nlohmann::json j = {
+      {"particles", world.particles.size()},
+      {"contacts", world.active_contacts()},
+      {"bonds", world.intact_bonds()},
+      {"contact_pairs_in_loop", world.bonds.size() + world.contacts.size()},
+      {"steps", o.steps},
+      {"dt_s", est.chosen_s},
+      {"limited_by", est.limited_by},
+      {"ns_per_contact_step", contacts > 0.0 ? 1e9 * pr.contacts / (contacts * steps) : 0.0},
+      {"ns_per_particle_step", 1e9 * total / (n * steps)},
+      {"particle_steps_per_s", n * steps / total},
+      {"steps_per_s", steps / total},
+      {"run_s", total},
+      {"packing_s", stats.wall_s},
+      {"packing_steps", stats.steps},
+      {"packing_passes", stats.passes},
+      {"porosity", stats.porosity},
+      {"coordination", stats.coordination},
+      {"radius_min_m", spec.radius_min * stats.radius_scale},
+      {"radius_max_m", spec.radius_max * stats.radius_scale},
+      {"genesis_pressure_Pa", spec.genesis_pressure},
+      {"peak_rss_MB", rss},
+      {"bytes_per_particle", rss * 1024.0 * 1024.0 / n},
+      {"neighbour_builds", world.neighbour_builds},
+      {"broken_bonds", world.broken_tension + world.broken_shear},
+      {"energy_relative_error", world.energy.relative_error()},
+      {"profile", {{"integrate", fraction(pr.integrate)},
+                   {"neighbours", fraction(pr.neighbours)},
+                   {"contacts", fraction(pr.contacts)},
+                   {"walls", fraction(pr.walls)}}},
+      {"seed", o.seed},
+      {"threads", 1},
+  };
+  if (o.json) {
+    out << j.dump(2) << "\n";
+    return 0;
+  }
+  out << std::setprecision(4);
+  out << "shpb bench: " << j["particles"] << " particles, " << j["contacts"] << " contacts ("
+      << j["bonds"] << " bonds), " << o.steps << " steps, dt " << est.chosen_s << " s (" << est.limited_by << ")\n";
+  auto row = [&out](const char* name, double v, const char* unit_name) {
+    out << "  " << std::left << std::setw(24) << name << std::right << std::setw(12) << v << "  " << unit_name << "\n";
+  };
+  row("contact loop", j["ns_per_contact_step"].get<double>(), "ns per contact-step");
+  row("whole step", j["ns_per_particle_step"].get<double>(), "ns per particle-step");
+  row("throughput", j["particle_steps_per_s"].get<double>(), "particle-steps per s");
+  row("run", total, "s");
+  row("packing", stats.wall_s, "s (genesis)");
+  row("porosity", stats.porosity, "");
+  row("coordination", stats.coordination, "");
+  row("peak memory", rss, "MB");
+  row("memory per particle", j["bytes_per_particle"].get<double>(), "bytes");
+  row("energy error", world.energy.relative_error(), "relative");
+  out << "  profile: integrate " << fraction(pr.integrate) << ", neighbours " << fraction(pr.neighbours)
+      << ", contacts " << fraction(pr.contacts) << ", walls " << fraction(pr.walls) << "\n";
+  return 0;
+}
+
+}  // namespace shpb::api

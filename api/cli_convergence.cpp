@@ -1,9 +1,8 @@
 // `shpb convergence`: one scene at several resolutions (particle size scale, time-step factor), as
-// error against run time (DESIGN.md 2.5). A particle size scale s multiplies the radii by s and the
-// micro-parameters so that the macroscopic properties stay those of the base scene: E ~ kn / r and
-// strength ~ nb / r^2 for geometrically similar packings, so kn, ks scale with s and nb, sb with
-// s^2 (the genesis overlaps, 4 sigma_0 r / kn of a radius, then stay the same too). Errors are
-// relative to the finest level (smallest s, then smallest dt factor).
+// error against run time (DESIGN.md 2.5). A particle size scale s multiplies the scene's
+// specimen.resolution_scale (radii x s; kn, ks x s; nb, sb x s^2; beta' x 1/s: the macroscopic
+// properties stay those of the base scene, see scene.hpp). Errors are relative to the finest level
+// (smallest s, then smallest dt factor).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -44,15 +43,10 @@ std::vector<double> parse_list(const std::string& flag, const std::string& text)
   return values;
 }
 
-// The scene at particle size scale s and time-step factor f (of the automatic step).
+// The scene at particle size scale s (on top of its own resolution_scale) and time-step factor f.
 json scaled_scene(const json& resolved, double s, double f) {
   json j = resolved;
-  j["specimen"]["radius_min_mm"] = resolved["specimen"]["radius_min_mm"].get<double>() * s;
-  j["specimen"]["radius_max_mm"] = resolved["specimen"]["radius_max_mm"].get<double>() * s;
-  j["contact"]["kn_MN_per_m"] = resolved["contact"]["kn_MN_per_m"].get<double>() * s;
-  j["contact"]["ks_MN_per_m"] = resolved["contact"]["ks_MN_per_m"].get<double>() * s;
-  j["contact"]["nb_N"] = resolved["contact"]["nb_N"].get<double>() * s * s;
-  j["contact"]["sb_N"] = resolved["contact"]["sb_N"].get<double>() * s * s;
+  j["specimen"]["resolution_scale"] = resolved["specimen"]["resolution_scale"].get<double>() * s;
   j["solver"]["dt_safety"] = resolved["solver"]["dt_safety"].get<double>() * f;
   return j;
 }
@@ -75,8 +69,7 @@ int cmd_convergence(const Args& args, std::ostream& out, std::ostream& err) {
     if (a == "--help" || a == "-h") {
       out << "usage: shpb convergence SCENE.json [--scales 2,1.5,1] [--dt-factors 1,0.5]\n"
              "                        [--out DIR] [--packing-cache DIR] [--json]\n"
-             "Runs the scene at each particle size scale (radii x s; kn, ks x s; nb, sb x s^2 so the\n"
-             "macroscopic properties stay put) and time-step factor, and writes DIR/convergence.csv,\n"
+             "Runs the scene at each particle size scale (specimen.resolution_scale x s) and time-step factor, and writes DIR/convergence.csv,\n"
              "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities\n"
              "of interest with their error relative to the finest level.\n";
       return 0;

@@ -85,6 +85,7 @@ inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k,
   Vec3 fs = h.fs - h.fs.dot(k.n) * k.n;
   const double fs_proj = fs.norm();
   if (fs_proj > 0.0) fs *= fs_old / fs_proj;
+  const Vec3 fs_rot = fs;  // the old force in the new plane: energy terms below use it
 
   const double v_n = k.v_rel.dot(k.n);          // separating speed (> 0 opening)
   const Vec3 v_t = k.v_rel - v_n * k.n;
@@ -108,14 +109,17 @@ inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k,
     }
     h.bonded = false;
     // The tensile part of the normal spring energy is released with the bond.
-    if (fn < 0.0) r.released += 0.5 * fn * fn / law.kn;
+    // Verlet's half kicks transfer spring energy by the trapezoid of the old and new force, so a
+    // spring that vanishes this step releases fn_old fn_new / (2 kn), not fn_new^2 / (2 kn); the
+    // old tensile force follows from the drift: fn_old = fn + kn v_n dt.
+    if (fn < 0.0) r.released += 0.5 * fn * std::min(0.0, fn + law.kn * v_n * k.dt) / law.kn;
   }
 
   // Unbonded: compression only, Coulomb slip. An open contact keeps no shear spring; the energy it
   // held is lost with it.
   if (fn <= 0.0) {
-    const double lost = 0.5 * fs_old * fs_old / law.ks;
-    if (r.broke != BreakMode::none) r.released += 0.5 * fs.squaredNorm() / law.ks; else r.dissipated += lost;
+    const double lost = 0.5 * fs.dot(fs_rot) / law.ks;  // trapezoid: F_trial . F_old / (2 ks)
+    if (r.broke != BreakMode::none) r.released += lost; else r.dissipated += lost;
     h.fs = Vec3::Zero();
     r.fn = 0.0;
     return r;
@@ -123,8 +127,12 @@ inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k,
   const double limit = law.mu * fn;
   const double fs_mag = fs.norm();
   if (fs_mag > limit) {
-    const double lost = 0.5 * (fs_mag * fs_mag - limit * limit) / law.ks;
-    fs = fs_mag > 0.0 ? Vec3(fs * (limit / fs_mag)) : Vec3::Zero();
+    // Return mapping: dissipated = (F_trial - F_new) . (F_old + F_new) / (2 ks); for steady sliding
+    // that is limit * slip, where the old formula (|F_trial|^2 - limit^2) / (2 ks) also counted the
+    // trial overshoot ks |v_t dt|^2 / 2 that was never stored (all of it when mu = 0).
+    const Vec3 capped = fs_mag > 0.0 ? Vec3(fs * (limit / fs_mag)) : Vec3::Zero();
+    const double lost = 0.5 * (fs - capped).dot(fs_rot + capped) / law.ks;
+    fs = capped;
     if (r.broke != BreakMode::none) r.released += lost; else r.dissipated += lost;
   }
   h.fs = fs;

@@ -89,7 +89,8 @@ json static_reference_scene(const json& scene) {
 }
 
 json run_scene(const json& scene, const RunOptions& options) {
-  const Scene s = parse_or_throw(scene);
+  const Scene requested = parse_or_throw(scene);
+  const Scene s = effective(requested);
   PackingStats stats;
   bool cached = false;
   const Packing packing = scene_packing(s, options.packing_cache, stats, cached);
@@ -100,6 +101,7 @@ json run_scene(const json& scene, const RunOptions& options) {
 
   json result = result_json(rec, options.static_strength_MPa * 1e6);
   result["packing"]["cached"] = cached;
+  result["scene"] = scene_to_json(requested);  // as asked: the resolution scale not yet applied
   if (!options.out_dir.empty()) {
     std::filesystem::create_directories(options.out_dir);
     write_run_h5(rec, result, options.out_dir / "run.h5");

@@ -31,7 +31,23 @@ ContactLaw ContactParams::law() const {
   return ContactLaw{kn, ks, nb, sb, friction, beta_n_prime / cs, beta_s_prime / cs};
 }
 
-std::vector<InputError> validate(const Scene& s) {
+Scene effective(const Scene& scene) {
+  Scene s = scene;
+  const double k = scene.resolution_scale;
+  s.specimen.radius_min *= k;
+  s.specimen.radius_max *= k;
+  s.contact.kn *= k;
+  s.contact.ks *= k;
+  s.contact.nb *= k * k;
+  s.contact.sb *= k * k;
+  s.contact.beta_n_prime /= k;
+  s.contact.beta_s_prime /= k;
+  s.resolution_scale = 1.0;
+  return s;
+}
+
+std::vector<InputError> validate(const Scene& scene) {
+  const Scene s = effective(scene);
   std::vector<InputError> errors;
   auto num = [](double v) {
     std::ostringstream o;

@@ -74,12 +74,19 @@ struct OutputParams {
 struct Scene {
   SceneType type = SceneType::shpb_brazilian;
   SpecimenSpec specimen;
+  // Coarsening factor s of the particle model: radii x s with kn, ks x s, nb, sb x s^2 and
+  // beta' x 1/s, which keeps the macroscopic response of the model (E ~ kn/r, strength ~ nb/r^2,
+  // and the rate term beta V_nr with V_nr ~ strain rate x 2r) at the s = 1 values; see README.
+  double resolution_scale = 1.0;
   ContactParams contact;
   StaticLoading loading;
   ShpbSetup shpb;
   SolverParams solver;
   OutputParams output;
 };
+
+// The scene the solver runs: resolution_scale applied to radii and micro-parameters (then 1).
+Scene effective(const Scene& scene);
 
 // Every problem of the scene's values (field paths as JSON pointers).
 std::vector<InputError> validate(const Scene& scene);

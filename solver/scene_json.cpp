@@ -216,6 +216,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const std::str
     r.number("genesis_pressure_GPa", p.genesis_pressure, 0.0, 1e3, kGPa, true);
     r.integer("seed", p.seed, 0, std::numeric_limits<std::uint32_t>::max());
     r.number("gap_tolerance", p.gap_tolerance, 0.0, 0.5);
+    r.number("resolution_scale", s.resolution_scale, 0.1, 10.0);
     r.finish();
   }
   {
@@ -300,7 +301,8 @@ json scene_to_json(const Scene& s) {
   j["specimen"] = {{"diameter_mm", p.diameter / kMm},       {"thickness_mm", p.thickness / kMm},
                    {"radius_min_mm", p.radius_min / kMm},   {"radius_max_mm", p.radius_max / kMm},
                    {"density_kg_m3", p.density},            {"genesis_pressure_GPa", p.genesis_pressure / kGPa},
-                   {"seed", p.seed},                        {"gap_tolerance", p.gap_tolerance}};
+                   {"seed", p.seed},                        {"gap_tolerance", p.gap_tolerance},
+                   {"resolution_scale", s.resolution_scale}};
   j["contact"] = {{"kn_MN_per_m", c.kn / kMNm}, {"ks_MN_per_m", c.ks / kMNm}, {"nb_N", c.nb},
                   {"sb_N", c.sb}, {"friction", c.friction}, {"beta_n", c.beta_n_prime},
                   {"beta_s", c.beta_s_prime}, {"rock_modulus_GPa", c.rock_modulus / kGPa},

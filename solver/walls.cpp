@@ -33,11 +33,13 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
       const double fs_old = fs.norm();
       fs -= fs.dot(w.normal) * w.normal;
       if (const double proj = fs.norm(); proj > 0.0) fs *= fs_old / proj;
+      const Vec3 fs_rot = fs;
       fs -= w.ks * dt * vt;
       const double limit = w.mu * fn, mag = fs.norm();
-      if (mag > limit) {
-        lost += 0.5 * (mag * mag - limit * limit) / w.ks;
-        fs *= limit / mag;
+      if (mag > limit) {  // dissipated as in contact_law.hpp's slip
+        const Vec3 capped = fs * (limit / mag);
+        lost += 0.5 * (fs - capped).dot(fs_rot + capped) / w.ks;
+        fs = capped;
       }
       force += fs;
       if (rotation) p.torque[i] += (-arm * w.normal).cross(fs);

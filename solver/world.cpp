@@ -220,12 +220,14 @@ void World::apply_damping() {
     for (int d = 0; d < 3; ++d) {
       const double fd = alpha * std::abs(p.f[i][d]) * (p.v[i][d] > 0.0 ? 1.0 : p.v[i][d] < 0.0 ? -1.0 : 0.0);
       p.f[i][d] -= fd;
-      lost += fd * p.v[i][d] * dt;
+      // The damped force acts in this step's second half kick and the next step's first: its work
+      // is exactly fd v(t + dt) dt, with v(t + dt) = v(t + dt/2) + dt/2 f/m (not the half-step v).
+      lost += fd * (p.v[i][d] + 0.5 * dt * p.inv_mass[i] * p.f[i][d]) * dt;
       if (params.rotation) {
         const double w = p.omega[i][d];
         const double td = alpha * std::abs(p.torque[i][d]) * (w > 0.0 ? 1.0 : w < 0.0 ? -1.0 : 0.0);
         p.torque[i][d] -= td;
-        lost += td * w * dt;
+        lost += td * (w + 0.5 * dt * p.inv_inertia[i] * p.torque[i][d]) * dt;
       }
     }
   }
@@ -234,17 +236,23 @@ void World::apply_damping() {
 
 void World::check_finite() const {
   const Particles& p = particles;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const char* what = nullptr;
-    if (!p.x[i].allFinite()) what = "position";
-    else if (!p.v[i].allFinite()) what = "velocity";
-    else if (!p.omega[i].allFinite()) what = "angular velocity";
-    if (what == nullptr) continue;
-    std::ostringstream msg;
-    msg << "non-finite particle " << what << " of particle " << i << " at step " << steps
-        << " (t = " << time << " s)";
-    throw NumericalError(msg.str());
-  }
+  // Fast path: one sum over the state; NaN or infinity anywhere makes it non-finite.
+  double sum = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) sum += p.x[i].sum() + p.v[i].sum() + p.omega[i].sum();
+  if (std::isfinite(sum)) return;
+  // Positions first over all particles: a NaN spreads into its neighbours' forces and velocities
+  // within the same step, but only the particle it started in has a non-finite position.
+  const char* names[3] = {"position", "velocity", "angular velocity"};
+  for (int pass = 0; pass < 3; ++pass)
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec3& q = pass == 0 ? p.x[i] : pass == 1 ? p.v[i] : p.omega[i];
+      if (q.allFinite()) continue;
+      std::ostringstream msg;
+      msg << "non-finite particle " << names[pass] << " of particle " << i << " at step " << steps
+          << " (t = " << time << " s)";
+      throw NumericalError(msg.str());
+    }
+  // A finite state whose sum overflowed: nothing to report.
 }
 
 void World::bond_touching_pairs(double gap_tolerance) {

@@ -23,14 +23,11 @@ bool has_error(const std::vector<InputError>& errors, const std::string& path, c
   return false;
 }
 
-// A coarse specimen (radii x4: a few hundred particles) with micro-parameters scaled to keep the
-// paper's macroscopic properties (kn, ks x4; nb, sb x16), unbreakable when `elastic`.
+// A coarse specimen (resolution scale 4: a few hundred particles, the paper's macroscopic
+// properties), unbreakable when `elastic`.
 json coarse_scene(const std::string& type, bool elastic) {
-  const double s = 4.0;
-  json j = {{"type", type},
-            {"specimen", {{"radius_min_mm", 0.15 * s}, {"radius_max_mm", 0.225 * s}}},
-            {"contact", {{"kn_MN_per_m", 7.0 * s}, {"ks_MN_per_m", 2.57 * s},
-                         {"nb_N", elastic ? 1e20 : 0.95 * s * s}, {"sb_N", elastic ? 1e20 : 5.5 * s * s}}}};
+  json j = {{"type", type}, {"specimen", {{"resolution_scale", 4.0}}}};
+  if (elastic) j["contact"] = {{"nb_N", 1e20}, {"sb_N", 1e20}};
   return j;
 }
 

@@ -39,8 +39,8 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
     r = spec.radius_min + (spec.radius_max - spec.radius_min) * unit(rng);
     solid += sphere_volume(r);
   }
-  // Start loose (solid fraction 0.35) at random positions; overlaps there are small and resolve.
-  double scale = std::cbrt(0.35 * volume / solid);
+  // Start loose (solid fraction 0.45) at random positions; overlaps there are small and resolve.
+  double scale = std::cbrt(0.45 * volume / solid);
 
   World world;
   for (std::size_t i = 0; i < n; ++i) {
@@ -89,9 +89,9 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
     } else {
       settled = 0;
     }
-    // Servo: grow (or shrink) all radii in proportion to the pressure error, at most 0.05 % per
+    // Servo: grow (or shrink) all radii in proportion to the pressure error, at most 0.1 % per
     // check, so the packing stays quasi-static.
-    const double rate = 5e-4 * std::clamp(error, -1.0, 1.0);
+    const double rate = 1e-3 * std::clamp(error, -1.0, 1.0);
     scale *= 1.0 + rate;
     for (std::size_t i = 0; i < n; ++i)
       world.particles.radius[i] = world.particles.wall_radius[i] = base[i] * scale;
@@ -108,8 +108,20 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
     throw std::runtime_error(msg.str());
   }
   Pass pass;
-  pass.packing.x = world.particles.x;
-  pass.packing.radius = world.particles.radius;
+  // Store the spheres in cell order (z, y, x cells of one diameter): neighbours in space are then
+  // neighbours in memory, which keeps the contact loop in cache at any specimen size.
+  const double cell = 2.0 * spec.radius_max * scale;
+  std::vector<std::pair<std::uint64_t, std::size_t>> order(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& p = world.particles.x[i];
+    const auto c = [&](double v, double lo) { return static_cast<std::uint64_t>(std::max(0.0, (v - lo) / cell)); };
+    order[i] = {(c(p.z(), -H) << 40) | (c(p.y(), -R) << 20) | c(p.x(), -R), i};
+  }
+  std::sort(order.begin(), order.end());
+  for (const auto& [key, i] : order) {
+    pass.packing.x.push_back(world.particles.x[i]);
+    pass.packing.radius.push_back(world.particles.radius[i]);
+  }
   pass.scale = scale;
   pass.pressure = pressure;
   pass.steps = step;
@@ -126,8 +138,12 @@ Packing generate_packing(const SpecimenSpec& spec, PackingStats* stats) {
   const double volume = std::numbers::pi * R * R * spec.thickness;
   const double rm = spec.radius_min, rM = spec.radius_max;
   const double mean_volume = std::numbers::pi * (rM * rM * rM * rM - rm * rm * rm * rm) / (3.0 * (rM - rm));
-  // First guess: a solid fraction of 0.70 (frictionless spheres pressed into each other).
-  std::size_t n = static_cast<std::size_t>(std::llround(0.70 * volume / mean_volume));
+  // First guess of the compacted solid fraction (sphere volumes over the cylinder, overlaps counted
+  // twice) from the genesis overlap measure x = 4 sigma_0 r_mean / kn: 0.64 (random close packing)
+  // at x = 0, and 0.99 and 1.22 measured here at x = 0.46 and 0.93; linear between and beyond.
+  const double x = 4.0 * spec.genesis_pressure * 0.5 * (rm + rM) / spec.kn;
+  const double fraction = x < 0.46 ? 0.64 + x * (0.99 - 0.64) / 0.46 : 0.99 + (x - 0.46) * (1.22 - 0.99) / 0.47;
+  std::size_t n = static_cast<std::size_t>(std::llround(fraction * volume / mean_volume));
   std::mt19937_64 rng(spec.seed);
   Pass pass = compact(spec, n, rng);
   std::int64_t steps = pass.steps;
@@ -171,24 +187,57 @@ World bonded_world(const Packing& packing, const SpecimenSpec& spec, const World
   return world;
 }
 
-void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats) {
-  const Particles& p = world.particles;
-  double solid = 0.0;
-  for (double r : p.radius) solid += sphere_volume(r);
-  // Subtract the lens shared by each overlapping bonded pair (counted twice in the sum above):
-  // V = pi (R + r - d)^2 (d^2 + 2 d r - 3 r^2 + 2 d R + 6 r R - 3 R^2) / (12 d).
-  for (const auto& b : world.bonds) {
-    const double d = (p.x[b.j] - p.x[b.i]).norm();
-    const double a = p.radius[b.i], c = p.radius[b.j];
-    if (d >= a + c) continue;
-    const double h = a + c - d;
-    solid -= std::numbers::pi * h * h * (d * d + 2 * d * c - 3 * c * c + 2 * d * a + 6 * c * a - 3 * a * a) / (12 * d);
+// Porosity of the nominal specimen cylinder by sampling a regular lattice of about 2e6 points
+// (exact for the union of overlapping spheres, unlike pairwise lens corrections, which fail where
+// three or more genesis overlaps meet): the fraction of points inside no sphere.
+double lattice_porosity(const Particles& p, const SpecimenSpec& spec) {
+  const double R = 0.5 * spec.diameter, H = spec.thickness;
+  const double h = std::cbrt(std::numbers::pi * R * R * H / 2e6);
+  const double cell = 2.0 * p.max_radius();
+  const auto dim = [&](double extent) { return static_cast<long>(extent / cell) + 3; };
+  const long nx = dim(2 * R), ny = dim(2 * R), nz = dim(H);
+  std::vector<std::vector<std::size_t>> bins(static_cast<std::size_t>(nx * ny * nz));
+  const auto bin = [&](const Vec3& x, long& i, long& j, long& k) {
+    i = std::clamp(static_cast<long>((x.x() + R) / cell) + 1, 0L, nx - 1);
+    j = std::clamp(static_cast<long>((x.y() + R) / cell) + 1, 0L, ny - 1);
+    k = std::clamp(static_cast<long>((x.z() + 0.5 * H) / cell) + 1, 0L, nz - 1);
+  };
+  for (std::size_t q = 0; q < p.size(); ++q) {
+    long i, j, k;
+    bin(p.x[q], i, j, k);
+    bins[static_cast<std::size_t>((k * ny + j) * nx + i)].push_back(q);
   }
-  const double R = 0.5 * spec.diameter;
-  stats.particles = p.size();
+  std::size_t inside = 0, solid = 0;
+  for (double z = -0.5 * H + 0.5 * h; z < 0.5 * H; z += h)
+    for (double y = -R + 0.5 * h; y < R; y += h)
+      for (double x = -R + 0.5 * h; x < R; x += h) {
+        if (x * x + y * y > R * R) continue;
+        ++inside;
+        const Vec3 point(x, y, z);
+        long i, j, k;
+        bin(point, i, j, k);
+        bool hit = false;
+        for (long dk = -1; dk <= 1 && !hit; ++dk)
+          for (long dj = -1; dj <= 1 && !hit; ++dj)
+            for (long di = -1; di <= 1 && !hit; ++di) {
+              const long a = i + di, b = j + dj, c = k + dk;
+              if (a < 0 || b < 0 || c < 0 || a >= nx || b >= ny || c >= nz) continue;
+              for (std::size_t q : bins[static_cast<std::size_t>((c * ny + b) * nx + a)])
+                if ((p.x[q] - point).squaredNorm() < p.radius[q] * p.radius[q]) {
+                  hit = true;
+                  break;
+                }
+            }
+        solid += hit ? 1 : 0;
+      }
+  return inside ? 1.0 - static_cast<double>(solid) / static_cast<double>(inside) : 0.0;
+}
+
+void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+  stats.particles = world.particles.size();
   stats.bonds = world.bonds.size();
   stats.coordination = world.coordination_number();
-  stats.porosity = 1.0 - solid / (std::numbers::pi * R * R * spec.thickness);
+  stats.porosity = lattice_porosity(world.particles, spec);
 }
 
 void save_packing_text(const Packing& packing, const std::string& path) {

@@ -44,7 +44,7 @@ struct Packing {
 struct PackingStats {
   std::size_t particles = 0;
   std::size_t bonds = 0;
-  double porosity = 0.0;        // 1 - (sphere volume - pairwise lens overlaps) / cylinder volume
+  double porosity = 0.0;        // void fraction of the nominal cylinder (lattice sampling)
   double coordination = 0.0;    // 2 bonds / particles
   std::uint64_t seed = 0;
   double wall_s = 0.0;

@@ -143,7 +143,9 @@ TEST(StudyFiles, PaperTable7AndQuickCoverTable7) {
       EXPECT_EQ(s["contact"]["beta_s"], std::get<2>(table7[i])) << file << " row " << i;
       EXPECT_EQ(s["specimen"]["diameter_mm"], 12.7);
     }
-    const double rmin = p.plan->runs[0].scene["specimen"]["radius_min_mm"];
-    EXPECT_DOUBLE_EQ(rmin, std::string(file) == "/studies/quick.json" ? 0.45 : 0.15);
+    // Both state the paper's radii; the quick study coarsens them (and the micro-parameters) by 3.
+    const json& specimen = p.plan->runs[0].scene["specimen"];
+    EXPECT_DOUBLE_EQ(specimen["radius_min_mm"].get<double>(), 0.15);
+    EXPECT_DOUBLE_EQ(specimen.value("resolution_scale", 1.0), std::string(file) == "/studies/quick.json" ? 3.0 : 1.0);
   }
 }

@@ -83,8 +83,10 @@ TEST(SceneJson, StaticReferenceSharesThePacking) {
 
 TEST(StaticBrazilian, ElasticCentreStressMatchesClosedForm) {
   std::vector<InputError> errors;
-  const Scene scene = parse_scene(coarse_scene("static_brazilian", true), errors);
+  const Scene scene = effective(parse_scene(coarse_scene("static_brazilian", true), errors));
   ASSERT_TRUE(errors.empty());
+  ASSERT_LT(scene.specimen.radius_min, 0.61e-3);
+  ASSERT_GT(scene.specimen.radius_min, 0.59e-3);
   SpecimenSpec spec = scene.specimen;
   spec.kn = scene.contact.kn;
   World world = scene_world(scene, generate_packing(spec));

@@ -71,6 +71,8 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
   world.start();
 
   const double lateral_area = 2.0 * std::numbers::pi * R * H, cap_area = std::numbers::pi * R * R;
+  const double overlap_measure = 4.0 * spec.genesis_pressure * 0.5 * (spec.radius_min + spec.radius_max) / spec.kn;
+  const double fine_gain = std::clamp(0.05 * overlap_measure, 1e-6, 1e-3);
   const double target = spec.genesis_pressure;
   double pressure = 0.0, grown = 0.0;
   int settled = 0;
@@ -90,8 +92,10 @@ Pass compact(const SpecimenSpec& spec, std::size_t n, std::mt19937_64& rng) {
       settled = 0;
     }
     // Servo: grow (or shrink) all radii in proportion to the pressure error, at most 0.1 % per
-    // check, so the packing stays quasi-static.
-    const double rate = 1e-3 * std::clamp(error, -1.0, 1.0);
+    // check while the packing is loose; near the target at most 5 % of the genesis overlap
+    // measure x = 4 sigma_0 r / kn (a radius change of x r moves the pressure by about sigma_0),
+    // so stiff springs (tiny overlaps) do not make the servo overshoot.
+    const double rate = (pressure < 0.5 * target ? 1e-3 : fine_gain) * std::clamp(error, -1.0, 1.0);
     scale *= 1.0 + rate;
     for (std::size_t i = 0; i < n; ++i)
       world.particles.radius[i] = world.particles.wall_radius[i] = base[i] * scale;

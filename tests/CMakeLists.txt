@@ -20,6 +20,7 @@ if(SHPB_BUILD_BENCHMARKS)
 endif()
 shpb_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shpb_solver)
 shpb_add_test(test_scene SOURCES test_scene.cpp LIBS shpb_solver)
+shpb_add_test(test_stability SOURCES test_stability.cpp LIBS shpb_solver LABELS stability)
 
 # --- bars, waves, analysis ---
 shpb_add_test(test_bar SOURCES test_bar.cpp LIBS shpb_solver)

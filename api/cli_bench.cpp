@@ -111,6 +111,12 @@ double peak_rss_mb() {
   return 0.0;
 }
 
+// The timed loop, in a function of its own so that a profiler can count only it:
+// valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*run_bench_steps*' shpb bench ...
+[[gnu::noinline]] void run_bench_steps(solver::World& world, std::int64_t steps) {
+  for (std::int64_t s = 0; s < steps; ++s) world.step();
+}
+
 void usage(std::ostream& out) {
   out << "usage: shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--json]\n"
          "  Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm;\n"
@@ -163,7 +169,7 @@ int cmd_bench(const Args& args, std::ostream& out, std::ostream& err) {
   world.profile = solver::StepProfile{};
 
   const auto t0 = Clock::now();
-  for (std::int64_t s = 0; s < o.steps; ++s) world.step();
+  run_bench_steps(world, o.steps);
   const double total = std::chrono::duration<double>(Clock::now() - t0).count();
   world.refresh_energy();
 

@@ -77,28 +77,38 @@ inline bool exceeds_rate_strength(double force, double strength, double beta, do
 }
 }  // namespace detail
 
-// Advances the contact's history by one step and returns its forces; h.fs is the new shear force.
-inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k, ContactHistory& h) {
-  ContactResult r;
-  // Rotate the stored shear force into the current contact plane, keeping its magnitude.
-  const double fs_old = h.fs.norm();
-  Vec3 fs = h.fs - h.fs.dot(k.n) * k.n;
-  const double fs_proj = fs.norm();
-  if (fs_proj > 0.0) fs *= fs_old / fs_proj;
-  const Vec3 fs_rot = fs;  // the old force in the new plane: energy terms below use it
+// Rotates a stored shear force into the plane normal to n, keeping its magnitude. Removing the
+// normal part leaves fs_p = fs - (fs.n) n; the rescale |fs| / |fs_p| = sqrt(|fs|^2 / |fs_p|^2)
+// takes one square root where the two norms took two.
+inline Vec3 rotate_into_plane(const Vec3& fs, const Vec3& n) {
+  const double fs2 = fs.squaredNorm();
+  if (fs2 == 0.0) return fs;  // no shear history (a new or open contact): nothing to rotate
+  const Vec3 fs_p = fs - fs.dot(n) * n;
+  const double proj2 = fs_p.squaredNorm();
+  return proj2 > 0.0 ? Vec3(fs_p * std::sqrt(fs2 / proj2)) : fs_p;
+}
 
-  const double v_n = k.v_rel.dot(k.n);          // separating speed (> 0 opening)
+// Advances the contact's history by one step and returns its forces; h.fs is the new shear force.
+// Square roots are taken only where a magnitude is used: the strength and slip tests compare
+// squared norms (|Fs|^2 > sb^2), and |Fs| and |v_t| are formed only past the static strength.
+// Always inlined: called once per contact-step, and a call passes the kinematics, the history and
+// the result through memory, which costs as many instructions as the law itself.
+[[gnu::always_inline]] inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k, ContactHistory& h) {
+  ContactResult r;
+  const Vec3 fs_rot = rotate_into_plane(h.fs, k.n);  // the old force in the new plane
+  const double v_n = k.v_rel.dot(k.n);               // separating speed (> 0 opening)
   const Vec3 v_t = k.v_rel - v_n * k.n;
-  fs -= law.ks * k.dt * v_t;
+  Vec3 fs = fs_rot - (law.ks * k.dt) * v_t;
 
   const double stretch = k.delta - h.delta0;
   double fn = law.kn * stretch;
 
   if (h.bonded) {
-    const double fs_mag = fs.norm();
+    const double fs2 = fs.squaredNorm();
     if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n, v_n, r.exponent_bounded)) {
       r.broke = BreakMode::tension;
-    } else if (detail::exceeds_rate_strength(fs_mag, law.sb, law.beta_s, v_t.norm(),
+    } else if (fs2 > law.sb * law.sb &&
+               detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s, v_t.norm(),
                                              r.exponent_bounded)) {
       r.broke = BreakMode::shear;
     }
@@ -125,12 +135,11 @@ inline ContactResult evaluate(const ContactLaw& law, const ContactKinematics& k,
     return r;
   }
   const double limit = law.mu * fn;
-  const double fs_mag = fs.norm();
-  if (fs_mag > limit) {
+  if (const double fs2 = fs.squaredNorm(); fs2 > limit * limit) {
     // Return mapping: dissipated = (F_trial - F_new) . (F_old + F_new) / (2 ks); for steady sliding
     // that is limit * slip, where the old formula (|F_trial|^2 - limit^2) / (2 ks) also counted the
     // trial overshoot ks |v_t dt|^2 / 2 that was never stored (all of it when mu = 0).
-    const Vec3 capped = fs_mag > 0.0 ? Vec3(fs * (limit / fs_mag)) : Vec3::Zero();
+    const Vec3 capped = fs * (limit / std::sqrt(fs2));
     const double lost = 0.5 * (fs - capped).dot(fs_rot + capped) / law.ks;
     fs = capped;
     if (r.broke != BreakMode::none) r.released += lost; else r.dissipated += lost;

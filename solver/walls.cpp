@@ -3,6 +3,8 @@
 
 #include <cmath>
 
+#include "solver/contact_law.hpp"
+
 namespace shpb::solver {
 
 double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
@@ -30,14 +32,12 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
       if (rotation) vc += p.omega[i].cross(-arm * w.normal);
       const Vec3 vt = vc - vc.dot(w.normal) * w.normal;
       Vec3& fs = w.shear[i];
-      const double fs_old = fs.norm();
-      fs -= fs.dot(w.normal) * w.normal;
-      if (const double proj = fs.norm(); proj > 0.0) fs *= fs_old / proj;
+      fs = rotate_into_plane(fs, w.normal);
       const Vec3 fs_rot = fs;
       fs -= w.ks * dt * vt;
-      const double limit = w.mu * fn, mag = fs.norm();
-      if (mag > limit) {  // dissipated as in contact_law.hpp's slip
-        const Vec3 capped = fs * (limit / mag);
+      const double limit = w.mu * fn, mag2 = fs.squaredNorm();
+      if (mag2 > limit * limit) {  // dissipated as in contact_law.hpp's slip
+        const Vec3 capped = fs * (limit / std::sqrt(mag2));
         lost += 0.5 * (fs - capped).dot(fs_rot + capped) / w.ks;
         fs = capped;
       }

@@ -35,8 +35,9 @@ struct LoopTotals {
 };
 
 // Evaluates one particle-particle contact and scatters its force and torques.
-// Returns the break mode for the caller to record as an event.
-inline BreakMode contact_force(const ContactLaw& law, Particles& p, Contact& c, double dt,
+// Returns the break mode for the caller to record as an event. Always inlined into the contact
+// loop (see evaluate()).
+[[gnu::always_inline]] inline BreakMode contact_force(const ContactLaw& law, Particles& p, Contact& c, double dt,
                                bool rotation, LoopTotals& totals, Vec3& point) {
   const Vec3 d = p.x[c.j] - p.x[c.i];
   const double dist2 = d.squaredNorm();
@@ -46,12 +47,13 @@ inline BreakMode contact_force(const ContactLaw& law, Particles& p, Contact& c, 
   if (!c.h.bonded && dist2 >= reach * reach && c.h.fs.squaredNorm() == 0.0) return BreakMode::none;
 
   const double dist = std::sqrt(dist2);
-  const Vec3 n = d / dist;
+  const Vec3 n = d * (1.0 / dist);  // one division, not three
   const double delta = ri + rj - dist;
   const double ai = ri - 0.5 * delta, aj = rj - 0.5 * delta;  // lever arms to the contact point
 
+  // Contact-point velocity of j relative to i: v_j - v_i - (aj w_j + ai w_i) x n (one cross product).
   Vec3 v_rel = p.v[c.j] - p.v[c.i];
-  if (rotation) v_rel -= aj * p.omega[c.j].cross(n) + ai * p.omega[c.i].cross(n);
+  if (rotation) v_rel -= (aj * p.omega[c.j] + ai * p.omega[c.i]).cross(n);
 
   const ContactResult r = evaluate(law, ContactKinematics{n, delta, v_rel, dt}, c.h);
   totals.friction += r.dissipated;
@@ -82,7 +84,7 @@ double contact_spring_energy(const ContactLaw& law, const Particles& p, const Co
 
 double EnergyLedger::relative_error() const {
   const double in = initial + wall_work + bar_input;
-  const double out = kinetic + elastic + damping + friction + released;
+  const double out = kinetic + elastic + damping + friction + released + lost;
   const double scale = std::max({std::abs(in), std::abs(out), 1e-300});
   return std::abs(in - out) / scale;
 }
@@ -116,10 +118,7 @@ void World::step() {
   const double dt = params.dt;
   auto t0 = Clock::now();
   if (bars) bars->kick_drift(dt);
-  if (particles_awake) {
-    kick(0.5 * dt);
-    drift(dt);
-  }
+  if (particles_awake) kick_drift(dt);  // v(t + dt/2), x(t + dt); f, torque cleared for t + dt
   time += dt;
   profile.integrate += seconds_since(t0);
 
@@ -129,10 +128,6 @@ void World::step() {
     profile.neighbours += seconds_since(t0);
 
     t0 = Clock::now();
-    for (std::size_t i = 0; i < particles.size(); ++i) {
-      particles.f[i].setZero();
-      particles.torque[i].setZero();
-    }
     compute_contact_forces();
     profile.contacts += seconds_since(t0);
 
@@ -148,25 +143,72 @@ void World::step() {
   t0 = Clock::now();
   if (particles_awake) {
     apply_damping();
-    kick(0.5 * dt);
-    check_finite();
+    kick_and_check(0.5 * dt);  // v(t + dt); throws on a non-finite state
+    freeze_escaped();
   }
   if (bars) bars->kick(dt);
   ++steps;
   profile.integrate += seconds_since(t0);
 }
 
-void World::kick(double half_dt) {
+// First half kick and drift in one pass over the particles (the arithmetic of a separate kick and
+// drift, element by element), clearing the force accumulators once their forces at t are used.
+void World::kick_drift(double dt) {
   Particles& p = particles;
-  for (std::size_t i = 0; i < p.size(); ++i) p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
-  if (params.rotation)
-    for (std::size_t i = 0; i < p.size(); ++i) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
+  const double half_dt = 0.5 * dt;
+  const bool rotation = params.rotation;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
+    if (rotation) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
+    p.x[i] += dt * p.v[i];
+    p.f[i].setZero();
+    p.torque[i].setZero();
+  }
+  for (auto& w : walls) w.point += dt * w.velocity;
 }
 
-void World::drift(double dt) {
+// Second half kick fused with the finite check: the check's sum over x, v, omega is taken while
+// the new velocities are in registers, so the state is read once per step instead of twice.
+void World::kick_and_check(double half_dt) {
   Particles& p = particles;
-  for (std::size_t i = 0; i < p.size(); ++i) p.x[i] += dt * p.v[i];
-  for (auto& w : walls) w.point += dt * w.velocity;
+  double sum = 0.0;
+  if (params.rotation) {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
+      p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
+      sum += p.x[i].sum() + p.v[i].sum() + p.omega[i].sum();
+    }
+  } else {
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
+      sum += p.x[i].sum() + p.v[i].sum() + p.omega[i].sum();
+    }
+  }
+  // NaN or infinity anywhere makes the sum non-finite; then find and name the culprit.
+  if (!std::isfinite(sum)) report_non_finite();
+}
+
+// A particle past domain_radius has left the region of interest (a fragment flying off): it is
+// frozen where it is so that it costs nothing and cannot blow up the cell grid. Its kinetic energy
+// leaves the system and is booked as `lost`; a fixed particle does no work, so the ledger closes.
+void World::freeze_escaped() {
+  if (params.domain_radius <= 0.0) return;
+  Particles& p = particles;
+  const double limit2 = params.domain_radius * params.domain_radius;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    if ((p.x[i] - params.domain_center).squaredNorm() <= limit2) continue;
+    const bool frozen = p.inv_mass[i] == 0.0 && p.inv_inertia[i] == 0.0 && p.v[i].isZero(0.0) &&
+                        p.omega[i].isZero(0.0);
+    if (frozen) continue;  // frozen (or pinned at rest) already: counted once
+    double e = 0.5 * p.mass[i] * p.v[i].squaredNorm();
+    if (p.inv_inertia[i] > 0.0) e += 0.5 * p.omega[i].squaredNorm() / p.inv_inertia[i];
+    energy.lost += e;
+    p.v[i].setZero();
+    p.omega[i].setZero();
+    p.inv_mass[i] = 0.0;
+    p.inv_inertia[i] = 0.0;
+    ++particles_lost;
+  }
 }
 
 void World::update_neighbours() {
@@ -188,17 +230,20 @@ void World::update_neighbours() {
 }
 
 void World::compute_contact_forces() {
+  // Local copies: the force scatter writes doubles, which could alias params as far as the
+  // compiler knows, and would make it reload the law's constants for every contact.
+  const ContactLaw law = params.law;
   const double dt = params.dt;
   const bool rotation = params.rotation;
   LoopTotals totals;
   Vec3 point;
   for (std::size_t b = 0; b < bonds.size(); ++b) {
-    const BreakMode mode = contact_force(params.law, particles, bonds[b], dt, rotation, totals, point);
+    const BreakMode mode = contact_force(law, particles, bonds[b], dt, rotation, totals, point);
     if (mode == BreakMode::none) continue;
     events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
     (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
   }
-  for (auto& c : contacts) contact_force(params.law, particles, c, dt, rotation, totals, point);
+  for (auto& c : contacts) contact_force(law, particles, c, dt, rotation, totals, point);
   energy.friction += totals.friction;
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
@@ -234,12 +279,8 @@ void World::apply_damping() {
   energy.damping += lost;
 }
 
-void World::check_finite() const {
+void World::report_non_finite() const {
   const Particles& p = particles;
-  // Fast path: one sum over the state; NaN or infinity anywhere makes it non-finite.
-  double sum = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) sum += p.x[i].sum() + p.v[i].sum() + p.omega[i].sum();
-  if (std::isfinite(sum)) return;
   // Positions first over all particles: a NaN spreads into its neighbours' forces and velocities
   // within the same step, but only the particle it started in has a non-finite position.
   const char* names[3] = {"position", "velocity", "angular velocity"};

@@ -3,9 +3,10 @@
 // velocities). `step()` reads top to bottom as the pipeline of DESIGN.md / STYLE.md point 2.
 //
 // Integrator contract: before step(), x and v are at time t and f, torque hold the forces at t.
-// step() does v += dt/2 f/m, x += dt v, rebuilds the neighbour list if the skin is exceeded,
+// step() does v += dt/2 f/m, x += dt v (one pass, which also clears f and torque), rebuilds the neighbour list if the skin is exceeded,
 // evaluates contact, bond and wall forces at t + dt (breaking bonds), applies local damping, then
-// v += dt/2 f/m: after it x, v, f are at t + dt.
+// v += dt/2 f/m (fused with the finite check), freezes particles that left the domain: after it
+// x, v, f are at t + dt.
 //
 // Contacts: `bonds` is the fixed list of pairs bonded at genesis (kept after breakage, because their
 // reference overlap delta0 stays, DESIGN.md 2.1); `contacts` holds every other pair within reach,
@@ -39,7 +40,8 @@ struct BreakEvent {
   std::int32_t bond = 0;  // index into World::bonds
 };
 
-// Energies (J). Closed when initial + wall_work + bar_input = kinetic + elastic + dissipated + released.
+// Energies (J). Closed when initial + wall_work + bar_input = kinetic + elastic + dissipated + released
+// + lost.
 struct EnergyLedger {
   double initial = 0.0;          // kinetic + elastic when the ledger was started
   double kinetic = 0.0;          // translational + rotational, of the particles (and bars)
@@ -49,6 +51,7 @@ struct EnergyLedger {
   double released = 0.0;         // spring energy lost when bonds broke
   double wall_work = 0.0;        // work of the walls on the particles
   double bar_input = 0.0;        // work of the applied incident stress on the bar
+  double lost = 0.0;             // kinetic energy of particles frozen on leaving the domain
   double relative_error() const;
 };
 
@@ -63,6 +66,11 @@ struct WorldParams {
   double skin = 0.0;           // Verlet skin (m); 0 picks 0.2 r_max
   double dt = 0.0;             // time step (s)
   bool rotation = true;        // integrate spins (off only for frictionless genesis)
+  // Particles leaving the domain: one farther than domain_radius (m) from domain_center is frozen
+  // (v, omega := 0, inv_mass, inv_inertia := 0; its kinetic energy goes to EnergyLedger::lost and
+  // World::particles_lost counts it). 0: no limit.
+  double domain_radius = 0.0;
+  Vec3 domain_center = Vec3::Zero();
 };
 
 class World {
@@ -89,6 +97,7 @@ class World {
   std::int64_t broken_tension = 0;
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
+  std::int64_t particles_lost = 0;     // frozen on leaving the domain (WorldParams::domain_radius)
   bool particles_awake = true;         // false: skip all particle work (SHPB before the wave arrives)
 
   // Forces a neighbour rebuild at the next step (radii changed, particles were moved by hand).
@@ -113,13 +122,14 @@ class World {
   double elastic_energy() const;
 
  private:
-  void kick(double half_dt);
-  void drift(double dt);
+  void kick_drift(double dt);
   void update_neighbours();
   void compute_contact_forces();
   void compute_wall_forces();
   void apply_damping();
-  void check_finite() const;
+  void kick_and_check(double half_dt);
+  void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
+  void freeze_escaped();
 
   VerletTracker verlet_;
   std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts

@@ -314,3 +314,41 @@ TEST(Diagnostics, NanVelocityStopsTheStepNamingParticleAndStep) {
     EXPECT_TRUE(std::regex_search(msg, std::regex("step 1[01]([^0-9]|$)"))) << msg;
   }
 }
+
+TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
+  World w = specimen(table2_law());
+  shake(w, 0.05, 5);
+  // The surface particle farthest from the specimen's centre, shot radially outward at 100 m/s:
+  // its bonds break at once and it crosses a domain sphere of 1.5x the specimen's corner distance.
+  const Particles& p = w.particles;
+  Vec3 centre = Vec3::Zero();
+  for (const auto& x : p.x) centre += x;
+  centre /= static_cast<double>(p.size());
+  std::size_t shot = 0;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    if ((p.x[i] - centre).squaredNorm() > (p.x[shot] - centre).squaredNorm()) shot = i;
+  const Vec3 out = (p.x[shot] - centre).normalized();
+  w.particles.v[shot] = 100.0 * out;
+  w.params.domain_center = centre;
+  w.params.domain_radius = 1.5 * (p.x[shot] - centre).norm();
+  start_with_step(w, 0.3);
+  const double travel = w.params.domain_radius - (p.x[shot] - centre).norm();
+  const int steps = static_cast<int>(2.0 * travel / (100.0 * w.params.dt));
+  for (int s = 0; s < steps; ++s) w.step();
+
+  EXPECT_EQ(w.particles_lost, 1);
+  EXPECT_GT((p.x[shot] - centre).norm(), w.params.domain_radius);
+  EXPECT_EQ(p.v[shot], Vec3::Zero());
+  EXPECT_EQ(p.omega[shot], Vec3::Zero());
+  EXPECT_EQ(p.inv_mass[shot], 0.0);
+  EXPECT_EQ(p.inv_inertia[shot], 0.0);
+  const Vec3 frozen_at = p.x[shot];
+  for (int s = 0; s < 100; ++s) w.step();
+  EXPECT_EQ(p.x[shot], frozen_at) << "a frozen particle stays where it left the domain";
+  EXPECT_EQ(w.particles_lost, 1) << "counted once";
+  w.refresh_energy();
+  EXPECT_TRUE(all_finite(w));
+  // The shot particle carried almost all the energy; the ledger books it as lost.
+  EXPECT_GT(w.energy.lost, 0.9 * w.energy.initial);
+  EXPECT_LT(w.energy.relative_error(), 0.01);
+}

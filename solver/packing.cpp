@@ -146,7 +146,8 @@ Packing generate_packing(const SpecimenSpec& spec, PackingStats* stats) {
   // twice) from the genesis overlap measure x = 4 sigma_0 r_mean / kn: 0.64 (random close packing)
   // at x = 0, and 0.99 and 1.22 measured here at x = 0.46 and 0.93; linear between and beyond.
   const double x = 4.0 * spec.genesis_pressure * 0.5 * (rm + rM) / spec.kn;
-  const double fraction = x < 0.46 ? 0.64 + x * (0.99 - 0.64) / 0.46 : 0.99 + (x - 0.46) * (1.22 - 0.99) / 0.47;
+  const double fraction = std::min(1.6, x < 0.46 ? 0.64 + x * (0.99 - 0.64) / 0.46
+                                                 : 0.99 + (x - 0.46) * (1.22 - 0.99) / 0.47);
   std::size_t n = static_cast<std::size_t>(std::llround(fraction * volume / mean_volume));
   std::mt19937_64 rng(spec.seed);
   Pass pass = compact(spec, n, rng);

@@ -70,6 +70,15 @@ std::vector<InputError> validate(const Scene& scene) {
   if (mean_r > 0 && count > 3e6)
     errors.push_back({"/specimen/radius_min_mm", "about " + num(count) +
                                                      " particles: expected at most 3e6 (radii too small for the specimen)"});
+  // Genesis overlap measure 4 sigma_0 r / kn: the overlap, in radii, that the genesis pressure
+  // presses into a contact. Beyond 2 the spheres would sink into each other by more than their
+  // radii: no packing means anything there (the paper's values give 0.46).
+  const double overlap = 4.0 * p.genesis_pressure * mean_r / s.contact.kn;
+  if (overlap > 2.0)
+    errors.push_back({"/specimen/genesis_pressure_GPa",
+                      "genesis pressure " + num(p.genesis_pressure / 1e9) + " GPa with kn " + num(s.contact.kn / 1e6) +
+                          " MN/m presses the spheres " + num(overlap) +
+                          " radii into each other (4 sigma_0 r / kn): expected <= 2; lower the genesis pressure with kn"});
   if (is_shpb(s.type)) {
     const SplitBarsDef& b = s.shpb.bars;
     const double c = std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3);

@@ -48,13 +48,22 @@ TEST(Stability, StiffSpringsShrinkTheStepAndStayFinite) {
   EXPECT_LT(r["energy_error"].get<double>(), 0.05);
 }
 
-TEST(Stability, SoftSpringsStayFinite) {
+TEST(Stability, SoftSpringsStopAtGenesisOrRunWithAMatchingPressure) {
+  // x1e-3 springs under the paper's 4.28 GPa genesis would press the spheres hundreds of radii
+  // into each other: refused, naming the genesis pressure.
   json soft = coarse("shpb_brazilian");
   soft["contact"] = {{"kn_MN_per_m", 7.0e-3}, {"ks_MN_per_m", 2.57e-3}};
-  soft["wave"] = {{"shape", "half_sine"}, {"amplitude_MPa", 1.0}, {"duration_us", 200.0}};
+  soft["wave"] = {{"shape", "half_sine"}, {"amplitude_MPa", 0.05}, {"duration_us", 200.0}};
+  bool refused = false;
+  for (const auto& e : validate_scene(soft))
+    refused = refused || (e.path == "/specimen/genesis_pressure_GPa" && e.message.find("radii") != std::string::npos);
+  EXPECT_TRUE(refused);
+  EXPECT_THROW(run(soft), SceneError);
+  // With the genesis pressure scaled like the springs the soft model runs; its step is then set
+  // by the bars (the particle limit grew by sqrt(1000)).
+  soft["specimen"]["genesis_pressure_GPa"] = 4.28e-3;
   const json r = run(soft);
   expect_all_finite(r);
-  // Soft springs: the step is limited by the bars (the particle limit grows by sqrt(1000)).
   EXPECT_EQ(r["dt_limited_by"], "bar_cfl");
 }
 

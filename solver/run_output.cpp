@@ -51,6 +51,7 @@ json result_json(const RunRecord& rec, double static_strength_Pa) {
   r["wall_s"] = rec.wall_s;
   r["energy_error"] = rec.energy_error;
   r["exponent_bounded"] = rec.exponent_bounded;
+  r["particles_lost"] = rec.particles_lost;
   r["packing"] = {{"porosity", rec.packing.porosity},
                   {"coordination", rec.packing.coordination},
                   {"radius_scale", rec.packing.radius_scale},

@@ -43,7 +43,9 @@ struct ContactParams {           // Table 2 and Eqs. 12-14
 };
 
 struct StaticLoading {
-  double platen_speed = 0.05;    // speed of each platen towards the specimen (m/s)
+  // Speed of each platen towards the specimen (m/s). Halving 0.0125 m/s changes the strength by
+  // 1.3 % (Brazilian) and halving 0.025 m/s by 1.3 % (UCS); see README "Static platen speed".
+  double platen_speed = 0.0125;
   double damping = 0.7;          // local damping of the quasi-static test
   double stop_drop = 0.6;        // stop once the load has fallen below this fraction of its peak
   double max_strain = 0.05;      // ... or at this platen strain, whichever comes first
@@ -64,6 +66,7 @@ struct SolverParams {
   double dt_safety = 0.8;        // dt = safety * critical step
   double dt = 0.0;               // requested step (s); 0 = automatic; refused above critical
   double skin_ratio = 0.2;       // Verlet skin / r_max
+  double domain_radius = 0.1;    // particles farther from the specimen centre are frozen, counted lost (m)
 };
 
 struct OutputParams {

@@ -272,6 +272,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const std::str
     r.number("dt_safety", s.solver.dt_safety, 0.0, 1.0, 1.0, true);
     r.number("dt_s", s.solver.dt, 0.0, 1.0);
     r.number("skin_ratio", s.solver.skin_ratio, 0.0, 5.0, 1.0, true);
+    r.number("domain_mm", s.solver.domain_radius, 0.0, 1e5, kMm, true);
     r.finish();
   }
   {
@@ -307,7 +308,8 @@ json scene_to_json(const Scene& s) {
                   {"sb_N", c.sb}, {"friction", c.friction}, {"beta_n", c.beta_n_prime},
                   {"beta_s", c.beta_s_prime}, {"rock_modulus_GPa", c.rock_modulus / kGPa},
                   {"rock_density_kg_m3", c.rock_density}, {"rock_poisson", c.rock_poisson}};
-  j["solver"] = {{"dt_safety", s.solver.dt_safety}, {"dt_s", s.solver.dt}, {"skin_ratio", s.solver.skin_ratio}};
+  j["solver"] = {{"dt_safety", s.solver.dt_safety}, {"dt_s", s.solver.dt}, {"skin_ratio", s.solver.skin_ratio},
+                 {"domain_mm", s.solver.domain_radius / kMm}};
   j["output"] = {{"snapshots", s.output.snapshots}, {"snapshot_every_us", s.output.snapshot_every / kUs}};
   if (is_shpb(s.type)) {
     json wave;

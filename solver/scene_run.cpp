@@ -22,6 +22,7 @@ WorldParams scene_params(const Scene& s, double damping) {
   p.density = s.specimen.density;
   p.damping = damping;
   p.skin = s.solver.skin_ratio * s.specimen.radius_max;
+  p.domain_radius = s.solver.domain_radius;
   return p;
 }
 
@@ -59,6 +60,7 @@ void finish_record(RunRecord& rec, World& world, Clock::time_point t0) {
   rec.broken_tension = world.broken_tension;
   rec.broken_shear = world.broken_shear;
   rec.exponent_bounded = world.exponent_bounded;
+  rec.particles_lost = world.particles_lost;
   rec.cracks = world.events;
   rec.profile = world.profile;
 }

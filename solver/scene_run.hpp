@@ -30,7 +30,7 @@ struct RunRecord {
   double wall_s = 0.0;
   double energy_error = 0.0;
   std::size_t contacts = 0, bonds = 0;
-  std::int64_t broken_tension = 0, broken_shear = 0, exponent_bounded = 0;
+  std::int64_t broken_tension = 0, broken_shear = 0, exponent_bounded = 0, particles_lost = 0;
   std::vector<BreakEvent> cracks;
   std::vector<Snapshot> snapshots;
   StepProfile profile;

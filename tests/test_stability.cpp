@@ -16,6 +16,7 @@ namespace {
 json coarse(const std::string& type) {
   json j = {{"type", type}, {"specimen", {{"resolution_scale", 4.0}}}};
   if (type.rfind("shpb_", 0) == 0) j["wave"] = {{"preset", "wave2"}};
+  else j["loading"] = {{"platen_speed_m_per_s", 0.05}};  // fast: these cases test stability, not strength
   return j;
 }
 
@@ -83,6 +84,16 @@ TEST(Stability, FiveGigapascalPulseShattersTheSpecimenFinitely) {
   // Shattered: most bonds broken.
   const double broken = r["bonds_broken_tension"].get<double>() + r["bonds_broken_shear"].get<double>();
   EXPECT_GT(broken, 0.5 * r["bonds"].get<double>());
+}
+
+TEST(Stability, ParticlesLeavingTheDomainAreFrozenAndCounted) {
+  json j = coarse("shpb_brazilian");
+  j["wave"] = {{"shape", "trapezoid"}, {"amplitude_MPa", 5000.0}, {"rise_us", 20.0}, {"plateau_us", 50.0}, {"fall_us", 20.0}};
+  j["solver"] = {{"domain_mm", 9.0}};  // just outside the 6.35 mm disk radius: fragments leave it
+  const json r = run(j);
+  expect_all_finite(r);
+  EXPECT_GT(r["particles_lost"].get<long>(), 0);
+  EXPECT_LT(r["particles_lost"].get<long>(), r["particles"].get<long>());
 }
 
 TEST(Stability, FrictionZeroAndTen) {

@@ -62,18 +62,6 @@ void File::write(const std::string& name, const std::vector<double>& data, std::
     fail(path_, "cannot write dataset " + name);
 }
 
-void File::write_int(const std::string& name, const std::vector<std::int64_t>& data) {
-  const hsize_t dims[1] = {data.size()};
-  Handle space{H5Screate_simple(1, dims, nullptr), H5Sclose};
-  Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
-  H5Pset_create_intermediate_group(lcpl.id, 1);
-  Handle set{H5Dcreate2(static_cast<hid_t>(id_), name.c_str(), H5T_STD_I64LE, space.id, lcpl.id,
-                        H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
-  if (set.id < 0) fail(path_, "cannot create dataset " + name);
-  if (!data.empty() && H5Dwrite(set.id, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
-    fail(path_, "cannot write dataset " + name);
-}
-
 std::vector<double> File::read(const std::string& name) const {
   Handle set{H5Dopen2(static_cast<hid_t>(id_), name.c_str(), H5P_DEFAULT), H5Dclose};
   if (set.id < 0) fail(path_, "no dataset " + name);

@@ -21,7 +21,6 @@ class File {
   void group(const std::string& name);             // creates intermediate groups too
   // Dataset of `rows` x `cols` doubles (cols = 1 writes a 1D dataset).
   void write(const std::string& name, const std::vector<double>& data, std::size_t cols = 1);
-  void write_int(const std::string& name, const std::vector<std::int64_t>& data);
   std::vector<double> read(const std::string& name) const;
   void attr(const std::string& object, const std::string& name, const std::string& value);
   void attr(const std::string& object, const std::string& name, double value);

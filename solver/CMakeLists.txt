@@ -14,12 +14,11 @@ add_library(shpb_solver STATIC
   scene_run.cpp
   run_output.cpp
   run_scene.cpp
+  bar.cpp
+  wave.cpp
+  analysis.cpp
 )
 target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")
 target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE HDF5::HDF5)
-
-# 1D finite-element bars, incident waves and the SHPB signal analysis.
-# (bar/wave/analysis sources are added here by their block)
-target_sources(shpb_solver PRIVATE bar.cpp wave.cpp analysis.cpp)

@@ -3,16 +3,11 @@
 
 #include <cstdio>
 
+#include "solver/fnv1a.hpp"
+
 namespace shpb::runner {
 
-uint64_t fnv1a64(const std::string& bytes) {
-  uint64_t h = 14695981039346656037ULL;  // FNV offset basis
-  for (unsigned char c : bytes) {
-    h ^= c;
-    h *= 1099511628211ULL;  // FNV prime
-  }
-  return h;
-}
+uint64_t fnv1a64(const std::string& bytes) { return solver::fnv1a(bytes); }
 
 std::string canonical_text(const nlohmann::json& resolved_scene) { return resolved_scene.dump(); }
 

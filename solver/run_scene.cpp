@@ -6,6 +6,7 @@
 #include <fstream>
 #include <unistd.h>
 
+#include "solver/fnv1a.hpp"
 #include "solver/packing.hpp"
 #include "solver/run_output.hpp"
 #include "solver/scene_json.hpp"
@@ -31,15 +32,6 @@ std::string hex64(std::uint64_t v) {
   char buf[17];
   std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
   return buf;
-}
-
-std::uint64_t fnv1a(const std::string& text) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : text) {
-    h ^= c;
-    h *= 1099511628211ull;
-  }
-  return h;
 }
 
 // The packing of a scene: loaded from the cache when this specimen and seed were made before.

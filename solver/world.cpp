@@ -10,6 +10,7 @@
 #include <cstring>
 #include <sstream>
 
+#include "solver/fnv1a.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/shpb_coupling.hpp"
 
@@ -359,25 +360,18 @@ double World::elastic_energy() const {
 }
 
 std::uint64_t World::state_hash() const {
-  std::uint64_t h = 1469598103934665603ull;
-  auto mix = [&h](const void* data, std::size_t bytes) {
-    const auto* c = static_cast<const unsigned char*>(data);
-    for (std::size_t k = 0; k < bytes; ++k) {
-      h ^= c[k];
-      h *= 1099511628211ull;
-    }
-  };
+  Fnv1a h;
   const Particles& p = particles;
   for (std::size_t i = 0; i < p.size(); ++i) {
-    mix(p.x[i].data(), 3 * sizeof(double));
-    mix(p.v[i].data(), 3 * sizeof(double));
-    mix(p.omega[i].data(), 3 * sizeof(double));
+    h.add(p.x[i].data(), 3 * sizeof(double));
+    h.add(p.v[i].data(), 3 * sizeof(double));
+    h.add(p.omega[i].data(), 3 * sizeof(double));
   }
   for (const auto& b : bonds) {
     const unsigned char bonded = b.h.bonded ? 1 : 0;
-    mix(&bonded, 1);
+    h.add(&bonded, 1);
   }
-  return h;
+  return h.value();
 }
 
 }  // namespace shpb::solver

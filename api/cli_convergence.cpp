@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/cli.hpp"
+#include "api/cli_flags.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/scene_json.hpp"
 
@@ -57,41 +58,33 @@ const char* kQuantities[] = {"strength_MPa", "strain_rate_1_per_s", "strain_rate
 }  // namespace
 
 int cmd_convergence(const Args& args, std::ostream& out, std::ostream& err) {
-  std::string scene_file, out_dir = "convergence", scales_text = "2,1.5,1", factors_text = "1";
-  std::string cache;
-  bool as_json = false;
-  for (std::size_t k = 0; k < args.size(); ++k) {
-    const std::string& a = args[k];
-    auto value = [&]() -> std::string {
-      if (k + 1 >= args.size()) throw std::invalid_argument("flag " + a + " needs a value");
-      return args[++k];
-    };
-    if (a == "--help" || a == "-h") {
-      out << "usage: shpb convergence SCENE.json [--scales 2,1.5,1] [--dt-factors 1,0.5]\n"
-             "                        [--out DIR] [--packing-cache DIR] [--json]\n"
-             "Runs the scene at each particle size scale (specimen.resolution_scale x s) and time-step factor, and writes DIR/convergence.csv,\n"
-             "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities\n"
-             "of interest with their error relative to the finest level.\n";
-      return 0;
-    }
-    try {
-      if (a == "--scales") scales_text = value();
-      else if (a == "--dt-factors") factors_text = value();
-      else if (a == "--out") out_dir = value();
-      else if (a == "--packing-cache") cache = value();
-      else if (a == "--json") as_json = true;
-      else if (a.rfind("--", 0) == 0) throw std::invalid_argument("unknown flag " + a + " (expected --scales, --dt-factors, --out, --packing-cache, --json)");
-      else if (scene_file.empty()) scene_file = a;
-      else throw std::invalid_argument("unexpected argument '" + a + "'");
-    } catch (const std::invalid_argument& e) {
-      err << "shpb convergence: " << e.what() << "\n";
-      return 2;
-    }
+  Parsed p;
+  try {
+    p = parse_flags(args, {"--scales", "--dt-factors", "--out", "--packing-cache"}, {"--json"});
+  } catch (const UsageError& e) {
+    err << "shpb convergence: " << e.what() << "\n";
+    return 2;
   }
-  if (scene_file.empty()) {
+  if (p.help) {
+    out << "usage: shpb convergence SCENE.json [--scales 2,1.5,1] [--dt-factors 1,0.5]\n"
+           "                        [--out DIR] [--packing-cache DIR] [--json]\n"
+           "Runs the scene at each particle size scale (specimen.resolution_scale x s) and time-step factor, and writes DIR/convergence.csv,\n"
+           "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities\n"
+           "of interest with their error relative to the finest level.\n";
+    return 0;
+  }
+  const auto value = [&p](const std::string& flag, const std::string& fallback) {
+    const auto it = p.values.find(flag);
+    return it == p.values.end() ? fallback : it->second;
+  };
+  const std::string scales_text = value("--scales", "2,1.5,1"), factors_text = value("--dt-factors", "1");
+  const std::string out_dir = value("--out", "convergence"), cache = value("--packing-cache", "");
+  const bool as_json = p.values.count("--json") > 0;
+  if (p.positional.size() != 1) {
     err << "shpb convergence: expected one scene file\n";
     return 2;
   }
+  const std::string scene_file = p.positional[0];
   std::vector<double> scales, factors;
   try {
     scales = parse_list("--scales", scales_text);

@@ -8,7 +8,6 @@
 #include <stdexcept>
 
 #include "solver/h5_file.hpp"
-#include "solver/scene_json.hpp"
 
 namespace shpb::solver {
 
@@ -32,10 +31,10 @@ void write_signal(h5::File& f, const std::string& group, const Signal& s, const 
 
 }  // namespace
 
-json result_json(const RunRecord& rec, double static_strength_Pa) {
+json result_json(const RunRecord& rec, const json& scene, double static_strength_Pa) {
   const Scene& s = rec.scene;
   json r;
-  r["scene"] = scene_to_json(s);
+  r["scene"] = scene;
   r["type"] = scene_type_name(s.type);
   r["solver_version"] = kSolverVersion;
   r["particles"] = rec.packing.particles;

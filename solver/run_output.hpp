@@ -20,7 +20,8 @@
 
 namespace shpb::solver {
 
-nlohmann::json result_json(const RunRecord& rec, double static_strength_Pa);
+// `scene` is the resolved scene as asked (resolution scale not yet applied: rec.scene has it applied).
+nlohmann::json result_json(const RunRecord& rec, const nlohmann::json& scene, double static_strength_Pa);
 void write_run_h5(const RunRecord& rec, const nlohmann::json& result, const std::filesystem::path& path);
 void write_xdmf(const RunRecord& rec, const std::filesystem::path& h5_path, const std::filesystem::path& xdmf_path);
 

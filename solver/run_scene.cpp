@@ -91,9 +91,8 @@ json run_scene(const json& scene, const RunOptions& options) {
   RunRecord rec = is_shpb(s.type) ? run_shpb(s, std::move(world)) : run_static(s, std::move(world));
   rec.packing = stats;
 
-  json result = result_json(rec, options.static_strength_MPa * 1e6);
+  json result = result_json(rec, scene_to_json(requested), options.static_strength_MPa * 1e6);
   result["packing"]["cached"] = cached;
-  result["scene"] = scene_to_json(requested);  // as asked: the resolution scale not yet applied
   if (!options.out_dir.empty()) {
     std::filesystem::create_directories(options.out_dir);
     write_run_h5(rec, result, options.out_dir / "run.h5");

@@ -13,6 +13,10 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(SHPB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHPB_BUILD_BENCHMARKS "Build the Google Benchmark cases" ON)
+# Off by default so a build runs on any x86-64; on for the fastest binary on the build machine
+# (AVX2/FMA/AVX-512 where the CPU has them). Results differ from a default build in the last bits
+# (contracted multiply-adds), and stay deterministic within one build.
+option(SHPB_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)
@@ -22,6 +26,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 find_package(Threads REQUIRED)
 
+if(SHPB_NATIVE)
+  add_compile_options(-march=native)
+endif()
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 # The version that identifies results: part of every run hash and every output file.

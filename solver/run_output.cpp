@@ -75,6 +75,8 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
     r["loading_rate_GPa_per_s"] = rec.loading_rate / 1e9;
     r["equilibrium_error"] = rec.equilibrium.measure;
     r["equilibrium_ok"] = rec.equilibrium.pass;
+    r["particle_window_us"] = rec.particle_window_s * 1e6;
+    r["particle_window_end"] = rec.window_ended_by_failure ? "load_drop" : "tail";
     if (s.type == SceneType::shpb_brazilian) {
       r["tau_prime_us"] = rec.brazilian.tau_prime_s * 1e6;
       r["fit_window_us"] = {rec.brazilian.fit_start_s * 1e6, rec.brazilian.fit_end_s * 1e6};

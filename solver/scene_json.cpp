@@ -260,6 +260,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const std::str
     r.number("face_friction", b.face_mu, 0.0, 100.0);
     r.number("damping", s.shpb.damping, 0.0, 0.99);
     r.number("equilibrium_tolerance", s.shpb.equilibrium_tolerance, 0.0, 10.0, 1.0, true);
+    r.number("stop_drop", b.stop_drop, 0.0, 0.99);
     for (BarSegment* seg : {&b.incident, &b.transmission}) {
       seg->density_kg_m3 = density;
       seg->modulus_Pa = modulus;
@@ -330,7 +331,8 @@ json scene_to_json(const Scene& s) {
                  {"transmission_length_mm", b.transmission.length_m / kMm},
                  {"element_length_mm", b.element_length_m / kMm}, {"incident_gauge_mm", b.incident_gauge_m / kMm},
                  {"transmission_gauge_mm", b.transmission_gauge_m / kMm}, {"face_friction", b.face_mu},
-                 {"damping", s.shpb.damping}, {"equilibrium_tolerance", s.shpb.equilibrium_tolerance}};
+                 {"damping", s.shpb.damping}, {"equilibrium_tolerance", s.shpb.equilibrium_tolerance},
+                 {"stop_drop", b.stop_drop}};
   } else {
     const StaticLoading& l = s.loading;
     j["loading"] = {{"platen_speed_m_per_s", l.platen_speed}, {"damping", l.damping},

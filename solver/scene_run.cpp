@@ -211,11 +211,13 @@ RunRecord run_shpb(const Scene& s, World world) {
   world.bars->set_sampling(std::max(1, static_cast<int>(std::lround(0.05e-6 / world.params.dt))));
   const SplitBars& b = *world.bars;
   const double c = std::sqrt(def.incident.modulus_Pa / def.incident.density_kg_m3);
-  const double t_end = b.sleep_time() + std::max(def.incident_gauge_m, def.transmission_gauge_m) / c + 10e-6;
+  // The bars run on until the last wave to leave the faces has reached its gauge; the window may
+  // end early (the load-drop rule), which brings the end forward.
+  const double gauge_travel = std::max(def.incident_gauge_m, def.transmission_gauge_m) / c + 10e-6;
   double next_snapshot = b.arrival_time();
   bool was_awake = world.particles_awake;
   bool energy_taken = false;
-  while (world.time < t_end) {
+  while (world.time < b.window_end() + gauge_travel) {
     world.step();
     if (was_awake && !world.particles_awake && !energy_taken) {
       world.refresh_energy();  // the ledger closes over the particle window
@@ -232,6 +234,9 @@ RunRecord run_shpb(const Scene& s, World world) {
     world.refresh_energy();
     rec.energy_error = world.energy.relative_error();
   }
+
+  rec.particle_window_s = b.window_end() - (b.arrival_time() - def.wake_lead_s);
+  rec.window_ended_by_failure = b.failed_early();
 
   // Analysis (DESIGN.md 2.4): split the incident gauge, shift to the faces, forces, equilibrium.
   rec.gauges = b.gauges();

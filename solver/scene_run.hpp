@@ -49,6 +49,8 @@ struct RunRecord {
   double dynamic_strength = 0.0;
   double strain_rate[3] = {0.0, 0.0, 0.0};
   double loading_rate = 0.0;   // (Pa/s)
+  double particle_window_s = 0.0;       // time the particles were stepped (s)
+  bool window_ended_by_failure = false; // the load-drop rule ended the window, not its tail
 };
 
 // The bonded world of a scene's packing, oriented for its test (compression: axis along x).

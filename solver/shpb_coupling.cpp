@@ -1,6 +1,7 @@
 // SplitBars: the bars, the incident stress, the particle-face contacts and the gauges.
 #include "solver/shpb_coupling.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "solver/world.hpp"
@@ -70,7 +71,7 @@ void SplitBars::compute_forces(World& world) {
   applied_previous_ = applied;
 
   // Wake the specimen just before the front arrives; put it back to sleep after the loading window.
-  const bool in_window = t >= arrival_time() - def_.wake_lead_s && t <= sleep_time();
+  const bool in_window = t >= arrival_time() - def_.wake_lead_s && t <= sleep_time() && !failed_early_;
   world.particles_awake = in_window;  // asleep: frozen in place, velocities kept for the ledger
 
   place_faces();
@@ -82,6 +83,13 @@ void SplitBars::compute_forces(World& world) {
     face_b = face_b_.force.x();
     incident_.add_node_force(incident_.last_node(), face_a);
     transmission_.add_node_force(0, face_b);
+    peak_face_b_ = std::max(peak_face_b_, face_b);
+    // The specimen has failed: the rest of the window cannot change the peak it already passed.
+    if (def_.stop_drop > 0.0 && peak_face_b_ > 0.0 && face_b < def_.stop_drop * peak_face_b_ &&
+        world.broken_tension + world.broken_shear > 0) {
+      failed_early_ = true;
+      failure_time_ = t;
+    }
   }
   if (counter_++ % def_.sample_every == 0) {
     if (gauges_.incident.empty()) gauges_.t0_s = t;

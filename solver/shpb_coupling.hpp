@@ -9,8 +9,13 @@
 // particles exert on it is added to that node (Newton's third law closes the coupling exactly).
 //
 // Leave-out rules (DESIGN.md 2.3): particles sleep until the incident front is within `wake_lead_s`
-// of face a, and sleep again once the loading window (wave duration plus `tail_s`) has passed; the
-// bars run alone then, carrying the waves to the gauges.
+// of face a, and sleep again once the loading window (wave duration plus `tail_s`) has passed, or
+// earlier, once the specimen has failed: bonds have broken and the force on face b has fallen below
+// `stop_drop` times its peak so far. Everything the analysis takes lies before that point (the
+// strength is the peak of F_b, the strain rates and the equilibrium window end at it), and the
+// step sequence up to it is unchanged, so the results are bit-identical to a full window whenever
+// the peak comes first (tests/test_shpb_scenes.cpp checks it). The bars run alone then, carrying the
+// waves to the gauges; the faces are free ends from the sleep on.
 //
 // Gauges record strain (tension > 0) every `sample_every` steps at 930 mm (incident) and 605 mm
 // (transmission) from the faces (Table 5).
@@ -36,6 +41,7 @@ struct SplitBarsDef {
   double face_kn = 0.0, face_ks = 0.0, face_mu = 0.0;  // particle-face springs
   double wake_lead_s = 5e-6;
   double tail_s = 60e-6;
+  double stop_drop = 0.2;  // sleep once broken and F_b < stop_drop * peak F_b (0: never early)
   int sample_every = 1;
 };
 
@@ -66,7 +72,10 @@ class SplitBars {
   double kinetic_energy() const;
   double elastic_energy(const World& world) const;
   double arrival_time() const;       // incident front at face a (s)
-  double sleep_time() const;         // end of the particle window (s)
+  double sleep_time() const;         // latest end of the particle window (s)
+  // The particle window's actual end: sleep_time(), or the failure time once the load has dropped.
+  bool failed_early() const { return failed_early_; }
+  double window_end() const { return failed_early_ ? failure_time_ : sleep_time(); }
 
   const GaugeRecord& gauges() const { return gauges_; }
   const SplitBarsDef& def() const { return def_; }
@@ -84,6 +93,9 @@ class SplitBars {
   double gauge_incident_x_, gauge_transmission_x_;
   double applied_previous_ = 0.0;    // force at node 0 of the previous step (N)
   long counter_ = 0;
+  double peak_face_b_ = 0.0;         // largest force on face b so far (N)
+  bool failed_early_ = false;
+  double failure_time_ = 0.0;        // time the load-drop rule put the particles to sleep (s)
   GaugeRecord gauges_;
 };
 

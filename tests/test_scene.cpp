@@ -152,3 +152,27 @@ TEST(ShpbRun, WritesResultAndH5) {
   EXPECT_GT(r["bonds_broken_tension"].get<int>(), r["bonds_broken_shear"].get<int>());
   std::filesystem::remove_all(dir);
 }
+
+// The load-drop rule ends the particle window once the specimen has failed. Everything the analysis
+// takes lies before the peak of F_b, and the steps up to the sleep are the same, so a run with the
+// rule must give exactly the numbers of the full window while stepping the particles for less time.
+TEST(ShpbRun, FailureEndsTheWindowEarlyWithTheFullWindowsNumbers) {
+  for (const char* type : {"shpb_brazilian", "shpb_compression"}) {
+    json j = coarse_scene(type, false);
+    j["wave"] = {{"preset", "wave2"}};
+    j["contact"] = {{"beta_n", 318000.0}, {"beta_s", 318000.0}};
+    RunOptions options;
+    options.static_strength_MPa = 10.0;
+    const json early = run_scene(j, options);
+    j["bars"] = {{"stop_drop", 0.0}};
+    const json full = run_scene(j, options);
+    SCOPED_TRACE(type);
+    EXPECT_EQ(early["particle_window_end"], "load_drop");
+    EXPECT_EQ(full["particle_window_end"], "tail");
+    EXPECT_LT(early["particle_window_us"].get<double>(), 0.8 * full["particle_window_us"].get<double>());
+    EXPECT_LT(early["steps"].get<double>(), full["steps"].get<double>());
+    for (const char* key : {"dynamic_strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s",
+                            "strain_rate_3_per_s", "loading_rate_GPa_per_s", "equilibrium_error", "peak_time_us"})
+      EXPECT_EQ(early[key].get<double>(), full[key].get<double>()) << key;
+  }
+}

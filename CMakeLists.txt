@@ -13,10 +13,12 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(SHPB_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(SHPB_BUILD_BENCHMARKS "Build the Google Benchmark cases" ON)
-# Off by default so a build runs on any x86-64; on for the fastest binary on the build machine
-# (AVX2/FMA/AVX-512 where the CPU has them). Results differ from a default build in the last bits
-# (contracted multiply-adds), and stay deterministic within one build.
-option(SHPB_NATIVE "Compile for the build machine's CPU (-march=native)" OFF)
+# On: the binary is built where it runs, and the bond kernel runs one bond per SIMD lane (AVX2 or
+# AVX-512 where the CPU has them; 1.7x faster here). Off: a binary for any x86-64 (SSE2). Both give
+# bit-identical results (see -ffp-contract=off below).
+option(SHPB_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
+# Optional threads inside one run (`--threads N`); the default build and the workers use one.
+option(SHPB_OPENMP "Build the OpenMP path for threads inside one run" OFF)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)
@@ -29,6 +31,9 @@ find_package(Threads REQUIRED)
 if(SHPB_NATIVE)
   add_compile_options(-march=native)
 endif()
+# No contracted multiply-adds: every build, native or not, rounds the same operations the same
+# way, so a result does not depend on the CPU the solver was built for.
+add_compile_options(-ffp-contract=off)
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 # The version that identifies results: part of every run hash and every output file.

@@ -5,6 +5,7 @@ add_library(shpb_solver STATIC
   neighbor.cpp
   walls.cpp
   world.cpp
+  bond_kernel.cpp
   timestep.cpp
   packing.cpp
   h5_file.cpp
@@ -22,3 +23,11 @@ target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")
 target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE HDF5::HDF5)
+# `#pragma omp simd` in the bond kernel: vectorisation hints only, no OpenMP runtime; no errno
+# from sqrt (nothing reads it), which would otherwise keep the loop scalar.
+set_source_files_properties(bond_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
+if(SHPB_OPENMP)
+  find_package(OpenMP REQUIRED COMPONENTS CXX)
+  target_link_libraries(shpb_solver PUBLIC OpenMP::OpenMP_CXX)
+  target_compile_definitions(shpb_solver PUBLIC SHPB_OPENMP=1)
+endif()

@@ -18,6 +18,8 @@ namespace shpb::solver {
 
 namespace {
 
+constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
+
 using Clock = std::chrono::steady_clock;
 
 double seconds_since(Clock::time_point t0) {
@@ -28,12 +30,6 @@ std::uint64_t pair_key(std::int32_t i, std::int32_t j) {
   return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) |
          static_cast<std::uint32_t>(j);
 }
-
-struct LoopTotals {
-  double friction = 0.0;
-  double released = 0.0;
-  std::int64_t bounded = 0;
-};
 
 // Evaluates one particle-particle contact and scatters its force and torques.
 // Returns the break mode for the caller to record as an event. Always inlined into the contact
@@ -238,16 +234,69 @@ void World::compute_contact_forces() {
   const bool rotation = params.rotation;
   LoopTotals totals;
   Vec3 point;
-  for (std::size_t b = 0; b < bonds.size(); ++b) {
-    const BreakMode mode = contact_force(law, particles, bonds[b], dt, rotation, totals, point);
-    if (mode == BreakMode::none) continue;
-    events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
-    (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+  const std::size_t n = bonds.size();
+  if (!params.fast_bonds) {
+    for (std::size_t b = 0; b < n; ++b) {
+      const BreakMode mode = contact_force(law, particles, bonds[b], dt, rotation, totals, point);
+      if (mode == BreakMode::none) continue;
+      events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
+      (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+    }
+  } else if (params.threads > 1) {
+    // Threads fill the whole buffer (a pure function of the state), then one scatter in bond order.
+    if (bond_scratch_.size() < n) bond_scratch_.resize(n);
+    const auto blocks = static_cast<std::ptrdiff_t>((n + kBondBlock - 1) / kBondBlock);
+#if defined(SHPB_OPENMP)
+#pragma omp parallel for num_threads(params.threads) schedule(static)
+#endif
+    for (std::ptrdiff_t blk = 0; blk < blocks; ++blk) {
+      const std::size_t b0 = static_cast<std::size_t>(blk) * kBondBlock;
+      intact_bond_forces(law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), dt, rotation,
+                         bond_scratch_, b0);
+    }
+    scatter_bonds(0, n, 0, totals);
+  } else {
+    // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
+    if (bond_scratch_.size() < kBondBlock) bond_scratch_.resize(kBondBlock);
+    for (std::size_t b0 = 0; b0 < n; b0 += kBondBlock) {
+      const std::size_t b1 = std::min(n, b0 + kBondBlock);
+      intact_bond_forces(law, particles, bonds.data(), b0, b1, dt, rotation, bond_scratch_, 0);
+      scatter_bonds(b0, b1, b0, totals);
+    }
   }
   for (auto& c : contacts) contact_force(law, particles, c, dt, rotation, totals, point);
   energy.friction += totals.friction;
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
+}
+
+// Applies bonds [begin, end) whose fast-path results sit at scratch entries b - offset: a simple
+// bond's force, torques and shear force as computed; any other bond through the full law.
+void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t offset, LoopTotals& totals) {
+  Particles& p = particles;
+  const BondScratch& s = bond_scratch_;
+  const ContactLaw law = params.law;
+  const bool rotation = params.rotation;
+  Vec3 point;
+  for (std::size_t b = begin; b < end; ++b) {
+    Contact& c = bonds[b];
+    const std::size_t k = b - offset;
+    if (s.simple[k]) {
+      c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
+      const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
+      p.f[c.j] += force;
+      p.f[c.i] -= force;
+      if (rotation) {
+        p.torque[c.i] -= Vec3(s.torque_i[0][k], s.torque_i[1][k], s.torque_i[2][k]);
+        p.torque[c.j] -= Vec3(s.torque_j[0][k], s.torque_j[1][k], s.torque_j[2][k]);
+      }
+      continue;
+    }
+    const BreakMode mode = contact_force(law, p, c, params.dt, rotation, totals, point);
+    if (mode == BreakMode::none) continue;
+    events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
+    (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+  }
 }
 
 void World::compute_wall_forces() {

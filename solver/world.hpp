@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "solver/bond_kernel.hpp"
 #include "solver/contact_law.hpp"
 #include "solver/neighbor.hpp"
 #include "solver/particles.hpp"
@@ -31,6 +32,13 @@ struct Contact {
   std::int32_t i = 0;
   std::int32_t j = 0;
   ContactHistory h;
+};
+
+// Sums of one contact-loop pass, booked into the ledger at its end.
+struct LoopTotals {
+  double friction = 0.0;
+  double released = 0.0;
+  std::int64_t bounded = 0;
 };
 
 struct BreakEvent {
@@ -71,6 +79,12 @@ struct WorldParams {
   // World::particles_lost counts it). 0: no limit.
   double domain_radius = 0.0;
   Vec3 domain_center = Vec3::Zero();
+  // Intact bonds below their static strengths go through the SIMD fast path (bond_kernel.hpp);
+  // false sends every bond through the full law (the reference the fast path is tested against).
+  bool fast_bonds = true;
+  // Threads for the bond evaluation and the particle drift (builds with SHPB_OPENMP only; else 1).
+  // Results do not depend on it: threads fill the per-bond buffer, one thread scatters it in order.
+  int threads = 1;
 };
 
 class World {
@@ -131,7 +145,10 @@ class World {
   void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
   void freeze_escaped();
 
+  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t offset, LoopTotals& totals);
+
   VerletTracker verlet_;
+  BondScratch bond_scratch_;
   std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
 };
 

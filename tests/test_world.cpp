@@ -352,3 +352,32 @@ TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
   EXPECT_GT(w.energy.lost, 0.9 * w.energy.initial);
   EXPECT_LT(w.energy.relative_error(), 0.01);
 }
+
+// The intact-bond fast path (bond_kernel.hpp) against the full law for every bond: a specimen
+// shaken hard enough that bonds break mid-run (so both paths and the hand-over between them are
+// exercised) must follow the same trajectory. The arithmetic is the same operation for operation
+// (and no build contracts multiply-adds: -ffp-contract=off), so the states are bit-identical.
+TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
+  auto run = [](bool fast) {
+    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+    w.params.fast_bonds = fast;
+    shake(w, 0.25, 11);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 400; ++s) w.step();
+    return w;
+  };
+  const World full = run(false), fast = run(true);
+  ASSERT_GT(full.broken_tension + full.broken_shear, 20);
+  ASSERT_LT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
+  EXPECT_EQ(fast.broken_tension, full.broken_tension);
+  EXPECT_EQ(fast.broken_shear, full.broken_shear);
+  EXPECT_EQ(fast.exponent_bounded, full.exponent_bounded);
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < full.particles.size(); ++i) {
+    worst = std::max(worst, (fast.particles.x[i] - full.particles.x[i]).norm());
+    scale = std::max(scale, full.particles.x[i].norm());
+  }
+  EXPECT_LE(worst, 1e-12 * scale);
+  EXPECT_EQ(fast.state_hash(), full.state_hash());
+  EXPECT_EQ(fast.energy.released, full.energy.released);
+}

@@ -36,6 +36,8 @@ struct BenchOptions {
   std::int64_t steps = 2000;
   double genesis_pressure = solver::paper_specimen().genesis_pressure;
   std::uint64_t seed = 1;
+  std::int64_t tile = 1;     // K: K x K x K copies of the specimen, side by side (K^3 the particles)
+  std::int64_t threads = 1;  // bond-kernel threads (SHPB_OPENMP builds)
   bool json = false;
   bool help = false;
 };
@@ -80,9 +82,16 @@ BenchOptions parse(const Args& args) {
     else if (a == "--particles") o.particles = parse_int(a, value(), 100, 100'000'000);
     else if (a == "--steps") o.steps = parse_int(a, value(), 1, 1'000'000'000);
     else if (a == "--seed") o.seed = static_cast<std::uint64_t>(parse_int(a, value(), 0, INT64_MAX));
+    else if (a == "--tile") o.tile = parse_int(a, value(), 1, 8);
+    else if (a == "--threads") {
+      o.threads = parse_int(a, value(), 1, 256);
+      if (o.threads > 1 && !solver::openmp_available())
+        throw BadFlag("--threads " + std::to_string(o.threads) +
+                      ": this build has no OpenMP path (configure with -DSHPB_OPENMP=ON), expected 1");
+    }
     else if (a == "--genesis-pressure-GPa") o.genesis_pressure = 1e9 * parse_positive(a, value());
     else throw BadFlag("unknown flag '" + a + "' (expected --particles N, --steps S, "
-                       "--genesis-pressure-GPa P, --seed K, --json)");
+                       "--genesis-pressure-GPa P, --seed K, --tile K, --threads T, --json)");
   }
   return o;
 }
@@ -118,10 +127,14 @@ double peak_rss_mb() {
 }
 
 void usage(std::ostream& out) {
-  out << "usage: shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--json]\n"
+  out << "usage: shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--tile K]\n"
+         "                  [--threads T] [--json]\n"
          "  Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm;\n"
          "  --particles N scales the radii by cbrt(N_paper/N)), shakes it gently and times S steps\n"
-         "  (default 2000) single-threaded: ns per contact-step, particle-steps per second, memory.\n";
+         "  (default 2000) single-threaded: ns per contact-step, particle-steps per second, memory.\n"
+         "  --tile K times K x K x K copies of the specimen side by side (K^3 the particles, the same\n"
+         "  local structure: the size scaling without a K^3-size genesis). --threads T uses T threads\n"
+         "  for the bond kernel (OpenMP builds; results do not depend on T).\n";
 }
 
 }  // namespace
@@ -150,12 +163,30 @@ int cmd_bench(const Args& args, std::ostream& out, std::ostream& err) {
     spec.radius_max *= f;
   }
   solver::PackingStats stats;
-  const solver::Packing packing = solver::generate_packing(spec, &stats);
+  solver::Packing packing = solver::generate_packing(spec, &stats);
+  if (o.tile > 1) {
+    // Copies spaced by the specimen's size plus 4 r_max: they never touch, and each keeps the
+    // genesis packing's order (spatially sorted), so memory locality is that of one specimen.
+    const std::size_t n0 = packing.x.size();
+    const double r_max = spec.radius_max * stats.radius_scale;
+    const double sx = spec.diameter + 4.0 * r_max, sz = spec.thickness + 4.0 * r_max;
+    for (std::int64_t a = 0; a < o.tile; ++a)
+      for (std::int64_t b = 0; b < o.tile; ++b)
+        for (std::int64_t c = 0; c < o.tile; ++c) {
+          if (a == 0 && b == 0 && c == 0) continue;
+          const solver::Vec3 shift(static_cast<double>(a) * sx, static_cast<double>(b) * sx, static_cast<double>(c) * sz);
+          for (std::size_t i = 0; i < n0; ++i) {
+            packing.x.push_back(packing.x[i] + shift);
+            packing.radius.push_back(packing.radius[i]);
+          }
+        }
+  }
 
   solver::WorldParams wp;
   wp.law = solver::ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 0.0};  // Table 2, beta' = 0
   wp.density = spec.density;
   wp.damping = 0.0;
+  wp.threads = static_cast<int>(o.threads);
   solver::World world = solver::bonded_world(packing, spec, wp);
   solver::measure_packing(world, spec, stats);
 
@@ -212,7 +243,8 @@ int cmd_bench(const Args& args, std::ostream& out, std::ostream& err) {
                    {"contacts", fraction(pr.contacts)},
                    {"walls", fraction(pr.walls)}}},
       {"seed", o.seed},
-      {"threads", 1},
+      {"threads", o.threads},
+      {"tile", o.tile},
   };
   if (o.json) {
     out << j.dump(2) << "\n";

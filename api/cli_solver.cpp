@@ -106,11 +106,12 @@ int cmd_pack(const Args& args, std::ostream& out, std::ostream& err) {
 
 int cmd_run(const Args& args, std::ostream& out, std::ostream& err) {
   return guarded(err, "run", [&] {
-    const Parsed p = parse_flags(args, {"--out", "--static-strength-MPa", "--packing-cache"}, {});
+    const Parsed p = parse_flags(args, {"--out", "--static-strength-MPa", "--packing-cache", "--threads"}, {});
     if (p.help) {
-      out << "usage: shpb run SCENE.json --out DIR [--static-strength-MPa X] [--packing-cache DIR]\n"
+      out << "usage: shpb run SCENE.json --out DIR [--static-strength-MPa X] [--packing-cache DIR] [--threads T]\n"
              "Runs one scene and writes DIR/result.json and DIR/run.h5; prints result.json.\n"
-             "--static-strength-MPa gives the DIF denominator of an SHPB scene.\n";
+             "--static-strength-MPa gives the DIF denominator of an SHPB scene. --threads T (builds\n"
+             "with -DSHPB_OPENMP=ON) runs the bond kernel on T threads; the results do not change.\n";
       return 0;
     }
     if (p.positional.size() != 1) throw UsageError("expected one scene file");
@@ -119,6 +120,13 @@ int cmd_run(const Args& args, std::ostream& out, std::ostream& err) {
     options.out_dir = p.values.at("--out");
     options.static_strength_MPa = number_flag(p, "--static-strength-MPa", std::nan(""));
     if (p.values.count("--packing-cache")) options.packing_cache = p.values.at("--packing-cache");
+    const double threads = number_flag(p, "--threads", 1.0);
+    if (!(threads >= 1.0 && threads <= 256.0 && threads == std::floor(threads)))
+      throw UsageError("flag --threads: '" + p.values.at("--threads") + "', expected an integer in [1, 256]");
+    if (threads > 1.0 && !solver::openmp_available())
+      throw UsageError("flag --threads: " + p.values.at("--threads") +
+                       ", this build has no OpenMP path (configure with -DSHPB_OPENMP=ON); expected 1");
+    options.threads = static_cast<int>(threads);
     const json result = solver::run_scene(read_json_file(p.positional[0]), options);
     json summary = result;
     summary.erase("scene");

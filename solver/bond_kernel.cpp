@@ -46,21 +46,23 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
   double* S1 = s.shear[1].data() + offset;
   double* S2 = s.shear[2].data() + offset;
   std::uint8_t* simple = s.simple.data() + offset;
-  const std::ptrdiff_t n = static_cast<std::ptrdiff_t>(end - begin);
-  // The bonds' fields, copied to flat arrays (the vectoriser does not gather from the 48-byte
-  // Contact records); the scratch's output arrays hold them until the kernel overwrites them.
+  // The intact bonds' fields, copied to flat arrays in bond order (the vectoriser does not gather
+  // from the 48-byte Contact records, and broken bonds need no lane); the shear output arrays hold
+  // the old shear force until the kernel overwrites it.
   std::int32_t* I = s.index_i.data() + offset;
   std::int32_t* J = s.index_j.data() + offset;
   double* D0 = s.delta0.data() + offset;
-  for (std::ptrdiff_t k = 0; k < n; ++k) {
-    const Contact& c = bonds[begin + static_cast<std::size_t>(k)];
-    I[k] = c.i;
-    J[k] = c.j;
-    S0[k] = c.h.fs.x();
-    S1[k] = c.h.fs.y();
-    S2[k] = c.h.fs.z();
-    D0[k] = c.h.delta0;
-    simple[k] = c.h.bonded ? 1 : 0;
+  std::ptrdiff_t n = 0;
+  for (std::size_t b = begin; b < end; ++b) {
+    const Contact& c = bonds[b];
+    if (!c.h.bonded) continue;
+    I[n] = c.i;
+    J[n] = c.j;
+    S0[n] = c.h.fs.x();
+    S1[n] = c.h.fs.y();
+    S2[n] = c.h.fs.z();
+    D0[n] = c.h.delta0;
+    ++n;
   }
 
 #pragma omp simd
@@ -97,7 +99,7 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
     const double sx = rx - ks_dt * tx, sy = ry - ks_dt * ty, sz = rz - ks_dt * tz;
     const double fn = kn * (delta - D0[k]);
     const double s2 = (sx * sx + sy * sy) + sz * sz;
-    simple[k] = static_cast<std::uint8_t>(simple[k] & !((fn < 0.0) & (-fn > nb)) & !(s2 > sb2));
+    simple[k] = static_cast<std::uint8_t>(!((fn < 0.0) & (-fn > nb)) & !(s2 > sb2));
 
     F0[k] = fn * nx + sx;
     F1[k] = fn * ny + sy;

@@ -1,10 +1,10 @@
 // The intact-bond fast path of the contact loop (issue 6). Most of a specimen's contacts, most of
 // the time, are intact bonds well below their static strength: for them the law (contact_law.hpp)
 // reduces to springs (no exponential, no slip, no break, no energy terms). This kernel evaluates a
-// range of bonds that way, one SIMD lane per bond, writing each bond's force, torques and new shear
-// force to a scratch buffer with a flag `simple`; the caller then scatters the simple ones in bond
-// order and sends every other bond (broken, unbonded, or at or past a static strength) through the
-// full law. The arithmetic per bond is the full law's, operation for operation, so which path a
+// range of bonds that way, one SIMD lane per intact bond, writing each one's force, torques and new
+// shear force to a scratch buffer with a flag `simple`; the caller then scatters the simple ones in
+// bond order and sends every other bond (broken, or at or past a static strength) through the full
+// law. The arithmetic per bond is the full law's, operation for operation, so which path a
 // bond takes does not change its numbers; the scatter order is the serial loop's, so results do not
 // depend on the block size or on the number of threads that filled the buffer.
 #pragma once
@@ -26,7 +26,7 @@ struct BondScratch {
   std::vector<double> torque_i[3];   // subtracted from particle i's torque (N m)
   std::vector<double> torque_j[3];   // subtracted from particle j's torque (N m)
   std::vector<double> shear[3];      // the bond's new shear force (N)
-  std::vector<std::uint8_t> simple;  // 1: intact and below both static strengths
+  std::vector<std::uint8_t> simple;  // 1: below both static strengths (0: the full law decides)
   std::vector<std::int32_t> index_i, index_j;  // the kernel's copies of the bonds' fields
   std::vector<double> delta0;
 
@@ -34,8 +34,9 @@ struct BondScratch {
   std::size_t size() const { return simple.size(); }
 };
 
-// Evaluates bonds [begin, end) as intact springs into scratch entries [offset, offset + end - begin).
-// Pure: reads the particles and the bonds, writes only the scratch.
+// Evaluates the intact bonds among [begin, end) as springs into scratch entries offset, offset + 1,
+// ... in bond order (broken bonds take no entry). Pure: reads the particles and the bonds, writes
+// only the scratch.
 void intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                         std::size_t end, double dt, bool rotation, BondScratch& scratch, std::size_t offset);
 

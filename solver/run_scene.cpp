@@ -87,12 +87,14 @@ json run_scene(const json& scene, const RunOptions& options) {
   bool cached = false;
   const Packing packing = scene_packing(s, options.packing_cache, stats, cached);
   World world = scene_world(s, packing);
+  world.params.threads = options.threads;
   measure_packing(world, s.specimen, stats);
   RunRecord rec = is_shpb(s.type) ? run_shpb(s, std::move(world)) : run_static(s, std::move(world));
   rec.packing = stats;
 
   json result = result_json(rec, scene_to_json(requested), options.static_strength_MPa * 1e6);
   result["packing"]["cached"] = cached;
+  result["threads"] = options.threads;
   if (!options.out_dir.empty()) {
     std::filesystem::create_directories(options.out_dir);
     write_run_h5(rec, result, options.out_dir / "run.h5");

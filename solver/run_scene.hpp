@@ -52,6 +52,7 @@ struct RunOptions {
   std::filesystem::path out_dir;          // result.json and run.h5 go here (created if missing)
   std::filesystem::path packing_cache;    // folder of shared packings ("" = no cache)
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
+  int threads = 1;  // threads inside the run (OpenMP builds); the results do not depend on it
 };
 
 nlohmann::json run_scene(const nlohmann::json& scene, const RunOptions& options);

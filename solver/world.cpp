@@ -79,6 +79,14 @@ double contact_spring_energy(const ContactLaw& law, const Particles& p, const Co
 
 }  // namespace
 
+bool openmp_available() {
+#if defined(SHPB_OPENMP)
+  return true;
+#else
+  return false;
+#endif
+}
+
 double EnergyLedger::relative_error() const {
   const double in = initial + wall_work + bar_input;
   const double out = kinetic + elastic + damping + friction + released + lost;
@@ -154,7 +162,12 @@ void World::kick_drift(double dt) {
   Particles& p = particles;
   const double half_dt = 0.5 * dt;
   const bool rotation = params.rotation;
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  const auto n = static_cast<std::ptrdiff_t>(p.size());
+  // Each particle on its own: threads change nothing but the time.
+#if defined(SHPB_OPENMP)
+#pragma omp parallel for num_threads(params.threads) schedule(static) if (params.threads > 1)
+#endif
+  for (std::ptrdiff_t i = 0; i < n; ++i) {
     p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
     if (rotation) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
     p.x[i] += dt * p.v[i];
@@ -236,12 +249,7 @@ void World::compute_contact_forces() {
   Vec3 point;
   const std::size_t n = bonds.size();
   if (!params.fast_bonds) {
-    for (std::size_t b = 0; b < n; ++b) {
-      const BreakMode mode = contact_force(law, particles, bonds[b], dt, rotation, totals, point);
-      if (mode == BreakMode::none) continue;
-      events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
-      (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
-    }
+    for (std::size_t b = 0; b < n; ++b) full_law_bond(b, totals);
   } else if (params.threads > 1) {
     // Threads fill the whole buffer (a pure function of the state), then one scatter in bond order.
     if (bond_scratch_.size() < n) bond_scratch_.resize(n);
@@ -254,14 +262,14 @@ void World::compute_contact_forces() {
       intact_bond_forces(law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), dt, rotation,
                          bond_scratch_, b0);
     }
-    scatter_bonds(0, n, 0, totals);
+    for (std::size_t b0 = 0; b0 < n; b0 += kBondBlock) scatter_bonds(b0, std::min(n, b0 + kBondBlock), b0, totals);
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     if (bond_scratch_.size() < kBondBlock) bond_scratch_.resize(kBondBlock);
     for (std::size_t b0 = 0; b0 < n; b0 += kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + kBondBlock);
       intact_bond_forces(law, particles, bonds.data(), b0, b1, dt, rotation, bond_scratch_, 0);
-      scatter_bonds(b0, b1, b0, totals);
+      scatter_bonds(b0, b1, 0, totals);
     }
   }
   for (auto& c : contacts) contact_force(law, particles, c, dt, rotation, totals, point);
@@ -270,17 +278,22 @@ void World::compute_contact_forces() {
   exponent_bounded += totals.bounded;
 }
 
-// Applies bonds [begin, end) whose fast-path results sit at scratch entries b - offset: a simple
-// bond's force, torques and shear force as computed; any other bond through the full law.
-void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t offset, LoopTotals& totals) {
+// Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,
+// first + 1, ...: a simple bond's force, torques and shear force as computed; any other bond
+// through the full law. A bond's flag changes only here, while it is applied, so `bonded` read
+// before applying it is the kernel's.
+void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, LoopTotals& totals) {
   Particles& p = particles;
   const BondScratch& s = bond_scratch_;
-  const ContactLaw law = params.law;
   const bool rotation = params.rotation;
-  Vec3 point;
+  std::size_t next = first;
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bonds[b];
-    const std::size_t k = b - offset;
+    if (!c.h.bonded) {
+      full_law_bond(b, totals);
+      continue;
+    }
+    const std::size_t k = next++;
     if (s.simple[k]) {
       c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
       const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
@@ -292,11 +305,16 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t offset
       }
       continue;
     }
-    const BreakMode mode = contact_force(law, p, c, params.dt, rotation, totals, point);
-    if (mode == BreakMode::none) continue;
-    events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
-    (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+    full_law_bond(b, totals);
   }
+}
+
+void World::full_law_bond(std::size_t b, LoopTotals& totals) {
+  Vec3 point;
+  const BreakMode mode = contact_force(params.law, particles, bonds[b], params.dt, params.rotation, totals, point);
+  if (mode == BreakMode::none) return;
+  events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
+  (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
 }
 
 void World::compute_wall_forces() {
@@ -310,19 +328,23 @@ void World::apply_damping() {
   Particles& p = particles;
   const double dt = params.dt;
   double lost = 0.0;
+  // sign(v) without branches (0 for v = 0): the loop is data-independent and pipelines.
+  auto sign = [](double v) { return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0); };
   // Local non-viscous damping: each force component loses alpha |F| against the velocity.
+  // The damped force acts in this step's second half kick and the next step's first: its work is
+  // exactly fd v(t + dt) dt, with v(t + dt) = v(t + dt/2) + dt/2 f/m (not the half-step v).
+  const bool rotation = params.rotation;
   for (std::size_t i = 0; i < p.size(); ++i) {
+    const double hm = 0.5 * dt * p.inv_mass[i], hi = 0.5 * dt * p.inv_inertia[i];
     for (int d = 0; d < 3; ++d) {
-      const double fd = alpha * std::abs(p.f[i][d]) * (p.v[i][d] > 0.0 ? 1.0 : p.v[i][d] < 0.0 ? -1.0 : 0.0);
+      const double fd = alpha * std::abs(p.f[i][d]) * sign(p.v[i][d]);
       p.f[i][d] -= fd;
-      // The damped force acts in this step's second half kick and the next step's first: its work
-      // is exactly fd v(t + dt) dt, with v(t + dt) = v(t + dt/2) + dt/2 f/m (not the half-step v).
-      lost += fd * (p.v[i][d] + 0.5 * dt * p.inv_mass[i] * p.f[i][d]) * dt;
-      if (params.rotation) {
+      lost += fd * (p.v[i][d] + hm * p.f[i][d]) * dt;
+      if (rotation) {
         const double w = p.omega[i][d];
-        const double td = alpha * std::abs(p.torque[i][d]) * (w > 0.0 ? 1.0 : w < 0.0 ? -1.0 : 0.0);
+        const double td = alpha * std::abs(p.torque[i][d]) * sign(w);
         p.torque[i][d] -= td;
-        lost += td * (w + 0.5 * dt * p.inv_inertia[i] * p.torque[i][d]) * dt;
+        lost += td * (w + hi * p.torque[i][d]) * dt;
       }
     }
   }

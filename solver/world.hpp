@@ -87,6 +87,9 @@ struct WorldParams {
   int threads = 1;
 };
 
+// True in builds with the OpenMP path (SHPB_OPENMP): WorldParams::threads > 1 takes effect.
+bool openmp_available();
+
 class World {
  public:
   World();
@@ -145,7 +148,8 @@ class World {
   void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
   void freeze_escaped();
 
-  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t offset, LoopTotals& totals);
+  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, LoopTotals& totals);
+  void full_law_bond(std::size_t b, LoopTotals& totals);  // bonds[b] through contact_force()
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;

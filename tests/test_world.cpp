@@ -381,3 +381,24 @@ TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
   EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.energy.released, full.energy.released);
 }
+
+// The OpenMP path: threads fill the per-bond buffer and move the particles, one thread scatters the
+// forces in bond order, so a run on two threads is bit-identical to a run on one, breaks included.
+TEST(Threads, TwoThreadsGiveTheStateOfOne) {
+  if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
+  auto run = [](int threads) {
+    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+    w.params.threads = threads;
+    shake(w, 0.25, 11);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 400; ++s) w.step();
+    return w;
+  };
+  const World one = run(1), two = run(2);
+  ASSERT_GT(one.broken_tension + one.broken_shear, 20);
+  EXPECT_EQ(two.broken_tension, one.broken_tension);
+  EXPECT_EQ(two.broken_shear, one.broken_shear);
+  EXPECT_EQ(two.state_hash(), one.state_hash());
+  EXPECT_EQ(two.energy.released, one.energy.released);
+  EXPECT_EQ(two.energy.friction, one.energy.friction);
+}

@@ -143,8 +143,7 @@ class World {
   void update_neighbours();
   void compute_contact_forces();
   void compute_wall_forces();
-  void apply_damping();
-  void kick_and_check(double half_dt);
+  void damp_kick_and_check(double half_dt);
   void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
   void freeze_escaped();
 

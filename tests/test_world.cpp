@@ -357,16 +357,23 @@ TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
 // shaken hard enough that bonds break mid-run (so both paths and the hand-over between them are
 // exercised) must follow the same trajectory. The arithmetic is the same operation for operation
 // (and no build contracts multiply-adds: -ffp-contract=off), so the states are bit-identical.
+namespace {
+
+// 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
+World breaking_run(bool fast_bonds, int threads) {
+  World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+  w.params.fast_bonds = fast_bonds;
+  w.params.threads = threads;
+  shake(w, 0.25, 11);
+  start_with_step(w, 0.8);
+  for (int s = 0; s < 400; ++s) w.step();
+  return w;
+}
+
+}  // namespace
+
 TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
-  auto run = [](bool fast) {
-    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
-    w.params.fast_bonds = fast;
-    shake(w, 0.25, 11);
-    start_with_step(w, 0.8);
-    for (int s = 0; s < 400; ++s) w.step();
-    return w;
-  };
-  const World full = run(false), fast = run(true);
+  const World full = breaking_run(false, 1), fast = breaking_run(true, 1);
   ASSERT_GT(full.broken_tension + full.broken_shear, 20);
   ASSERT_LT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
   EXPECT_EQ(fast.broken_tension, full.broken_tension);
@@ -386,15 +393,7 @@ TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
 // forces in bond order, so a run on two threads is bit-identical to a run on one, breaks included.
 TEST(Threads, TwoThreadsGiveTheStateOfOne) {
   if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
-  auto run = [](int threads) {
-    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
-    w.params.threads = threads;
-    shake(w, 0.25, 11);
-    start_with_step(w, 0.8);
-    for (int s = 0; s < 400; ++s) w.step();
-    return w;
-  };
-  const World one = run(1), two = run(2);
+  const World one = breaking_run(true, 1), two = breaking_run(true, 2);
   ASSERT_GT(one.broken_tension + one.broken_shear, 20);
   EXPECT_EQ(two.broken_tension, one.broken_tension);
   EXPECT_EQ(two.broken_shear, one.broken_shear);

@@ -10,6 +10,10 @@
 #include <cstring>
 #include <sstream>
 
+#if defined(SHPB_OPENMP)
+#include <omp.h>
+#endif
+
 #include "solver/fnv1a.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/shpb_coupling.hpp"
@@ -19,6 +23,7 @@ namespace shpb::solver {
 namespace {
 
 constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
+constexpr std::size_t kChunkBlocks = 32;  // blocks per pipeline chunk of the threaded path: 420 kB
 
 using Clock = std::chrono::steady_clock;
 
@@ -273,18 +278,50 @@ void World::compute_contact_forces() {
   if (!params.fast_bonds) {
     for (std::size_t b = 0; b < n; ++b) full_law_bond(b, totals);
   } else if (params.threads > 1) {
-    // Threads fill the whole buffer (a pure function of the state), then one scatter in bond order.
+    // A pipeline over chunks of blocks: thread 0 scatters chunk c - 1 in bond order while the
+    // others evaluate chunk c (a pure function of the state: it reads positions and velocities and
+    // the chunk's own bonds, none of which the scatter writes). The order of every sum is the
+    // serial loop's, so the result is bit-identical to one thread; chunks are small enough that a
+    // chunk's buffer is still in cache when it is scattered.
     if (bond_scratch_.size() < n) bond_scratch_.resize(n);
-    const auto blocks = static_cast<std::ptrdiff_t>((n + kBondBlock - 1) / kBondBlock);
+    const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
+    const std::size_t chunks = (blocks + kChunkBlocks - 1) / kChunkBlocks;
+    auto scatter_chunk = [&](std::size_t c) {
+      for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk) {
+        const std::size_t b0 = blk * kBondBlock;
+        scatter_bonds(b0, std::min(n, b0 + kBondBlock), b0, totals);
+      }
+    };
 #if defined(SHPB_OPENMP)
-#pragma omp parallel for num_threads(params.threads) schedule(static)
-#endif
-    for (std::ptrdiff_t blk = 0; blk < blocks; ++blk) {
-      const std::size_t b0 = static_cast<std::size_t>(blk) * kBondBlock;
-      intact_bond_forces(law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), dt, rotation,
-                         bond_scratch_, b0);
+#pragma omp parallel num_threads(params.threads)
+    {
+      const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
+      const std::size_t workers = static_cast<std::size_t>(omp_get_num_threads()) - 1;
+      for (std::size_t c = 0; c <= chunks; ++c) {
+        if (tid == 0 || workers == 0) {
+          if (workers == 0 && c < chunks)  // a team of one: evaluate, then scatter
+            for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk)
+              intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock,
+                                 std::min(n, (blk + 1) * kBondBlock), dt, rotation, bond_scratch_, blk * kBondBlock);
+          if (workers == 0 && c < chunks) scatter_chunk(c);
+          else if (workers > 0 && c > 0) scatter_chunk(c - 1);
+        } else if (c < chunks) {
+          for (std::size_t blk = c * kChunkBlocks + (tid - 1); blk < std::min(blocks, (c + 1) * kChunkBlocks);
+               blk += workers)
+            intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock, std::min(n, (blk + 1) * kBondBlock),
+                               dt, rotation, bond_scratch_, blk * kBondBlock);
+        }
+#pragma omp barrier
+      }
     }
-    for (std::size_t b0 = 0; b0 < n; b0 += kBondBlock) scatter_bonds(b0, std::min(n, b0 + kBondBlock), b0, totals);
+#else
+    for (std::size_t c = 0; c < chunks; ++c) {
+      for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk)
+        intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock, std::min(n, (blk + 1) * kBondBlock), dt,
+                           rotation, bond_scratch_, blk * kBondBlock);
+      scatter_chunk(c);
+    }
+#endif
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     if (bond_scratch_.size() < kBondBlock) bond_scratch_.resize(kBondBlock);

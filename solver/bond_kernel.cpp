@@ -33,25 +33,18 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
   const double* W = p.omega.data()->data();
   const double* R = p.radius.data();
   const double kn = law.kn, ks_dt = law.ks * dt, nb = law.nb, sb2 = law.sb * law.sb;
-  double* F0 = s.force[0].data() + offset;
-  double* F1 = s.force[1].data() + offset;
-  double* F2 = s.force[2].data() + offset;
-  double* A0 = s.torque_i[0].data() + offset;
-  double* A1 = s.torque_i[1].data() + offset;
-  double* A2 = s.torque_i[2].data() + offset;
-  double* B0 = s.torque_j[0].data() + offset;
-  double* B1 = s.torque_j[1].data() + offset;
-  double* B2 = s.torque_j[2].data() + offset;
-  double* S0 = s.shear[0].data() + offset;
-  double* S1 = s.shear[1].data() + offset;
-  double* S2 = s.shear[2].data() + offset;
+  auto at = [offset](std::vector<double>& v) { return v.data() + offset; };
+  double *F0 = at(s.force[0]), *F1 = at(s.force[1]), *F2 = at(s.force[2]);
+  double *A0 = at(s.torque_i[0]), *A1 = at(s.torque_i[1]), *A2 = at(s.torque_i[2]);
+  double *B0 = at(s.torque_j[0]), *B1 = at(s.torque_j[1]), *B2 = at(s.torque_j[2]);
+  double *S0 = at(s.shear[0]), *S1 = at(s.shear[1]), *S2 = at(s.shear[2]);
   std::uint8_t* simple = s.simple.data() + offset;
   // The intact bonds' fields, copied to flat arrays in bond order (the vectoriser does not gather
   // from the 48-byte Contact records, and broken bonds need no lane); the shear output arrays hold
   // the old shear force until the kernel overwrites it.
   std::int32_t* I = s.index_i.data() + offset;
   std::int32_t* J = s.index_j.data() + offset;
-  double* D0 = s.delta0.data() + offset;
+  double* D0 = at(s.delta0);
   std::ptrdiff_t n = 0;
   for (std::size_t b = begin; b < end; ++b) {
     const Contact& c = bonds[b];

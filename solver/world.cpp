@@ -23,7 +23,6 @@ namespace shpb::solver {
 namespace {
 
 constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
-constexpr std::size_t kChunkBlocks = 32;  // blocks per pipeline chunk of the threaded path: 420 kB
 
 using Clock = std::chrono::steady_clock;
 
@@ -276,59 +275,16 @@ void World::compute_contact_forces() {
   Vec3 point;
   const std::size_t n = bonds.size();
   if (!params.fast_bonds) {
-    for (std::size_t b = 0; b < n; ++b) full_law_bond(b, totals);
-  } else if (params.threads > 1) {
-    // A pipeline over chunks of blocks: thread 0 scatters chunk c - 1 in bond order while the
-    // others evaluate chunk c (a pure function of the state: it reads positions and velocities and
-    // the chunk's own bonds, none of which the scatter writes). The order of every sum is the
-    // serial loop's, so the result is bit-identical to one thread; chunks are small enough that a
-    // chunk's buffer is still in cache when it is scattered.
-    if (bond_scratch_.size() < n) bond_scratch_.resize(n);
-    const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
-    const std::size_t chunks = (blocks + kChunkBlocks - 1) / kChunkBlocks;
-    auto scatter_chunk = [&](std::size_t c) {
-      for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk) {
-        const std::size_t b0 = blk * kBondBlock;
-        scatter_bonds(b0, std::min(n, b0 + kBondBlock), b0, totals);
-      }
-    };
-#if defined(SHPB_OPENMP)
-#pragma omp parallel num_threads(params.threads)
-    {
-      const std::size_t tid = static_cast<std::size_t>(omp_get_thread_num());
-      const std::size_t workers = static_cast<std::size_t>(omp_get_num_threads()) - 1;
-      for (std::size_t c = 0; c <= chunks; ++c) {
-        if (tid == 0 || workers == 0) {
-          if (workers == 0 && c < chunks)  // a team of one: evaluate, then scatter
-            for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk)
-              intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock,
-                                 std::min(n, (blk + 1) * kBondBlock), dt, rotation, bond_scratch_, blk * kBondBlock);
-          if (workers == 0 && c < chunks) scatter_chunk(c);
-          else if (workers > 0 && c > 0) scatter_chunk(c - 1);
-        } else if (c < chunks) {
-          for (std::size_t blk = c * kChunkBlocks + (tid - 1); blk < std::min(blocks, (c + 1) * kChunkBlocks);
-               blk += workers)
-            intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock, std::min(n, (blk + 1) * kBondBlock),
-                               dt, rotation, bond_scratch_, blk * kBondBlock);
-        }
-#pragma omp barrier
-      }
-    }
-#else
-    for (std::size_t c = 0; c < chunks; ++c) {
-      for (std::size_t blk = c * kChunkBlocks; blk < std::min(blocks, (c + 1) * kChunkBlocks); ++blk)
-        intact_bond_forces(law, particles, bonds.data(), blk * kBondBlock, std::min(n, (blk + 1) * kBondBlock), dt,
-                           rotation, bond_scratch_, blk * kBondBlock);
-      scatter_chunk(c);
-    }
-#endif
+    for (std::size_t b = 0; b < n; ++b) full_law_bond(b, law, totals);
+  } else if (params.threads > 1 && openmp_available()) {
+    pipelined_bond_forces(law, totals);
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     if (bond_scratch_.size() < kBondBlock) bond_scratch_.resize(kBondBlock);
     for (std::size_t b0 = 0; b0 < n; b0 += kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + kBondBlock);
       intact_bond_forces(law, particles, bonds.data(), b0, b1, dt, rotation, bond_scratch_, 0);
-      scatter_bonds(b0, b1, 0, totals);
+      scatter_bonds(b0, b1, 0, law, totals);
     }
   }
   for (auto& c : contacts) contact_force(law, particles, c, dt, rotation, totals, point);
@@ -337,23 +293,67 @@ void World::compute_contact_forces() {
   exponent_bounded += totals.bounded;
 }
 
+// A pipeline over chunks of blocks: thread 0 scatters chunk c - 1 in bond order while the others
+// evaluate chunk c (a pure function of the state: it reads positions and velocities and the
+// chunk's own bonds, none of which the scatter writes). The order of every sum is the serial
+// loop's, so the result is bit-identical to one thread; chunks are small enough that a chunk's
+// buffer is still in cache when it is scattered. Scratch entries are indexed by bond.
+void World::pipelined_bond_forces([[maybe_unused]] const ContactLaw& law, [[maybe_unused]] LoopTotals& totals) {
+#if defined(SHPB_OPENMP)
+  const std::size_t n = bonds.size();
+  if (bond_scratch_.size() < n) bond_scratch_.resize(n);
+  const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
+  const auto chunk_blocks = static_cast<std::size_t>(std::max(1, params.chunk_blocks));
+  const std::size_t chunks = (blocks + chunk_blocks - 1) / chunk_blocks;
+  auto evaluate = [&](std::size_t blk) {
+    const std::size_t b0 = blk * kBondBlock;
+    intact_bond_forces(law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), params.dt, params.rotation,
+                       bond_scratch_, b0);
+  };
+  auto scatter = [&](std::size_t blk) {
+    const std::size_t b0 = blk * kBondBlock;
+    scatter_bonds(b0, std::min(n, b0 + kBondBlock), b0, law, totals);
+  };
+  auto chunk_end = [&](std::size_t c) { return std::min(blocks, (c + 1) * chunk_blocks); };
+#pragma omp parallel num_threads(params.threads)
+  {
+    const auto tid = static_cast<std::size_t>(omp_get_thread_num());
+    const auto helpers = static_cast<std::size_t>(omp_get_num_threads()) - 1;
+    if (helpers == 0) {  // the runtime gave a team of one
+      for (std::size_t blk = 0; blk < blocks; ++blk) {
+        evaluate(blk);
+        scatter(blk);
+      }
+    } else {
+      for (std::size_t c = 0; c <= chunks; ++c) {
+        if (tid == 0) {
+          if (c > 0)
+            for (std::size_t blk = (c - 1) * chunk_blocks; blk < chunk_end(c - 1); ++blk) scatter(blk);
+        } else if (c < chunks) {
+          for (std::size_t blk = c * chunk_blocks + (tid - 1); blk < chunk_end(c); blk += helpers) evaluate(blk);
+        }
+#pragma omp barrier
+      }
+    }
+  }
+#endif
+}
+
 // Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,
 // first + 1, ...: a simple bond's force, torques and shear force as computed; any other bond
 // through the full law. A bond's flag changes only here, while it is applied, so `bonded` read
 // before applying it is the kernel's.
-void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, LoopTotals& totals) {
+void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const ContactLaw& law,
+                          LoopTotals& totals) {
   Particles& p = particles;
   const BondScratch& s = bond_scratch_;
   const bool rotation = params.rotation;
   std::size_t next = first;
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bonds[b];
-    if (!c.h.bonded) {
-      full_law_bond(b, totals);
-      continue;
-    }
-    const std::size_t k = next++;
-    if (s.simple[k]) {
+    // Broken bonds have no scratch entry; each intact one takes the next.
+    if (c.h.bonded && s.simple[next++]) {
+      const std::size_t k = next - 1;
       c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
       const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
       p.f[c.j] += force;
@@ -364,13 +364,15 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
       }
       continue;
     }
-    full_law_bond(b, totals);
+    full_law_bond(b, law, totals);
   }
 }
 
-void World::full_law_bond(std::size_t b, LoopTotals& totals) {
+// bonds[b] through the full law, its break (if any) recorded as an event. `law` is the caller's
+// local copy (see compute_contact_forces).
+void World::full_law_bond(std::size_t b, const ContactLaw& law, LoopTotals& totals) {
   Vec3 point;
-  const BreakMode mode = contact_force(params.law, particles, bonds[b], params.dt, params.rotation, totals, point);
+  const BreakMode mode = contact_force(law, particles, bonds[b], params.dt, params.rotation, totals, point);
   if (mode == BreakMode::none) return;
   events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
   (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;

@@ -85,6 +85,7 @@ struct WorldParams {
   // Threads for the bond evaluation and the particle drift (builds with SHPB_OPENMP only; else 1).
   // Results do not depend on it: threads fill the per-bond buffer, one thread scatters it in order.
   int threads = 1;
+  int chunk_blocks = 32;  // 128-bond blocks per chunk of the threaded pipeline (32: 420 kB of scratch)
 };
 
 // True in builds with the OpenMP path (SHPB_OPENMP): WorldParams::threads > 1 takes effect.
@@ -147,8 +148,10 @@ class World {
   void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
   void freeze_escaped();
 
-  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, LoopTotals& totals);
-  void full_law_bond(std::size_t b, LoopTotals& totals);  // bonds[b] through contact_force()
+  void pipelined_bond_forces(const ContactLaw& law, LoopTotals& totals);  // threads > 1 (OpenMP)
+  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const ContactLaw& law,
+                     LoopTotals& totals);
+  void full_law_bond(std::size_t b, const ContactLaw& law, LoopTotals& totals);
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;

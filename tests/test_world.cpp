@@ -364,6 +364,7 @@ World breaking_run(bool fast_bonds, int threads) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   w.params.fast_bonds = fast_bonds;
   w.params.threads = threads;
+  w.params.chunk_blocks = 2;  // many chunks on this small specimen: the pipeline's hand-overs are exercised
   shake(w, 0.25, 11);
   start_with_step(w, 0.8);
   for (int s = 0; s < 400; ++s) w.step();

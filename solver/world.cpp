@@ -351,9 +351,12 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   std::size_t next = first;
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bonds[b];
-    // Broken bonds have no scratch entry; each intact one takes the next.
-    if (c.h.bonded && s.simple[next++]) {
-      const std::size_t k = next - 1;
+    if (!c.h.bonded) {  // broken bonds have no scratch entry; each intact one takes the next
+      full_law_bond(b, law, totals);
+      continue;
+    }
+    const std::size_t k = next++;
+    if (s.simple[k]) {
       c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
       const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
       p.f[c.j] += force;

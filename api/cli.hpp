@@ -71,6 +71,7 @@ struct CalibrateFlags {
   std::string moduli = "tangent50";  // which E and nu --target calibrates: tangent50|elastic|secant50
   std::string tolerance;  // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
   int max_iterations = 8;
+  int jobs = 1;  // 2: the Brazilian test in a child `shpb run` beside the UCS
 };
 void declare_calibrate(CLI::App& app, CalibrateFlags& f);
 int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err);

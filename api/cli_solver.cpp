@@ -4,7 +4,10 @@
 // listing every error by its JSON pointer.
 #include <algorithm>
 #include <chrono>
+#include <cerrno>
+#include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <cmath>
 #include <filesystem>
@@ -14,6 +17,11 @@
 #include <map>
 #include <optional>
 #include <sstream>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
@@ -253,6 +261,10 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
       ->type_name("KEY=VALUE,...");
   add_integer(app, "--max-iterations", f.max_iterations, 1, 100, "points the --target search measures at most")
       ->default_str("8");
+  add_integer(app, "--jobs", f.jobs, 1, 2,
+              "1: the two static tests one after the other; 2: the Brazilian test in a child process beside the UCS "
+              "(same numbers, about half the wall time on two cores)")
+      ->default_str("1");
   app.footer("Runs the static UCS and Brazilian tests of the scene's packing and prints E, nu, UCS and TS\n"
              "beside the paper's Table 4 (E and nu as tangent50, elastic and secant50). With --target it\n"
              "searches kn, ks/kn, nb, sb by the model's scalings, prints every point it measured and its\n"
@@ -266,6 +278,91 @@ solver::Moduli moduli_of(const std::string& name) {
                                                                            : solver::Moduli::tangent50;
 }
 
+// --jobs 2: the Brazilian test runs as a child `shpb run` while this process runs the UCS. Both are
+// whole independent runs of the same code on the same scene, so the numbers are those of --jobs 1.
+class ChildRun {
+ public:
+  ChildRun(const json& scene, std::filesystem::path dir, const std::string& packing_cache) : dir_(std::move(dir)) {
+    std::filesystem::create_directories(dir_);
+    std::ofstream(dir_ / "scene.json") << scene.dump(2) << "\n";
+    std::vector<std::string> args = {"shpb", "run", (dir_ / "scene.json").string(), "--out", dir_.string()};
+    if (!packing_cache.empty()) args.insert(args.end(), {"--packing-cache", packing_cache});
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, 2, (dir_ / "stderr.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    const int rc = posix_spawn(&pid_, "/proc/self/exe", &actions, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    if (rc != 0) throw std::runtime_error("cannot start the Brazilian test as a child process: " + std::string(std::strerror(rc)));
+  }
+  ChildRun(const ChildRun&) = delete;
+  ChildRun& operator=(const ChildRun&) = delete;
+  ~ChildRun() {
+    if (pid_ > 0) {  // an exception in the parent's test: do not leave the child running
+      kill(pid_, SIGTERM);
+      waitpid(pid_, nullptr, 0);
+    }
+  }
+  json result() {
+    int status = 0;
+    while (waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
+    }
+    pid_ = -1;
+    if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      std::ifstream in(dir_ / "stderr.txt");
+      std::string line, last;
+      while (std::getline(in, line))
+        if (!line.empty()) last = line;
+      throw std::runtime_error("the Brazilian test (child `shpb run`) failed: " + (last.empty() ? "no message" : last));
+    }
+    return read_json_file((dir_ / "result.json").string());
+  }
+
+ private:
+  std::filesystem::path dir_;
+  pid_t pid_ = -1;
+};
+
+// Both static tests of one contact point, in this process (jobs 1) or the Brazilian in a child (2).
+solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int point) {
+  solver::RunOptions ucs, bz;
+  ucs.packing_cache = bz.packing_cache = f.packing_cache;
+  if (!f.out.empty()) {
+    ucs.out_dir = f.out + "/ucs";
+    bz.out_dir = f.out + "/brazilian";
+  }
+  if (f.jobs == 1) return solver::run_static_tests(scene, ucs, bz);
+  json u = scene, b = scene;
+  for (json* s : {&u, &b}) {
+    s->erase("wave");
+    s->erase("bars");
+  }
+  u["type"] = "static_ucs";
+  b["type"] = "static_brazilian";
+  std::filesystem::path dir = f.out.empty() ? std::filesystem::path() : std::filesystem::path(f.out) / "brazilian";
+  std::string scratch;
+  if (dir.empty()) {
+    std::string name = (std::filesystem::temp_directory_path() / "shpb-calibrate-XXXXXX").string();
+    if (!mkdtemp(name.data())) throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
+    scratch = name;
+    dir = std::filesystem::path(name) / ("point-" + std::to_string(point));
+  }
+  solver::StaticTests t;
+  try {
+    ChildRun child(b, dir, f.packing_cache);
+    t.ucs = solver::run_scene(u, ucs);
+    t.brazilian = child.result();
+  } catch (...) {
+    if (!scratch.empty()) std::filesystem::remove_all(scratch);
+    throw;
+  }
+  if (!scratch.empty()) std::filesystem::remove_all(scratch);
+  return t;
+}
+
 int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& out) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   solver::CalibrationSpec spec;
@@ -277,14 +374,9 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
       throw UsageError("--target: " + std::string(solver::kPropertyNames[k]) + " must be > 0");
   const solver::Moduli moduli = moduli_of(f.moduli);
   const auto t0 = std::chrono::steady_clock::now();
+  int point = 0;
   const solver::MeasureFn measure = [&](const solver::ContactPoint& p) {
-    solver::RunOptions ucs, bz;
-    ucs.packing_cache = bz.packing_cache = f.packing_cache;
-    if (!f.out.empty()) {
-      ucs.out_dir = f.out + "/ucs";
-      bz.out_dir = f.out + "/brazilian";
-    }
-    return solver::static_properties(solver::run_static_tests(solver::with_contact(scene, p), ucs, bz), moduli);
+    return solver::static_properties(static_tests(solver::with_contact(scene, p), f, point++), moduli);
   };
   out << "calibrating " << f.moduli << " E and nu; targets";
   for (std::size_t k = 0; k < 4; ++k)
@@ -322,13 +414,7 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
     if (!scene.is_object()) throw UsageError(f.scene + ": expected a scene object");
     if (!f.target.empty()) return calibrate_search(f, scene, out);
     const auto t0 = std::chrono::steady_clock::now();
-    solver::RunOptions ucs_options, bz_options;
-    ucs_options.packing_cache = bz_options.packing_cache = f.packing_cache;
-    if (!f.out.empty()) {
-      ucs_options.out_dir = f.out + "/ucs";
-      bz_options.out_dir = f.out + "/brazilian";
-    }
-    const solver::StaticTests t = solver::run_static_tests(scene, ucs_options, bz_options);
+    const solver::StaticTests t = static_tests(scene, f, 0);
     const json& r_ucs = t.ucs;
     const json& r_bz = t.brazilian;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

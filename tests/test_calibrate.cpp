@@ -3,8 +3,13 @@
 // coarse specimen searched back to targets its defaults miss.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 
 #include "solver/calibrate.hpp"
 #include "solver/scenes/platen_test.hpp"
@@ -164,4 +169,30 @@ TEST(CalibrationSearch, CoarseSpecimenReachesTargetsItsDefaultsMissByThirtyPerce
     const double err = k == kNu ? again[k] - spec.targets[k] : (again[k] - spec.targets[k]) / spec.targets[k];
     EXPECT_LE(std::abs(err), spec.tolerances[k]) << kPropertyNames[k];
   }
+}
+
+// `shpb calibrate --jobs 2` runs the Brazilian test in a child `shpb run` beside the UCS: the real
+// executable, the coarse specimen, every printed number identical to --jobs 1 (only wall_s differs).
+TEST(CalibrateJobs, TwoJobsGiveTheNumbersOfOne) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("shpb-cal-jobs-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const json scene = {{"type", "static_ucs"},
+                      {"specimen", {{"preset", "paper"}, {"diameter_mm", 6.35}, {"thickness_mm", 6.35}, {"resolution_scale", 3.0}}},
+                      {"loading", {{"platen_speed_m_per_s", 0.05}}}};
+  std::ofstream(dir / "coarse.json") << scene.dump();
+  auto calibrate = [&](int jobs) {
+    const std::filesystem::path out = dir / ("jobs" + std::to_string(jobs) + ".json");
+    const std::string cmd = std::string(SHPB_EXE) + " calibrate " + (dir / "coarse.json").string() + " --json --jobs " +
+                            std::to_string(jobs) + " > " + out.string();
+    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    std::ifstream in(out);
+    json j = json::parse(in);
+    j.erase("wall_s");
+    return j;
+  };
+  const json one = calibrate(1), two = calibrate(2);
+  ASSERT_TRUE(one.contains("TS_MPa"));
+  EXPECT_GT(one.at("TS_MPa").get<double>(), 1.0);
+  EXPECT_EQ(one, two);  // exact: the same runs, in two processes
+  std::filesystem::remove_all(dir);
 }

@@ -21,6 +21,7 @@
 #include <nlohmann/json.hpp>
 
 #include "solver/run_scene.hpp"
+#include "solver/scenes/scene.hpp"
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -113,13 +114,21 @@ TEST(Convergence, DifAgreesAtResolutionScales3And2) {
     std::vector<double> out;
     for (int seed : {1, 2, 3}) {
       const json specimen = {{"preset", "paper"}, {"resolution_scale", scale}, {"seed", seed}};
+      // One set of micro-parameters at both scales (the scale-3 calibration): the resolution scale's
+      // own rule, not the per-scale defaults (calibrated_contacts()), is what this test is about.
+      const shpb::solver::CalibratedContact c = shpb::solver::calibrated_contacts().back();
+      const json contact = {{"kn_MN_per_m", c.kn / 1e6}, {"ks_MN_per_m", c.ks / 1e6}, {"nb_N", c.nb}, {"sb_N", c.sb}};
       shpb::solver::RunOptions options;
       options.out_dir = tmp / "run";
       options.packing_cache = tmp / "packings";  // the static and the dynamic run share one genesis
-      const json st = shpb::solver::run_scene({{"type", "static_brazilian"}, {"specimen", specimen}}, options);
+      const json st = shpb::solver::run_scene({{"type", "static_brazilian"}, {"specimen", specimen}, {"contact", contact}},
+                                              options);
+      json rate = contact;
+      rate["beta_n"] = 318000;
+      rate["beta_s"] = 318000;
       const json dy = shpb::solver::run_scene({{"type", "shpb_brazilian"},
                                                {"specimen", specimen},
-                                               {"contact", {{"beta_n", 318000}, {"beta_s", 318000}}},
+                                               {"contact", rate},
                                                {"wave", {{"preset", "wave2"}}}},
                                               options);
       out.push_back(dy.at("dynamic_strength_MPa").get<double>() / st.at("peak_stress_MPa").get<double>());

@@ -193,3 +193,35 @@ TEST(ShpbRun, FailureEndsTheWindowEarlyWithTheFullWindowsNumbers) {
       EXPECT_EQ(early[key].get<double>(), full[key].get<double>()) << key;
   }
 }
+
+// The contact defaults by resolution scale (calibrated_contacts()): at scale 3 and coarser exactly
+// the scale-3 calibration of solver 0.2.0 (so those scenes, their run hashes and results are
+// unchanged), at the paper's resolution (scale 1 and finer) the set searched there, in between each
+// parameter geometric in log s; a key the scene gives wins.
+TEST(SceneJson, ContactDefaultsFollowTheResolutionScale) {
+  auto contact_at = [](double s, json contact = json::object()) {
+    json j = {{"type", "static_brazilian"}, {"specimen", {{"resolution_scale", s}}}, {"contact", contact}};
+    return resolve_scene(j).at("contact");
+  };
+  for (double s : {3.0, 4.0, 6.0}) {
+    const json c = contact_at(s);
+    EXPECT_EQ(c.at("kn_MN_per_m").get<double>(), 7.0) << s;
+    EXPECT_EQ(c.at("ks_MN_per_m").get<double>(), 2.57) << s;
+    EXPECT_EQ(c.at("nb_N").get<double>(), 0.95) << s;
+    EXPECT_EQ(c.at("sb_N").get<double>(), 5.5) << s;
+  }
+  const CalibratedContact fine = calibrated_contacts().front();
+  ASSERT_EQ(fine.resolution_scale, 1.0);
+  for (double s : {1.0, 0.5}) {
+    const json c = contact_at(s);
+    EXPECT_DOUBLE_EQ(c.at("kn_MN_per_m").get<double>(), fine.kn / 1e6) << s;
+    EXPECT_DOUBLE_EQ(c.at("ks_MN_per_m").get<double>(), fine.ks / 1e6) << s;
+    EXPECT_DOUBLE_EQ(c.at("nb_N").get<double>(), fine.nb) << s;
+    EXPECT_DOUBLE_EQ(c.at("sb_N").get<double>(), fine.sb) << s;
+  }
+  const double w = std::log(2.0) / std::log(3.0);  // s = 2 between the entries at 1 and 3
+  EXPECT_NEAR(contact_at(2.0).at("kn_MN_per_m").get<double>(), fine.kn / 1e6 * std::pow(7.0e6 / fine.kn, w), 1e-12);
+  EXPECT_NEAR(contact_at(2.0).at("sb_N").get<double>(), fine.sb * std::pow(5.5 / fine.sb, w), 1e-12);
+  EXPECT_EQ(contact_at(1.0, {{"kn_MN_per_m", 9.0}}).at("kn_MN_per_m").get<double>(), 9.0);
+  EXPECT_DOUBLE_EQ(contact_at(1.0, {{"kn_MN_per_m", 9.0}}).at("nb_N").get<double>(), fine.nb);
+}

@@ -379,6 +379,11 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const FileAcce
       }
       c.law_options.push_back(v);
     }
+    const CalibratedContact calibrated = default_contact(s.resolution_scale);  // the scale's calibrated set
+    c.kn = calibrated.kn;
+    c.ks = calibrated.ks;
+    c.nb = calibrated.nb;
+    c.sb = calibrated.sb;
     r.number("kn_MN_per_m", c.kn, 0.0, kBig, kMNm, true);
     r.number("ks_MN_per_m", c.ks, 0.0, kBig, kMNm, true);
     r.number("nb_N", c.nb, 0.0, kBig, 1.0, true);

@@ -15,6 +15,29 @@ SplitBarsDef default_bars() {
   return b;
 }
 
+const std::vector<CalibratedContact>& calibrated_contacts() {
+  static const std::vector<CalibratedContact> table = {
+      // The paper's resolution: point 6 of the search at s = 1 (README "Calibration (Table 4)").
+      {1.0, 5.342244626636752e6, 1.9060362141348386e6, 1.0310462779579201, 2.75},
+      {3.0, 7.0e6, 2.57e6, 0.95, 5.5},  // the scale-3 search (README "Calibration (Table 4)")
+  };
+  return table;
+}
+
+CalibratedContact default_contact(double resolution_scale) {
+  const std::vector<CalibratedContact>& t = calibrated_contacts();
+  if (resolution_scale <= t.front().resolution_scale) return t.front();
+  if (resolution_scale >= t.back().resolution_scale) return t.back();
+  std::size_t i = 1;
+  while (t[i].resolution_scale < resolution_scale) ++i;
+  const CalibratedContact& a = t[i - 1];
+  const CalibratedContact& b = t[i];
+  if (resolution_scale == b.resolution_scale) return b;
+  const double w = std::log(resolution_scale / a.resolution_scale) / std::log(b.resolution_scale / a.resolution_scale);
+  auto mix = [w](double x, double y) { return x * std::pow(y / x, w); };
+  return {resolution_scale, mix(a.kn, b.kn), mix(a.ks, b.ks), mix(a.nb, b.nb), mix(a.sb, b.sb)};
+}
+
 double ContactParams::wave_speed() const { return std::sqrt(rock_modulus / rock_density); }
 
 ContactLaw ContactParams::law() const {

@@ -41,6 +41,19 @@ struct ContactParams {           // Table 2 and Eqs. 12-14
   const LawStyle& style() const; // the named law (validated by the reader)
 };
 
+// The contact defaults by resolution scale (README "Calibration (Table 4)"). One set of
+// micro-parameters does not give one rock at every particle size: at the paper's radii the packing
+// has coordination 10.7 against 10.0 at resolution scale 3 (fewer particles at the free surface),
+// so E is 18 % higher. Each entry was searched at its scale (`shpb calibrate --target`, Table 4's
+// E, nu, UCS, TS); values in the units of resolution scale 1 (effective() scales them). Between two
+// entries every parameter is interpolated geometrically in log s; outside, the nearest entry holds.
+struct CalibratedContact {
+  double resolution_scale;
+  double kn, ks, nb, sb;  // (N/m, N/m, N, N) at resolution scale 1
+};
+const std::vector<CalibratedContact>& calibrated_contacts();
+CalibratedContact default_contact(double resolution_scale);
+
 struct StaticLoading {
   // Speed of each platen towards the specimen (m/s). Halving 0.0125 m/s changes the strength by
   // 1.3 % (Brazilian) and halving 0.025 m/s by 1.3 % (UCS); see README "Static platen speed".

@@ -335,13 +335,7 @@ solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int
     bz.out_dir = f.out + "/brazilian";
   }
   if (f.jobs == 1) return solver::run_static_tests(scene, ucs, bz);
-  json u = scene, b = scene;
-  for (json* s : {&u, &b}) {
-    s->erase("wave");
-    s->erase("bars");
-  }
-  u["type"] = "static_ucs";
-  b["type"] = "static_brazilian";
+  const solver::StaticTests scenes = solver::static_test_scenes(scene);
   std::filesystem::path dir = f.out.empty() ? std::filesystem::path() : std::filesystem::path(f.out) / "brazilian";
   std::string scratch;
   if (dir.empty()) {
@@ -352,8 +346,8 @@ solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int
   }
   solver::StaticTests t;
   try {
-    ChildRun child(b, dir, f.packing_cache);
-    t.ucs = solver::run_scene(u, ucs);
+    ChildRun child(scenes.brazilian, dir, f.packing_cache);
+    t.ucs = solver::run_scene(scenes.ucs, ucs);
     t.brazilian = child.result();
   } catch (...) {
     if (!scratch.empty()) std::filesystem::remove_all(scratch);

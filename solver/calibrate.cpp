@@ -32,19 +32,21 @@ const char* moduli_name(Moduli m) {
   return "";
 }
 
-StaticTests run_static_tests(const json& scene, const RunOptions& ucs_options, const RunOptions& brazilian_options) {
+StaticTests static_test_scenes(const json& scene) {
   // Both static tests of the same packing; their loading blocks stay the defaults unless given.
-  json ucs = scene, brazilian = scene;
-  for (json* s : {&ucs, &brazilian}) {
+  StaticTests t{scene, scene};
+  for (json* s : {&t.ucs, &t.brazilian}) {
     s->erase("wave");
     s->erase("bars");
   }
-  ucs["type"] = "static_ucs";
-  brazilian["type"] = "static_brazilian";
-  StaticTests t;
-  t.ucs = run_scene(ucs, ucs_options);
-  t.brazilian = run_scene(brazilian, brazilian_options);
+  t.ucs["type"] = "static_ucs";
+  t.brazilian["type"] = "static_brazilian";
   return t;
+}
+
+StaticTests run_static_tests(const json& scene, const RunOptions& ucs_options, const RunOptions& brazilian_options) {
+  const StaticTests scenes = static_test_scenes(scene);
+  return {run_scene(scenes.ucs, ucs_options), run_scene(scenes.brazilian, brazilian_options)};
 }
 
 Properties static_properties(const StaticTests& t, Moduli moduli) {

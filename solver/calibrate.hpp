@@ -50,6 +50,8 @@ struct ContactPoint {
 struct StaticTests {
   nlohmann::json ucs, brazilian;
 };
+// The UCS and Brazilian scenes of one scene's packing (its wave and bars dropped), in that order.
+StaticTests static_test_scenes(const nlohmann::json& scene);
 StaticTests run_static_tests(const nlohmann::json& scene, const RunOptions& ucs_options,
                              const RunOptions& brazilian_options);
 

@@ -17,8 +17,8 @@ SplitBarsDef default_bars() {
 
 const std::vector<CalibratedContact>& calibrated_contacts() {
   static const std::vector<CalibratedContact> table = {
-      // The paper's resolution: point 6 of the search at s = 1 (README "Calibration (Table 4)").
-      {1.0, 5.342244626636752e6, 1.9060362141348386e6, 1.0310462779579201, 2.75},
+      // The paper's resolution: point 8 of the search at s = 1 (README "Calibration (Table 4)").
+      {1.0, 5.946e6, 1.4875e6, 1.340, 3.575},
       {3.0, 7.0e6, 2.57e6, 0.95, 5.5},  // the scale-3 search (README "Calibration (Table 4)")
   };
   return table;

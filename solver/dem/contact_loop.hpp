@@ -159,36 +159,74 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
 // first + 1, ...: a simple bond's force, torques and shear force as computed (and its law state
 // advanced with the speeds the kernel handed back); any other bond through the full law. A bond's
 // flag changes only here, while it is applied, so `bonded` read before applying it is the kernel's.
+//
+// Particle i's force and torque stay in registers over a run of consecutive simple bonds with the
+// same i (bonds are sorted by (i, j), so a particle's bonds as i are one run): the same subtractions
+// in the same order as p.f[i] -= force bond by bond, hence bit-identical, without the store and
+// reload through memory that chained one bond's update to the next. No bond of the run has i as its
+// j (j != i), and the registers go back to memory before any full-law bond and at the end.
 template <class L>
 void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
                           LoopTotals& totals) {
-  Particles& p = particles;
+  // Raw pointers in locals: through the vectors' members the compiler would reload every data
+  // pointer after each store of a force, since a double store might alias them.
   const BondScratch& s = bond_scratch_;
+  const double *F0 = s.force[0].data(), *F1 = s.force[1].data(), *F2 = s.force[2].data();
+  const double *A0 = s.torque_i[0].data(), *A1 = s.torque_i[1].data(), *A2 = s.torque_i[2].data();
+  const double *B0 = s.torque_j[0].data(), *B1 = s.torque_j[1].data(), *B2 = s.torque_j[2].data();
+  const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
+  const std::uint8_t* simple = s.simple.data();
+  const double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
+  if constexpr (L::kBondState > 0) {
+    VN = s.speed_n.data();
+    T0 = s.speed_t[0].data();
+    T1 = s.speed_t[1].data();
+    T2 = s.speed_t[2].data();
+  }
+  Vec3* const f = particles.f.data();
+  Vec3* const torque = particles.torque.data();
+  Contact* const bond = bonds.data();
   const bool rotation = params.rotation;
   std::size_t next = first;
+  std::int32_t run_i = -1;  // the particle whose force and torque the registers hold (-1: none)
+  Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
+  auto flush = [&] {
+    if (run_i < 0) return;
+    f[run_i] = fi;
+    if (rotation) torque[run_i] = ti;
+    run_i = -1;
+  };
   for (std::size_t b = begin; b < end; ++b) {
-    Contact& c = bonds[b];
+    Contact& c = bond[b];
     if (!c.h.bonded) {  // broken bonds have no scratch entry; each intact one takes the next
+      flush();
       full_law_bond<L>(b, law, totals);
       continue;
     }
     const std::size_t k = next++;
-    if (s.simple[k]) {
-      if constexpr (L::kBondState > 0)
-        L::advance_bond_state(law, &bond_state[b * L::kBondState], s.speed_n[k],
-                              Vec3(s.speed_t[0][k], s.speed_t[1][k], s.speed_t[2][k]));
-      c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
-      const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
-      p.f[c.j] += force;
-      p.f[c.i] -= force;
-      if (rotation) {
-        p.torque[c.i] -= Vec3(s.torque_i[0][k], s.torque_i[1][k], s.torque_i[2][k]);
-        p.torque[c.j] -= Vec3(s.torque_j[0][k], s.torque_j[1][k], s.torque_j[2][k]);
-      }
+    if (!simple[k]) {
+      flush();
+      full_law_bond<L>(b, law, totals);
       continue;
     }
-    full_law_bond<L>(b, law, totals);
+    if constexpr (L::kBondState > 0)
+      L::advance_bond_state(law, &bond_state[b * L::kBondState], VN[k], Vec3(T0[k], T1[k], T2[k]));
+    c.h.fs = Vec3(S0[k], S1[k], S2[k]);
+    if (c.i != run_i) {
+      flush();
+      run_i = c.i;
+      fi = f[run_i];
+      if (rotation) ti = torque[run_i];
+    }
+    const Vec3 force(F0[k], F1[k], F2[k]);
+    f[c.j] += force;
+    fi -= force;
+    if (rotation) {
+      ti -= Vec3(A0[k], A1[k], A2[k]);
+      torque[c.j] -= Vec3(B0[k], B1[k], B2[k]);
+    }
   }
+  flush();
 }
 
 // bonds[b] through the full law, its break (if any) recorded as an event. `law` is the caller's

@@ -35,9 +35,9 @@ def seed_list(text):
     return seeds
 
 
-def number_list(text, name, kind=float):
+def number_list(text, name):
     try:
-        values = [kind(v) for v in text.split(",")]
+        values = [float(v) for v in text.split(",")]
     except ValueError:
         sys.exit(f"dt_seeds.py: --{name}: '{text}' is not a comma-separated list of numbers")
     return values

@@ -198,13 +198,9 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   };
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bond[b];
-    if (!c.h.bonded) {  // broken bonds have no scratch entry; each intact one takes the next
-      flush();
-      full_law_bond<L>(b, law, totals);
-      continue;
-    }
-    const std::size_t k = next++;
-    if (!simple[k]) {
+    // Broken bonds have no scratch entry; each intact one takes the next.
+    const std::size_t k = c.h.bonded ? next++ : next;
+    if (!c.h.bonded || !simple[k]) {
       flush();
       full_law_bond<L>(b, law, totals);
       continue;

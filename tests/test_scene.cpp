@@ -79,6 +79,8 @@ TEST(SceneKinds, TheTableIsWhatTheParserReads) {
     EXPECT_EQ(resolve_scene(resolved), resolved) << kind->name;
     EXPECT_EQ(find_scene_kind(kind->name), kind);
     EXPECT_EQ(resolved.contains("loading"), kind->rig == TestRig::platens) << kind->name;
+    // The default step by rig (scene.hpp default_dt_safety): 0.8 static, 0.4 SHPB.
+    EXPECT_EQ(resolved["solver"]["dt_safety"].get<double>(), kind->rig == TestRig::bars ? 0.4 : 0.8) << kind->name;
     if (*kind->static_reference) {
       ASSERT_NE(find_scene_kind(kind->static_reference), nullptr) << kind->name;
       EXPECT_EQ(find_scene_kind(kind->static_reference)->rig, TestRig::platens) << kind->name;
@@ -98,6 +100,12 @@ TEST(SceneJson, StaticReferenceSharesThePacking) {
   EXPECT_EQ(ra["contact"]["beta_n"], 0.0);
   EXPECT_EQ(static_reference_scene({{"type", "shpb_compression"}})["type"], "static_ucs");
   EXPECT_TRUE(static_reference_scene({{"type", "static_ucs"}}).is_null());
+  // The reference takes the static default step whatever the SHPB run's step: SHPB runs at every
+  // dt_safety share one static run (its strength does not depend on the step:
+  // Convergence.StaticStrengthDoesNotDependOnTheStep).
+  EXPECT_EQ(ra["solver"]["dt_safety"], kStaticDtSafety);
+  a["solver"] = {{"dt_safety", 0.1}};
+  EXPECT_EQ(static_reference_scene(a), ra);
 }
 
 TEST(StaticBrazilian, ElasticCentreStressMatchesClosedForm) {

@@ -330,6 +330,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const FileAcce
   if (!root.has("type")) errors.push_back({"/type", "missing: expected one of " + scene_kind_names(", ")});
   if (root.string("type", type, kind_names())) s.kind = find_scene_kind(type);
   const bool platens = s.kind->rig == TestRig::platens;
+  s.solver.dt_safety = default_dt_safety(*s.kind);
 
   {
     ObjectReader r(j, "specimen", "/specimen", errors);

@@ -79,8 +79,18 @@ struct ShpbSetup {
   double equilibrium_tolerance = 0.15;
 };
 
+// The default step, safety x critical, by rig. Static tests are converged at 0.8. SHPB runs at the
+// paper's resolution are not: wave 2 / beta' 31.8e4 (filtered law, seven seeds) reads 3-4 % above
+// its values at 0.2 and 0.1 at 0.8, and within 1 % of them at 0.4 (README "The time step at the
+// paper's resolution"), so the bars rig defaults to 0.4.
+inline constexpr double kStaticDtSafety = 0.8;
+inline constexpr double kDynamicDtSafety = 0.4;
+inline double default_dt_safety(const SceneKind& kind) {
+  return kind.rig == TestRig::bars ? kDynamicDtSafety : kStaticDtSafety;
+}
+
 struct SolverParams {
-  double dt_safety = 0.8;        // dt = safety * critical step
+  double dt_safety = kDynamicDtSafety;  // dt = safety * critical step (default_dt_safety of the kind)
   double dt = 0.0;               // requested step (s); 0 = automatic; refused above critical
   double skin_ratio = 0.2;       // Verlet skin / r_max
   double domain_radius = 0.1;    // particles farther from the specimen centre are frozen, counted lost (m)

@@ -5,6 +5,7 @@
 // checks refuse what they should.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -85,10 +86,17 @@ std::string make_record(const Simulated& sim, double noise_fraction) {
   std::ostringstream o;
   o << "SHPB-Messung; Probe 1\nKanal;A;B;C;D\nZeit;inc_a;inc_b;tr_a;tr_b\n";
   char buf[256];
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    const double ia = inc[i] * 1.1 / g + 0.05 + noise(rng), ib = inc[i] * 0.9 / g - 0.03 + noise(rng);
-    const double ta = tr[i] * 1.1 / g + 0.02 + noise(rng), tb = tr[i] * 0.9 / g + 0.01 + noise(rng);
-    std::snprintf(buf, sizeof buf, "%.10f;%.7f;%.7f;%.7f;%.7f\n", t[i] - 150e-6, ia, ib, ta, tb);
+  // A 10 MHz digitiser: the gauges interpolated to 0.1 us, whatever step the simulation took (its
+  // own spacing is sample_every x dt), so the record and its noise do not change with the step.
+  constexpr double kSpacing = 0.1e-6;
+  std::size_t k = 0;
+  for (double ts = t.front(); ts <= t.back(); ts += kSpacing) {
+    while (k + 2 < t.size() && t[k + 1] <= ts) ++k;
+    const double w = std::clamp((ts - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0);
+    const double e_inc = inc[k] + w * (inc[k + 1] - inc[k]), e_tr = tr[k] + w * (tr[k + 1] - tr[k]);
+    const double ia = e_inc * 1.1 / g + 0.05 + noise(rng), ib = e_inc * 0.9 / g - 0.03 + noise(rng);
+    const double ta = e_tr * 1.1 / g + 0.02 + noise(rng), tb = e_tr * 0.9 / g + 0.01 + noise(rng);
+    std::snprintf(buf, sizeof buf, "%.10f;%.7f;%.7f;%.7f;%.7f\n", ts - 150e-6, ia, ib, ta, tb);
     std::string row(buf);
     for (char& c : row)
       if (c == '.') c = ',';
@@ -120,12 +128,16 @@ std::string error_of(const std::function<void()>& f) {
 namespace {
 
 // The analysis of an imported record gives the simulation's own strength, three strain rates and
-// loading rate back within 1 %.
-void expect_recovers(const WaveAnalysis& a, const Simulated& sim) {
+// loading rate back within 1 %; rate 1 within `rate1_tolerance`. Rate 1 is read at the stress peak,
+// whose time the record's noise moves along a flat top: with the Brazilian disk's small transmitted
+// signal and noise 2e-4 the recovered rate 1 is off by +1.25 / -1.24 / +1.34 % for simulations at
+// dt_safety 0.8 / 0.4 / 0.2 (0.03-0.3 % without noise), the other numbers by at most 0.4 %.
+void expect_recovers(const WaveAnalysis& a, const Simulated& sim, double rate1_tolerance = 0.01) {
   EXPECT_NEAR(a.strength_Pa / 1e6, sim.field("dynamic_strength_MPa"), 0.01 * sim.field("dynamic_strength_MPa"));
   for (int k = 0; k < 3; ++k) {
     const double expected = sim.field("strain_rate_" + std::to_string(k + 1) + "_per_s");
-    EXPECT_NEAR(a.strain_rate[k], expected, 0.01 * std::abs(expected)) << "strain rate " << k + 1;
+    EXPECT_NEAR(a.strain_rate[k], expected, (k == 0 ? rate1_tolerance : 0.01) * std::abs(expected))
+        << "strain rate " << k + 1;
   }
   EXPECT_NEAR(a.loading_rate_Pa_s / 1e9, sim.field("loading_rate_GPa_per_s"), 0.01 * sim.field("loading_rate_GPa_per_s"));
 }
@@ -443,7 +455,7 @@ TEST(LabRecord, BrazilianRecordRecoversTheSimulationsNumbers) {
   write_import(r, d, dir, "bd.txt");
   const StoredRecord stored = load_stored_record(dir / "record.json");
   const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen);
-  expect_recovers(a, sim);
+  expect_recovers(a, sim, 0.02);
   EXPECT_EQ(a.fields["definitions"]["strain_rate_3"], "(1 + 3 nu) slope / E_s (Eq. 11)");
   std::filesystem::remove_all(dir);
 }

@@ -1,7 +1,7 @@
 // test_convergence.cpp (ctest label `convergence`): the beta' > 0 strength converges in the time step
 // under the filtered rate law (solver/laws/filtered_bond.hpp), and does not under the paper's
 // instantaneous one. Brazilian SHPB at resolution scale 3 (2,052 particles), solver.dt_safety 0.8,
-// 0.4, 0.2, 0.1: wave 2 at beta' = 31.8e4 and wave 3 at beta' = 159e4 (the extreme row), seeds 1-3.
+// 0.4 (the SHPB default), 0.2, 0.1: wave 2 at beta' = 31.8e4 and wave 3 at beta' = 159e4 (the extreme row), seeds 1-3.
 // And the DIF of one row at resolution scales 3 and 2, and the static strength at three steps.
 //
 // What "converges" can mean here: a run's peak is set by a chaotic cascade of breaks, so two runs
@@ -103,8 +103,9 @@ TEST(Convergence, InstantaneousLawDoesNotConverge) {
 // Resolution: the DIF of the same row at resolution scales 3 and 2 (2,052 and 6,925 particles),
 // each run's strength over the static Brazilian strength of its own packing, seeds 1-3. The
 // strengths themselves move with the resolution (static TS 10.3 MPa at s = 3, 9.4 at s = 2; wave 2
-// at beta' = 31.8e4: 63.8 and 53.8 MPa), the DIF much less: measured 6.20 +- 0.22 (s = 3) and
-// 5.70 +- 0.14 (s = 2), seed mean +- standard error. The test asks that the seed means differ by
+// at beta' = 31.8e4: 63.8 and 53.8 MPa), the DIF much less: measured 6.19 +- 0.16 (s = 3) and
+// 5.74 +- 0.28 (s = 2) at the default step (dt_safety 0.4), 6.20 +- 0.22 and 5.70 +- 0.14 at 0.8,
+// seed mean +- standard error. The test asks that the seed means differ by
 // less than two standard errors of the difference plus 5 %; it is a statement about this pair of
 // scales only (README "Resolution": at the paper's resolution the same row gives 5.18).
 TEST(Convergence, DifAgreesAtResolutionScales3And2) {

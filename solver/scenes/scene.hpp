@@ -80,9 +80,9 @@ struct ShpbSetup {
 };
 
 // The default step, safety x critical, by rig. Static tests are converged at 0.8. SHPB runs at the
-// paper's resolution are not: wave 2 / beta' 31.8e4 (filtered law, seven seeds) reads 3-4 % above
-// its values at 0.2 and 0.1 at 0.8, and within 1 % of them at 0.4 (README "The time step at the
-// paper's resolution"), so the bars rig defaults to 0.4.
+// paper's resolution are not: at 0.8 the wave 1 and wave 2 rows at beta' 31.8e4 (filtered law,
+// seven seeds) read 2.5 % low and 3.2 % high against dt_safety 0.1, at 0.4 within 1 % (README "The
+// time step at the paper's resolution"), so the bars rig defaults to 0.4.
 inline constexpr double kStaticDtSafety = 0.8;
 inline constexpr double kDynamicDtSafety = 0.4;
 inline double default_dt_safety(const SceneKind& kind) {

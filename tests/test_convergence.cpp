@@ -1,7 +1,8 @@
 // test_convergence.cpp (ctest label `convergence`): the beta' > 0 strength converges in the time step
 // under the filtered rate law (solver/laws/filtered_bond.hpp), and does not under the paper's
 // instantaneous one. Brazilian SHPB at resolution scale 3 (2,052 particles), solver.dt_safety 0.8,
-// 0.4 (the SHPB default), 0.2, 0.1: wave 2 at beta' = 31.8e4 and wave 3 at beta' = 159e4 (the extreme row), seeds 1-3.
+// 0.4 (the SHPB default), 0.2, 0.1: wave 2 at beta' = 31.8e4 and wave 3 at beta' = 159e4 (the
+// extreme row), seeds 1-3.
 // And the DIF of one row at resolution scales 3 and 2, and the static strength at three steps.
 //
 // What "converges" can mean here: a run's peak is set by a chaotic cascade of breaks, so two runs
@@ -148,7 +149,8 @@ TEST(Convergence, DifAgreesAtResolutionScales3And2) {
 // the SHPB run takes (run_scene.hpp static_reference_scene): the quasi-static strength does not
 // depend on it. Measured (static Brazilian, scale 3, seed 1): 10.509 / 10.517 / 10.523 MPa at
 // dt_safety 0.8 / 0.4 / 0.2, +0.08 % and +0.05 % per halving. The test asks less than 0.5 % per
-// halving, and that an SHPB scene at any step names the same reference.
+// halving. That an SHPB scene at any step names this same reference is checked by
+// SceneJson.StaticReferenceSharesThePacking.
 TEST(Convergence, StaticStrengthDoesNotDependOnTheStep) {
   const fs::path tmp = fs::temp_directory_path() / ("shpb_convergence_static_" + std::to_string(::getpid()));
   fs::remove_all(tmp);

@@ -41,7 +41,7 @@ target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_j
   PRIVATE HDF5::HDF5)
 # `#pragma omp simd` in the bond kernel: vectorisation hints only, no OpenMP runtime; no errno
 # from sqrt (nothing reads it), which would otherwise keep the loop scalar.
-set_source_files_properties(dem/bond_kernel.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
+set_source_files_properties(dem/bond_kernel.cpp laws/law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
 if(SHPB_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
   target_link_libraries(shpb_solver PUBLIC OpenMP::OpenMP_CXX)

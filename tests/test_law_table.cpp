@@ -140,8 +140,34 @@ TEST(FilteredBond, FastPathEqualsFullLawAndTheFilterChangesTheBreaks) {
   const World full = shaken_run(law_style<FilteredBond>(), false, beta);
   const World fast = shaken_run(law_style<FilteredBond>(), true, beta);
   ASSERT_GT(full.broken_tension + full.broken_shear, 10);
+  EXPECT_GT(fast.rate_held, 1000) << "bonds held by the filtered rate term went through the certificate";
   EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.bond_state, full.bond_state);
   const World paper = shaken_run(paper_law(), true, beta);
   EXPECT_NE(paper.broken_tension + paper.broken_shear, full.broken_tension + full.broken_shear);
+}
+
+// The filter's preview for the rate certificate (FilteredBond::rate_speeds) is the last stage that
+// advance_bond_state leaves, for both orders and with the filter off: the normal speed bit for bit,
+// the tangential magnitude to rounding (a square root of the sum of squares against std::hypot).
+TEST(FilteredBond, RateSpeedsAreTheAdvancedFilter) {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  for (int order : {1, 2})
+    for (double beta : {0.0, 40.0}) {
+      ContactLaw base{10.4e6, 3.82e6, 0.9, 4.1, 0.5, beta, beta};
+      const FilteredBond::Params law = FilteredBond::params(base, {8e-6, static_cast<double>(order)}, 2e-8);
+      for (int i = 0; i < 1000; ++i) {
+        double state[FilteredBond::kBondState];
+        for (double& v : state) v = u(rng);
+        const double v_n = u(rng);
+        const Vec3 v_t(u(rng), u(rng), u(rng));
+        double speed_n = 0.0, speed_t = 0.0;
+        FilteredBond::rate_speeds(law, state, 1, v_n, v_t.x(), v_t.y(), v_t.z(), speed_n, speed_t);
+        FilteredBond::advance_bond_state(law, state, v_n, v_t);
+        const double* last = order == 2 ? state + 4 : state;
+        ASSERT_EQ(speed_n, last[0]) << "order " << order << ", beta " << beta;
+        ASSERT_NEAR(speed_t, std::hypot(last[1], last[2], last[3]), 1e-15 * std::hypot(last[1], last[2], last[3]));
+      }
+    }
 }

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "solver/dem/packing.hpp"
+#include "solver/laws/linear_bond.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/dem/timestep.hpp"
 
@@ -376,6 +377,10 @@ World breaking_run(bool fast_bonds, int threads) {
 TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
   const World full = breaking_run(false, 1), fast = breaking_run(true, 1);
   ASSERT_GT(full.broken_tension + full.broken_shear, 20);
+  // Bonds past a static strength were held by the rate term and went through the certificate
+  // (contact_loop.hpp certify_rate_holds), so that path is compared here too.
+  EXPECT_GT(fast.rate_held, 1000);
+  EXPECT_EQ(full.rate_held, 0);
   ASSERT_LT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
   EXPECT_EQ(fast.broken_tension, full.broken_tension);
   EXPECT_EQ(fast.broken_shear, full.broken_shear);
@@ -388,6 +393,73 @@ TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
   EXPECT_LE(worst, 1e-12 * scale);
   EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.energy.released, full.energy.released);
+}
+
+// The rate certificate's exponential (contact_law.hpp exp_lower_bound): below std::exp over the
+// whole range of exponents, and within 1e-10 relative of it, ten times inside the 1e-9 margin that
+// makes its verdicts certain.
+TEST(RateCertificate, ExpLowerBoundIsBelowExpAndWithin1e10) {
+  double worst = 0.0;
+  for (int i = 0; i <= 400000; ++i) {
+    const double x = ContactLaw::kMaxExponent * i / 400000.0;
+    const double exact = std::exp(x), bound = detail::exp_lower_bound(x);
+    ASSERT_LT(bound, exact) << "x = " << x;
+    worst = std::max(worst, std::abs(bound / (1.0 - detail::kExpMargin) / exact - 1.0));
+  }
+  EXPECT_LT(worst, 1e-10);
+}
+
+// surely_holds against the exact strength test on states drawn around the strengths (forces up to
+// 3x the static strengths, exponents 0-45 so that clipping is crossed, 1 in 8 states within 1e-8 of
+// the exact rate strength): it never says "holds" where the exact test breaks, it counts the clipped
+// exponents the exact test would count, and it does hold most bonds that hold by more than 1e-6.
+TEST(RateCertificate, NeverHoldsABondTheExactTestBreaks) {
+  const ContactLaw law{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 60.0};
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  long held = 0, clear = 0, wrong = 0, clip_mismatch = 0;
+  for (int i = 0; i < 400000; ++i) {
+    const double speed_n = (u(rng) - 0.5) * 2.0 * 45.0 / law.beta_n, speed_t = u(rng) * 45.0 / law.beta_s;
+    double fn = -3.0 * law.nb * u(rng), fs = 3.0 * law.sb * u(rng);
+    if (i % 8 == 0) {  // at the exact rate strength, to within 1e-8
+      fn = -law.nb * std::exp(std::min(law.beta_n * std::abs(speed_n), ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+      fs = law.sb * std::exp(std::min(law.beta_s * speed_t, ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+    }
+    bool clipped_exact = false, clipped = false;
+    const BreakMode exact = LinearBond::strength_test(law, fn, fs * fs, speed_n, Vec3(speed_t, 0.0, 0.0), nullptr, clipped_exact);
+    const bool holds = detail::surely_holds(law, fn, fs * fs, speed_n, speed_t, clipped);
+    if (holds && exact != BreakMode::none) ++wrong;
+    if (holds && clipped != clipped_exact) ++clip_mismatch;
+    held += holds;
+    const bool margin = -fn < law.nb * std::exp(std::min(law.beta_n * std::abs(speed_n), 40.0)) * (1.0 - 1e-6) &&
+                        fs < law.sb * std::exp(std::min(law.beta_s * speed_t, 40.0)) * (1.0 - 1e-6);
+    if (margin && !holds) ++clear;
+  }
+  EXPECT_EQ(wrong, 0);
+  EXPECT_EQ(clip_mismatch, 0);
+  EXPECT_GT(held, 100000);
+  EXPECT_EQ(clear, 0) << "a bond that holds by 1e-6 is certified";
+}
+
+// At beta' = 1e9 nearly every exponent is clipped: the certificate's count of them and its
+// trajectory are the full law's.
+TEST(RateCertificate, ExtremeRateCountsTheClippedExponentsLikeTheFullLaw) {
+  auto run = [](bool fast) {
+    ContactLaw law = table2_law();
+    law.beta_n = law.beta_s = 1e9 / kCs;
+    World w = specimen(law);
+    w.params.fast_bonds = fast;
+    shake(w, 30.0, 11);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 300; ++s) w.step();
+    return w;
+  };
+  const World full = run(false), fast = run(true);
+  ASSERT_GT(full.exponent_bounded, 1000);
+  EXPECT_GT(fast.rate_held, 1000);
+  EXPECT_EQ(fast.exponent_bounded, full.exponent_bounded);
+  EXPECT_EQ(fast.broken_tension + fast.broken_shear, full.broken_tension + full.broken_shear);
+  EXPECT_EQ(fast.state_hash(), full.state_hash());
 }
 
 // The OpenMP path: threads fill the per-bond buffer and move the particles, one thread scatters the

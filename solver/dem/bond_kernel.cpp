@@ -18,6 +18,9 @@ void BondScratch::resize(std::size_t n, bool speeds) {
     shear[d].resize(n);
   }
   simple.resize(n);
+  normal.resize(n);
+  bond.resize(n);
+  pending.resize(n + kCertifyLanes);  // room for the contact loop's padding of its last block
   index_i.resize(n);
   index_j.resize(n);
   delta0.resize(n);
@@ -30,7 +33,7 @@ void BondScratch::resize(std::size_t n, bool speeds) {
 namespace {
 
 template <bool kRotation, bool kSpeeds>
-void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
+std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                              std::size_t end, double dt, BondScratch& s, std::size_t offset) {
   const double* X = p.x.data()->data();
   const double* V = p.v.data()->data();
@@ -44,6 +47,7 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
   double *B0 = at(s.torque_j[0]), *B1 = at(s.torque_j[1]), *B2 = at(s.torque_j[2]);
   double *S0 = at(s.shear[0]), *S1 = at(s.shear[1]), *S2 = at(s.shear[2]);
   std::uint8_t* simple = s.simple.data() + offset;
+  double* FN = at(s.normal);
   double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
   if constexpr (kSpeeds) {
     VN = at(s.speed_n);
@@ -56,11 +60,13 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
   // the old shear force until the kernel overwrites it.
   std::int32_t* I = s.index_i.data() + offset;
   std::int32_t* J = s.index_j.data() + offset;
+  std::int32_t* Bi = s.bond.data() + offset;
   double* D0 = at(s.delta0);
   std::ptrdiff_t n = 0;
   for (std::size_t b = begin; b < end; ++b) {
     const Contact& c = bonds[b];
     if (!c.h.bonded) continue;
+    Bi[n] = static_cast<std::int32_t>(b);
     I[n] = c.i;
     J[n] = c.j;
     S0[n] = c.h.fs.x();
@@ -105,6 +111,7 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
     const double fn = LinearBond::spring_normal(springs, delta - D0[k]);
     const double s2 = (sx * sx + sy * sy) + sz * sz;
     simple[k] = static_cast<std::uint8_t>(LinearBond::below_static_strength(fn, s2, nb, sb2));
+    FN[k] = fn;
     if constexpr (kSpeeds) {
       VN[k] = vn;
       T0[k] = tx;
@@ -128,21 +135,20 @@ void intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Co
       B2[k] = aj * cz;
     }
   }
+  return static_cast<std::size_t>(n);
 }
 
 }  // namespace
 
-void intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                        std::size_t end, double dt, bool rotation, bool speeds, BondScratch& scratch,
-                        std::size_t offset) {
+std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
+                               std::size_t end, double dt, bool rotation, bool speeds, BondScratch& scratch,
+                               std::size_t offset) {
   if (speeds) {
-    if (rotation) intact_bond_forces_impl<true, true>(law, p, bonds, begin, end, dt, scratch, offset);
-    else intact_bond_forces_impl<false, true>(law, p, bonds, begin, end, dt, scratch, offset);
-  } else if (rotation) {
-    intact_bond_forces_impl<true, false>(law, p, bonds, begin, end, dt, scratch, offset);
-  } else {
-    intact_bond_forces_impl<false, false>(law, p, bonds, begin, end, dt, scratch, offset);
+    if (rotation) return intact_bond_forces_impl<true, true>(law, p, bonds, begin, end, dt, scratch, offset);
+    return intact_bond_forces_impl<false, true>(law, p, bonds, begin, end, dt, scratch, offset);
   }
+  if (rotation) return intact_bond_forces_impl<true, false>(law, p, bonds, begin, end, dt, scratch, offset);
+  return intact_bond_forces_impl<false, false>(law, p, bonds, begin, end, dt, scratch, offset);
 }
 
 }  // namespace shpb::solver

@@ -22,16 +22,22 @@
 
 namespace shpb::solver {
 
+// The contact loop's rate certificate pads its list of bonds to a multiple of this (AVX-512 doubles).
+constexpr std::size_t kCertifyLanes = 8;
+
 // Per-bond results of a range of bonds, structure of arrays (component-major).
 struct BondScratch {
   std::vector<double> force[3];      // on j (N); on i it is the negative
   std::vector<double> torque_i[3];   // subtracted from particle i's torque (N m)
   std::vector<double> torque_j[3];   // subtracted from particle j's torque (N m)
   std::vector<double> shear[3];      // the bond's new shear force (N)
-  std::vector<std::uint8_t> simple;  // 1: below both static strengths (0: the full law decides)
-  std::vector<std::int32_t> index_i, index_j;  // the kernel's copies of the bonds' fields
+  std::vector<std::uint8_t> simple;  // 1: a plain spring pair this step (0: the full law decides)
+  std::vector<double> normal;        // the normal spring force fn (N, compression positive)
+  std::vector<std::int32_t> index_i, index_j, bond;  // the kernel's copies of the bonds' fields, the bond's index
   std::vector<double> delta0;
   std::vector<double> speed_n, speed_t[3];     // relative speeds (m/s), only when asked for
+  std::vector<std::int32_t> pending;           // the contact loop's list of entries to certify (+ kCertifyLanes)
+  std::vector<double> pending_state;           // and their law state, by component
 
   void resize(std::size_t n, bool speeds = false);
   std::size_t size() const { return simple.size(); }
@@ -39,8 +45,9 @@ struct BondScratch {
 
 // Evaluates the intact bonds among [begin, end) as springs into scratch entries offset, offset + 1,
 // ... in bond order (broken bonds take no entry); with `speeds` also their v_n and v_t (the scratch
-// was resized with speeds). Pure: reads the particles and the bonds, writes only the scratch.
-void intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
+// was resized with speeds). `simple` says whether the bond is below both static strengths. Pure:
+// reads the particles and the bonds, writes only the scratch. Returns the number of entries.
+std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                         std::size_t end, double dt, bool rotation, bool speeds, BondScratch& scratch,
                         std::size_t offset);
 

@@ -83,11 +83,13 @@ void World::contact_pass() {
     pipelined_bond_forces<L>(law, totals);
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
-    constexpr bool speeds = L::kBondState > 0;
-    if (bond_scratch_.size() < loop::kBondBlock) bond_scratch_.resize(loop::kBondBlock, speeds);
+    const bool certify = rate_certificate<L>();
+    reserve_bond_scratch(loop::kBondBlock, L::kBondState > 0 || certify);
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
-      intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds, bond_scratch_, 0);
+      const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation,
+                                                    L::kBondState > 0 || certify, bond_scratch_, 0);
+      if (certify) certify_rate_holds<L>(0, intact, law, totals);
       scatter_bonds<L>(b0, b1, 0, law, totals);
     }
   }
@@ -106,7 +108,8 @@ template <class L>
 void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law, [[maybe_unused]] LoopTotals& totals) {
 #if defined(SHPB_OPENMP)
   using loop::kBondBlock;
-  constexpr bool speeds = L::kBondState > 0;
+  const bool certify = rate_certificate<L>();
+  const bool speeds = L::kBondState > 0 || certify;
   const std::size_t n = bonds.size();
   const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
   const auto chunk_blocks = static_cast<std::size_t>(std::max(1, params.chunk_blocks));
@@ -116,18 +119,20 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
   // fit the cache: every chunk would be written to memory and read back from it.
   const std::size_t slot = chunk_blocks * kBondBlock;
   const std::size_t needed = chunks > 1 ? 2 * slot : n;
-  if (bond_scratch_.size() < needed) bond_scratch_.resize(needed, speeds);
+  reserve_bond_scratch(needed, speeds);
+  std::vector<std::size_t> intact(blocks);  // each block's number of scratch entries
   auto entry = [&](std::size_t blk) {
     const std::size_t c = blk / chunk_blocks;
     return (c % 2) * slot + (blk - c * chunk_blocks) * kBondBlock;
   };
   auto evaluate = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;
-    intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), params.dt,
-                       params.rotation, speeds, bond_scratch_, entry(blk));
+    intact[blk] = intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock),
+                                     params.dt, params.rotation, speeds, bond_scratch_, entry(blk));
   };
   auto scatter = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;
+    if (certify) certify_rate_holds<L>(entry(blk), intact[blk], law, totals);
     scatter_bonds<L>(b0, std::min(n, b0 + kBondBlock), entry(blk), law, totals);
   };
   auto chunk_end = [&](std::size_t c) { return std::min(blocks, (c + 1) * chunk_blocks); };
@@ -153,6 +158,81 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
     }
   }
 #endif
+}
+
+// Whether the contact pass of law L certifies rate holds (certify_rate_holds): the law allows it
+// and a rate coefficient is not zero (with both zero the rate strengths are the static ones, and
+// no bond past them holds).
+template <class L>
+bool World::rate_certificate() const {
+  if constexpr (!L::kRateFastPath) return false;
+  return params.law.beta_n != 0.0 || params.law.beta_s != 0.0;
+}
+
+// The intact bonds among scratch entries [first, first + count) that the kernel left to the full
+// law because they are past a static strength, looked at again in SIMD lanes: those whose rate
+// strengths surely hold (detail::surely_holds at L::rate_speeds) are marked simple, and the scatter
+// applies them as the springs the full law would leave (the same force, shear force and state
+// advance; no break, nothing dissipated or released). The exponents the full law would have
+// clipped for them are counted here, as it would count them. Results are bit-identical to the full
+// law's; only the path changes. Reads the scratch and the bond state, writes `simple`.
+template <class L>
+void World::certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law_in,
+                               LoopTotals& totals) {
+  // A local copy: the list's int stores could alias the law's fields as far as the compiler knows,
+  // and a reload inside the loop keeps it scalar.
+  const typename L::Params law = law_in;
+  BondScratch& s = bond_scratch_;
+  std::uint8_t* const simple = s.simple.data();
+  std::int32_t* const pending = s.pending.data() + first;
+  std::size_t m = 0;
+  for (std::size_t k = first; k < first + count; ++k) {  // branch-free: the flags are unpredictable
+    pending[m] = static_cast<std::int32_t>(k);
+    m += simple[k] == 0;
+  }
+  if (m == 0) return;
+  // A whole number of SIMD lanes: the list is padded with copies of its last entry, whose verdicts
+  // are not counted, so that a block with few pending bonds does not run them one by one (the
+  // loop's scalar remainder).
+  const std::size_t padded = (m + kCertifyLanes - 1) / kCertifyLanes * kCertifyLanes;
+  for (std::size_t t = m; t < padded; ++t) pending[t] = pending[m - 1];
+  const double *FN = s.normal.data(), *VN = s.speed_n.data();
+  const double *T0 = s.speed_t[0].data(), *T1 = s.speed_t[1].data(), *T2 = s.speed_t[2].data();
+  const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
+  // The pending bonds' law state, copied to columns (component c of list entry t at
+  // c * padded + t): the vectoriser does not gather from the bonds' interleaved records.
+  constexpr std::size_t kState = L::kBondState;
+  if (s.pending_state.size() < kState * padded) s.pending_state.resize(kState * padded);
+  double* const state = s.pending_state.data();
+  if constexpr (kState > 0) {
+    const std::int32_t* const bond = s.bond.data();
+    for (std::size_t t = 0; t < padded; ++t) {
+      const double* from = bond_state.data() + static_cast<std::size_t>(bond[pending[t]]) * kState;
+      for (std::size_t c = 0; c < kState; ++c) state[c * padded + t] = from[c];
+    }
+  }
+  const auto stride = static_cast<std::ptrdiff_t>(padded);
+  std::int64_t bounded = 0, held = 0;
+  // Groups of exactly kCertifyLanes: a loop of constant trip count vectorises with no remainder.
+  for (std::size_t t0 = 0; t0 < padded; t0 += kCertifyLanes)
+#pragma omp simd reduction(+ : bounded, held)
+  for (std::size_t t = t0; t < t0 + kCertifyLanes; ++t) {
+    const std::int32_t k = pending[t];
+    double speed_n = 0.0, speed_t = 0.0;
+    L::rate_speeds(law, state + t, stride, VN[k], T0[k], T1[k], T2[k], speed_n, speed_t);
+    const double s2 = (S0[k] * S0[k] + S1[k] * S1[k]) + S2[k] * S2[k];
+    bool clipped = false;
+    const bool holds = detail::surely_holds(law, FN[k], s2, speed_n, speed_t, clipped);
+    // The verdict replaces the entry in the list: >= 0 holds, -1 goes to the full law.
+    pending[t] = holds ? k : -1;
+    const bool counted = holds & (t < m);
+    bounded += counted & clipped;
+    held += counted;
+  }
+  for (std::size_t t = 0; t < m; ++t)
+    if (pending[t] >= 0) simple[pending[t]] = 1;
+  totals.bounded += bounded;
+  rate_held += held;
 }
 
 // Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,

@@ -214,6 +214,11 @@ void World::update_neighbours() {
 
 void World::compute_contact_forces() { params.law_style->contact_pass(*this); }
 
+void World::reserve_bond_scratch(std::size_t entries, bool speeds) {
+  if (bond_scratch_.size() < entries || (speeds && bond_scratch_.speed_n.size() < entries))
+    bond_scratch_.resize(std::max(entries, bond_scratch_.size()), speeds);
+}
+
 void World::compute_bar_forces() {
   const BarStageOutput out =
       bars->compute_forces(BarStageInput{time, params.dt, params.rotation, broken_tension + broken_shear}, particles);

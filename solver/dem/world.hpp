@@ -115,6 +115,7 @@ class World {
   double time = 0.0;
   std::int64_t steps = 0;
   std::int64_t exponent_bounded = 0;   // rate exponents clipped at ContactLaw::kMaxExponent
+  std::int64_t rate_held = 0;          // bond-steps past a static strength that the rate certificate applied as springs
   std::int64_t broken_tension = 0;
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
@@ -167,6 +168,11 @@ class World {
                      LoopTotals& totals);
   template <class L>
   void full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals);
+  template <class L>
+  bool rate_certificate() const;
+  template <class L>
+  void certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law, LoopTotals& totals);
+  void reserve_bond_scratch(std::size_t entries, bool speeds);
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;

@@ -30,6 +30,14 @@
 //                                      plain spring pair of LinearBond (then the SIMD kernel of
 //                                      bond_kernel.hpp computes it and hands back its speeds for
 //                                      advance_bond_state); false sends every bond through evaluate
+//   L::kRateFastPath, L::rate_speeds(params, state, stride, v_n, t_x, t_y, t_z, speed_n, speed_t)
+//                                      whether an intact bond past a static strength whose rate
+//                                      strengths surely hold (detail::surely_holds) is that spring
+//                                      pair too, and the speeds its strength_test would read
+//                                      (|V_nr| and |V_sr| after this step's advance_bond_state;
+//                                      state component c at state[c * stride]), branch-free for
+//                                      SIMD lanes; a law that redefines
+//                                      strength_test redefines rate_speeds with it
 // `state` points at the bond's kBondState doubles (null for a non-bond contact).
 #pragma once
 
@@ -135,6 +143,51 @@ inline double coulomb_slip(Vec3& fs, const Vec3& fs_old, double limit, double fs
 }
 
 namespace detail {
+// A lower bound of exp(x) for 0 <= x <= ContactLaw::kMaxExponent, branch-free for SIMD lanes (the
+// library's exp does not vectorise, and its lanes would not be its scalar results): exp(x / 64)^64,
+// exp(x / 64) by its Taylor series to degree 12 (truncation under 4e-13 relative at x / 64 <= 0.625;
+// squaring six times multiplies the relative error by 64), lowered by kExpMargin. Its distance
+// from std::exp is tested (test_world.cpp: within 1e-10 relative over [0, 40]), ten times inside
+// the margin.
+constexpr double kExpMargin = 1e-9;
+[[gnu::always_inline]] inline double exp_lower_bound(double x) {
+  const double y = x * (1.0 / 64.0);
+  double p = 1.0 / 479001600.0;  // 1 / 12!
+  p = p * y + 1.0 / 39916800.0;
+  p = p * y + 1.0 / 3628800.0;
+  p = p * y + 1.0 / 362880.0;
+  p = p * y + 1.0 / 40320.0;
+  p = p * y + 1.0 / 5040.0;
+  p = p * y + 1.0 / 720.0;
+  p = p * y + 1.0 / 120.0;
+  p = p * y + 1.0 / 24.0;
+  p = p * y + 1.0 / 6.0;
+  p = p * y + 0.5;
+  p = p * y + 1.0;
+  p = p * y + 1.0;
+  for (int k = 0; k < 6; ++k) p *= p;
+  return p * (1.0 - kExpMargin);
+}
+
+// True when an intact bond with normal force fn (compression positive) and trial shear force of
+// squared norm fs2 surely survives the rate strength tests of exceeds_rate_strength() (Eqs. 12-13)
+// at the speeds speed_n, speed_t: below nb exp(beta_n |speed_n|) and sb exp(beta_s |speed_t|) by the
+// margin of exp_lower_bound(), which no rounding of the exact test can cross, so the exact test
+// would say "no break". False means "not certain": the full law decides. An exponent within
+// kExpMargin of the bound is not certain either. `bounded` gets whether the exact test would clip
+// an exponent (for a bond that holds, both of its tests run). Branch-free for SIMD lanes.
+[[gnu::always_inline]] inline bool surely_holds(const ContactLaw& law, double fn, double fs2, double speed_n,
+                                                double speed_t, bool& bounded) {
+  constexpr double lim = ContactLaw::kMaxExponent;
+  const double xn = law.beta_n * std::abs(speed_n), xs = law.beta_s * std::abs(speed_t);
+  const bool past_n = (fn < 0.0) & (-fn > law.nb), past_s = fs2 > law.sb * law.sb;
+  const bool edge = (past_n & (std::abs(xn - lim) < kExpMargin * lim)) | (past_s & (std::abs(xs - lim) < kExpMargin * lim));
+  const double strength_n = law.nb * exp_lower_bound(std::min(xn, lim));
+  const double strength_s = law.sb * exp_lower_bound(std::min(xs, lim));
+  bounded = (past_n & (xn > lim)) | (past_s & (xs > lim));
+  return (!past_n | (-fn <= strength_n)) & (!past_s | (fs2 <= strength_s * strength_s)) & !edge;
+}
+
 // True when |force| exceeds strength * exp(beta |v|), evaluated without forming the exponential
 // unless the static strength is already exceeded (exp(.) >= 1 makes the bond safe otherwise).
 // Sets `bounded` when the exponent was clipped at kMaxExponent.

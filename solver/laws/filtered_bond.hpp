@@ -80,6 +80,25 @@ struct FilteredBond : LinearBond {
     }
   }
 
+  // The filtered speeds strength_test reads after this step's advance_bond_state (the same
+  // expressions on the state before it, component c at s[c * stride]), for the contact loop's rate
+  // certificate. Branch-free: the law's switches become factors (an inactive filter advances with
+  // a = 1, b = 0; order 1 takes weight 0 on the second stage), exact for finite values.
+  [[gnu::always_inline]] static void rate_speeds(const Params& law, const double* s, std::ptrdiff_t stride, double v_n,
+                                                 double t_x, double t_y, double t_z, double& speed_n,
+                                                 double& speed_t) {
+    const double a = law.active ? law.a : 1.0, b = law.active ? 1.0 - law.a : 0.0;
+    const double second = law.order == 2 ? 1.0 : 0.0, first = 1.0 - second;
+    const double n1 = a * s[0] + b * v_n, x1 = a * s[stride] + b * t_x, y1 = a * s[2 * stride] + b * t_y,
+                 z1 = a * s[3 * stride] + b * t_z;
+    const double n = second * (a * s[4 * stride] + b * n1) + first * n1;
+    const double x = second * (a * s[5 * stride] + b * x1) + first * x1;
+    const double y = second * (a * s[6 * stride] + b * y1) + first * y1;
+    const double z = second * (a * s[7 * stride] + b * z1) + first * z1;
+    speed_n = n;
+    speed_t = std::sqrt((x * x + y * y) + z * z);
+  }
+
   // Eqs. 12-13 at the filtered speeds (the last stage of the filter).
   [[gnu::always_inline]] static BreakMode strength_test(const Params& law, double fn, double fs2, double /*v_n*/,
                                                         const Vec3& /*v_t*/, const double* state, bool& bounded) {

@@ -126,6 +126,15 @@ struct LinearBond {
   // Below both static strengths a bond cannot break whatever the rate term (exp(.) >= 1), so an
   // intact bond there is the plain spring pair the SIMD kernel computes.
   static constexpr bool kFastPath = true;
+  // Past a static strength the contact loop asks detail::surely_holds at the speeds this law's
+  // strength_test reads: the instantaneous |V_nr| and |V_sr|.
+  static constexpr bool kRateFastPath = true;
+  [[gnu::always_inline]] static void rate_speeds(const Params&, const double* /*state*/, std::ptrdiff_t /*stride*/,
+                                                 double v_n, double t_x, double t_y, double t_z, double& speed_n,
+                                                 double& speed_t) {
+    speed_n = v_n;
+    speed_t = std::sqrt((t_x * t_x + t_y * t_y) + t_z * t_z);
+  }
   // The kernel's verdict, branch-free: neither static strength is exceeded.
   [[gnu::always_inline]] static bool below_static_strength(double fn, double fs2, double nb, double sb2) {
     return !((fn < 0.0) & (-fn > nb)) & !(fs2 > sb2);

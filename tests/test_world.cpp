@@ -462,6 +462,31 @@ TEST(RateCertificate, ExtremeRateCountsTheClippedExponentsLikeTheFullLaw) {
   EXPECT_EQ(fast.state_hash(), full.state_hash());
 }
 
+// Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build
+// (World::update_neighbours): a specimen shattered at tens of m/s has many, and its trajectory is the
+// full law's, which evaluates every bond every step.
+TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
+  auto run = [](bool fast) {
+    World w = specimen(table2_law());
+    w.params.fast_bonds = fast;
+    shake(w, 30.0, 11);
+    start_with_step(w, 0.8);
+    std::size_t most = 0;
+    for (int s = 0; s < 1500; ++s) {
+      w.step();
+      most = std::max(most, w.dormant_bonds());
+    }
+    return std::make_pair(std::move(w), most);
+  };
+  const auto [full, full_most] = run(false);
+  const auto [fast, fast_most] = run(true);
+  ASSERT_GT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
+  EXPECT_GT(fast_most, full.bonds.size() / 10) << "a tenth of the bonds dormant at some step";
+  EXPECT_EQ(fast.state_hash(), full.state_hash());
+  EXPECT_EQ(fast.energy.friction, full.energy.friction);
+  EXPECT_EQ(fast.energy.released, full.energy.released);
+}
+
 // The OpenMP path: threads fill the per-bond buffer and move the particles, one thread scatters the
 // forces in bond order, so a run on two threads is bit-identical to a run on one, breaks included.
 TEST(Threads, TwoThreadsGiveTheStateOfOne) {

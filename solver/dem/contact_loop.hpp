@@ -237,8 +237,9 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
 
 // Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,
 // first + 1, ...: a simple bond's force, torques and shear force as computed (and its law state
-// advanced with the speeds the kernel handed back); any other bond through the full law. A bond's
-// flag changes only here, while it is applied, so `bonded` read before applying it is the kernel's.
+// advanced with the speeds the kernel handed back); a dormant broken bond (update_neighbours) not at
+// all; any other bond through the full law. A bond's flag changes only here, while it is applied,
+// so `bonded` read before applying it is the kernel's.
 //
 // Particle i's force and torque stay in registers over a run of consecutive simple bonds with the
 // same i (bonds are sorted by (i, j), so a particle's bonds as i are one run): the same subtractions
@@ -266,6 +267,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   Vec3* const f = particles.f.data();
   Vec3* const torque = particles.torque.data();
   Contact* const bond = bonds.data();
+  const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
   const bool rotation = params.rotation;
   std::size_t next = first;
   std::int32_t run_i = -1;  // the particle whose force and torque the registers hold (-1: none)
@@ -280,6 +282,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
     Contact& c = bond[b];
     // Broken bonds have no scratch entry; each intact one takes the next.
     const std::size_t k = c.h.bonded ? next++ : next;
+    if (!c.h.bonded && dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
     if (!c.h.bonded || !simple[k]) {
       flush();
       full_law_bond<L>(b, law, totals);

@@ -210,6 +210,17 @@ void World::update_neighbours() {
   contacts.swap(fresh);
   verlet_.mark_built(particles);
   ++neighbour_builds;
+  // Broken bonds with no shear force whose gap exceeds the skin cannot touch before the next build
+  // (until then no particle moves more than skin / 2, the same guarantee as the contact list's), so
+  // the law would return at once for each of them every step, writing nothing: the contact loop
+  // skips them. The factor keeps rounding of the distances far from deciding.
+  bond_dormant_.assign(bonds.size(), 0);
+  for (std::size_t b = 0; b < bonds.size(); ++b) {
+    const Contact& c = bonds[b];
+    if (c.h.bonded || c.h.fs.squaredNorm() != 0.0) continue;
+    const double reach = particles.radius[c.i] + particles.radius[c.j] - c.h.delta0;
+    bond_dormant_[b] = (particles.x[c.j] - particles.x[c.i]).norm() > reach + 1.000001 * params.skin;
+  }
 }
 
 void World::compute_contact_forces() { params.law_style->contact_pass(*this); }
@@ -264,6 +275,10 @@ void World::bond_touching_pairs(double gap_tolerance) {
   }
   params.law_style->init_bond_states(*this);
   verlet_ = VerletTracker(params.skin);  // force a rebuild that excludes the new bonds
+}
+
+std::size_t World::dormant_bonds() const {
+  return static_cast<std::size_t>(std::count(bond_dormant_.begin(), bond_dormant_.end(), std::uint8_t{1}));
 }
 
 std::size_t World::intact_bonds() const {

@@ -133,6 +133,7 @@ class World {
   void bond_touching_pairs(double gap_tolerance);
   std::size_t active_contacts() const;   // bonded bonds + touching contacts
   std::size_t intact_bonds() const;
+  std::size_t dormant_bonds() const;     // broken bonds the contact loop skips until the next neighbour build
   double coordination_number() const;    // 2 * intact bonds / particles
   std::uint64_t state_hash() const;      // FNV-1a over x, v, omega, bond flags, law bond state
   // Bytes the world holds on the heap (vector capacities: particles, bonds, contacts, law state,
@@ -177,6 +178,9 @@ class World {
   VerletTracker verlet_;
   BondScratch bond_scratch_;
   std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
+  // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
+  // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.
+  std::vector<std::uint8_t> bond_dormant_;
 };
 
 }  // namespace shpb::solver

@@ -32,7 +32,7 @@ void BondScratch::resize(std::size_t n, bool speeds) {
 
 namespace {
 
-template <bool kRotation, bool kSpeeds>
+template <bool kRotation, bool kSpeeds, bool kCertify>
 std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                              std::size_t end, double dt, BondScratch& s, std::size_t offset) {
   const double* X = p.x.data()->data();
@@ -66,7 +66,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   for (std::size_t b = begin; b < end; ++b) {
     const Contact& c = bonds[b];
     if (!c.h.bonded) continue;
-    Bi[n] = static_cast<std::int32_t>(b);
+    if constexpr (kCertify) Bi[n] = static_cast<std::int32_t>(b);
     I[n] = c.i;
     J[n] = c.j;
     S0[n] = c.h.fs.x();
@@ -111,7 +111,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
     const double fn = LinearBond::spring_normal(springs, delta - D0[k]);
     const double s2 = (sx * sx + sy * sy) + sz * sz;
     simple[k] = static_cast<std::uint8_t>(LinearBond::below_static_strength(fn, s2, nb, sb2));
-    FN[k] = fn;
+    if constexpr (kCertify) FN[k] = fn;
     if constexpr (kSpeeds) {
       VN[k] = vn;
       T0[k] = tx;
@@ -141,14 +141,17 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
 }  // namespace
 
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                               std::size_t end, double dt, bool rotation, bool speeds, BondScratch& scratch,
-                               std::size_t offset) {
-  if (speeds) {
-    if (rotation) return intact_bond_forces_impl<true, true>(law, p, bonds, begin, end, dt, scratch, offset);
-    return intact_bond_forces_impl<false, true>(law, p, bonds, begin, end, dt, scratch, offset);
-  }
-  if (rotation) return intact_bond_forces_impl<true, false>(law, p, bonds, begin, end, dt, scratch, offset);
-  return intact_bond_forces_impl<false, false>(law, p, bonds, begin, end, dt, scratch, offset);
+                               std::size_t end, double dt, bool rotation, bool speeds, bool certify,
+                               BondScratch& scratch, std::size_t offset) {
+  using Impl = std::size_t (*)(const ContactLaw&, const Particles&, const Contact*, std::size_t, std::size_t, double,
+                               BondScratch&, std::size_t);
+  static constexpr Impl kImpl[8] = {
+      intact_bond_forces_impl<false, false, false>, intact_bond_forces_impl<false, false, true>,
+      intact_bond_forces_impl<false, true, false>,  intact_bond_forces_impl<false, true, true>,
+      intact_bond_forces_impl<true, false, false>,  intact_bond_forces_impl<true, false, true>,
+      intact_bond_forces_impl<true, true, false>,   intact_bond_forces_impl<true, true, true>};
+  const int variant = (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
+  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset);
 }
 
 }  // namespace shpb::solver

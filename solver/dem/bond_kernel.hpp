@@ -45,10 +45,11 @@ struct BondScratch {
 
 // Evaluates the intact bonds among [begin, end) as springs into scratch entries offset, offset + 1,
 // ... in bond order (broken bonds take no entry); with `speeds` also their v_n and v_t (the scratch
-// was resized with speeds). `simple` says whether the bond is below both static strengths. Pure:
+// was resized with speeds); with `certify` also their normal force and bond index, for the contact
+// loop's rate certificate. `simple` says whether the bond is below both static strengths. Pure:
 // reads the particles and the bonds, writes only the scratch. Returns the number of entries.
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                        std::size_t end, double dt, bool rotation, bool speeds, BondScratch& scratch,
-                        std::size_t offset);
+                               std::size_t end, double dt, bool rotation, bool speeds, bool certify,
+                               BondScratch& scratch, std::size_t offset);
 
 }  // namespace shpb::solver

@@ -88,7 +88,7 @@ void World::contact_pass() {
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
       const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation,
-                                                    L::kBondState > 0 || certify, bond_scratch_, 0);
+                                                    L::kBondState > 0 || certify, certify, bond_scratch_, 0);
       if (certify) certify_rate_holds<L>(0, intact, law, totals);
       scatter_bonds<L>(b0, b1, 0, law, totals);
     }
@@ -128,7 +128,7 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
   auto evaluate = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;
     intact[blk] = intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock),
-                                     params.dt, params.rotation, speeds, bond_scratch_, entry(blk));
+                                     params.dt, params.rotation, speeds, certify, bond_scratch_, entry(blk));
   };
   auto scatter = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;

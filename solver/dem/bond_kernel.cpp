@@ -34,7 +34,7 @@ namespace {
 
 template <bool kRotation, bool kSpeeds, bool kCertify>
 std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                             std::size_t end, double dt, BondScratch& s, std::size_t offset) {
+                                    std::size_t end, double dt, BondScratch& s, std::size_t offset) {
   const double* X = p.x.data()->data();
   const double* V = p.v.data()->data();
   const double* W = p.omega.data()->data();

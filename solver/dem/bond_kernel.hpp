@@ -3,14 +3,15 @@
 // (contact_law.hpp; LinearBond and its rate variants) reduces to the spring pair of LinearBond (no
 // exponential, no slip, no break, no energy terms). It is a specialisation of the law, not a second
 // definition: it calls LinearBond::spring_normal and LinearBond::below_static_strength, and
-// tests/test_world.cpp checks it bit for bit against the full law. This kernel evaluates a
-// range of bonds that way, one SIMD lane per intact bond, writing each one's force, torques and new
-// shear force to a scratch buffer with a flag `simple`; the caller then scatters the simple ones in
-// bond order and sends every other bond (broken, or at or past a static strength and not held by
-// the contact loop's rate certificate) through the full law. For a law with per-bond state the kernel also hands back each bond's normal and tangential
-// relative speeds (`speeds`), with which the scatter advances the state. The arithmetic per bond is the full law's, operation for operation, so which path a
-// bond takes does not change its numbers; the scatter order is the serial loop's, so results do not
-// depend on the block size or on the number of threads that filled the buffer.
+// tests/test_world.cpp checks it bit for bit against the full law. This kernel evaluates a range of
+// bonds that way, one SIMD lane per intact bond, writing each one's force, torques and new shear
+// force to a scratch buffer with a flag `simple`; the caller then scatters the simple ones in bond
+// order and sends every other bond (broken, or at or past a static strength and not held by the
+// contact loop's rate certificate) through the full law. For a law with per-bond state the kernel
+// also hands back each bond's normal and tangential relative speeds (`speeds`), with which the
+// scatter advances the state. The arithmetic per bond is the full law's, operation for operation,
+// so which path a bond takes does not change its numbers; the scatter order is the serial loop's,
+// so results do not depend on the block size or on the number of threads that filled the buffer.
 #pragma once
 
 #include <cstddef>

@@ -19,6 +19,7 @@
 #include "solver/records/lab_record.hpp"
 #include "solver/records/record_analysis.hpp"
 #include "solver/run_scene.hpp"
+#include "solver/scenes/analysis.hpp"
 #include "solver/scenes/scene_run.hpp"
 #include "tests/fake_scene_ops.hpp"
 
@@ -86,17 +87,17 @@ std::string make_record(const Simulated& sim, double noise_fraction) {
   std::ostringstream o;
   o << "SHPB-Messung; Probe 1\nKanal;A;B;C;D\nZeit;inc_a;inc_b;tr_a;tr_b\n";
   char buf[256];
-  // A 10 MHz digitiser: the gauges interpolated to 0.1 us, whatever step the simulation took (its
-  // own spacing is sample_every x dt), so the record and its noise do not change with the step.
+  // A 10 MHz digitiser: the gauges (sampled uniformly, every sample_every x dt) resampled to
+  // 0.1 us whatever step the simulation took, so the record and its noise do not change with it.
   constexpr double kSpacing = 0.1e-6;
-  std::size_t k = 0;
-  for (double ts = t.front(); ts <= t.back(); ts += kSpacing) {
-    while (k + 2 < t.size() && t[k + 1] <= ts) ++k;
-    const double w = std::clamp((ts - t[k]) / (t[k + 1] - t[k]), 0.0, 1.0);
-    const double e_inc = inc[k] + w * (inc[k + 1] - inc[k]), e_tr = tr[k] + w * (tr[k + 1] - tr[k]);
-    const double ia = e_inc * 1.1 / g + 0.05 + noise(rng), ib = e_inc * 0.9 / g - 0.03 + noise(rng);
-    const double ta = e_tr * 1.1 / g + 0.02 + noise(rng), tb = e_tr * 0.9 / g + 0.01 + noise(rng);
-    std::snprintf(buf, sizeof buf, "%.10f;%.7f;%.7f;%.7f;%.7f\n", ts - 150e-6, ia, ib, ta, tb);
+  const double spacing = (t.back() - t.front()) / static_cast<double>(t.size() - 1);
+  const auto n = static_cast<std::size_t>((t.back() - t.front()) / kSpacing) + 1;
+  const Signal e_inc = resample(Signal{t.front(), spacing, inc}, t.front(), kSpacing, n);
+  const Signal e_tr = resample(Signal{t.front(), spacing, tr}, t.front(), kSpacing, n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double ia = e_inc.values[k] * 1.1 / g + 0.05 + noise(rng), ib = e_inc.values[k] * 0.9 / g - 0.03 + noise(rng);
+    const double ta = e_tr.values[k] * 1.1 / g + 0.02 + noise(rng), tb = e_tr.values[k] * 0.9 / g + 0.01 + noise(rng);
+    std::snprintf(buf, sizeof buf, "%.10f;%.7f;%.7f;%.7f;%.7f\n", e_inc.time(k) - 150e-6, ia, ib, ta, tb);
     std::string row(buf);
     for (char& c : row)
       if (c == '.') c = ',';

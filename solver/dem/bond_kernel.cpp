@@ -30,6 +30,14 @@ void BondScratch::resize(std::size_t n, bool speeds) {
   }
 }
 
+std::size_t BondScratch::bytes() const {
+  const auto of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  std::size_t n = of(simple) + of(normal) + of(index_i) + of(index_j) + of(bond) + of(delta0) + of(speed_n) +
+                  of(pending) + of(pending_state) + of(block_entries);
+  for (int d = 0; d < 3; ++d) n += of(force[d]) + of(torque_i[d]) + of(torque_j[d]) + of(shear[d]) + of(speed_t[d]);
+  return n;
+}
+
 namespace {
 
 template <bool kRotation, bool kSpeeds, bool kCertify>

@@ -39,9 +39,11 @@ struct BondScratch {
   std::vector<double> speed_n, speed_t[3];     // relative speeds (m/s), only when asked for
   std::vector<std::int32_t> pending;           // the contact loop's list of entries to certify (+ kCertifyLanes)
   std::vector<double> pending_state;           // and their law state, by component
+  std::vector<std::size_t> block_entries;      // the threaded pipeline's entries per block
 
   void resize(std::size_t n, bool speeds = false);
   std::size_t size() const { return simple.size(); }
+  std::size_t bytes() const;  // heap bytes held (vector capacities)
 };
 
 // Evaluates the intact bonds among [begin, end) as springs into scratch entries offset, offset + 1,

@@ -120,7 +120,8 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
   const std::size_t slot = chunk_blocks * kBondBlock;
   const std::size_t needed = chunks > 1 ? 2 * slot : n;
   reserve_bond_scratch(needed, speeds);
-  std::vector<std::size_t> intact(blocks);  // each block's number of scratch entries
+  std::vector<std::size_t>& intact = bond_scratch_.block_entries;  // each block's number of scratch entries
+  if (intact.size() < blocks) intact.resize(blocks);
   auto entry = [&](std::size_t blk) {
     const std::size_t c = blk / chunk_blocks;
     return (c % 2) * slot + (blk - c * chunk_blocks) * kBondBlock;

@@ -329,12 +329,9 @@ std::size_t World::state_bytes() const {
   const Particles& p = particles;
   std::size_t n = bytes(p.x) + bytes(p.v) + bytes(p.omega) + bytes(p.f) + bytes(p.torque) + bytes(p.radius) +
                   bytes(p.wall_radius) + bytes(p.mass) + bytes(p.inv_mass) + bytes(p.inv_inertia);
-  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(events) + verlet_.bytes();
-  const BondScratch& s = bond_scratch_;
-  for (int c = 0; c < 3; ++c)
-    n += bytes(s.force[c]) + bytes(s.torque_i[c]) + bytes(s.torque_j[c]) + bytes(s.shear[c]) + bytes(s.speed_t[c]);
-  n += bytes(s.simple) + bytes(s.index_i) + bytes(s.index_j) + bytes(s.delta0) + bytes(s.speed_n);
-  return n;
+  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(events) +
+       verlet_.bytes();
+  return n + bond_scratch_.bytes();
 }
 
 std::uint64_t World::state_hash() const {

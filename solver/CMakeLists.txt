@@ -7,6 +7,7 @@ add_library(shpb_solver STATIC
   dem/walls.cpp
   dem/world.cpp
   dem/bond_kernel.cpp
+  dem/particle_kernel.cpp
   laws/law_table.cpp
   dem/timestep.cpp
   dem/packing.cpp
@@ -39,9 +40,9 @@ target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")
 target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
   PRIVATE HDF5::HDF5)
-# `#pragma omp simd` in the bond kernel: vectorisation hints only, no OpenMP runtime; no errno
+# `#pragma omp simd` in the bond and particle kernels: vectorisation hints only, no OpenMP runtime; no errno
 # from sqrt (nothing reads it), which would otherwise keep the loop scalar.
-set_source_files_properties(dem/bond_kernel.cpp laws/law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
+set_source_files_properties(dem/bond_kernel.cpp dem/particle_kernel.cpp laws/law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
 if(SHPB_OPENMP)
   find_package(OpenMP REQUIRED COMPONENTS CXX)
   target_link_libraries(shpb_solver PUBLIC OpenMP::OpenMP_CXX)

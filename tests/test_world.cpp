@@ -14,6 +14,7 @@
 #include <string>
 
 #include "solver/dem/packing.hpp"
+#include "solver/dem/particle_kernel.hpp"
 #include "solver/laws/linear_bond.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/dem/timestep.hpp"
@@ -296,6 +297,69 @@ TEST(Energy, LocalDampingDissipatesAndTheLedgerCloses) {
   EXPECT_GT(w.energy.damping, 0.3 * w.energy.initial) << "alpha = 0.3 over 5000 steps damps most of it";
   EXPECT_LT(w.energy.kinetic + w.energy.elastic, 0.7 * w.energy.initial);
   EXPECT_LT(w.energy.relative_error(), 0.03);
+}
+
+// The end-of-step particle pass in SIMD lanes (particle_kernel.hpp) against the scalar loop it
+// replaced, written here as it was (Eigen expressions, the damping work added particle by
+// particle): every velocity, force and torque and the damping work bit for bit, with and without
+// damping and rotation, on random forces and velocities with exact zeros among them (sign 0).
+// A particle count that is not a multiple of the pass's block exercises the last partial block.
+TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
+  const World base = specimen(table2_law());
+  std::mt19937_64 rng(21);
+  auto unit = [&rng]() {
+    const double u = 2.0 * (static_cast<double>(rng() >> 11) * 0x1.0p-53) - 1.0;
+    return std::abs(u) < 0.1 ? 0.0 : u;  // a tenth of the components exactly zero
+  };
+  Particles start = base.particles;
+  ASSERT_NE(start.size() % 64, 0u);
+  for (std::size_t i = 0; i < start.size(); ++i) {
+    start.v[i] = 0.3 * Vec3(unit(), unit(), unit());
+    start.omega[i] = (0.3 / start.radius[i]) * Vec3(unit(), unit(), unit());
+    start.f[i] = 2.0 * Vec3(unit(), unit(), unit());
+    start.torque[i] = 2e-4 * Vec3(unit(), unit(), unit());
+  }
+  const double dt = 3e-8;
+  for (double alpha : {0.0, 0.7})
+    for (bool rotation : {false, true}) {
+      Particles ref = start, simd = start;
+      double lost = 0.0;
+      auto sign = [](double v) { return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0); };
+      for (std::size_t i = 0; i < ref.size(); ++i) {
+        if (alpha > 0.0) {
+          const double hm = 0.5 * dt * ref.inv_mass[i], hi = 0.5 * dt * ref.inv_inertia[i];
+          for (int d = 0; d < 3; ++d) {
+            const double fd = alpha * std::abs(ref.f[i][d]) * sign(ref.v[i][d]);
+            ref.f[i][d] -= fd;
+            lost += fd * (ref.v[i][d] + hm * ref.f[i][d]) * dt;
+            if (rotation) {
+              const double w = ref.omega[i][d];
+              const double td = alpha * std::abs(ref.torque[i][d]) * sign(w);
+              ref.torque[i][d] -= td;
+              lost += td * (w + hi * ref.torque[i][d]) * dt;
+            }
+          }
+        }
+        ref.v[i] += (0.5 * dt * ref.inv_mass[i]) * ref.f[i];
+        if (rotation) ref.omega[i] += (0.5 * dt * ref.inv_inertia[i]) * ref.torque[i];
+      }
+      const KickTotals t = damp_kick_check(simd, alpha, dt, 0.5 * dt, rotation);
+      SCOPED_TRACE(testing::Message() << "alpha " << alpha << ", rotation " << rotation);
+      EXPECT_EQ(simd.v, ref.v);
+      EXPECT_EQ(simd.omega, ref.omega);
+      EXPECT_EQ(simd.f, ref.f);
+      EXPECT_EQ(simd.torque, ref.torque);
+      EXPECT_EQ(t.lost, lost);  // exact: the same terms added in the same order
+      if (alpha > 0.0) EXPECT_GT(t.lost, 0.0);  // damping forces oppose the velocity: positive work lost
+      EXPECT_TRUE(std::isfinite(t.check));
+    }
+  // The check sees a non-finite value in any of x, v, omega (omega without rotation too).
+  for (int what = 0; what < 3; ++what) {
+    Particles p = start;
+    Vec3& q = what == 0 ? p.x[p.size() - 1] : what == 1 ? p.v[p.size() / 2] : p.omega[0];
+    q.z() = what == 1 ? std::numeric_limits<double>::infinity() : std::numeric_limits<double>::quiet_NaN();
+    EXPECT_FALSE(std::isfinite(damp_kick_check(p, 0.7, dt, 0.5 * dt, false).check)) << "field " << what;
+  }
 }
 
 TEST(Diagnostics, NanVelocityStopsTheStepNamingParticleAndStep) {

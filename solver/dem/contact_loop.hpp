@@ -65,6 +65,14 @@ template <class L>
   return r.broke;
 }
 
+// Whether the SIMD kernel hands back the intact bonds' relative speeds: for the law state's
+// advance, where it moves (L::state_moves), and for the rate certificate. A state that stands still
+// (the filtered law at beta' = 0) needs no speeds: its bonds are plain springs on the fast path.
+template <class L>
+bool fast_path_speeds(const typename L::Params& law, bool certify) {
+  return (L::kBondState > 0 && L::state_moves(law)) || certify;
+}
+
 }  // namespace loop
 
 template <class L>
@@ -84,11 +92,12 @@ void World::contact_pass() {
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
-    reserve_bond_scratch(loop::kBondBlock, L::kBondState > 0 || certify);
+    const bool speeds = loop::fast_path_speeds<L>(law, certify);
+    reserve_bond_scratch(loop::kBondBlock, speeds);
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
-      const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation,
-                                                    L::kBondState > 0 || certify, certify, bond_scratch_, 0);
+      const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds,
+                                                    certify, bond_scratch_, 0);
       if (certify) certify_rate_holds<L>(0, intact, law, totals);
       scatter_bonds<L>(b0, b1, 0, law, totals);
     }
@@ -109,7 +118,7 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
 #if defined(SHPB_OPENMP)
   using loop::kBondBlock;
   const bool certify = rate_certificate<L>();
-  const bool speeds = L::kBondState > 0 || certify;
+  const bool speeds = loop::fast_path_speeds<L>(law, certify);
   const std::size_t n = bonds.size();
   const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
   const auto chunk_blocks = static_cast<std::size_t>(std::max(1, params.chunk_blocks));
@@ -259,7 +268,8 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
   const std::uint8_t* simple = s.simple.data();
   const double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
-  if constexpr (L::kBondState > 0) {
+  const bool advance = L::kBondState > 0 && L::state_moves(law);  // the kernel handed back the speeds
+  if (advance) {
     VN = s.speed_n.data();
     T0 = s.speed_t[0].data();
     T1 = s.speed_t[1].data();
@@ -290,7 +300,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
       continue;
     }
     if constexpr (L::kBondState > 0)
-      L::advance_bond_state(law, &bond_state[b * L::kBondState], VN[k], Vec3(T0[k], T1[k], T2[k]));
+      if (advance) L::advance_bond_state(law, &bond_state[b * L::kBondState], VN[k], Vec3(T0[k], T1[k], T2[k]));
     c.h.fs = Vec3(S0[k], S1[k], S2[k]);
     if (c.i != run_i) {
       flush();

@@ -11,6 +11,7 @@
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
 #include "solver/bars/shpb_coupling.hpp"
+#include "solver/dem/particle_kernel.hpp"
 
 namespace shpb::solver {
 
@@ -127,48 +128,13 @@ void World::kick_drift(double dt) {
   for (auto& w : walls) w.point += dt * w.velocity;
 }
 
-namespace {
-
-// Local non-viscous damping of one particle: each force component loses alpha |F| against the
-// velocity (sign(v) without branches, 0 for v = 0). The damped force acts in this step's second
-// half kick and the next step's first: its work is exactly fd v(t + dt) dt, with
-// v(t + dt) = v(t + dt/2) + dt/2 f/m (not the half-step v); it is added to `lost`.
-[[gnu::always_inline]] inline void damp_particle(Particles& p, std::size_t i, double alpha, double dt, bool rotation,
-                                                 double& lost) {
-  auto sign = [](double v) { return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0); };
-  const double hm = 0.5 * dt * p.inv_mass[i], hi = 0.5 * dt * p.inv_inertia[i];
-  for (int d = 0; d < 3; ++d) {
-    const double fd = alpha * std::abs(p.f[i][d]) * sign(p.v[i][d]);
-    p.f[i][d] -= fd;
-    lost += fd * (p.v[i][d] + hm * p.f[i][d]) * dt;
-    if (rotation) {
-      const double w = p.omega[i][d];
-      const double td = alpha * std::abs(p.torque[i][d]) * sign(w);
-      p.torque[i][d] -= td;
-      lost += td * (w + hi * p.torque[i][d]) * dt;
-    }
-  }
-}
-
-}  // namespace
-
-// Damping, the second half kick and the finite check in one pass over the particles (the
-// arithmetic of the separate passes, particle by particle). The check's sum over x, v, omega is
-// taken while the new velocities are in registers.
+// Damping, the second half kick and the finite check in one pass over the particles
+// (particle_kernel.hpp: SIMD lanes, the damping work summed in particle order).
 void World::damp_kick_and_check(double half_dt) {
-  Particles& p = particles;
-  const double alpha = params.damping, dt = params.dt;
-  const bool damp = alpha > 0.0, rotation = params.rotation;
-  double sum = 0.0, lost = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    if (damp) damp_particle(p, i, alpha, dt, rotation, lost);
-    p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
-    if (rotation) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
-    sum += p.x[i].sum() + p.v[i].sum() + p.omega[i].sum();
-  }
-  if (damp) energy.damping += lost;
+  const KickTotals t = damp_kick_check(particles, params.damping, params.dt, half_dt, params.rotation);
+  if (params.damping > 0.0) energy.damping += t.lost;
   // NaN or infinity anywhere makes the sum non-finite; then find and name the culprit.
-  if (!std::isfinite(sum)) report_non_finite();
+  if (!std::isfinite(t.check)) report_non_finite();
 }
 
 // A particle past domain_radius has left the region of interest (a fragment flying off): it is

@@ -21,6 +21,10 @@
 //                                      doubles of per-bond state (0: none), their value at bonding,
 //                                      and their update from an intact bond's relative speeds (each
 //                                      step, before its strength test, on either path below)
+//   L::state_moves(params)             whether advance_bond_state can change the state with these
+//                                      parameters (false, only where it is a no-op: the fast path
+//                                      then neither computes the speeds for it nor calls it;
+//                                      LinearBond's answer, true, is what a law with state inherits)
 //   L::evaluate(params, kin, history, state)
 //                                      one contact's step: forces, history update, break verdict
 //   L::spring_energy(params, stretch, fs, bonded), L::normal_force(params, stretch, bonded)

@@ -68,6 +68,8 @@ struct FilteredBond : LinearBond {
     for (std::size_t k = 0; k < kBondState; ++k) state[k] = 0.0;
   }
 
+  static bool state_moves(const Params& law) { return law.active; }
+
   [[gnu::always_inline]] static void advance_bond_state(const Params& law, double* s, double v_n, const Vec3& v_t) {
     if (!law.active) return;
     const double a = law.a, b = 1.0 - law.a;

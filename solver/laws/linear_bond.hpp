@@ -90,6 +90,8 @@ struct LinearBond {
   static constexpr std::size_t kBondState = 0;
   static void init_bond_state(const Params&, double* /*state*/) {}
   static void advance_bond_state(const Params&, double* /*state*/, double /*v_n*/, const Vec3& /*v_t*/) {}
+  // A law that adds state advances it every step unless it says otherwise (FilteredBond at beta' = 0).
+  static bool state_moves(const Params&) { return true; }
 
   // Normal spring, compression positive; the SIMD kernel (bond_kernel.cpp) calls it too.
   [[gnu::always_inline]] static double spring_normal(const Params& law, double stretch) { return law.kn * stretch; }

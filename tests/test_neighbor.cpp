@@ -127,6 +127,19 @@ TEST(VerletTracker, RebuildExactlyWhenAParticleMovedMoreThanHalfTheSkin) {
   // A change in particle count always asks for a rebuild.
   p.add(Vec3::Zero(), 1e-4, 2700.0);
   EXPECT_TRUE(tracker.needs_rebuild(p));
+
+  // The check runs in blocks of 256 particles: a mover is seen in the first and last slot of a
+  // block and in the last, partial block.
+  Particles q = cloud(6, 600, 2.0, Layout::uniform, 3e-3, false);
+  VerletTracker blocks(skin);
+  blocks.mark_built(q);
+  for (std::size_t i : {0u, 255u, 256u, 511u, 512u, 599u}) {
+    const Vec3 at = q.x[i];
+    q.x[i] += (0.5 * skin * (1.0 + 1e-9)) * dir;
+    EXPECT_TRUE(blocks.needs_rebuild(q)) << "particle " << i;
+    q.x[i] = at;
+    EXPECT_FALSE(blocks.needs_rebuild(q)) << "particle " << i;
+  }
 }
 
 TEST(VerletTracker, SkinHalfIsTheSafeBound) {

@@ -94,15 +94,41 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
             for (std::int32_t b = start[d]; b < start[d + 1]; ++b) add(order[a], order[b]);
         }
       }
-  std::sort(pairs.begin(), pairs.end());
-  return pairs;
+  // Sorted by (i, j): a counting sort by i (pairs come out of the cells in no useful order), then
+  // each particle's few partners by j. The same order as std::sort of the pairs, in linear time.
+  std::vector<std::int32_t> first(static_cast<std::size_t>(n) + 1, 0);
+  for (const auto& [a, b] : pairs) ++first[static_cast<std::size_t>(a) + 1];
+  for (std::int32_t i = 0; i < n; ++i) first[i + 1] += first[i];
+  std::vector<Pair> sorted(pairs.size());
+  {
+    std::vector<std::int32_t> fill(first.begin(), first.end() - 1);
+    for (const auto& pr : pairs) sorted[fill[pr.first]++] = pr;
+  }
+  for (std::int32_t i = 0; i < n; ++i) {
+    Pair* const lo_p = sorted.data() + first[i];
+    Pair* const hi_p = sorted.data() + first[i + 1];
+    for (Pair* a = lo_p + 1; a < hi_p; ++a)  // insertion sort: a dozen partners at most
+      for (Pair* b = a; b > lo_p && b[-1].second > b->second; --b) std::swap(b[-1], *b);
+  }
+  return sorted;
 }
 
 bool VerletTracker::needs_rebuild(const Particles& p) const {
   if (x_built_.size() != p.size()) return true;
   const double limit = 0.25 * skin_ * skin_;  // (skin/2)^2
-  for (std::size_t i = 0; i < p.size(); ++i)
-    if ((p.x[i] - x_built_[i]).squaredNorm() > limit) return true;
+  // Asked every step: blocks without an early exit inside, so that the compiler can vectorise them.
+  const double* const x = p.x.data()->data();
+  const double* const x0 = x_built_.data()->data();
+  constexpr std::size_t kBlock = 256;
+  for (std::size_t b0 = 0; b0 < p.size(); b0 += kBlock) {
+    const std::size_t b1 = std::min(p.size(), b0 + kBlock);
+    bool moved = false;
+    for (std::size_t i = b0; i < b1; ++i) {
+      const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];
+      moved |= (dx * dx + dy * dy) + dz * dz > limit;
+    }
+    if (moved) return true;
+  }
   return false;
 }
 

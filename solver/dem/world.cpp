@@ -165,9 +165,13 @@ void World::update_neighbours() {
   const std::vector<Pair> pairs = find_pairs(particles, params.skin);
   std::vector<Contact> fresh;
   fresh.reserve(pairs.size());
-  std::size_t old = 0;  // contacts are sorted by (i, j): merge to carry the shear history over
+  // Pairs, bond keys and contacts are all sorted by (i, j): one merge leaves out the bonds and
+  // carries the contacts' shear history over.
+  std::size_t old = 0, bond = 0;
   for (const auto& [i, j] : pairs) {
-    if (std::binary_search(bond_keys_.begin(), bond_keys_.end(), pair_key(i, j))) continue;
+    const std::uint64_t key = pair_key(i, j);
+    while (bond < bond_keys_.size() && bond_keys_[bond] < key) ++bond;
+    if (bond < bond_keys_.size() && bond_keys_[bond] == key) continue;
     Contact c{i, j, ContactHistory{}};
     while (old < contacts.size() && pair_key(contacts[old].i, contacts[old].j) < pair_key(i, j)) ++old;
     if (old < contacts.size() && contacts[old].i == i && contacts[old].j == j) c.h = contacts[old].h;

@@ -350,7 +350,9 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
       EXPECT_EQ(simd.f, ref.f);
       EXPECT_EQ(simd.torque, ref.torque);
       EXPECT_EQ(t.lost, lost);  // exact: the same terms added in the same order
-      if (alpha > 0.0) EXPECT_GT(t.lost, 0.0);  // damping forces oppose the velocity: positive work lost
+      if (alpha > 0.0) {
+        EXPECT_GT(t.lost, 0.0);  // damping forces oppose the velocity: positive work lost
+      }
       EXPECT_TRUE(std::isfinite(t.check));
     }
   // The check sees a non-finite value in any of x, v, omega (omega without rotation too).

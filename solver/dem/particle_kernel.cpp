@@ -1,4 +1,5 @@
-// World::damp_kick_and_check's pass over the particles (particle_kernel.hpp). A block of particles
+// The per-particle passes of World::step (particle_kernel.hpp). The kick and drift is one loop in
+// SIMD lanes. In World::damp_kick_and_check's pass, a block of particles
 // goes through SIMD lanes (`#pragma omp simd`, enabled by -fopenmp-simd like the bond kernel); the
 // damping work of each particle and component is left in a buffer and added to the total in
 // particle order afterwards (component by component, translation before rotation), the order of
@@ -100,7 +101,42 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
   return out;
 }
 
+template <bool kRotation>
+void kick_drift_lanes(Particles& p, std::size_t begin, std::size_t end, double dt) {
+  double* const F = p.f.data()->data();
+  double* const T = p.torque.data()->data();
+  double* const V = p.v.data()->data();
+  double* const W = p.omega.data()->data();
+  double* const X = p.x.data()->data();
+  const double* const inv_mass = p.inv_mass.data();
+  const double* const inv_inertia = p.inv_inertia.data();
+  const double half_dt = 0.5 * dt;
+#pragma omp simd
+  for (std::size_t i = begin; i < end; ++i) {
+    const std::size_t o = 3 * i;
+    const double km = half_dt * inv_mass[i];
+    for (std::size_t d = 0; d < 3; ++d) {
+      const double v = V[o + d] + km * F[o + d];
+      V[o + d] = v;
+      X[o + d] = X[o + d] + dt * v;
+      F[o + d] = 0.0;
+    }
+    if constexpr (kRotation) {
+      const double ki = half_dt * inv_inertia[i];
+      for (std::size_t d = 0; d < 3; ++d) W[o + d] = W[o + d] + ki * T[o + d];
+    }
+    for (std::size_t d = 0; d < 3; ++d) T[o + d] = 0.0;
+  }
+}
+
 }  // namespace
+
+void kick_drift_range(Particles& p, std::size_t begin, std::size_t end, double dt, bool rotation) {
+  if (rotation)
+    kick_drift_lanes<true>(p, begin, end, dt);
+  else
+    kick_drift_lanes<false>(p, begin, end, dt);
+}
 
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation) {
   const bool damp = alpha > 0.0;

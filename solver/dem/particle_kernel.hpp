@@ -1,6 +1,8 @@
-// The per-particle pass that ends a step (World::damp_kick_and_check): local damping, the second
-// half kick and the finite check, in SIMD lanes (one particle per lane), with the damping's work
-// summed in particle order so that the energy ledger is the scalar loop's to the last bit.
+// The two per-particle passes of a step in SIMD lanes (one particle per lane), the arithmetic of
+// the Eigen expressions they replaced, operation for operation: the first half kick and drift that
+// start a step (World::kick_drift), and the local damping, second half kick and finite check that
+// end it (World::damp_kick_and_check), with the damping's work summed in particle order so that
+// the energy ledger is the scalar loop's to the last bit.
 #pragma once
 
 #include "solver/dem/particles.hpp"
@@ -17,5 +19,9 @@ struct KickTotals {
 // force component loses alpha |F| sign(v) (0 for v = 0), whose work is fd (v + dt/2 f/m) dt with
 // the damped f; then v += (half_dt / m) f, omega += (half_dt / I) torque.
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation);
+
+// Particles [begin, end): v += (dt/2 / m) f, omega += (dt/2 / I) torque (rotation), x += dt v, then
+// f and torque cleared for the next step's forces.
+void kick_drift_range(Particles& p, std::size_t begin, std::size_t end, double dt, bool rotation);
 
 }  // namespace shpb::solver

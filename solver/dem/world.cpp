@@ -107,24 +107,26 @@ void World::step() {
   profile.integrate += seconds_since(t0);
 }
 
-// First half kick and drift in one pass over the particles (the arithmetic of a separate kick and
-// drift, element by element), clearing the force accumulators once their forces at t are used.
+// First half kick and drift in one pass over the particles (particle_kernel.hpp: the arithmetic
+// of a separate kick and drift, element by element), clearing the force accumulators once their
+// forces at t are used.
 void World::kick_drift(double dt) {
-  Particles& p = particles;
-  const double half_dt = 0.5 * dt;
-  const bool rotation = params.rotation;
-  const auto n = static_cast<std::ptrdiff_t>(p.size());
+  const std::size_t n = particles.size();
   // Each particle on its own: threads change nothing but the time.
 #if defined(SHPB_OPENMP)
-#pragma omp parallel for num_threads(params.threads) schedule(static) if (params.threads > 1)
-#endif
-  for (std::ptrdiff_t i = 0; i < n; ++i) {
-    p.v[i] += (half_dt * p.inv_mass[i]) * p.f[i];
-    if (rotation) p.omega[i] += (half_dt * p.inv_inertia[i]) * p.torque[i];
-    p.x[i] += dt * p.v[i];
-    p.f[i].setZero();
-    p.torque[i].setZero();
+  if (params.threads > 1) {
+    const auto chunks = static_cast<std::ptrdiff_t>((n + 1023) / 1024);
+#pragma omp parallel for num_threads(params.threads) schedule(static)
+    for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+      const auto b = static_cast<std::size_t>(c) * 1024;
+      kick_drift_range(particles, b, std::min(n, b + 1024), dt, params.rotation);
+    }
+  } else {
+    kick_drift_range(particles, 0, n, dt, params.rotation);
   }
+#else
+  kick_drift_range(particles, 0, n, dt, params.rotation);
+#endif
   for (auto& w : walls) w.point += dt * w.velocity;
 }
 

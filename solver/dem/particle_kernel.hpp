@@ -15,9 +15,9 @@ struct KickTotals {
 };
 
 // Damps (alpha > 0) and kicks v and omega (rotation) of every particle by half_dt; returns the
-// totals. The arithmetic of each particle is that of the expressions in world.cpp's history: each
-// force component loses alpha |F| sign(v) (0 for v = 0), whose work is fd (v + dt/2 f/m) dt with
-// the damped f; then v += (half_dt / m) f, omega += (half_dt / I) torque.
+// totals. Each force component loses fd = alpha |F| sign(v) (0 for v = 0), whose work is
+// fd (v + dt/2 f/m) dt with the damped f; then v += (half_dt / m) f, omega += (half_dt / I) torque.
+// tests/test_world.cpp (ParticlePass) keeps the scalar loop it replaced as the reference.
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation);
 
 // Particles [begin, end): v += (dt/2 / m) f, omega += (dt/2 / I) torque (rotation), x += dt v, then

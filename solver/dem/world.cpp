@@ -115,11 +115,12 @@ void World::kick_drift(double dt) {
   // Each particle on its own: threads change nothing but the time.
 #if defined(SHPB_OPENMP)
   if (params.threads > 1) {
-    const auto chunks = static_cast<std::ptrdiff_t>((n + 1023) / 1024);
+    constexpr std::size_t kChunk = 1024;  // particles per task
+    const auto chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
 #pragma omp parallel for num_threads(params.threads) schedule(static)
     for (std::ptrdiff_t c = 0; c < chunks; ++c) {
-      const auto b = static_cast<std::size_t>(c) * 1024;
-      kick_drift_range(particles, b, std::min(n, b + 1024), dt, params.rotation);
+      const auto b = static_cast<std::size_t>(c) * kChunk;
+      kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
     }
   } else {
     kick_drift_range(particles, 0, n, dt, params.rotation);

@@ -96,6 +96,12 @@ void World::contact_pass() {
     reserve_bond_scratch(loop::kBondBlock, speeds);
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
+      // The certificate reads the law state of the block's bonds past a static strength, a sparse
+      // walk the hardware prefetcher does not follow: ask for the block's state lines now, a kernel
+      // pass ahead (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).
+      if constexpr (L::kBondState > 0)
+        if (certify)
+          for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
       const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds,
                                                     certify, bond_scratch_, 0);
       if (certify) certify_rate_holds<L>(0, intact, law, totals);

@@ -1,12 +1,11 @@
-// The per-particle passes of World::step (particle_kernel.hpp). The kick and drift is one loop in
-// SIMD lanes. In World::damp_kick_and_check's pass, a block of particles
-// goes through SIMD lanes (`#pragma omp simd`, enabled by -fopenmp-simd like the bond kernel); the
-// damping work of each particle and component is left in a buffer and added to the total in
-// particle order afterwards (component by component, translation before rotation), the order of
-// the scalar loop this replaced, so `lost` does not change by a bit. The finite check's sum is a
-// lane reduction: its value is never used, only whether it is finite. Built with
-// -ffp-contract=off like everything else: no operation is fused, so each lane rounds as the scalar
-// code did.
+// The per-particle passes of World::step (particle_kernel.hpp), each one loop in SIMD lanes
+// (`#pragma omp simd`, enabled by -fopenmp-simd like the bond kernel). In damp_kick_check a block
+// of particles goes through the lanes and leaves the damping work of each particle and component
+// in a buffer, which is then added to the total in particle order (component by component,
+// translation before rotation): the order of the scalar loop this replaced, so `lost` does not
+// change by a bit. The finite check's sum is a lane reduction: its value is never used, only
+// whether it is finite. Built with -ffp-contract=off like everything else: no operation is fused,
+// so each lane rounds as the scalar code did.
 #include "solver/dem/particle_kernel.hpp"
 
 #include <algorithm>
@@ -30,7 +29,6 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
   const std::size_t n = p.size();
   constexpr int kTerms = kRotation ? 6 : 3;
   double term[kTerms][kBlock];
-  KickTotals out;
   double check = 0.0, lost = 0.0;
   for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
     const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(std::min(kBlock, n - b0));
@@ -96,9 +94,7 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
       for (std::ptrdiff_t k = 0; k < m; ++k)
         for (int c = 0; c < kTerms; ++c) lost += term[c][k];
   }
-  out.check = check;
-  out.lost = lost;
-  return out;
+  return KickTotals{check, lost};
 }
 
 template <bool kRotation>

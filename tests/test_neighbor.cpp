@@ -128,6 +128,12 @@ TEST(VerletTracker, RebuildExactlyWhenAParticleMovedMoreThanHalfTheSkin) {
   p.add(Vec3::Zero(), 1e-4, 2700.0);
   EXPECT_TRUE(tracker.needs_rebuild(p));
 
+  // No particles, built as such: nothing moved.
+  Particles empty;
+  VerletTracker none(skin);
+  none.mark_built(empty);
+  EXPECT_FALSE(none.needs_rebuild(empty));
+
   // The check runs in blocks of 256 particles: a mover is seen in the first and last slot of a
   // block and in the last, partial block.
   Particles q = cloud(6, 600, 2.0, Layout::uniform, 3e-3, false);

@@ -355,6 +355,12 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
       }
       EXPECT_TRUE(std::isfinite(t.check));
     }
+  // No particles: nothing to do, nothing read.
+  Particles none;
+  const KickTotals empty = damp_kick_check(none, 0.7, dt, 0.5 * dt, true);
+  EXPECT_EQ(empty.check, 0.0);
+  EXPECT_EQ(empty.lost, 0.0);
+  kick_drift_range(none, 0, 0, dt, true);
   // The check sees a non-finite value in any of x, v, omega (omega without rotation too).
   for (int what = 0; what < 3; ++what) {
     Particles p = start;

@@ -96,12 +96,12 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
       }
   // Sorted by (i, j): a counting sort by i (pairs come out of the cells in no useful order), then
   // each particle's few partners by j. The same order as std::sort of the pairs, in linear time.
-  std::vector<std::int32_t> first(static_cast<std::size_t>(n) + 1, 0);
+  std::vector<std::size_t> first(static_cast<std::size_t>(n) + 1, 0);
   for (const auto& [a, b] : pairs) ++first[static_cast<std::size_t>(a) + 1];
   for (std::int32_t i = 0; i < n; ++i) first[i + 1] += first[i];
   std::vector<Pair> sorted(pairs.size());
   {
-    std::vector<std::int32_t> fill(first.begin(), first.end() - 1);
+    std::vector<std::size_t> fill(first.begin(), first.end() - 1);
     for (const auto& pr : pairs) sorted[fill[pr.first]++] = pr;
   }
   for (std::int32_t i = 0; i < n; ++i) {
@@ -115,6 +115,7 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
 
 bool VerletTracker::needs_rebuild(const Particles& p) const {
   if (x_built_.size() != p.size()) return true;
+  if (p.size() == 0) return false;
   const double limit = 0.25 * skin_ * skin_;  // (skin/2)^2
   // Asked every step: blocks without an early exit inside, so that the compiler can vectorise them.
   const double* const x = p.x.data()->data();

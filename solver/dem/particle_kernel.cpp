@@ -19,6 +19,7 @@ constexpr std::size_t kBlock = 64;  // particles per block: 64 x 6 terms, 3 kB o
 
 template <bool kDamp, bool kRotation>
 KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
+  if (p.size() == 0) return KickTotals{};
   double* const F = p.f.data()->data();
   double* const T = p.torque.data()->data();
   double* const V = p.v.data()->data();
@@ -99,6 +100,7 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
 
 template <bool kRotation>
 void kick_drift_lanes(Particles& p, std::size_t begin, std::size_t end, double dt) {
+  if (begin >= end) return;
   double* const F = p.f.data()->data();
   double* const T = p.torque.data()->data();
   double* const V = p.v.data()->data();

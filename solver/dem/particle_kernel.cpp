@@ -36,60 +36,39 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
 #pragma omp simd reduction(+ : check)
     for (std::ptrdiff_t k = 0; k < m; ++k) {
       const std::ptrdiff_t i = static_cast<std::ptrdiff_t>(b0) + k, o = 3 * i;
-      double f0 = F[o], f1 = F[o + 1], f2 = F[o + 2];
-      double v0 = V[o], v1 = V[o + 1], v2 = V[o + 2];
-      double t0 = 0.0, t1 = 0.0, t2 = 0.0;
-      double w0 = W[o], w1 = W[o + 1], w2 = W[o + 2];
-      if constexpr (kRotation) {
-        t0 = T[o];
-        t1 = T[o + 1];
-        t2 = T[o + 2];
+      double f[3], v[3], t[3] = {0.0, 0.0, 0.0}, w[3];
+      for (int d = 0; d < 3; ++d) {
+        f[d] = F[o + d];
+        v[d] = V[o + d];
+        w[d] = W[o + d];
+        if constexpr (kRotation) t[d] = T[o + d];
       }
       if constexpr (kDamp) {
-        const double hm = 0.5 * dt * inv_mass[i];
-        auto damp = [alpha, dt](double& f, double v, double h) {
-          const double sign = static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0);
-          const double fd = alpha * std::abs(f) * sign;
-          f -= fd;
-          return fd * (v + h * f) * dt;
+        const double hm = 0.5 * dt * inv_mass[i], hi = 0.5 * dt * inv_inertia[i];
+        auto damp = [alpha, dt](double& g, double u, double h) {
+          const double sign = static_cast<double>(u > 0.0) - static_cast<double>(u < 0.0);
+          const double gd = alpha * std::abs(g) * sign;
+          g -= gd;
+          return gd * (u + h * g) * dt;
         };
-        if constexpr (kRotation) {
-          const double hi = 0.5 * dt * inv_inertia[i];
-          term[0][k] = damp(f0, v0, hm);
-          term[1][k] = damp(t0, w0, hi);
-          term[2][k] = damp(f1, v1, hm);
-          term[3][k] = damp(t1, w1, hi);
-          term[4][k] = damp(f2, v2, hm);
-          term[5][k] = damp(t2, w2, hi);
-          T[o] = t0;
-          T[o + 1] = t1;
-          T[o + 2] = t2;
-        } else {
-          term[0][k] = damp(f0, v0, hm);
-          term[1][k] = damp(f1, v1, hm);
-          term[2][k] = damp(f2, v2, hm);
+        // Terms in the scalar loop's order: per component, translation then rotation.
+        for (int d = 0; d < 3; ++d) {
+          if constexpr (kRotation) {
+            term[2 * d][k] = damp(f[d], v[d], hm);
+            term[2 * d + 1][k] = damp(t[d], w[d], hi);
+            T[o + d] = t[d];
+          } else {
+            term[d][k] = damp(f[d], v[d], hm);
+          }
+          F[o + d] = f[d];
         }
-        F[o] = f0;
-        F[o + 1] = f1;
-        F[o + 2] = f2;
       }
-      const double km = half_dt * inv_mass[i];
-      v0 = v0 + km * f0;
-      v1 = v1 + km * f1;
-      v2 = v2 + km * f2;
-      V[o] = v0;
-      V[o + 1] = v1;
-      V[o + 2] = v2;
-      if constexpr (kRotation) {
-        const double ki = half_dt * inv_inertia[i];
-        w0 = w0 + ki * t0;
-        w1 = w1 + ki * t1;
-        w2 = w2 + ki * t2;
-        W[o] = w0;
-        W[o + 1] = w1;
-        W[o + 2] = w2;
+      const double km = half_dt * inv_mass[i], ki = half_dt * inv_inertia[i];
+      for (int d = 0; d < 3; ++d) {
+        V[o + d] = v[d] = v[d] + km * f[d];
+        if constexpr (kRotation) W[o + d] = w[d] = w[d] + ki * t[d];
       }
-      check += ((X[o] + X[o + 1]) + X[o + 2]) + ((v0 + v1) + v2) + ((w0 + w1) + w2);
+      check += ((X[o] + X[o + 1]) + X[o + 2]) + ((v[0] + v[1]) + v[2]) + ((w[0] + w[1]) + w[2]);
     }
     if constexpr (kDamp)
       for (std::ptrdiff_t k = 0; k < m; ++k)

@@ -176,7 +176,7 @@ void World::update_neighbours() {
     while (bond < bond_keys_.size() && bond_keys_[bond] < key) ++bond;
     if (bond < bond_keys_.size() && bond_keys_[bond] == key) continue;
     Contact c{i, j, ContactHistory{}};
-    while (old < contacts.size() && pair_key(contacts[old].i, contacts[old].j) < pair_key(i, j)) ++old;
+    while (old < contacts.size() && pair_key(contacts[old].i, contacts[old].j) < key) ++old;
     if (old < contacts.size() && contacts[old].i == i && contacts[old].j == j) c.h = contacts[old].h;
     fresh.push_back(c);
   }

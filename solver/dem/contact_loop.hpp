@@ -65,12 +65,19 @@ template <class L>
   return r.broke;
 }
 
+// Whether law L has a per-bond state that this pass advances (L::state_moves): then the scatter
+// advances it for the fast path's bonds with the speeds the kernel hands back.
+template <class L>
+bool state_advances(const typename L::Params& law) {
+  return L::kBondState > 0 && L::state_moves(law);
+}
+
 // Whether the SIMD kernel hands back the intact bonds' relative speeds: for the law state's
-// advance, where it moves (L::state_moves), and for the rate certificate. A state that stands still
-// (the filtered law at beta' = 0) needs no speeds: its bonds are plain springs on the fast path.
+// advance and for the rate certificate. A state that stands still (the filtered law at beta' = 0)
+// needs no speeds: its bonds are plain springs on the fast path.
 template <class L>
 bool fast_path_speeds(const typename L::Params& law, bool certify) {
-  return (L::kBondState > 0 && L::state_moves(law)) || certify;
+  return state_advances<L>(law) || certify;
 }
 
 }  // namespace loop
@@ -274,7 +281,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
   const std::uint8_t* simple = s.simple.data();
   const double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
-  const bool advance = L::kBondState > 0 && L::state_moves(law);  // the kernel handed back the speeds
+  const bool advance = loop::state_advances<L>(law);  // then the kernel handed back the speeds
   if (advance) {
     VN = s.speed_n.data();
     T0 = s.speed_t[0].data();

@@ -112,22 +112,16 @@ void World::step() {
 // forces at t are used.
 void World::kick_drift(double dt) {
   const std::size_t n = particles.size();
+  constexpr std::size_t kChunk = 1024;  // particles per task
+  const auto chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
   // Each particle on its own: threads change nothing but the time.
 #if defined(SHPB_OPENMP)
-  if (params.threads > 1) {
-    constexpr std::size_t kChunk = 1024;  // particles per task
-    const auto chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
-#pragma omp parallel for num_threads(params.threads) schedule(static)
-    for (std::ptrdiff_t c = 0; c < chunks; ++c) {
-      const auto b = static_cast<std::size_t>(c) * kChunk;
-      kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
-    }
-  } else {
-    kick_drift_range(particles, 0, n, dt, params.rotation);
-  }
-#else
-  kick_drift_range(particles, 0, n, dt, params.rotation);
+#pragma omp parallel for num_threads(params.threads) schedule(static) if (params.threads > 1)
 #endif
+  for (std::ptrdiff_t c = 0; c < chunks; ++c) {
+    const auto b = static_cast<std::size_t>(c) * kChunk;
+    kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
+  }
   for (auto& w : walls) w.point += dt * w.velocity;
 }
 

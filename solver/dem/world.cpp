@@ -129,7 +129,7 @@ void World::kick_drift(double dt) {
 // (particle_kernel.hpp: SIMD lanes, the damping work summed in particle order).
 void World::damp_kick_and_check(double half_dt) {
   const KickTotals t = damp_kick_check(particles, params.damping, params.dt, half_dt, params.rotation);
-  if (params.damping > 0.0) energy.damping += t.lost;
+  energy.damping += t.lost;  // exactly 0 without damping
   // NaN or infinity anywhere makes the sum non-finite; then find and name the culprit.
   if (!std::isfinite(t.check)) report_non_finite();
 }

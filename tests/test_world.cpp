@@ -559,6 +559,45 @@ TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
   EXPECT_EQ(fast.energy.released, full.energy.released);
 }
 
+// The contact pass's prefetch plan (bond_kernel.hpp BondFrontPrefetch): each block's front is one
+// past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
+// again; specimens below kMinParticles get no plan. Hints only, so this is all there is to check
+// beyond the trajectory tests above, which run through it on the paper-sized runs' path.
+TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
+  constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
+  Particles p;
+  for (std::size_t i = 0; i < BondFrontPrefetch::kMinParticles + 100; ++i) p.add(Vec3::Zero(), 1e-3, 2700.0);
+  auto bond = [](std::int32_t i, std::int32_t j) {
+    Contact c;
+    c.i = i;
+    c.j = j;
+    return c;
+  };
+  // Sorted by (i, j); block 1's largest j (900) is below block 0's (1000).
+  std::vector<Contact> bonds = {bond(0, 5), bond(0, 1000), bond(1, 7), bond(2, 3), bond(3, 900), bond(4, 6),
+                                bond(5, 8), bond(6, 9),     bond(7, 2000)};
+  BondFrontPrefetch plan;
+  for (std::size_t blk = 0; blk < 3; ++blk) plan.before_block(p, bonds.data(), bonds.size(), kBlock, blk);
+  EXPECT_EQ(plan.front(0), 1001 + kAhead);
+  EXPECT_EQ(plan.front(1), 1001 + kAhead);
+  EXPECT_EQ(plan.front(2), 2001 + kAhead);
+  EXPECT_EQ(plan.front(3), 0u);
+  bonds.pop_back();  // another list: planned again
+  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 0);
+  EXPECT_EQ(plan.front(1), 1001 + kAhead);
+  EXPECT_EQ(plan.front(2), 0u);
+  // The plan may reach past the last particle; before_block asks for lines up to the last one only.
+  bonds = {bond(0, static_cast<std::int32_t>(p.size() - 1))};
+  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 0);
+  EXPECT_EQ(plan.front(0), p.size() + kAhead);
+  // A small specimen: no plan at all.
+  Particles small;
+  for (int i = 0; i < 100; ++i) small.add(Vec3::Zero(), 1e-3, 2700.0);
+  BondFrontPrefetch none;
+  none.before_block(small, bonds.data(), bonds.size(), kBlock, 0);
+  EXPECT_EQ(none.front(0), 0u);
+}
+
 // The OpenMP path: threads fill the per-bond buffer and move the particles, one thread scatters the
 // forces in bond order, so a run on two threads is bit-identical to a run on one, breaks included.
 TEST(Threads, TwoThreadsGiveTheStateOfOne) {

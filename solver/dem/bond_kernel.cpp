@@ -4,6 +4,7 @@
 // reductions are written out in its order ((x x + y y) + z z).
 #include "solver/dem/bond_kernel.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "solver/laws/linear_bond.hpp"
@@ -160,6 +161,55 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
       intact_bond_forces_impl<true, true, false>,   intact_bond_forces_impl<true, true, true>};
   const int variant = (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
   return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset);
+}
+
+namespace {
+
+// The cache lines holding elements [from, to) of `array`; `write`: the caller will store to them.
+template <class T>
+void prefetch_lines(const T* array, std::size_t from, std::size_t to, bool write) {
+  const char* base = reinterpret_cast<const char*>(array);
+  for (std::size_t o = from * sizeof(T) & ~std::size_t{63}; o < to * sizeof(T); o += 64) {
+    if (write)
+      __builtin_prefetch(base + o, 1);
+    else
+      __builtin_prefetch(base + o, 0);
+  }
+}
+
+}  // namespace
+
+void BondFrontPrefetch::before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block,
+                                     std::size_t blk) {
+  if (p.size() < kMinParticles) return;
+  if (bonds != planned_for_ || n != planned_n_ || block != planned_block_) {
+    const std::size_t blocks = (n + block - 1) / block;
+    front_.assign(blocks, 0);
+    std::size_t reach = 0;
+    for (std::size_t k = 0; k < blocks; ++k) {
+      for (std::size_t b = k * block; b < std::min(n, (k + 1) * block); ++b)
+        reach = std::max(reach, static_cast<std::size_t>(bonds[b].j) + 1);
+      front_[k] = reach + kParticlesAhead;
+    }
+    planned_for_ = bonds;
+    planned_n_ = n;
+    planned_block_ = block;
+  }
+  if (blk == 0) fetched_ = 0;
+  if (blk >= front_.size()) return;
+  // The records of the block after the next (the scatter writes their shear force).
+  prefetch_lines(bonds, std::min(n, (blk + 2) * block), std::min(n, (blk + 3) * block), true);
+  const std::size_t want = std::min(p.size(), front_[blk]);
+  if (want <= fetched_) return;
+  // Positions, velocities and spins are gathered by the kernel, forces and torques added to by
+  // the scatter.
+  prefetch_lines(p.x.data(), fetched_, want, false);
+  prefetch_lines(p.v.data(), fetched_, want, false);
+  prefetch_lines(p.omega.data(), fetched_, want, false);
+  prefetch_lines(p.radius.data(), fetched_, want, false);
+  prefetch_lines(p.f.data(), fetched_, want, true);
+  prefetch_lines(p.torque.data(), fetched_, want, true);
+  fetched_ = want;
 }
 
 }  // namespace shpb::solver

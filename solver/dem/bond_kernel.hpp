@@ -55,4 +55,41 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
                                std::size_t end, double dt, bool rotation, bool speeds, bool certify,
                                BondScratch& scratch, std::size_t offset);
 
+// Asks the memory system ahead of time for the particles that the next blocks of bonds will touch,
+// and for the bond records of the block after the next.
+// Bonds are sorted by (i, j) and never reordered, so the i's advance through the particle arrays
+// and each block's j's reach a little further into particles that no block before has touched: a
+// front, which is fixed for each block and computed once. Once the state is larger than the
+// last-level cache those particles come from memory, and the hardware prefetcher, which follows
+// sequential streams, does not fetch this irregular front ahead (tests/bench/results.md, session 12).
+// Hints only: no value that the contact loop computes depends on them. Measured (alternating with
+// the binary without them): -12 to -19 % per contact-step at 8x the paper specimen (392,096
+// particles, `shpb bench --tile 2`); the particle front alone, without the bond records, within the
+// spread there. The particle front at the paper's 57,653 particles: within the spread of this
+// machine (-5 to +5 %) for a beta' = 0 run and +7 to +13 % for a pulverised beta' > 0 run; at
+// 7,026 particles +2 to +7 %. Hence the two conditions below.
+class BondFrontPrefetch {
+ public:
+  static constexpr std::size_t kParticlesAhead = 32;  // past the largest j so far
+  // Smaller specimens get no hints: their state stays in the caches and the hints cost instructions.
+  static constexpr std::size_t kMinParticles = 100000;
+  // The contact pass asks for hints only while fewer than 1 / kMostlyBroken of the bonds are broken:
+  // a fragmented specimen's blocks are cheap (dormant broken bonds are skipped) and not every hinted
+  // particle is touched.
+  static constexpr std::size_t kMostlyBroken = 10;
+
+  // Before block `blk` (bonds [blk * block, (blk + 1) * block) of the n `bonds`) is evaluated and
+  // scattered; blocks in order from 0 within one pass.
+  void before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block, std::size_t blk);
+  std::size_t bytes() const { return front_.capacity() * sizeof(front_[0]); }
+  // Particles [0, front(blk)) are asked for by the end of block blk (0 past the last block).
+  std::size_t front(std::size_t blk) const { return blk < front_.size() ? front_[blk] : 0; }
+
+ private:
+  std::vector<std::size_t> front_;  // per block: particles [0, front_) asked for by its end
+  const Contact* planned_for_ = nullptr;
+  std::size_t planned_n_ = 0, planned_block_ = 0;
+  std::size_t fetched_ = 0;  // particles [0, fetched_) asked for in this pass
+};
+
 }  // namespace shpb::solver

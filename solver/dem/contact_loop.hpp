@@ -101,8 +101,11 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     reserve_bond_scratch(loop::kBondBlock, speeds);
+    // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
+    const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
+      if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
       // The certificate reads the law state of the block's bonds past a static strength, a sparse
       // walk the hardware prefetcher does not follow: ask for the block's state lines now, a kernel
       // pass ahead (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).

@@ -298,7 +298,7 @@ std::size_t World::state_bytes() const {
                   bytes(p.wall_radius) + bytes(p.mass) + bytes(p.inv_mass) + bytes(p.inv_inertia);
   n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(events) +
        verlet_.bytes();
-  return n + bond_scratch_.bytes();
+  return n + bond_scratch_.bytes() + bond_front_.bytes();
 }
 
 std::uint64_t World::state_hash() const {

@@ -177,6 +177,7 @@ class World {
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;
+  BondFrontPrefetch bond_front_;  // the single-thread contact pass's hints (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.

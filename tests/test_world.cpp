@@ -561,8 +561,9 @@ TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
 
 // The contact pass's prefetch plan (bond_kernel.hpp BondFrontPrefetch): each block's front is one
 // past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
-// again; specimens below kMinParticles get no plan. Hints only, so this is all there is to check
-// beyond the trajectory tests above, which run through it on the paper-sized runs' path.
+// again; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
+// trajectory tests above (small specimens) do not reach them; the 8x bench's energy error is equal
+// to the last digit with and without (tests/bench/results.md, session 12).
 TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
   constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
   Particles p;

@@ -65,9 +65,10 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
 // Hints only: no value that the contact loop computes depends on them. Measured (alternating with
 // the binary without them): -12, -19 and -2 % per contact-step at 8x the paper specimen (392,096
 // particles, `shpb bench --tile 2`) in three pairs, +10 % in a noisy fourth; the particle front
-// alone, without the bond records, within the spread there. The particle front at the paper's 57,653 particles: within the spread of this
-// machine (-5 to +5 %) for a beta' = 0 run and +7 to +13 % for a pulverised beta' > 0 run; at
-// 7,026 particles +2 to +7 %. Hence the two conditions below.
+// alone, without the bond records, within the spread there. The particle front at the paper's
+// 57,653 particles: within the spread of this machine (-5 to +5 %) for a beta' = 0 run and +7 to
+// +13 % for a pulverised beta' > 0 run; at 7,026 particles +2 to +7 %. Hence the two conditions
+// below (the size here, the broken fraction in the contact pass, which knows the counts).
 class BondFrontPrefetch {
  public:
   static constexpr std::size_t kParticlesAhead = 32;  // past the largest j so far

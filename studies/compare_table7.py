@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the comparison of exported DIF tables (shpb study export ID --format csv) with the paper's
-Table 7 (../shared/reference/paper_table7_dif.csv) as Markdown: for every Table 7 row our dynamic
+Table 7 (studies/reference/paper_table7_dif.csv) as Markdown: for every Table 7 row our dynamic
 strength, three strain rates and DIF next to the paper's, and the ratio ours / paper, one pair of
 columns per table (e.g. one per rate law). Rows with several seeds are averaged (mean, and the
 sample standard deviation). Standard library only.

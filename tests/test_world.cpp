@@ -563,7 +563,7 @@ TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
 // past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
 // again; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
 // trajectory tests above (small specimens) do not reach them; the 8x bench's energy error is equal
-// to the last digit with and without (tests/bench/results.md, session 12).
+// to the last digit with and without (docs/performance.md).
 TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
   constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
   Particles p;

@@ -1,4 +1,4 @@
-// The intact-bond fast path of the contact loop (issue 6). Most of a specimen's contacts, most of
+// The intact-bond fast path of the contact loop. Most of a specimen's contacts, most of
 // the time, are intact bonds well below their static strength: for them a law with kFastPath
 // (contact_law.hpp; LinearBond and its rate variants) reduces to the spring pair of LinearBond (no
 // exponential, no slip, no break, no energy terms). It is a specialisation of the law, not a second
@@ -61,7 +61,7 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
 // and each block's j's reach a little further into particles that no block before has touched: a
 // front, which is fixed for each block and computed once. Once the state is larger than the
 // last-level cache those particles come from memory, and the hardware prefetcher, which follows
-// sequential streams, does not fetch this irregular front ahead (tests/bench/results.md, session 12).
+// sequential streams, does not fetch this irregular front ahead (docs/performance.md).
 // Hints only: no value that the contact loop computes depends on them. Measured (alternating with
 // the binary without them): -12, -19 and -2 % per contact-step at 8x the paper specimen (392,096
 // particles, `shpb bench --tile 2`) in three pairs, +10 % in a noisy fourth; the particle front

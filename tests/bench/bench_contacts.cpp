@@ -1,6 +1,6 @@
 // Google Benchmark cases for World::step on bonded specimens of the paper's 12.7 x 12.7 mm size:
 // small (radii x4, ~600 spheres) and medium (radii x2, ~5,000 spheres), genesis at 0.5 GPa so the
-// set-up stays short (the 4.28 GPa figures come from `shpb bench`, see results.md). Table 2 contact
+// set-up stays short (the 4.28 GPa figures come from `shpb bench`, see docs/performance.md). Table 2 contact
 // parameters, beta' = 0, no damping, a 0.01 m/s random velocity field, dt = 0.8 dt_crit.
 // Counters: ns per contact-step of the whole step and particle-steps per second.
 #include <benchmark/benchmark.h>

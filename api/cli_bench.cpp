@@ -1,6 +1,6 @@
 // `shpb bench [--particles N] [--steps S] [--genesis-pressure-GPa P] [--seed K] [--json]`: times the
 // bonded-particle step on a freshly generated specimen (nothing cached) and prints the figures of
-// issue 6: particles, contacts, ns per contact-step (the contact and bond force loop), ns per
+// docs/performance.md: particles, contacts, ns per contact-step (the contact and bond force loop), ns per
 // particle-step and particle-steps per second (the whole step), packing time, peak memory (RSS, the
 // genesis' included) and the world's own arrays (World::state_bytes), each also per particle.
 //

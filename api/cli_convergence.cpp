@@ -1,10 +1,10 @@
 // `shpb convergence`: one scene at several resolutions (particle size scale, time-step factor), as
-// error against run time (DESIGN.md 2.5). A particle size scale s multiplies the scene's
+// error against run time (docs/results.md). A particle size scale s multiplies the scene's
 // specimen.resolution_scale (radii x s; kn, ks x s; nb, sb x s^2; beta' x 1/s: the macroscopic
 // properties stay those of the base scene, see scene.hpp). Errors are relative to the finest level
 // (smallest s, then smallest dt factor) of the same rate law. SHPB scenes of the paper's bond run
-// once per rate velocity (--rate-velocities, default both: filtered and instantaneous, README "The
-// rate velocity"). Its flags: declare_convergence (api/cli.hpp).
+// once per rate velocity (--rate-velocities, default both: filtered and instantaneous,
+// docs/model.md "The rate velocity"). Its flags: declare_convergence (api/cli.hpp).
 #include <chrono>
 #include <cmath>
 #include <cstdio>

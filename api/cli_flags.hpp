@@ -55,8 +55,8 @@ CLI::Option* add_number(CLI::App& app, const std::string& name, std::function<vo
 // "2,1.5,1": comma-separated numbers, each > 0 and <= max.
 CLI::Option* add_number_list(CLI::App& app, const std::string& name, std::vector<double>& target, double max,
                              const std::string& max_reason, const std::string& help);
-// --limits NAME=N,...: raised cost limits of the runs a command admits (README "Input limits and
-// trust"); NAME one of kCostLimitNames (the solver's CostLimits), N a positive number.
+// --limits NAME=N,...: raised cost limits of the runs a command admits (docs/scenes.md, "Input limits
+// and trust"); NAME one of kCostLimitNames (the solver's CostLimits), N a positive number.
 extern const std::vector<std::string> kCostLimitNames;
 CLI::Option* add_limits(CLI::App& app, std::map<std::string, double>& target);
 // A word from a fixed list ("csv", "md", ...).

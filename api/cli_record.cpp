@@ -1,5 +1,5 @@
 // `shpb record import RECORD --describe DESCR.json --out DIR` and `shpb record analyse DIR`
-// (README "Lab records"). A bad record or description is an input error (exit 2) whose reason names
+// (docs/lab-records.md). A bad record or description is an input error (exit 2) whose reason names
 // the file, the line and the column, or the description's key.
 #include "api/cli_record.hpp"
 

@@ -77,7 +77,7 @@ solver::CostLimits cost_limits(const std::map<std::string, double>& raised) {
 }
 
 // The paper's Table 4: the macroscopic properties of the rock that the micro-parameters are
-// calibrated to (README "Calibration (Table 4)"). E is also the scene default
+// calibrated to (docs/calibration.md). E is also the scene default
 // contact.rock_modulus_GPa; the Poisson ratio of the strain rates (0.162, Eq. 11) is not this nu.
 const json kPaperTable4 = {{"E_GPa", 27.3}, {"nu", 0.18}, {"UCS_MPa", 125.0}, {"TS_MPa", 10.7}};
 

@@ -53,7 +53,7 @@ std::optional<runner::StudyPlan> load_study(const std::string& file, const runne
                                             std::ostream& err, const std::string& cmd,
                                             const std::map<std::string, double>& limits) {
   if (fs::is_directory(file)) throw UsageError("'" + file + "' is a folder, expected a study JSON file");
-  // The CLI reads local files, relative to the study file (README "Input limits and trust").
+  // The CLI reads local files, relative to the study file (docs/scenes.md).
   runner::SceneOps ops = cli_ops;
   ops.policy.files_allowed = true;
   ops.policy.base_dir = fs::path(file).parent_path().string();
@@ -93,7 +93,7 @@ std::string worker_owner() {
   return owner;
 }
 
-// `shpb worker --server URL`: the same loop over the HTTP queue; packings are made locally (README).
+// `shpb worker --server URL`: the same loop over the HTTP queue; packings are made locally.
 int http_worker(const WorkerFlags& f, const runner::WorkerOptions& o, std::ostream& err, const runner::SceneOps& ops) {
   std::string why;
   if (!runner::parse_server_url(f.server, why)) throw UsageError("--server: " + why);
@@ -407,7 +407,7 @@ std::string read_token(const std::string& token_file) {
 }
 
 runner::SceneOps served_scene_ops(const ServeFlags& f, const runner::SceneOps& ops) {
-  // Over HTTP a scene names files only inside --input-dir (README "Input limits and trust").
+  // Over HTTP a scene names files only inside --input-dir (docs/scenes.md).
   runner::SceneOps served = ops;
   served.policy.limits = f.limits;
   if (f.input_dir.empty()) {

@@ -31,7 +31,7 @@ struct PathError {
   std::string message;  // the value and what was expected
 };
 
-// What scenes from outside may ask for (README "Input limits and trust"), handed to SceneOps::admit
+// What scenes from outside may ask for (docs/scenes.md, input limits), handed to SceneOps::admit
 // uninterpreted: the CLI reads local files relative to the study file, `shpb serve` only inside its
 // --input-dir (or none); cost limits are raised by name ("particles", ...), the rest keep the
 // engine's defaults.

@@ -1,5 +1,5 @@
-// Calibration of the contact micro-parameters to macroscopic targets (DESIGN.md 2.2, README
-// "Calibration (Table 4)"): the static UCS and Brazilian tests of a scene's packing, and a search
+// Calibration of the contact micro-parameters to macroscopic targets (docs/calibration.md):
+// the static UCS and Brazilian tests of a scene's packing, and a search
 // over kn, ks/kn, nb and sb that uses the model's scalings instead of a blind optimiser. It is a
 // Broyden search (the many-dimensional secant) in x = (log kn, log a, log nb, log sb), a = ks/kn,
 // for y = (log E, nu, log UCS, log TS), whose first Jacobian is the scalings:

@@ -143,7 +143,7 @@ json static_reference_scene(const json& scene) {
   s.contact.law_options.clear();
   for (const LawKey& key : default_law().keys) s.contact.law_options.push_back(key.default_value * key.to_si);
   // The static test at its own default step, whatever step the SHPB run takes: its strength does
-  // not depend on it (README "Time step"), and SHPB runs at any dt_safety share one reference.
+  // not depend on it (docs/model.md), and SHPB runs at any dt_safety share one reference.
   s.solver.dt_safety = default_dt_safety(*s.kind);
   s.output = OutputParams{};
   s.loading = StaticLoading{};

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
-"""The time-step convergence of one Table 7 row over packing seeds (README "The time step at the
-paper's resolution"). For every seed and every solver.dt_safety it writes the scene (the base of
+"""The time-step convergence of one Table 7 row over packing seeds (docs/results.md, "The time step at
+the paper's resolution"). For every seed and every solver.dt_safety it writes the scene (the base of
 studies/paper-table7.json with the row's wave and beta' pair, specimen.seed and solver.dt_safety
 set), runs it with `shpb run --packing-cache`, JOBS at a time, and then prints one CSV line per run
 and a summary: the seed means at each step and the change per halving, both as the change of the

@@ -2,7 +2,7 @@
 # wave_fit.sh NAME 'EXPR' DURATION_US [SEED]: one beta' = 0 Brazilian SHPB run at resolution scale 3
 # with an incident wave sigma(t) = EXPR (MPa, Python expression in t in us, math imported), sampled
 # every 0.5 us into NAME.csv; prints the strength, rates (1) and (2), their ratio and the
-# equilibrium error (README "Fitting the presets to their shape"). SHPB=path/to/shpb overrides the
+# equilibrium error (docs/scenes.md, fitting the presets). SHPB=path/to/shpb overrides the
 # binary; runs go to NAME/ beside NAME.json, packings to ./packings.
 # e.g. studies/wave_fit.sh w1_toe 'min(298*0.03*t/37, 298) if t < 37 else min(298, 298*0.03 + 298*0.97*(t-37)/80) if t < 177 else 298*max(0, (237-t)/60)' 237
 set -euo pipefail

@@ -51,7 +51,7 @@ shpb_add_test(test_api_handlers SOURCES test_api_handlers.cpp LIBS shpb_api shpb
 shpb_add_test(test_queue_handlers SOURCES test_queue_handlers.cpp LIBS shpb_api shpb_fake_ops LABELS service)
 # The command line in-process (flags, errors, --help) over the fake solver.
 shpb_add_test(test_cli SOURCES test_cli.cpp LIBS shpb_api shpb_fake_ops LABELS cli)
-# Inputs from outside (README "Input limits and trust"): the solver and planner side, then the CLI
+# Inputs from outside (docs/scenes.md, "Input limits and trust"): the solver and planner side, then the CLI
 # and `shpb serve` side with the real solver behind SceneOps.
 shpb_add_test(test_input_hardening SOURCES test_input_hardening.cpp LIBS shpb_solver shpb_runner)
 shpb_add_test(test_input_hardening_cli SOURCES test_input_hardening_cli.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp

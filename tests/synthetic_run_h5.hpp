@@ -1,4 +1,4 @@
-// tests/synthetic_run_h5: a run.h5 of layout version 1 (README "Outputs") with known, analytic signals,
+// tests/synthetic_run_h5: a run.h5 of layout version 1 (docs/results.md) with known, analytic signals,
 // written with the HDF5 C library, for the figure tests and for the fake solver's `"h5": true` runs (so
 // the web page's run figures are tested without the physics). What it holds, in SI units:
 //   SHPB (shpb_brazilian, shpb_compression): gauges and waves from a 240 us trapezoid of strain 5e-4;

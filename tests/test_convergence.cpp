@@ -10,8 +10,8 @@
 // systematic changes (measured at s = 3: dt_safety 0.09-0.11 moves a wave 2 strength by +-2-3 %, the
 // seeds by +-5 %). The test therefore compares seed means: each halving of the step may change the
 // mean by at most 1 % plus two standard errors of the difference (from the seeds' spread), and never
-// by more than 4 %; the instantaneous law, for contrast, loses more than 10 % per halving. README
-// "The rate velocity" gives the measured table, and the stricter per-run criterion against it.
+// by more than 4 %; the instantaneous law, for contrast, loses more than 10 % per halving.
+// docs/model.md, "The rate velocity", gives the measured table and a stricter per-run criterion.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -108,7 +108,7 @@ TEST(Convergence, InstantaneousLawDoesNotConverge) {
 // 5.74 +- 0.28 (s = 2) at the default step (dt_safety 0.4), 6.20 +- 0.22 and 5.70 +- 0.14 at 0.8,
 // seed mean +- standard error. The test asks that the seed means differ by
 // less than two standard errors of the difference plus 5 %; it is a statement about this pair of
-// scales only (README "Resolution": at the paper's resolution the same row gives 5.18).
+// scales only (docs/model.md: at the paper's resolution the same row gives 5.18).
 TEST(Convergence, DifAgreesAtResolutionScales3And2) {
   const fs::path tmp = fs::temp_directory_path() / ("shpb_convergence_scales_" + std::to_string(::getpid()));
   fs::remove_all(tmp);

@@ -1,7 +1,7 @@
 // The HTTP server against hostile or careless clients: the request screen (Host, Origin, Content-Type,
 // the path's encoding), 405 with Allow, 500s without the exception's text, the token compare, and
 // against a real `shpb_fake serve`: idle and trickling connections and a large submission in flight
-// do not hold up /api/health, a study over 8 KB goes in with the README's curl headers, run.h5 is
+// do not hold up /api/health, a study over 8 KB goes in with the docs' curl headers, run.h5 is
 // downloaded whole in several chunks.
 #include <gtest/gtest.h>
 
@@ -476,7 +476,7 @@ TEST(HttpServer, AMalformedAllowHostIsAUsageError) {
       << shpb::testing::slurp(tmp.path / "err");
 }
 
-// The README's curl line: a study over 8 KB (where a form content type met a fixed 8 KB limit) and one
+// The docs' curl line: a study over 8 KB (where a form content type met a fixed 8 KB limit) and one
 // near the 1 MiB body limit go in; a form content type gets a 415 that says what to send.
 TEST(HttpServer, StudiesOverEightKilobytesGoInAsJsonAndAFormGets415) {
   Serve srv;

@@ -1,4 +1,4 @@
-// Tests of specimen genesis (packing.hpp, DESIGN.md 2.2) on a small specimen: the paper's 12.7 x
+// Tests of specimen genesis (packing.hpp, docs/model.md) on a small specimen: the paper's 12.7 x
 // 12.7 mm cylinder with radii x4 (0.6-0.9 mm, a few hundred spheres). Genesis is deterministic by
 // seed (bit for bit), keeps the spheres in the cylinder, stops at the genesis pressure, and the
 // bonded world starts free of force; porosity is checked against a Monte Carlo reference and save /

@@ -153,7 +153,7 @@ TEST(LabRecord, ImportAndAnalyseRecoverTheSimulationsNumbers) {
     std::ofstream(dir / "descr.json") << description().dump();
   }
   // With SHPB_RECORD_EXAMPLE_DIR set, the record, its description and the simulation's numbers are
-  // also kept there (README "Lab records" works through them).
+  // also kept there (docs/lab-records.md works through them).
   if (const char* keep = std::getenv("SHPB_RECORD_EXAMPLE_DIR")) {
     std::filesystem::create_directories(keep);
     std::filesystem::copy_file(dir / "test1.txt", std::filesystem::path(keep) / "test1.txt",

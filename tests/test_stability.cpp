@@ -1,4 +1,4 @@
-// Stability on stiff and extreme cases (issue 5, ctest label "stability"): every case either ends
+// Stability on stiff and extreme cases (ctest label "stability"): every case either ends
 // with finite, sensible numbers or stops with a clear diagnostic; no NaN or infinity reaches a
 // result. Coarse specimens (resolution scale 4: a few hundred particles) keep each case short.
 #include <gtest/gtest.h>

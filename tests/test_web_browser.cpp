@@ -2,7 +2,7 @@
 // `shpb_fake` binary's server (the real service over the fake solver) and its real worker processes.
 // Every wait is for a state of the page or the store, never a fixed sleep. Without Chromium the tests
 // skip, saying so. With SHPB_SCREENSHOTS=DIR each test leaves a screenshot of its page there (the
-// README's docs/*.png are made that way).
+// the docs/*.png are made that way).
 #include <gtest/gtest.h>
 #include <httplib.h>
 #include <netinet/in.h>

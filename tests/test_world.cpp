@@ -23,7 +23,7 @@ using namespace shpb::solver;
 
 namespace {
 
-constexpr double kCs = 3180.0;  // c_s of the specimen (m/s), DESIGN.md 2.1
+constexpr double kCs = 3180.0;  // c_s of the specimen (m/s), docs/model.md
 
 SpecimenSpec small_spec(std::uint64_t seed = 7) {
   SpecimenSpec s = paper_specimen();

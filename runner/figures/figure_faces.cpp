@@ -1,6 +1,6 @@
 // runner/figures/figure_faces: the waves shifted to the specimen's faces (strain, tension > 0, left axis) with the face
 // forces F_a = E A (eps_I + eps_R) and F_b = E A eps_T (kN, right axis, compression > 0), and the
-// equilibrium window shaded: the loading phase the analysis checks (solver/analysis.cpp, README
+// equilibrium window shaded: the loading phase the analysis checks (solver/analysis.cpp, docs/model.md
 // "Analysis"), from the last time F_b is below 2 % of its peak before the peak, to the peak. The
 // window is recomputed here from /faces/b (run.h5 does not store it); its equilibrium error and verdict
 // are result.json's.

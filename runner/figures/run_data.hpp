@@ -1,4 +1,4 @@
-// runner/figures/run_data: what the run figures read from one run's run.h5 (layout version 1, README
+// runner/figures/run_data: what the run figures read from one run's run.h5 (layout version 1, docs/results.md
 // "Outputs"; written by solver/run_output.cpp), read here with the HDF5 C library, never the solver's
 // code. SI units as stored (s, m, N, Pa); figures convert to us, mm, kN, MPa.
 //

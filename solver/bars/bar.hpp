@@ -1,4 +1,4 @@
-// bar.hpp: the 1D linear-elastic finite-element bar of the SHPB (DESIGN.md 2.3, paper Table 3).
+// bar.hpp: the 1D linear-elastic finite-element bar of the SHPB (docs/model.md, paper Table 3).
 //
 // Owns: the nodal state (displacement, velocity, force, lumped mass) and the element data of one
 // bar made of one or more uniform segments (a chain of segments lets tests build impedance

@@ -1,6 +1,6 @@
 // The SHPB apparatus around a particle specimen: incident and transmission bars (bar.hpp), the
 // incident stress history (wave.hpp), the rigid end faces and the virtual gauges. This is the one
-// place where the DEM specimen meets the FE bars (STYLE.md point 6).
+// place where the DEM specimen meets the FE bars (docs/design.md, section 6).
 //
 // Geometry: bars along x. The incident bar's node 0 is its loaded free end; its last node carries
 // the rigid face a, a plane with normal +x touching the specimen's left-most particle surface. The
@@ -8,7 +8,7 @@
 // free. A face's position is its reference position plus its end node's displacement; the force the
 // particles exert on it is added to that node (Newton's third law closes the coupling exactly).
 //
-// Leave-out rules (DESIGN.md 2.3): particles sleep until the incident front is within `wake_lead_s`
+// Leave-out rules (docs/model.md): particles sleep until the incident front is within `wake_lead_s`
 // of face a, and sleep again once the loading window (wave duration plus `tail_s`) has passed, or
 // earlier, once the specimen has failed: bonds have broken and the force on face b has fallen below
 // `stop_drop` times its peak so far. Everything the analysis takes lies before that point (the

@@ -21,7 +21,7 @@ namespace {
 // The shapes (rise, plateau, fall) are kept from a reading of the figure; each amplitude was found
 // by a secant search on log(amplitude) so that the beta' = 0 Brazilian SHPB run with the
 // calibrated micro-parameters gives Table 7's beta' = 0 strain rate by method (1): 12.3, 25.3 and
-// 62.5 1/s (README "Incident wave presets" gives the search and the rates reached). Each must last
+// 62.5 1/s (docs/scenes.md gives the search and the rates reached). Each must last
 // less than 2 * 930 mm / c = 374 us (see max_separable_duration).
 // ---------------------------------------------------------------------------------------------
 struct PresetRow {
@@ -87,7 +87,7 @@ std::string_view trim(std::string_view s) {
   throw std::invalid_argument(path + ": line " + std::to_string(line) + ": " + what);
 }
 
-// The field's text is never quoted: the file may be anyone's (README "Input limits and trust").
+// The field's text is never quoted: the file may be anyone's (docs/scenes.md).
 double parse_field(std::string_view field, const std::string& path, std::size_t line, const char* column) {
   const std::string text(trim(field));
   const std::string where = std::string("column ") + column;

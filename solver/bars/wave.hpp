@@ -1,5 +1,5 @@
 // wave.hpp: incident waves, the stress history applied at the free end of the incident bar
-// (DESIGN.md 2.3, paper Fig. 13).
+// (docs/scenes.md, paper Fig. 13).
 //
 // Owns: the wave shapes (half-sine, trapezoid, measured pulse), their evaluation, the CSV loader of a
 // measured pulse and the named presets wave1..wave3 of the paper.
@@ -57,7 +57,7 @@ void validate(const Wave& wave);
 // it, so the incident wave must end before then. Paper Table 5: 2 * 0.930 / 4970 = 374.2 us.
 double max_separable_duration(double gauge_to_end_m, double wave_speed_m_s);
 
-// Bounds of a measured pulse, from a file or inline in a scene (README "Input limits and trust"): a
+// Bounds of a measured pulse, from a file or inline in a scene (docs/scenes.md): a
 // digitised pulse of 400 us at 100 MS/s has 40,000 samples.
 constexpr std::size_t kMaxWaveSamples = 50000;
 constexpr std::size_t kMaxWaveFileBytes = 2 * 1024 * 1024;

@@ -1,4 +1,4 @@
-// Specimen genesis (DESIGN.md 2.2): fill a cylinder (or disk: the same shape, thickness = length)
+// Specimen genesis (docs/model.md): fill a cylinder (or disk: the same shape, thickness = length)
 // with spheres of uniform random radius, compact them isotropically and frictionlessly under the
 // genesis pressure by radius expansion, then bond every pair in contact and store its overlap as
 // delta0, so the bonded specimen starts free of force.

@@ -1,4 +1,4 @@
-// The specimen a scene asks for (DESIGN.md 2.2): cylinder or disk geometry, the radius
+// The specimen a scene asks for (docs/scenes.md): cylinder or disk geometry, the radius
 // distribution, the genesis pressure and seed. Plain data, SI units; genesis (packing.hpp) makes
 // the bonded particles from it with the contact stiffness it is given (not part of the specimen:
 // it is the contact law's kn).

@@ -1,4 +1,4 @@
-// The critical time step of the explicit scheme (DESIGN.md 2.5, STYLE.md point 7).
+// The critical time step of the explicit scheme (docs/model.md, "Time step").
 //
 // Particles: the largest eigenvalue of M^-1 K of the contact network is bounded by block Gershgorin
 // rows of the mass-scaled stiffness M^-1/2 K M^-1/2, with 3x3 blocks whose spectral norms are

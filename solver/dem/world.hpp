@@ -1,6 +1,6 @@
 // The bonded-particle world: particles, the contact arrays, walls, the energy ledger and the break
 // events, advanced by one explicit velocity-Verlet step (central difference with half-step
-// velocities). `step()` reads top to bottom as the pipeline of DESIGN.md / STYLE.md point 2.
+// velocities). `step()` reads top to bottom as a pipeline (docs/design.md, section 4).
 //
 // Integrator contract: before step(), x and v are at time t and f, torque hold the forces at t.
 // step() does v += dt/2 f/m, x += dt v (one pass, which also clears f and torque), rebuilds the neighbour list if the skin is exceeded,
@@ -12,7 +12,7 @@
 // that law's contact pass (contact_loop.hpp), one indirect call per step.
 //
 // Contacts: `bonds` is the fixed list of pairs bonded at genesis (kept after breakage, because their
-// reference overlap delta0 stays, DESIGN.md 2.1); `contacts` holds every other pair within reach,
+// reference overlap delta0 stays, docs/model.md); `contacts` holds every other pair within reach,
 // rebuilt from the cell grid with its shear history carried over.
 #pragma once
 

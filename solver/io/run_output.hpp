@@ -1,4 +1,4 @@
-// result.json and run.h5 of one run (README "Outputs" documents both layouts).
+// result.json and run.h5 of one run (docs/results.md, "Outputs", documents both layouts).
 //
 // run.h5 layout version 1 (units in each dataset's "units" attribute):
 //   /                      attrs layout_version, solver_version, scene_type, scene (resolved JSON)

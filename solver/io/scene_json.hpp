@@ -9,7 +9,7 @@
 
 namespace shpb::solver {
 
-// Which files a scene may name (a wave's "file"), README "Input limits and trust". The CLI reads
+// Which files a scene may name (a wave's "file"), docs/scenes.md. The CLI reads
 // local files relative to the scene or study file; the server only inside its --input-dir, or none.
 struct FileAccess {
   std::string base_dir;  // a relative path resolves from here ("" = the current folder)

@@ -1,4 +1,4 @@
-// The contact law room (STYLE.md point 17; DESIGN.md 2.1): the types every contact law shares and
+// The contact law room (docs/design.md, section 5): the types every contact law shares and
 // the interface a law implements. One law is one header (linear_bond.hpp is the paper's); the
 // name table (law_table.cpp) lists them, one line each, and the scene picks one by name
 // (`contact.law`, as LAMMPS picks a pair style). Nothing outside the law's header derives a force,

@@ -1,4 +1,4 @@
-// The filtered rate law (DESIGN.md 2.1, "Which V"): the paper's contact bond (linear_bond.hpp)
+// The filtered rate law (docs/model.md): the paper's contact bond (linear_bond.hpp)
 // whose strength tests see low-pass filtered relative speeds instead of the instantaneous ones.
 //
 // Why: taken literally, Eqs. 12-13 use the instantaneous V_nr, V_sr, and then a beta' > 0 strength
@@ -19,7 +19,7 @@
 // the 1.4 us rattle of scale 3. The filter starts at zero when the bond is made. For a speed that is
 // steady over tau the law is the paper's.
 //
-// Keys (contact block): rate_time_us = tau (default 8 us, README "The rate velocity"),
+// Keys (contact block): rate_time_us = tau (default 8 us, docs/model.md "The rate velocity"),
 // rate_filter_order = 1 or 2 (default 2). With beta_n = beta_s = 0 the state is not advanced: the
 // strengths do not read it, and the run is bit-identical to linear_bond.
 //

@@ -1,4 +1,4 @@
-// The paper's contact bond law (DESIGN.md 2.1; paper Section 3, Eqs. 12-13): linear normal and
+// The paper's contact bond law (docs/model.md; paper Section 3, Eqs. 12-13): linear normal and
 // incremental shear springs, a bond that breaks on a rate-dependent strength, Coulomb friction
 // after breakage. The law interface it implements is described in contact_law.hpp.
 //

@@ -1,4 +1,4 @@
-// analysis.hpp: the analysis of one SHPB run from its gauge signals (DESIGN.md 2.4, paper Section 2
+// analysis.hpp: the analysis of one SHPB run from its gauge signals (docs/model.md, paper Section 2
 // Eqs. 1-11 and Section 5, Tables 5 and 7).
 //
 // Owns: uniformly sampled signals and the operations on them (interpolation, peaks, shifting,

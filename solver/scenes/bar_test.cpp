@@ -135,7 +135,7 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   run.particle_window_s = b.window_end() - (b.arrival_time() - def.wake_lead_s);
   run.window_ended_by_failure = b.failed_early();
 
-  // Analysis (DESIGN.md 2.4): split the incident gauge, shift to the faces, forces, equilibrium.
+  // Analysis (docs/model.md): split the incident gauge, shift to the faces, forces, equilibrium.
   run.gauges = b.gauges();
   const double gdt = run.gauges.dt_s;
   const double g0 = run.gauges.t0_s;

@@ -1,4 +1,4 @@
-// The split Hopkinson bar rig (DESIGN.md 2.3-2.4): the effective scene's bars (block "bars") and
+// The split Hopkinson bar rig (docs/model.md): the effective scene's bars (block "bars") and
 // wave (block "wave") around the specimen, whose faces touch its extreme particle surfaces along x
 // with the contact law's kn and ks. The run steps until the last wave to leave the faces has reached
 // its gauge; the particle window may end early by the load-drop rule (bars.stop_drop). Then the

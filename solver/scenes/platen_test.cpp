@@ -11,7 +11,7 @@ namespace shpb::solver {
 
 namespace {
 
-// The default loading program (README "Static platen speed": the proof that it gives the strength
+// The default loading program (docs/calibration.md: the proof that it gives the strength
 // of the constant speed).
 constexpr double kDefaultFastFactor = 1.0;
 constexpr double kDefaultFastUntilBrokenPercent = 0.0;

@@ -1,4 +1,4 @@
-// The static platen rig (DESIGN.md 2.2): two rigid frictionless platens, normal to the loading
+// The static platen rig (docs/calibration.md): two rigid frictionless platens, normal to the loading
 // axis, touching the specimen's extreme particle surfaces and closing at loading.platen_speed each,
 // with local damping loading.damping. The curve is sampled every loading.record_every steps; the
 // test ends when the specimen has failed (LoadDrop with loading.stop_drop) or the platen strain
@@ -33,7 +33,7 @@ struct PlatenProgram {
   const char* name() const { return fast_factor > 1.0 ? "fast_elastic" : "constant"; }
 };
 // The keys "fast_factor" and "fast_until_broken_percent" of the "loading" block, with their
-// defaults (the proof of the default is README "Static platen speed").
+// defaults (the proof of the default: docs/calibration.md, "Static platen speed").
 const std::vector<LawKey>& platen_program_keys();
 PlatenProgram platen_program(const Scene& scene);  // from scene.kind_options (keys above)
 

@@ -17,9 +17,9 @@ SplitBarsDef default_bars() {
 
 const std::vector<CalibratedContact>& calibrated_contacts() {
   static const std::vector<CalibratedContact> table = {
-      // The paper's resolution: point 8 of the search at s = 1 (README "Calibration (Table 4)").
+      // The paper's resolution: point 8 of the search at s = 1 (docs/calibration.md).
       {1.0, 5.946e6, 1.4875e6, 1.340, 3.575},
-      {3.0, 7.0e6, 2.57e6, 0.95, 5.5},  // the scale-3 search (README "Calibration (Table 4)")
+      {3.0, 7.0e6, 2.57e6, 0.95, 5.5},  // the scale-3 search (docs/calibration.md)
   };
   return table;
 }
@@ -110,7 +110,7 @@ std::vector<InputError> validate(const Scene& scene) {
 
 namespace {
 
-// Sizes measured on this solver (README "Performance": peak RSS per particle 3.4 kB at 6k particles,
+// Sizes measured on this solver (docs/performance.md: peak RSS per particle 3.4 kB at 6k particles,
 // 1.5 kB at 49k; the genesis of the packing included), rounded up.
 constexpr double kBytesPerParticle = 4000.0;
 constexpr double kBytesPerBarElement = 96.0;   // 12 doubles per node (bar.hpp)

@@ -1,9 +1,9 @@
-// A scene is data (STYLE.md point 1): plain structs with defaults, validated by validate(), mapped
+// A scene is data (docs/design.md): plain structs with defaults, validated by validate(), mapped
 // from and to JSON only in scene_json.cpp. Its kind (`"type"`) is an entry of the scene-kind table
 // (scene_kind.hpp; the four of the paper are static_ucs, static_brazilian, shpb_brazilian and
 // shpb_compression, each a file in scenes/kinds/); the blocks below are those of the two rigs and
 // of every scene.
-// Units: SI in these structs; the JSON keys carry the paper's units in their names (DESIGN.md 4).
+// Units: SI in these structs; the JSON keys carry the paper's units in their names.
 #pragma once
 
 #include <array>
@@ -19,7 +19,7 @@
 
 namespace shpb::solver {
 
-// Defaults: the calibrated set of README "Calibration". The paper's Table 2 (kn 10.4 MN/m,
+// Defaults: the calibrated set of docs/calibration.md. The paper's Table 2 (kn 10.4 MN/m,
 // ks 3.82 MN/m, nb 0.9 N, sb 4.1 N) gives E 36 GPa and UCS 81 MPa with this genesis, so kn and ks
 // were scaled together by 0.673 (E) and nb, sb raised (TS, UCS); mu and the genesis are the paper's.
 struct ContactParams {           // Table 2 and Eqs. 12-14
@@ -41,7 +41,7 @@ struct ContactParams {           // Table 2 and Eqs. 12-14
   const LawStyle& style() const; // the named law (validated by the reader)
 };
 
-// The contact defaults by resolution scale (README "Calibration (Table 4)"). One set of
+// The contact defaults by resolution scale (docs/calibration.md). One set of
 // micro-parameters does not give one rock at every particle size: at the paper's radii the packing
 // has coordination 10.7 against 10.0 at resolution scale 3 (fewer particles at the free surface),
 // so E is 18 % higher. Each entry was searched at its scale (`shpb calibrate --target`, Table 4's
@@ -56,7 +56,7 @@ CalibratedContact default_contact(double resolution_scale);
 
 struct StaticLoading {
   // Speed of each platen towards the specimen (m/s). Halving 0.0125 m/s changes the strength by
-  // 1.3 % (Brazilian) and halving 0.025 m/s by 1.3 % (UCS); see README "Static platen speed".
+  // 1.3 % (Brazilian) and halving 0.025 m/s by 1.3 % (UCS); see docs/calibration.md.
   double platen_speed = 0.0125;
   double damping = 0.7;          // local damping of the quasi-static test
   double stop_drop = 0.6;        // LoadDrop fraction: stop once broken and below this fraction of the peak
@@ -81,8 +81,8 @@ struct ShpbSetup {
 
 // The default step, safety x critical, by rig. Static tests are converged at 0.8. SHPB runs at the
 // paper's resolution are not: at 0.8 the wave 1 and wave 2 rows at beta' 31.8e4 (filtered law,
-// seven seeds) read 2.5 % low and 3.2 % high against dt_safety 0.1, at 0.4 within 1 % (README "The
-// time step at the paper's resolution"), so the bars rig defaults to 0.4.
+// seven seeds) read 2.5 % low and 3.2 % high against dt_safety 0.1, at 0.4 within 1 % (docs/results.md,
+// "The time step at the paper's resolution"), so the bars rig defaults to 0.4.
 inline constexpr double kStaticDtSafety = 0.8;
 inline constexpr double kDynamicDtSafety = 0.4;
 inline double default_dt_safety(const SceneKind& kind) {
@@ -107,7 +107,7 @@ struct Scene {
   SpecimenSpec specimen;
   // Coarsening factor s of the particle model: radii x s with kn, ks x s, nb, sb x s^2 and
   // beta' x 1/s, which keeps the macroscopic response of the model (E ~ kn/r, strength ~ nb/r^2,
-  // and the rate term beta V_nr with V_nr ~ strain rate x 2r) at the s = 1 values; see README.
+  // and the rate term beta V_nr with V_nr ~ strain rate x 2r) at the s = 1 values; see docs/model.md.
   double resolution_scale = 1.0;
   ContactParams contact;
   StaticLoading loading;
@@ -119,7 +119,7 @@ struct Scene {
 // The scene the solver runs: resolution_scale applied to radii and micro-parameters (then 1).
 Scene effective(const Scene& scene);
 
-// The stiffness genesis compacts with (DESIGN.md 2.2): the contact law's kn, so that a packing is
+// The stiffness genesis compacts with (docs/model.md): the contact law's kn, so that a packing is
 // made with the springs it is run with. The one place the packing (scene_run.hpp scene_genesis) and
 // its cache key (run_scene.cpp) take it from.
 inline double genesis_kn(const Scene& effective_scene) { return effective_scene.contact.kn; }
@@ -127,8 +127,8 @@ inline double genesis_kn(const Scene& effective_scene) { return effective_scene.
 // Every problem of the scene's values (field paths as JSON pointers).
 std::vector<InputError> validate(const Scene& scene);
 
-// What a run will cost, estimated from the scene alone before any work (README "Input limits and
-// trust"): particles from the specimen volume and the radii, bar elements from the bar lengths, steps
+// What a run will cost, estimated from the scene alone before any work (docs/scenes.md, input
+// limits): particles from the specimen volume and the radii, bar elements from the bar lengths, steps
 // from the simulated time and the step (requested, else an estimate of safety x critical), memory
 // from per-item sizes measured on this solver. Estimates, not bounds: within a factor of about 2.
 struct CostEstimate {

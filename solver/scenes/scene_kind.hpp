@@ -1,4 +1,4 @@
-// The scene-kind room (STYLE.md point 16): what `"type"` names. A kind is one file in
+// The scene-kind room (docs/design.md, section 5): what `"type"` names. A kind is one file in
 // solver/scenes/kinds/ that defines its SceneKind (its own keys with defaults and ranges, its
 // validation, its run and the result fields and datasets that run reports) and one line in the
 // table of scene_kinds.cpp, which the JSON reader (solver/io/scene_json.cpp) and `shpb run --help`
@@ -9,7 +9,7 @@
 // (blocks "wave" and "bars", scenes/bar_test.hpp). A kind's own keys sit in its rig's block; their
 // values are Scene::kind_options (SI, in key order), like a contact law's (laws/law_table.hpp).
 //
-// Result values are plain data (no JSON here, STYLE.md point 1); solver/io/run_output.cpp writes
+// Result values are plain data (no JSON here, docs/design.md); solver/io/run_output.cpp writes
 // them to result.json and run.h5. Units: each field's name carries it (as in result.json), each
 // dataset its `units` attribute.
 #pragma once
@@ -50,7 +50,7 @@ struct Dataset {
 
 struct SceneKind {
   const char* name = "";
-  const char* summary = "";           // one line for --help and the README's scene table
+  const char* summary = "";           // one line for --help and the scene table of docs/scenes.md
   TestRig rig = TestRig::platens;
   // The static kind of the same packing whose strength is this kind's DIF denominator
   // (run_scene.hpp static_reference_scene); "" when the kind is static itself.

@@ -1,4 +1,4 @@
-// static_brazilian: the static Brazilian test of DESIGN.md 2.2. The 12.7 x 12.7 mm disk (axis z)
+// static_brazilian: the static Brazilian test (docs/calibration.md). The 12.7 x 12.7 mm disk (axis z)
 // between the rig's flat frictionless platens normal to x: TS = 2 P_max / (pi D t) (Eq. 4); E from
 // the same 40-60 % window of its stress-strain curve, nu 0 (no lateral ring). Keys: the platen
 // rig's ("loading") and its loading program's (platen_program_keys).

@@ -15,8 +15,8 @@ add_library(shpb_solver STATIC
   bars/shpb_coupling.cpp
   scenes/scene.cpp
   scenes/scene_kinds.cpp
-  scenes/platen_test.cpp
-  scenes/bar_test.cpp
+  scenes/platen_rig.cpp
+  scenes/bar_rig.cpp
   scenes/kinds/static_ucs.cpp
   scenes/kinds/static_brazilian.cpp
   scenes/kinds/shpb_brazilian.cpp

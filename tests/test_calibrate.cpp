@@ -12,7 +12,7 @@
 #include <fstream>
 
 #include "solver/calibrate.hpp"
-#include "solver/scenes/platen_test.hpp"
+#include "solver/scenes/platen_rig.hpp"
 
 using namespace shpb::solver;
 using nlohmann::json;

@@ -1,4 +1,4 @@
-// The static rig's loading program (platen_test.hpp PlatenProgram) and the packing cache's single
+// The static rig's loading program (platen_rig.hpp PlatenProgram) and the packing cache's single
 // genesis (run_scene.cpp), and the threaded pipeline's scratch (World::state_bytes): coarse specimens
 // (resolution scale 4-6, a few hundred particles).
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@
 
 #include "solver/io/scene_json.hpp"
 #include "solver/run_scene.hpp"
-#include "solver/scenes/platen_test.hpp"
+#include "solver/scenes/platen_rig.hpp"
 #include "solver/scenes/scene_run.hpp"
 
 using namespace shpb::solver;

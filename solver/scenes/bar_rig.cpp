@@ -1,5 +1,5 @@
-// The split Hopkinson bar rig and the results every SHPB kind shares (bar_test.hpp).
-#include "solver/scenes/bar_test.hpp"
+// The split Hopkinson bar rig and the results every SHPB kind shares (bar_rig.hpp).
+#include "solver/scenes/bar_rig.hpp"
 
 #include <algorithm>
 #include <cmath>

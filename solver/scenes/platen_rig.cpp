@@ -1,5 +1,5 @@
-// The static platen rig and the tangent moduli (platen_test.hpp).
-#include "solver/scenes/platen_test.hpp"
+// The static platen rig and the tangent moduli (platen_rig.hpp).
+#include "solver/scenes/platen_rig.hpp"
 
 #include <algorithm>
 #include <cmath>

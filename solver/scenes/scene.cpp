@@ -115,7 +115,7 @@ namespace {
 constexpr double kBytesPerParticle = 4000.0;
 constexpr double kBytesPerBarElement = 96.0;   // 12 doubles per node (bar.hpp)
 constexpr double kBytesPerSnapshotParticle = 64.0;
-constexpr double kGaugeSampleS = 0.05e-6;      // bar_test.cpp samples the gauges every ~0.05 us
+constexpr double kGaugeSampleS = 0.05e-6;      // bar_rig.cpp samples the gauges every ~0.05 us
 constexpr double kBytesPerGaugeSample = 5 * 8.0;
 constexpr double kBytesPerCurveSample = 7 * 8.0;
 // Spheres per specimen volume over the mean drawn sphere volume: genesis shrinks the drawn radii to
@@ -154,13 +154,13 @@ CostEstimate estimate_cost(const Scene& scene) {
     c.bar_elements = h > 0 ? (b.incident.length_m + b.transmission.length_m) / h : 0.0;
     const double cb = std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3);
     dt = std::min(dt, h / cb);
-    // bar_test.cpp: until the window (arrival, the wave, a tail) has ended and the last wave has
+    // bar_rig.cpp: until the window (arrival, the wave, a tail) has ended and the last wave has
     // reached its gauge.
     c.simulated_s = b.incident.length_m / cb + duration(b.wave) + b.tail_s +
                     std::max(b.incident_gauge_m, b.transmission_gauge_m) / cb + 10e-6;
     records = c.simulated_s / kGaugeSampleS * kBytesPerGaugeSample;
   } else {
-    // platen_test.cpp: both platens close at platen_speed until max_strain (the longest case).
+    // platen_rig.cpp: both platens close at platen_speed until max_strain (the longest case).
     const double gap = std::max(p.diameter, p.thickness);
     c.simulated_s = s.loading.max_strain * gap / (2.0 * s.loading.platen_speed);
   }

@@ -5,8 +5,8 @@
 // read. Nothing else names a kind.
 //
 // A kind runs in one of two rigs, which own the rest of the scene's keys and the shared part of the
-// run: the static platens (block "loading", scenes/platen_test.hpp) and the split Hopkinson bars
-// (blocks "wave" and "bars", scenes/bar_test.hpp). A kind's own keys sit in its rig's block; their
+// run: the static platens (block "loading", scenes/platen_rig.hpp) and the split Hopkinson bars
+// (blocks "wave" and "bars", scenes/bar_rig.hpp). A kind's own keys sit in its rig's block; their
 // values are Scene::kind_options (SI, in key order), like a contact law's (laws/law_table.hpp).
 //
 // Result values are plain data (no JSON here, STYLE.md point 1); solver/io/run_output.cpp writes

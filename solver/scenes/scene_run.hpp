@@ -1,6 +1,6 @@
 // Running a scene: the packing and the bonded world of its specimen, the run of its kind
 // (scene_kind.hpp) and the record result.json and run.h5 are made of (DESIGN.md 2.2-2.4). The
-// rigs (platen_test.hpp, bar_test.hpp) and the kinds (kinds/*.cpp) share the helpers here.
+// rigs (platen_rig.hpp, bar_rig.hpp) and the kinds (kinds/*.cpp) share the helpers here.
 #pragma once
 
 #include <chrono>

@@ -3,7 +3,7 @@
 // tensile strength, the strain rates by the paper's three methods (analysis.hpp
 // analyse_brazilian), DIF against static_brazilian of the same packing. Keys: the bar rig's
 // ("wave", "bars"), none of its own.
-#include "solver/scenes/bar_test.hpp"
+#include "solver/scenes/bar_rig.hpp"
 
 namespace shpb::solver::kinds {
 

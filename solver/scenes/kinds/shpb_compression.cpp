@@ -3,7 +3,7 @@
 // 1-wave strain rate 2 c eps_R / L_s at the peak and its mean over the loading phase (analysis.hpp
 // analyse_compression), method 3's place taken by the stress rate over E_s; DIF against static_ucs
 // of the same packing. Keys: the bar rig's ("wave", "bars"), none of its own.
-#include "solver/scenes/bar_test.hpp"
+#include "solver/scenes/bar_rig.hpp"
 
 namespace shpb::solver::kinds {
 

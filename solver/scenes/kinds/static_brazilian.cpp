@@ -4,7 +4,7 @@
 // rig's ("loading") and its loading program's (platen_program_keys).
 #include <numbers>
 
-#include "solver/scenes/platen_test.hpp"
+#include "solver/scenes/platen_rig.hpp"
 
 namespace shpb::solver::kinds {
 

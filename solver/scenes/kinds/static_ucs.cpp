@@ -1,11 +1,11 @@
 // static_ucs: the uniaxial compression test of DESIGN.md 2.2. The 12.7 x 12.7 mm cylinder (axis z)
 // between the rig's frictionless platens along z: UCS = peak F / (pi R^2); E and nu at 50 % of the
-// peak (platen_test.hpp tangent_moduli), nu from the radial displacement of the outer particles of
+// peak (platen_rig.hpp tangent_moduli), nu from the radial displacement of the outer particles of
 // a mid-height band. Keys: the platen rig's ("loading") and its
 // loading program's (platen_program_keys).
 #include <numbers>
 
-#include "solver/scenes/platen_test.hpp"
+#include "solver/scenes/platen_rig.hpp"
 
 namespace shpb::solver::kinds {
 

@@ -20,6 +20,7 @@ add_library(shpb_api STATIC
   handlers.cpp
   queue_handlers.cpp
   queue_routes.cpp
+  routes.cpp
   study_actions.cpp
   web_handlers.cpp
   ${CMAKE_CURRENT_BINARY_DIR}/web_files.cpp

@@ -9,11 +9,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <regex>
 
-#include "api/queue_handlers.hpp"
-#include "api/study_actions.hpp"
-#include "api/web_handlers.hpp"
 #include "runner/store_schema.hpp"
 #include "runner/table_writer.hpp"
 #include "runner/study.hpp"
@@ -161,20 +157,6 @@ std::optional<HttpResponse> screen_request(const ServiceContext& ctx, const Http
   return std::nullopt;
 }
 
-std::string allowed_methods(const std::string& path) {
-  static const std::regex get_re(
-      "^/api/studies/[^/]+(/table|/figure)?$|^/api/runs/[^/]+(/h5|/figures|/figures/[^/]+)?$"),
-      post_re("^/api/studies/[^/]+/cancel$|^/api/queue/runs/[^/]+/(heartbeat|complete|fail|release)$"),
-      put_re("^/api/queue/runs/[^/]+/h5$");
-  if (path == "/api/studies") return "GET, HEAD, POST";
-  if (path == "/api/queue/claim" || std::regex_match(path, post_re)) return "POST";
-  if (std::regex_match(path, put_re)) return "PUT";
-  if (path == "/" || path == "/index.html" || path == "/web/app.js" || path == "/web/style.css" ||
-      path == "/api/health" || std::regex_match(path, get_re))
-    return "GET, HEAD";
-  return "";
-}
-
 bool authorized(const ServiceContext& ctx, const std::string& authorization) {
   return ctx.token.empty() || constant_time_equal(authorization, "Bearer " + ctx.token);
 }
@@ -296,59 +278,6 @@ HttpResponse handle_health(ServiceContext& ctx) {
     if (j["workers"].value("wanted", 0) > 0 && j["workers"].value("alive", 0) == 0) j["status"] = "degraded";
   }
   return json_response(200, j);
-}
-
-namespace {
-
-HttpResponse route(ServiceContext& ctx, const HttpRequest& req) {
-  if (auto page = web_asset(req)) return *page;  // the page itself needs no token: it asks for one
-  if (!authorized(ctx, req.authorization))
-    return error_response(401, "Authorization", "missing or wrong bearer token (send 'Authorization: Bearer TOKEN')");
-  if (req.body.size() > ctx.max_body)
-    return error_response(413, "body", "request body of " + std::to_string(req.body.size()) + " bytes exceeds the limit of " +
-                                           std::to_string(ctx.max_body) + " bytes");
-  static const std::regex study_re("^/api/studies/([^/]+)$"), table_re("^/api/studies/([^/]+)/table$"),
-      cancel_re("^/api/studies/([^/]+)/cancel$"), run_re("^/api/runs/([^/]+)$"), h5_re("^/api/runs/([^/]+)/h5$"),
-      retry_re("^/api/studies/([^/]+)/retry$"), exports_re("^/api/studies/([^/]+)/export$"),
-      export_re("^/api/studies/([^/]+)/export/([^/]+)$");
-  std::smatch m;
-  const bool get = req.method == "GET", post = req.method == "POST";
-  const auto wrong_method = [&](const char* allowed) {
-    return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use " + allowed + ")");
-  };
-  try {
-    // Health reads no store and the submission takes the lock for its insert only: neither waits
-    // behind another request's store work.
-    if (req.path == "/api/health") return get ? handle_health(ctx) : wrong_method("GET");
-    if (req.path == "/api/studies" && post) return handle_submit(ctx, req.body, req.query);
-    StoreLock lock(ctx);
-    if (req.path == "/api/studies") return get ? handle_list(ctx, req.query) : wrong_method("GET or POST");
-    if (std::regex_match(req.path, m, table_re)) return get ? handle_table(ctx, m[1], req.query) : wrong_method("GET");
-    if (std::regex_match(req.path, m, cancel_re)) return post ? handle_cancel(ctx, m[1]) : wrong_method("POST");
-    if (std::regex_match(req.path, m, retry_re)) return post ? handle_study_retry(ctx, m[1], req.body) : wrong_method("POST");
-    if (std::regex_match(req.path, m, exports_re)) return get ? handle_study_exports(ctx, m[1]) : wrong_method("GET");
-    if (std::regex_match(req.path, m, export_re)) return get ? handle_study_export(ctx, m[1], m[2], req.query) : wrong_method("GET");
-    if (std::regex_match(req.path, m, study_re)) return get ? handle_study(ctx, m[1]) : wrong_method("GET");
-    if (std::regex_match(req.path, m, h5_re)) return get ? handle_run_h5(ctx, m[1]) : wrong_method("GET");
-    if (std::regex_match(req.path, m, run_re)) return get ? handle_run(ctx, m[1]) : wrong_method("GET");
-    if (req.path.rfind("/api/queue/", 0) == 0) return dispatch_queue(ctx, req);
-    if (auto figure = web_api(ctx, req)) return *figure;
-  } catch (const std::exception& e) {
-    return internal_error(e.what());
-  }
-  if (const std::string allowed = allowed_methods(req.path); !allowed.empty())
-    return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use " + allowed + ")");
-  return error_response(404, "path", "no route " + req.path);
-}
-
-}  // namespace
-
-HttpResponse dispatch(ServiceContext& ctx, const HttpRequest& request) {
-  HttpRequest req = request;
-  if (req.method == "HEAD") req.method = "GET";  // the transport sends the headers only
-  HttpResponse out = route(ctx, req);
-  if (out.status == 405) out.headers["Allow"] = allowed_methods(req.path);
-  return out;
 }
 
 }  // namespace shpb::api

@@ -18,10 +18,11 @@
 //                                     wanted and none is alive
 //   /api/queue/...                    the run queue for remote workers (api/queue_handlers.hpp)
 //   the web page (GET /, /web/*, before the token check) and its figure routes: api/web_handlers.hpp
-// dispatch() also enforces the bearer token (401 when configured and missing or wrong) and the body size
-// limit (413), and answers 404 (unknown path) and 405 with an Allow header (known path, wrong method;
-// HEAD is GET without the body). A 500 names an id, never the exception (internal_error). The transport
-// screens Host, Origin and Content-Type first (screen_request).
+// dispatch() (over the one route table, api/routes.hpp) also enforces the bearer token (401 when
+// configured and missing or wrong) and the body size limit (413), and answers 404 (unknown path) and
+// 405 with an Allow header (known path, wrong method; HEAD is GET without the body). A 500 names an
+// id, never the exception (internal_error). The transport screens Host, Origin and Content-Type first
+// (screen_request).
 // No SQL here: everything goes through the store's catalog (runner/catalog.hpp) and reports
 // (runner/reports.hpp); tables through the export registry (runner/table_writer.hpp).
 #pragma once
@@ -81,9 +82,6 @@ struct ServiceContext {
 // `has_body`: the request declares a body (Content-Length > 0 or chunked).
 std::optional<HttpResponse> screen_request(const ServiceContext& ctx, const HttpRequest& request, bool has_body);
 
-// The methods a known path takes ("GET, POST"), "" for an unknown path: 405 answers carry it as Allow.
-std::string allowed_methods(const std::string& path);
-
 // A 500 that tells the client only an id; the exception text goes to stderr with that id (it can hold
 // SQL or file paths).
 HttpResponse internal_error(const std::string& what, int status = 500);
@@ -105,6 +103,8 @@ HttpResponse handle_run(ServiceContext& ctx, const std::string& id);
 HttpResponse handle_run_h5(ServiceContext& ctx, const std::string& id);
 HttpResponse handle_health(ServiceContext& ctx);
 
+// The request through the route table (api/routes.hpp): the token, the body limit, 404, 405 with
+// Allow, the store lock, and a 500 for an exception.
 HttpResponse dispatch(ServiceContext& ctx, const HttpRequest& request);
 
 }  // namespace shpb::api

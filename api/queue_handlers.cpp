@@ -5,7 +5,6 @@
 
 #include <atomic>
 #include <cmath>
-#include <regex>
 #include <set>
 #include <system_error>
 #include <unistd.h>
@@ -257,30 +256,6 @@ HttpResponse handle_queue_release(ServiceContext& ctx, const std::string& id, co
   if (!h.claim) return h.refusal;
   remove_quietly(staged_upload(ctx.store.files(), h.claim->run_id, token));
   return ctx.store.queue().release(*h.claim) ? ok_response() : stale(ctx, h.claim->run_id, token);
-}
-
-HttpResponse dispatch_queue(ServiceContext& ctx, const HttpRequest& req) {
-  static const std::regex run_re("^/api/queue/runs/([^/]+)/(heartbeat|complete|fail|release|h5)$");
-  std::smatch m;
-  try {
-    if (req.path == "/api/queue/claim") {
-      if (req.method != "POST") return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use POST)");
-      return handle_queue_claim(ctx, req.body);
-    }
-    if (std::regex_match(req.path, m, run_re)) {
-      const std::string what = m[2];
-      if (what == "h5")  // the streamed route (api/queue_routes.cpp) takes every PUT; anything else lands here
-        return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use PUT)");
-      if (req.method != "POST") return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use POST)");
-      if (what == "heartbeat") return handle_queue_heartbeat(ctx, m[1], req.body);
-      if (what == "complete") return handle_queue_complete(ctx, m[1], req.body);
-      if (what == "fail") return handle_queue_fail(ctx, m[1], req.body);
-      return handle_queue_release(ctx, m[1], req.body);
-    }
-  } catch (const runner::QueueUnavailable& e) {
-    return internal_error(std::string("queue busy: ") + e.what(), 503);
-  }
-  return error_response(404, "path", "no route " + req.path);
 }
 
 std::optional<HttpResponse> queue_upload_begin(ServiceContext& ctx, const QueueUpload& up, fs::path& part) {

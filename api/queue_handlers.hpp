@@ -36,9 +36,8 @@
 
 namespace shpb::api {
 
-// The JSON routes under /api/queue/ (dispatch() hands them over after the token and body checks).
-HttpResponse dispatch_queue(ServiceContext& ctx, const HttpRequest& request);
-
+// The JSON routes under /api/queue/ (api/routes.cpp; dispatch() answers a runner::QueueUnavailable
+// from any of them with 503).
 HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& body);
 HttpResponse handle_queue_heartbeat(ServiceContext& ctx, const std::string& id, const std::string& body);
 HttpResponse handle_queue_complete(ServiceContext& ctx, const std::string& id, const std::string& body);

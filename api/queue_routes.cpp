@@ -9,15 +9,13 @@
 #include "api/queue_routes.hpp"
 
 #include <fstream>
-#include <regex>
 
 #include "api/queue_handlers.hpp"
+#include "api/routes.hpp"
 
 namespace shpb::api {
 
 namespace {
-
-const char* const kUploadRoute = R"(^/api/queue/runs/([^/]+)/h5$)";
 
 void send(httplib::Response& res, const HttpResponse& r) {
   res.status = r.status;
@@ -49,8 +47,9 @@ void add_queue_routes(httplib::Server& svr, ServiceContext& ctx, std::mutex& mu)
       send(res, *refused);
       return httplib::Server::HandlerResponse::Handled;
     }
-    static const std::regex upload(kUploadRoute);
-    if (req.method == "PUT" && std::regex_match(req.path, upload)) return httplib::Server::HandlerResponse::Unhandled;
+    const Route& upload = streamed_upload_route();
+    if (req.method == upload.method && match_route(upload.pattern, req.path))
+      return httplib::Server::HandlerResponse::Unhandled;
     HttpResponse refusal;
     if (req.has_header("Content-Length")) {
       const std::string v = req.get_header_value("Content-Length");
@@ -77,7 +76,7 @@ void add_queue_routes(httplib::Server& svr, ServiceContext& ctx, std::mutex& mu)
     return httplib::Server::HandlerResponse::Handled;
   });
 
-  svr.Put(kUploadRoute, [&ctx, &mu](const httplib::Request& req, httplib::Response& res,
+  svr.Put(route_regex(streamed_upload_route().pattern), [&ctx, &mu](const httplib::Request& req, httplib::Response& res,
                                     const httplib::ContentReader& read_body) {
     QueueUpload up;
     up.id = req.matches[1];

@@ -3,7 +3,6 @@
 
 #include <filesystem>
 #include <algorithm>
-#include <regex>
 #include <variant>
 #include <string_view>
 
@@ -134,37 +133,21 @@ HttpResponse run_figure(ServiceContext& ctx, const std::string& id, const std::s
 
 }  // namespace
 
-std::optional<HttpResponse> web_asset(const HttpRequest& req) {
-  if (req.method != "GET") return std::nullopt;
-  if (req.path == "/" || req.path == "/index.html") return page_file("index.html", "text/html; charset=utf-8");
-  if (req.path == "/web/app.js") return page_file("app.js", "text/javascript; charset=utf-8");
-  if (req.path == "/web/style.css") return page_file("style.css", "text/css; charset=utf-8");
-  return std::nullopt;
+HttpResponse web_page(const char* file, const char* content_type) { return page_file(file, content_type); }
+
+HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query) {
+  return study_figure(ctx, id, query);
 }
 
-std::optional<HttpResponse> web_api(ServiceContext& ctx, const HttpRequest& req) {
-  static const std::regex study_figure_re("^/api/studies/([^/]+)/figure$"), list_re("^/api/runs/([^/]+)/figures$"),
-      figure_re("^/api/runs/([^/]+)/figures/([^/]+)$");
-  std::smatch m;
-  const auto only_get = [&]() -> std::optional<HttpResponse> {
-    if (req.method == "GET") return std::nullopt;
-    return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use GET)");
-  };
-  if (std::regex_match(req.path, m, study_figure_re)) {
-    if (auto e = only_get()) return e;
-    return study_figure(ctx, m[1], req.query);
-  }
-  if (std::regex_match(req.path, m, list_re)) {
-    if (auto e = only_get()) return e;
-    if (auto bad = bad_query(req.query, {})) return bad;
-    return run_figure_list(ctx, m[1]);
-  }
-  if (std::regex_match(req.path, m, figure_re)) {
-    if (auto e = only_get()) return e;
-    if (auto bad = bad_query(req.query, {})) return bad;
-    return run_figure(ctx, m[1], m[2]);
-  }
-  return std::nullopt;
+HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query) {
+  if (auto bad = bad_query(query, {})) return *bad;
+  return run_figure_list(ctx, id);
+}
+
+HttpResponse handle_run_figure(ServiceContext& ctx, const std::string& id, const std::string& name,
+                               const std::map<std::string, std::string>& query) {
+  if (auto bad = bad_query(query, {})) return *bad;
+  return run_figure(ctx, id, name);
 }
 
 }  // namespace shpb::api

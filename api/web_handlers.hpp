@@ -1,5 +1,5 @@
 // api/web_handlers: the web page of `shpb serve` and the figure routes it shows, as plain functions like
-// api/handlers.hpp (dispatch() calls these two; api/server.cpp is unchanged but for copying headers).
+// api/handlers.hpp (their routes are in api/routes.cpp).
 //
 // Page (no token needed: it asks for one and sends it as "Authorization: Bearer ..." on every API call;
 // the token is kept in the tab's sessionStorage, never in a URL):
@@ -18,14 +18,20 @@
 //   GET /api/runs/{id}/figures/{name}   the figure (image/svg+xml); 404 unknown run, figure or no run.h5
 #pragma once
 
-#include <optional>
+#include <map>
+#include <string>
 
 #include "api/handlers.hpp"
 
 namespace shpb::api {
 
-std::optional<HttpResponse> web_asset(const HttpRequest& request);
-std::optional<HttpResponse> web_api(ServiceContext& ctx, const HttpRequest& request);
+// One of the page's embedded files (api/web/) with the page's headers.
+HttpResponse web_page(const char* file, const char* content_type);
+
+HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query);
+HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query);
+HttpResponse handle_run_figure(ServiceContext& ctx, const std::string& id, const std::string& name,
+                               const std::map<std::string, std::string>& query);
 
 // The policy every page response carries.
 extern const char* const kContentSecurityPolicy;

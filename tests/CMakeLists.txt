@@ -49,6 +49,8 @@ shpb_add_test(test_perf_queue SOURCES test_perf_queue.cpp LIBS shpb_runner shpb_
 shpb_add_test(test_runner_worker SOURCES test_runner_worker.cpp LIBS shpb_runner shpb_fake_ops LABELS service)
 shpb_add_test(test_api_handlers SOURCES test_api_handlers.cpp LIBS shpb_api shpb_fake_ops LABELS service)
 shpb_add_test(test_queue_handlers SOURCES test_queue_handlers.cpp LIBS shpb_api shpb_fake_ops LABELS service)
+# The route table walked: 405 and Allow on every pattern.
+shpb_add_test(test_routes SOURCES test_routes.cpp LIBS shpb_api shpb_fake_ops LABELS service)
 # The command line in-process (flags, errors, --help) over the fake solver.
 shpb_add_test(test_cli SOURCES test_cli.cpp LIBS shpb_api shpb_fake_ops LABELS cli)
 # Inputs from outside (README "Input limits and trust"): the solver and planner side, then the CLI

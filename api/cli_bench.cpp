@@ -146,7 +146,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
   const auto contacts = static_cast<double>(world.active_contacts());
   const double rss = peak_rss_mb();
   const solver::StepProfile& pr = world.profile;
-  const double timed = pr.integrate + pr.neighbours + pr.contacts + pr.walls + pr.bars;
+  const double timed = pr.integrate + pr.neighbours + pr.contacts + pr.walls + pr.coupled;
   auto fraction = [timed](double t) { return timed > 0.0 ? t / timed : 0.0; };
 
   nlohmann::json j = {

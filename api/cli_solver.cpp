@@ -29,6 +29,7 @@
 #include "api/cli_flags.hpp"
 #include "runner/bounded_json.hpp"
 #include "solver/dem/packing.hpp"
+#include "solver/io/packing_file.hpp"
 #include "solver/calibrate.hpp"
 #include "solver/input_file.hpp"
 #include "solver/run_scene.hpp"

@@ -24,6 +24,7 @@ add_library(shpb_solver STATIC
   io/scene_json.cpp
   scenes/scene_run.cpp
   io/run_output.cpp
+  io/packing_file.cpp
   run_scene.cpp
   calibrate.cpp
   bars/bar.cpp

@@ -14,6 +14,7 @@
 #include "solver/fnv1a.hpp"
 #include "solver/input_file.hpp"
 #include "solver/dem/packing.hpp"
+#include "solver/io/packing_file.hpp"
 #include "solver/io/run_output.hpp"
 #include "solver/io/scene_json.hpp"
 #include "solver/records/record_scene.hpp"

@@ -22,10 +22,9 @@
 
 #include "solver/errors.hpp"
 #include "solver/io/scene_json.hpp"
+#include "solver/version.hpp"
 
 namespace shpb::solver {
-
-extern const char* const kSolverVersion;
 
 std::vector<InputError> validate_scene(const nlohmann::json& scene, const FileAccess& files = {});
 nlohmann::json resolve_scene(const nlohmann::json& scene, const FileAccess& files = {});

@@ -1,6 +1,7 @@
 // The solver version string (part of every run hash and output file) and the error types of run_scene.hpp.
+#include "solver/version.hpp"
+
 #include "solver/errors.hpp"
-#include "solver/run_scene.hpp"
 
 namespace shpb::solver {
 

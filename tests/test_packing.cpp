@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "solver/dem/packing.hpp"
+#include "solver/io/packing_file.hpp"
 
 using namespace shpb::solver;
 

@@ -57,11 +57,6 @@ World bonded_world(const Packing& packing, const SpecimenSpec& spec, const World
 // Statistics of a bonded world: porosity inside the specimen cylinder, coordination, bond count.
 void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats);
 
-// Plain-text export "x y z r" per line (m), readable by other DEM codes; and its loader.
-void save_packing_text(const Packing& packing, const std::string& path);
-Packing load_packing_text(const std::string& path);
-// HDF5: /packing/x (N x 3, m), /packing/radius (N, m), attributes with the spec and seed.
-void save_packing_h5(const Packing& packing, const SpecimenSpec& spec, const std::string& path);
-Packing load_packing_h5(const std::string& path);
+// Its files (plain text and HDF5): solver/io/packing_file.hpp.
 
 }  // namespace shpb::solver

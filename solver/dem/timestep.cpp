@@ -1,4 +1,4 @@
-// Critical time step from the contact network and the bars (see timestep.hpp).
+// Critical time step from the contact network and a coupled body's limit (see timestep.hpp).
 #include "solver/dem/timestep.hpp"
 
 #include <algorithm>
@@ -8,12 +8,11 @@
 #include <stdexcept>
 #include <vector>
 
-#include "solver/bars/shpb_coupling.hpp"
 #include "solver/dem/world.hpp"
 
 namespace shpb::solver {
 
-TimeStepEstimate critical_time_step(const World& world) {
+TimeStepEstimate critical_time_step(const World& world, const CoupledLimit& coupled) {
   const Particles& p = world.particles;
   const LawStiffness law = world.params.law_style->stiffness(world.params);
   const bool rotation = world.params.rotation;
@@ -56,16 +55,16 @@ TimeStepEstimate critical_time_step(const World& world) {
   const double inf = std::numeric_limits<double>::infinity();
   const double lambda = std::max(lambda_t, lambda_r);
   est.particle_s = lambda > 0.0 ? 2.0 / std::sqrt(lambda) : inf;
-  est.bar_s = world.bars ? world.bars->critical_dt() : inf;
-  est.critical_s = std::min(est.particle_s, est.bar_s);
+  est.coupled_s = coupled.dt_s;
+  est.critical_s = std::min(est.particle_s, est.coupled_s);
   if (est.critical_s == inf) est.limited_by = "none";
-  else if (est.bar_s < est.particle_s) est.limited_by = "bar_cfl";
+  else if (est.coupled_s < est.particle_s) est.limited_by = coupled.name;
   else est.limited_by = lambda_r > lambda_t ? "particle_rotation" : "particle_translation";
   return est;
 }
 
-TimeStepEstimate choose_time_step(const World& world, double safety, double requested_s) {
-  TimeStepEstimate est = critical_time_step(world);
+TimeStepEstimate choose_time_step(const World& world, double safety, double requested_s, const CoupledLimit& coupled) {
+  TimeStepEstimate est = critical_time_step(world, coupled);
   if (!std::isfinite(est.critical_s))
     throw std::invalid_argument("no contact, wall or bar limits the time step: give solver.dt_s");
   if (requested_s > 0.0) {

@@ -10,7 +10,6 @@
 
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
-#include "solver/bars/shpb_coupling.hpp"
 #include "solver/dem/particle_kernel.hpp"
 
 namespace shpb::solver {
@@ -39,7 +38,7 @@ bool openmp_available() {
 }
 
 double EnergyLedger::relative_error() const {
-  const double in = initial + wall_work + bar_input;
+  const double in = initial + wall_work + coupled_input;
   const double out = kinetic + elastic + damping + friction + released + lost;
   const double scale = std::max({std::abs(in), std::abs(out), 1e-300});
   return std::abs(in - out) / scale;
@@ -64,7 +63,6 @@ void World::start() {
   update_neighbours();
   compute_contact_forces();
   compute_wall_forces();
-  if (bars) compute_bar_forces();
   energy = EnergyLedger{};
   energy.kinetic = kinetic_energy();
   energy.elastic = elastic_energy();
@@ -72,37 +70,41 @@ void World::start() {
 }
 
 void World::step() {
+  begin_step();
+  particle_forces();
+  end_step();
+}
+
+void World::begin_step() {
   const double dt = params.dt;
-  auto t0 = Clock::now();
-  if (bars) bars->kick_drift(dt);
+  const auto t0 = Clock::now();
   if (particles_awake) kick_drift(dt);  // v(t + dt/2), x(t + dt); f, torque cleared for t + dt
   time += dt;
   profile.integrate += seconds_since(t0);
+}
 
-  if (particles_awake) {
-    t0 = Clock::now();
-    update_neighbours();
-    profile.neighbours += seconds_since(t0);
-
-    t0 = Clock::now();
-    compute_contact_forces();
-    profile.contacts += seconds_since(t0);
-
-    t0 = Clock::now();
-    compute_wall_forces();
-    profile.walls += seconds_since(t0);
-  }
+void World::particle_forces() {
+  if (!particles_awake) return;
+  auto t0 = Clock::now();
+  update_neighbours();
+  profile.neighbours += seconds_since(t0);
 
   t0 = Clock::now();
-  if (bars) compute_bar_forces();  // bar elements, the incident stress, face contacts
-  profile.bars += seconds_since(t0);
+  compute_contact_forces();
+  profile.contacts += seconds_since(t0);
 
   t0 = Clock::now();
+  compute_wall_forces();
+  profile.walls += seconds_since(t0);
+}
+
+void World::end_step() {
+  const double dt = params.dt;
+  const auto t0 = Clock::now();
   if (particles_awake) {
     damp_kick_and_check(0.5 * dt);  // v(t + dt); throws on a non-finite state
     freeze_escaped();
   }
-  if (bars) bars->kick(dt);
   ++steps;
   profile.integrate += seconds_since(t0);
 }
@@ -197,17 +199,6 @@ void World::reserve_bond_scratch(std::size_t entries, bool speeds) {
     bond_scratch_.resize(std::max(entries, bond_scratch_.size()), speeds);
 }
 
-void World::compute_bar_forces() {
-  const BarStageOutput out =
-      bars->compute_forces(BarStageInput{time, params.dt, params.rotation, broken_tension + broken_shear}, particles);
-  energy.bar_input += out.input_work;
-  particles_awake = out.particles_awake;
-  if (particles_awake) {
-    energy.friction += out.face_friction[0];
-    energy.friction += out.face_friction[1];
-  }
-}
-
 void World::compute_wall_forces() {
   for (auto& w : walls) energy.friction += apply_plane_wall(w, particles, params.dt, params.rotation);
   for (auto& c : cylinders) apply_cylinder_wall(c, particles);
@@ -279,7 +270,6 @@ double World::kinetic_energy() const {
     e += 0.5 * p.mass[i] * p.v[i].squaredNorm();
     if (p.inv_inertia[i] > 0.0) e += 0.5 * p.omega[i].squaredNorm() / p.inv_inertia[i];
   }
-  if (bars) e += bars->kinetic_energy();
   return e;
 }
 
@@ -287,7 +277,6 @@ double World::elastic_energy() const {
   double e = params.law_style->spring_energy(*this);
   for (const auto& w : walls) e += plane_wall_energy(w, particles);
   for (const auto& c : cylinders) e += cylinder_wall_energy(c, particles);
-  if (bars) e += bars->elastic_energy(particles);
   return e;
 }
 

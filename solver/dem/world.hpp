@@ -30,8 +30,6 @@
 
 namespace shpb::solver {
 
-class SplitBars;  // the SHPB bars: a stage of the step with inputs and outputs (solver/bars/shpb_coupling.hpp)
-
 // Sums of one contact-loop pass, booked into the ledger at its end.
 struct LoopTotals {
   double friction = 0.0;
@@ -46,23 +44,25 @@ struct BreakEvent {
   std::int32_t bond = 0;  // index into World::bonds
 };
 
-// Energies (J). Closed when initial + wall_work + bar_input = kinetic + elastic + dissipated + released
-// + lost.
+// Energies (J). Closed when initial + wall_work + coupled_input = kinetic + elastic + dissipated +
+// released + lost. A body coupled to the particles above dem/ (the SHPB bars) books its own energies
+// into kinetic and elastic, and the work of its load into coupled_input.
 struct EnergyLedger {
   double initial = 0.0;          // kinetic + elastic when the ledger was started
-  double kinetic = 0.0;          // translational + rotational, of the particles (and bars)
-  double elastic = 0.0;          // spring energy of contacts, bonds, walls (and bar strain)
+  double kinetic = 0.0;          // translational + rotational, of the particles (and coupled bodies)
+  double elastic = 0.0;          // spring energy of contacts, bonds, walls (and coupled bodies)
   double damping = 0.0;          // dissipated by local damping
   double friction = 0.0;         // dissipated by Coulomb slip
   double released = 0.0;         // spring energy lost when bonds broke
   double wall_work = 0.0;        // work of the walls on the particles
-  double bar_input = 0.0;        // work of the applied incident stress on the bar
+  double coupled_input = 0.0;    // work of the load applied to a coupled body (the SHPB's incident stress)
   double lost = 0.0;             // kinetic energy of particles frozen on leaving the domain
   double relative_error() const;
 };
 
 struct StepProfile {  // wall-clock seconds spent in each stage since the world was made
-  double integrate = 0.0, neighbours = 0.0, contacts = 0.0, walls = 0.0, bars = 0.0;
+  double integrate = 0.0, neighbours = 0.0, contacts = 0.0, walls = 0.0;
+  double coupled = 0.0;  // the stage of a coupled body (the SHPB bars), booked by its stepper
 };
 
 struct WorldParams {
@@ -106,7 +106,6 @@ class World {
   std::vector<double> bond_state;
   std::vector<PlaneWall> walls;
   std::vector<CylinderWall> cylinders;
-  std::unique_ptr<SplitBars> bars;
 
   WorldParams params;
   EnergyLedger energy;
@@ -120,14 +119,20 @@ class World {
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
   std::int64_t particles_lost = 0;     // frozen on leaving the domain (WorldParams::domain_radius)
-  bool particles_awake = true;         // false: skip all particle work (SHPB before the wave arrives)
+  bool particles_awake = true;         // false: skip all particle work (set by a coupled body's stepper)
 
   // Forces a neighbour rebuild at the next step (radii changed, particles were moved by hand).
   void invalidate_neighbours() { verlet_ = VerletTracker(params.skin); }
 
   // Makes the current state the start of the run: forces at t, ledger initial energy.
   void start();
+  // One step: begin_step(), particle_forces(), end_step(). A body coupled to the particles (the SHPB
+  // bars, stepped above dem/ by scenes/bar_rig.cpp) steps around these stages: its drift before
+  // begin_step, its forces on the particles after particle_forces, its last kick after end_step.
   void step();
+  void begin_step();       // v(t + dt/2), x(t + dt) (f, torque cleared), time += dt
+  void particle_forces();  // neighbours, contact, bond and wall forces at t + dt
+  void end_step();         // damping, v(t + dt), the finite check, escaped particles frozen; ++steps
 
   // Bond every pair whose gap is below `gap_tolerance` (m), storing delta0 = current overlap.
   void bond_touching_pairs(double gap_tolerance);
@@ -156,7 +161,6 @@ class World {
   void update_neighbours();
   void compute_contact_forces();
   void compute_wall_forces();
-  void compute_bar_forces();  // the bar stage, its output booked into the flags and the ledger
   void damp_kick_and_check(double half_dt);
   void report_non_finite() const;  // throws NumericalError naming the first non-finite particle
   void freeze_escaped();

@@ -9,7 +9,7 @@
 #include <stdexcept>
 
 #include "solver/io/h5_file.hpp"
-#include "solver/run_scene.hpp"
+#include "solver/version.hpp"
 
 namespace shpb::solver {
 
@@ -56,7 +56,7 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
                   {"seed", rec.packing.seed}};
   const auto& prof = rec.profile;
   r["profile_s"] = {{"integrate", prof.integrate}, {"neighbours", prof.neighbours},
-                    {"contacts", prof.contacts}, {"walls", prof.walls}, {"bars", prof.bars}};
+                    {"contacts", prof.contacts}, {"walls", prof.walls}, {"bars", prof.coupled}};
   for (const ResultField& f : rec.fields) r[f.name] = value_json(f.value);
   if (*s.kind->static_reference && std::isfinite(static_strength_Pa) && static_strength_Pa > 0.0) {
     r["static_strength_MPa"] = static_strength_Pa / 1e6;

@@ -2,14 +2,79 @@
 #include "solver/scenes/bar_rig.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
 #include "solver/bars/shpb_coupling.hpp"
+#include "solver/dem/timestep.hpp"
 
 namespace shpb::solver {
 
 namespace {
+
+using StageClock = std::chrono::steady_clock;
+
+// The SHPB step: the world's particles and the split bars as one explicit step. The bars are a stage
+// with inputs and outputs (bars/shpb_coupling.hpp); this is where its output enters the world: the
+// particle window (World::particles_awake), the work of the incident stress and the faces' slip in
+// the ledger, and the bars' energies in the ledger's kinetic and elastic terms.
+class ShpbStep {
+ public:
+  ShpbStep(World& world, SplitBars& bars) : world_(world), bars_(bars) {}
+
+  // World::start with the bars' forces at t and their energies in the ledger's initial energy.
+  void start() {
+    world_.start();
+    world_.particles_awake = bar_forces().particles_awake;  // the ledger starts after: nothing booked
+    world_.energy.kinetic += bars_.kinetic_energy();
+    world_.energy.elastic += bars_.elastic_energy(world_.particles);
+    world_.energy.initial = world_.energy.kinetic + world_.energy.elastic;
+  }
+
+  // The bars' drift, the world's first half, the bar stage (bar elements, the incident stress, face
+  // contacts) after the particles' own forces, the world's second half, the bars' last kick.
+  void step() {
+    const double dt = world_.params.dt;
+    auto t0 = StageClock::now();
+    bars_.kick_drift(dt);
+    world_.profile.integrate += since(t0);
+    world_.begin_step();
+    world_.particle_forces();
+    t0 = StageClock::now();
+    const BarStageOutput out = bar_forces();
+    world_.energy.coupled_input += out.input_work;
+    world_.particles_awake = out.particles_awake;
+    if (world_.particles_awake) {
+      world_.energy.friction += out.face_friction[0];
+      world_.energy.friction += out.face_friction[1];
+    }
+    world_.profile.coupled += since(t0);
+    world_.end_step();
+    t0 = StageClock::now();
+    bars_.kick(dt);
+    world_.profile.integrate += since(t0);
+  }
+
+  // World::refresh_energy with the bars' energies.
+  void refresh_energy() {
+    world_.refresh_energy();
+    world_.energy.kinetic += bars_.kinetic_energy();
+    world_.energy.elastic += bars_.elastic_energy(world_.particles);
+  }
+
+ private:
+  static double since(StageClock::time_point t0) {
+    return std::chrono::duration<double>(StageClock::now() - t0).count();
+  }
+  BarStageOutput bar_forces() {
+    const World& w = world_;
+    return bars_.compute_forces(BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear},
+                                world_.particles);
+  }
+  World& world_;
+  SplitBars& bars_;
+};
 
 std::string num(double v) {
   std::ostringstream o;
@@ -99,13 +164,14 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   if (s.shpb.wave_name.rfind("record:", 0) == 0) def.stop_drop = 0.0;
   def.face_kn = s.contact.kn;
   def.face_ks = s.contact.ks;
-  world.bars = std::make_unique<SplitBars>(def, lo, hi);
-  world.start();
-  rec.dt = choose_time_step(world, s.solver.dt_safety, s.solver.dt);
+  SplitBars bars(def, lo, hi);
+  ShpbStep shpb(world, bars);
+  shpb.start();
+  rec.dt = choose_time_step(world, s.solver.dt_safety, s.solver.dt, CoupledLimit{bars.critical_dt(), "bar_cfl"});
   world.params.dt = rec.dt.chosen_s;
   // Gauges sampled every ~0.05 us: far finer than any feature of the waves.
-  world.bars->set_sampling(std::max(1, static_cast<int>(std::lround(0.05e-6 / world.params.dt))));
-  const SplitBars& b = *world.bars;
+  bars.set_sampling(std::max(1, static_cast<int>(std::lround(0.05e-6 / world.params.dt))));
+  const SplitBars& b = bars;
   const double c = std::sqrt(def.incident.modulus_Pa / def.incident.density_kg_m3);
   run.bar_wave_speed = c;
   // The bars run on until the last wave to leave the faces has reached its gauge; the window may
@@ -115,9 +181,9 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   bool was_awake = world.particles_awake;
   bool energy_taken = false;
   while (world.time < b.window_end() + gauge_travel) {
-    world.step();
+    shpb.step();
     if (was_awake && !world.particles_awake && !energy_taken) {
-      world.refresh_energy();  // the ledger closes over the particle window
+      shpb.refresh_energy();  // the ledger closes over the particle window
       rec.energy_error = world.energy.relative_error();
       energy_taken = true;
     }
@@ -128,7 +194,7 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
     }
   }
   if (!energy_taken) {
-    world.refresh_energy();
+    shpb.refresh_energy();
     rec.energy_error = world.energy.relative_error();
   }
 

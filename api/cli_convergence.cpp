@@ -20,6 +20,7 @@
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
 #include "runner/gnuplot_quote.hpp"
+#include "solver/io/result_keys.hpp"
 #include "runner/bounded_json.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/io/scene_json.hpp"
@@ -129,7 +130,7 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
       row["dt_s"] = r["dt_s"];
       row["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       row["energy_error"] = r["energy_error"];
-      row["strength_MPa"] = shpb ? r["dynamic_strength_MPa"] : r["peak_stress_MPa"];
+      row["strength_MPa"] = shpb ? r[solver::result_keys::kDynamicStrength] : r[solver::result_keys::kPeakStress];
       if (shpb) {
         for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
           row[q] = r[q];

@@ -3,6 +3,7 @@
 // solver-facing commands, cli_solver.cpp, cli_convergence.cpp and cli_bench.cpp, call the solver
 // directly and are part of shpb_api.)
 #include "api/service_cli.hpp"
+#include "solver/io/result_keys.hpp"
 #include "solver/run_scene.hpp"
 
 namespace shpb::api {
@@ -32,17 +33,18 @@ json scene_labels(const json& s) {
 
 // The keys of solver::run_scene's result JSON that the runner stores (solver/run_output.cpp writes them).
 runner::ResultSchema solver_result_schema() {
+  namespace K = solver::result_keys;
   runner::ResultSchema r;
-  r.dynamic_strength = {"dynamic_strength_MPa", "MPa"};
-  r.static_strength = {"peak_stress_MPa", "MPa"};
-  r.strain_rate_1 = {"strain_rate_1_per_s", "1/s"};
-  r.strain_rate_2 = {"strain_rate_2_per_s", "1/s"};
-  r.strain_rate_3 = {"strain_rate_3_per_s", "1/s"};
-  r.loading_rate = {"loading_rate_GPa_per_s", "GPa/s"};
-  r.equilibrium_error = {"equilibrium_error", "1"};
-  r.equilibrium_ok = {"equilibrium_ok", "bool"};
-  r.wall_time = {"wall_s", "s"};
-  r.energy_error = {"energy_error", "1"};
+  r.dynamic_strength = {K::kDynamicStrength, "MPa"};
+  r.static_strength = {K::kPeakStress, "MPa"};
+  r.strain_rate_1 = {K::kStrainRate1, "1/s"};
+  r.strain_rate_2 = {K::kStrainRate2, "1/s"};
+  r.strain_rate_3 = {K::kStrainRate3, "1/s"};
+  r.loading_rate = {K::kLoadingRate, "GPa/s"};
+  r.equilibrium_error = {K::kEquilibriumError, "1"};
+  r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
+  r.wall_time = {K::kWallTime, "s"};
+  r.energy_error = {K::kEnergyError, "1"};
   return r;
 }
 

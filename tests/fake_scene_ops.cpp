@@ -1,6 +1,7 @@
 // tests/fake_scene_ops: see fake_scene_ops.hpp.
 #include "tests/fake_scene_ops.hpp"
 #include "tests/synthetic_run_h5.hpp"
+#include "solver/io/result_keys.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -93,20 +94,21 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
   else
     std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";
   const double strength = f.value("strength", 10.0);
-  json r = {{"scene", s}, {"wall_s", 0.5}, {"energy_error", 0.01}, {"lease_token", ctx.lease_token},
+  namespace K = shpb::solver::result_keys;
+  json r = {{"scene", s}, {K::kWallTime, 0.5}, {K::kEnergyError, 0.01}, {"lease_token", ctx.lease_token},
             {"attempt", ctx.attempt}};
   if (s["type"] == "fake_static") {
-    r["peak_stress_MPa"] = strength;
+    r[K::kPeakStress] = strength;
   } else {
     const std::string w = s["wave"]["preset"];
     const double wave = w == "wave1" ? 1 : w == "wave2" ? 2 : 3;
-    r["dynamic_strength_MPa"] = f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
-    r["strain_rate_1_per_s"] = 10 * wave;
-    r["strain_rate_2_per_s"] = 20 * wave;
-    r["strain_rate_3_per_s"] = 30 * wave;
-    r["loading_rate_GPa_per_s"] = 100 * wave;
-    r["equilibrium_error"] = 0.05 * wave;
-    r["equilibrium_ok"] = wave < 3;
+    r[K::kDynamicStrength] = f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
+    r[K::kStrainRate1] = 10 * wave;
+    r[K::kStrainRate2] = 20 * wave;
+    r[K::kStrainRate3] = 30 * wave;
+    r[K::kLoadingRate] = 100 * wave;
+    r[K::kEquilibriumError] = 0.05 * wave;
+    r[K::kEquilibriumOk] = wave < 3;
   }
   return r;
 }
@@ -128,16 +130,17 @@ json labels(const json& s) {
 }  // namespace
 
 runner::ResultSchema fake_result_schema() {
+  namespace K = shpb::solver::result_keys;
   runner::ResultSchema r;
-  r.dynamic_strength = {"dynamic_strength_MPa", "MPa"};
-  r.static_strength = {"peak_stress_MPa", "MPa"};
-  r.strain_rate_1 = {"strain_rate_1_per_s", "1/s"};
-  r.strain_rate_2 = {"strain_rate_2_per_s", "1/s"};
-  r.strain_rate_3 = {"strain_rate_3_per_s", "1/s"};
-  r.loading_rate = {"loading_rate_GPa_per_s", "GPa/s"};
-  r.equilibrium_error = {"equilibrium_error", "1"};
-  r.equilibrium_ok = {"equilibrium_ok", "bool"};
-  r.wall_time = {"wall_s", "s"};
+  r.dynamic_strength = {K::kDynamicStrength, "MPa"};
+  r.static_strength = {K::kPeakStress, "MPa"};
+  r.strain_rate_1 = {K::kStrainRate1, "1/s"};
+  r.strain_rate_2 = {K::kStrainRate2, "1/s"};
+  r.strain_rate_3 = {K::kStrainRate3, "1/s"};
+  r.loading_rate = {K::kLoadingRate, "GPa/s"};
+  r.equilibrium_error = {K::kEquilibriumError, "1"};
+  r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
+  r.wall_time = {K::kWallTime, "s"};
   r.energy_error = {"energy_error", "1"};
   return r;
 }

@@ -7,7 +7,11 @@
 #include <stdexcept>
 #include <vector>
 
+#include "solver/io/result_keys.hpp"
+
 namespace shpb::testing {
+
+namespace L = shpb::solver::run_layout;
 
 using nlohmann::json;
 
@@ -37,6 +41,14 @@ void attr(hid_t file, const char* name, const std::string& value) {
   H5Tclose(type);
 }
 
+void number_attr(hid_t file, const char* name, double value) {
+  hid_t space = H5Screate(H5S_SCALAR);
+  hid_t a = H5Acreate2(file, name, H5T_IEEE_F64LE, space, H5P_DEFAULT, H5P_DEFAULT);
+  H5Awrite(a, H5T_NATIVE_DOUBLE, &value);
+  H5Aclose(a);
+  H5Sclose(space);
+}
+
 // Trapezoid of height 1 from t0: rise 100 us, plateau 60 us, fall 80 us.
 double trapezoid(double t, double t0) {
   const double u = (t - t0) * 1e6;
@@ -60,9 +72,9 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
   const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error("synthetic run.h5: cannot create " + path.string());
   const bool shpb = run.scene_type.rfind("shpb_", 0) == 0;
-  json result = shpb ? json{{"dynamic_strength_MPa", run.peak_MPa}, {"peak_time_us", 450.0}, {"tau_prime_us", 49.0},
+  json result = shpb ? json{{shpb::solver::result_keys::kDynamicStrength, run.peak_MPa}, {"peak_time_us", 450.0}, {"tau_prime_us", 49.0},
                             {"fit_window_us", {415.0, 435.0}}, {"equilibrium_error", 0.08}, {"equilibrium_ok", true}}
-                     : json{{"peak_stress_MPa", run.peak_MPa}, {"E_GPa", run.peak_MPa / 3e-3 / 1e3}, {"nu", 0.2}};
+                     : json{{shpb::solver::result_keys::kPeakStress, run.peak_MPa}, {"E_GPa", run.peak_MPa / 3e-3 / 1e3}, {"nu", 0.2}};
   result["type"] = run.scene_type;
   int shear = 0;
   for (int i = 0; i < run.cracks; ++i) shear += i % 10 == 9;
@@ -72,10 +84,11 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
   json scene = run.scene;
   if (!scene.contains("type")) scene["type"] = run.scene_type;
   result["scene"] = scene;
-  attr(f, "solver_version", "synthetic");
-  attr(f, "scene_type", run.scene_type);
-  attr(f, "scene", scene.dump());
-  attr(f, "result", result.dump());
+  if (run.layout_version) number_attr(f, L::kLayoutVersionAttr, *run.layout_version);
+  attr(f, L::kSolverVersionAttr, "synthetic");
+  attr(f, L::kSceneTypeAttr, run.scene_type);
+  attr(f, L::kSceneAttr, scene.dump());
+  attr(f, L::kResultAttr, result.dump());
 
   std::vector<double> ct, cp, cm;
   for (int i = 0; i < run.cracks; ++i) {
@@ -84,9 +97,9 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
     cp.insert(cp.end(), {4e-3 * std::cos(a), 4e-3 * std::sin(a), 1e-3 * std::sin(3 * a)});
     cm.push_back(i % 10 == 9 ? 2 : 1);
   }
-  write(f, "/cracks/time", ct);
-  write(f, "/cracks/position", cp, 3);
-  write(f, "/cracks/mode", cm);
+  write(f, L::kCracksTime, ct);
+  write(f, L::kCracksPosition, cp, 3);
+  write(f, L::kCracksMode, cm);
 
   std::vector<double> t;
   for (int i = 0; i <= 1600; ++i) t.push_back(i * 0.5e-6);
@@ -96,23 +109,23 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
     return v;
   };
   if (shpb) {
-    write(f, "/gauges/time", t);
-    write(f, "/gauges/incident_strain", signal([](double x) { return -5e-4 * trapezoid(x, 100e-6) + 4e-4 * trapezoid(x, 470e-6); }));
-    write(f, "/gauges/transmission_strain", signal([](double x) { return -5e-5 * loading(x - 120e-6); }));
-    write(f, "/gauges/face_a_force", signal([](double x) { return 2.2e4 * loading(x); }));
-    write(f, "/gauges/face_b_force", signal([](double x) { return 2e4 * loading(x); }));
+    write(f, L::kGaugesTime, t);
+    write(f, L::kGaugesIncidentStrain, signal([](double x) { return -5e-4 * trapezoid(x, 100e-6) + 4e-4 * trapezoid(x, 470e-6); }));
+    write(f, L::kGaugesTransmissionStrain, signal([](double x) { return -5e-5 * loading(x - 120e-6); }));
+    write(f, L::kGaugesFaceAForce, signal([](double x) { return 2.2e4 * loading(x); }));
+    write(f, L::kGaugesFaceBForce, signal([](double x) { return 2e4 * loading(x); }));
     for (const char* w : {"incident", "reflected", "transmitted"}) {
       const std::string g = std::string("/waves/") + w;
       write(f, g + "/time", t);
       const double sign = std::string(w) == "reflected" ? 0.8 : -1;
       write(f, g + "/strain", signal([&](double x) { return std::string(w) == "transmitted" ? -5e-5 * loading(x) : sign * 5e-4 * trapezoid(x, 290e-6); }));
     }
-    write(f, "/faces/a/time", t);
-    write(f, "/faces/a/force", signal([](double x) { return 2.2e4 * loading(x); }));
-    write(f, "/faces/b/time", t);
-    write(f, "/faces/b/force", signal([](double x) { return 2e4 * loading(x); }));
-    write(f, "/specimen/time", t);
-    write(f, "/specimen/stress", signal([&](double x) { return run.peak_MPa * 1e6 * loading(x); }));
+    write(f, L::kFaceATime, t);
+    write(f, L::kFaceAForce, signal([](double x) { return 2.2e4 * loading(x); }));
+    write(f, L::kFaceBTime, t);
+    write(f, L::kFaceBForce, signal([](double x) { return 2e4 * loading(x); }));
+    write(f, L::kSpecimenTime, t);
+    write(f, L::kSpecimenStress, signal([&](double x) { return run.peak_MPa * 1e6 * loading(x); }));
   } else {
     std::vector<double> strain, stress, lateral, force, disp;
     for (int i = 0; i <= 400; ++i) {
@@ -121,12 +134,12 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
       strain.push_back(e), stress.push_back(s), lateral.push_back(e <= 3e-3 ? 0.2 * e : 0.2 * 3e-3 + 2 * (e - 3e-3));
       force.push_back(s * 1.27e-4), disp.push_back(e * 12.7e-3);
     }
-    write(f, "/curve/time", std::vector<double>(strain.size(), 0.0));
-    write(f, "/curve/strain", strain);
-    write(f, "/curve/stress", stress);
-    write(f, "/curve/lateral_strain", lateral);
-    write(f, "/curve/force", force);
-    write(f, "/curve/displacement", disp);
+    write(f, L::kCurveTime, std::vector<double>(strain.size(), 0.0));
+    write(f, L::kCurveStrain, strain);
+    write(f, L::kCurveStress, stress);
+    write(f, L::kCurveLateralStrain, lateral);
+    write(f, L::kCurveForce, force);
+    write(f, L::kCurveDisplacement, disp);
   }
   H5Fclose(f);
   return result;

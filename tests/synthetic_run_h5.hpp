@@ -1,4 +1,4 @@
-// tests/synthetic_run_h5: a run.h5 of layout version 1 (README "Outputs") with known, analytic signals,
+// tests/synthetic_run_h5: a run.h5 of the current layout (solver/io/run_layout.hpp) with known, analytic signals,
 // written with the HDF5 C library, for the figure tests and for the fake solver's `"h5": true` runs (so
 // the web page's run figures are tested without the physics). What it holds, in SI units:
 //   SHPB (shpb_brazilian, shpb_compression): gauges and waves from a 240 us trapezoid of strain 5e-4;
@@ -11,9 +11,12 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
+
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::testing {
 
@@ -23,6 +26,8 @@ struct SyntheticRun {
   nlohmann::json result = nlohmann::json::object();  // merged into the default result
   int cracks = 40;
   double peak_MPa = 30.0;
+  // The root attribute layout_version; nothing: none written (a file the readers refuse).
+  std::optional<double> layout_version = shpb::solver::run_layout::kLayoutVersion;
 };
 
 // Writes the file; returns the result JSON stored in it.

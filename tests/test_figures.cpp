@@ -155,6 +155,28 @@ TEST(RunFigures, EveryFormatIsWrittenAndABadFileIsRefusedByName) {
   }
 }
 
+TEST(RunFigures, AnotherLayoutVersionIsRefusedNamingTheFileAndBothVersions) {
+  TempDir d;
+  SyntheticRun later;
+  later.layout_version = 2.0;
+  write_synthetic_run_h5(d.path / "later.h5", later);
+  SyntheticRun none;
+  none.layout_version.reset();
+  write_synthetic_run_h5(d.path / "none.h5", none);
+  for (const auto& [name, found] : {std::pair<std::string, std::string>{"later.h5", "2"}, {"none.h5", "(none)"}}) {
+    try {
+      figs::read_run(d.path / name);
+      FAIL() << name << " was read";
+    } catch (const std::runtime_error& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find((d.path / name).string()), std::string::npos) << what;
+      EXPECT_NE(what.find("layout_version " + found + ", expected 1"), std::string::npos) << what;
+    }
+  }
+  write_synthetic_run_h5(d.path / "now.h5", {});
+  EXPECT_NO_THROW(figs::read_run(d.path / "now.h5"));
+}
+
 TEST(RunFigures, HostileSceneStringsCannotRunGnuplotCommands) {
   TempDir d;
   const fs::path marker = d.path / "PWNED";

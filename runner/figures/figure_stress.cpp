@@ -6,6 +6,7 @@
 // result.json's (the "result" attribute of run.h5); the line is refitted here over that window.
 #include "runner/figures/figure_util.hpp"
 #include "runner/figures/run_figures.hpp"
+#include "solver/io/result_keys.hpp"
 
 namespace shpb::runner::figures {
 
@@ -23,7 +24,7 @@ void draw(const RunData& run, Plot& p) {
   const size_t k = argmax(sigma);
   const double peak = sigma.empty() ? 0 : sigma[k] * 1e-6;
   const double tp = run.number("peak_time_us").value_or(k < t.size() ? t[k] * 1e6 : 0);
-  const double strength = run.number("dynamic_strength_MPa").value_or(peak);
+  const double strength = run.number(solver::result_keys::kDynamicStrength).value_or(peak);
   std::string extra;
   if (peak > 0) {
     double lo = 0;

@@ -6,11 +6,15 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
+
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::runner::figures {
 
 namespace fs = std::filesystem;
+namespace layout = solver::run_layout;
 using nlohmann::json;
 
 const std::vector<double>& RunData::at(const std::string& name) const {
@@ -44,6 +48,22 @@ std::optional<std::string> string_attr(hid_t file, const char* name) {
   if (H5Aread(a.id, type.id, value.data()) < 0) return std::nullopt;
   value.resize(value.find('\0') == std::string::npos ? value.size() : value.find('\0'));
   return value;
+}
+
+std::optional<double> number_attr(hid_t file, const char* name) {
+  if (H5Aexists(file, name) <= 0) return std::nullopt;
+  Id a{H5Aopen(file, name, H5P_DEFAULT), H5Aclose};
+  Id type{H5Aget_type(a.id), H5Tclose};
+  if (H5Tget_class(type.id) != H5T_FLOAT && H5Tget_class(type.id) != H5T_INTEGER) return std::nullopt;
+  double value = 0.0;
+  if (H5Aread(a.id, H5T_NATIVE_DOUBLE, &value) < 0) return std::nullopt;
+  return value;
+}
+
+std::string number_text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
 }
 
 // The 1D dataset, or the flattened 2D one; (rows, cols).
@@ -81,11 +101,16 @@ RunData read_run(const fs::path& path) {
   Id file{H5Fopen(d.h5_path.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT), H5Fclose};
   if (file.id < 0) throw std::runtime_error("cannot open " + d.h5_path.string());
 
-  const auto type = string_attr(file.id, "scene_type");
+  const auto type = string_attr(file.id, layout::kSceneTypeAttr);
   if (!type) throw std::runtime_error(d.h5_path.string() + " has no scene_type attribute: not a run.h5 of shpb");
+  const auto version = number_attr(file.id, layout::kLayoutVersionAttr);
+  if (!version || *version != layout::kLayoutVersion)
+    throw std::runtime_error(d.h5_path.string() + ": run.h5 layout_version " +
+                             (version ? number_text(*version) : std::string("(none)")) + ", expected " +
+                             number_text(layout::kLayoutVersion) + " (written by another solver version)");
   d.scene_type = *type;
-  if (const auto s = string_attr(file.id, "scene")) d.scene = json::parse(*s, nullptr, false);
-  if (const auto r = string_attr(file.id, "result")) {
+  if (const auto s = string_attr(file.id, layout::kSceneAttr)) d.scene = json::parse(*s, nullptr, false);
+  if (const auto r = string_attr(file.id, layout::kResultAttr)) {
     d.result = json::parse(*r, nullptr, false);
   } else if (const fs::path beside = d.h5_path.parent_path() / "result.json"; fs::exists(beside)) {
     d.result = json::parse(std::ifstream(beside), nullptr, false);  // older files: the result beside run.h5
@@ -93,21 +118,14 @@ RunData read_run(const fs::path& path) {
   if (d.result.is_discarded()) d.result = json::object();
   if (d.scene.is_discarded() || d.scene.is_null()) d.scene = d.result.value("scene", json::object());
 
-  static const char* const names[] = {
-      "/gauges/time", "/gauges/incident_strain", "/gauges/transmission_strain", "/gauges/face_a_force",
-      "/gauges/face_b_force", "/waves/incident/time", "/waves/incident/strain", "/waves/reflected/time",
-      "/waves/reflected/strain", "/waves/transmitted/time", "/waves/transmitted/strain", "/faces/a/time",
-      "/faces/a/force", "/faces/b/time", "/faces/b/force", "/specimen/time", "/specimen/stress", "/curve/time",
-      "/curve/displacement", "/curve/force", "/curve/stress", "/curve/strain", "/curve/lateral_strain",
-      "/cracks/time", "/cracks/mode"};
-  for (const char* n : names)
+  for (const char* n : layout::kSeries)
     if (link_exists(file.id, n)) d.series[n] = read_dataset(file.id, n);
-  if (link_exists(file.id, "/cracks/position")) {
+  if (link_exists(file.id, layout::kCracksPosition)) {
     size_t cols = 0;
-    const std::vector<double> p = read_dataset(file.id, "/cracks/position", &cols);
+    const std::vector<double> p = read_dataset(file.id, layout::kCracksPosition, &cols);
     if (cols != 3 && !p.empty()) throw std::runtime_error(d.h5_path.string() + ": /cracks/position is not M x 3");
-    const auto& t = d.series["/cracks/time"];
-    const auto& m = d.series["/cracks/mode"];
+    const auto& t = d.series[layout::kCracksTime];
+    const auto& m = d.series[layout::kCracksMode];
     for (size_t i = 0; i < p.size() / 3 && i < t.size() && i < m.size(); ++i) {
       d.cracks.time.push_back(t[i]);
       d.cracks.position.push_back({p[3 * i], p[3 * i + 1], p[3 * i + 2]});

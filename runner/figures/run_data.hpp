@@ -1,6 +1,6 @@
-// runner/figures/run_data: what the run figures read from one run's run.h5 (layout version 1, README
-// "Outputs"; written by solver/run_output.cpp), read here with the HDF5 C library, never the solver's
-// code. SI units as stored (s, m, N, Pa); figures convert to us, mm, kN, MPa.
+// runner/figures/run_data: what the run figures read from one run's run.h5 (its layout, version and
+// dataset paths: solver/io/run_layout.hpp, shared with the writer solver/io/run_output.cpp), read here
+// with the HDF5 C library, never the solver's code. SI units as stored (s, m, N, Pa); figures convert to us, mm, kN, MPa.
 //
 // `result` is the root attribute "result" (the result.json of the run). When the file lacks it, a
 // result.json beside run.h5 is read instead; the figures need from it only the analysis numbers
@@ -41,7 +41,8 @@ struct RunData {
 };
 
 // Reads `path` (a run.h5, or a folder holding one). Throws std::runtime_error naming the file and what
-// is wrong (not HDF5, no scene_type, unknown layout version).
+// is wrong (not HDF5, no scene_type, a layout_version other than run_layout::kLayoutVersion: the
+// message names the version found and the one expected).
 RunData read_run(const std::filesystem::path& path);
 
 }  // namespace shpb::runner::figures

@@ -9,6 +9,8 @@
 #include <stdexcept>
 
 #include "solver/io/h5_file.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 #include "solver/version.hpp"
 
 namespace shpb::solver {
@@ -44,8 +46,8 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
   r["dt_critical_s"] = rec.dt.critical_s;
   r["dt_limited_by"] = rec.dt.limited_by;
   r["dt_margin"] = rec.dt.margin;
-  r["wall_s"] = rec.wall_s;
-  r["energy_error"] = rec.energy_error;
+  r[result_keys::kWallTime] = rec.wall_s;
+  r[result_keys::kEnergyError] = rec.energy_error;
   r["exponent_bounded"] = rec.exponent_bounded;
   r["particles_lost"] = rec.particles_lost;
   r["packing"] = {{"porosity", rec.packing.porosity},
@@ -59,8 +61,8 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
                     {"contacts", prof.contacts}, {"walls", prof.walls}, {"bars", prof.coupled}};
   for (const ResultField& f : rec.fields) r[f.name] = value_json(f.value);
   if (*s.kind->static_reference && std::isfinite(static_strength_Pa) && static_strength_Pa > 0.0) {
-    r["static_strength_MPa"] = static_strength_Pa / 1e6;
-    r["DIF"] = rec.strength / static_strength_Pa;
+    r[result_keys::kStaticStrength] = static_strength_Pa / 1e6;
+    r[result_keys::kDif] = rec.strength / static_strength_Pa;
   }
   // No NaN or infinity reaches a table or a file.
   std::function<void(const json&, const std::string&)> check = [&](const json& v, const std::string& path) {
@@ -79,11 +81,12 @@ void write_run_h5(const RunRecord& rec, const json& result, const std::filesyste
   const std::filesystem::path tmp = path.string() + ".tmp";
   {
     auto f = h5::File::create(tmp.string());
-    f.attr("/", "layout_version", 1.0);
-    f.attr("/", "solver_version", kSolverVersion);
-    f.attr("/", "scene_type", rec.scene.kind->name);
-    f.attr("/", "scene", result.at("scene").dump());
-    f.attr("/", "result", result.dump());
+    namespace L = run_layout;
+    f.attr("/", L::kLayoutVersionAttr, L::kLayoutVersion);
+    f.attr("/", L::kSolverVersionAttr, kSolverVersion);
+    f.attr("/", L::kSceneTypeAttr, rec.scene.kind->name);
+    f.attr("/", L::kSceneAttr, result.at("scene").dump());
+    f.attr("/", L::kResultAttr, result.dump());
 
     std::vector<double> t, pos, mode;
     for (const auto& e : rec.cracks) {
@@ -91,13 +94,13 @@ void write_run_h5(const RunRecord& rec, const json& result, const std::filesyste
       pos.insert(pos.end(), {e.position.x(), e.position.y(), e.position.z()});
       mode.push_back(static_cast<double>(e.mode));
     }
-    f.group("/cracks");
-    f.write("/cracks/time", t);
-    f.attr("/cracks/time", "units", "s");
-    f.write("/cracks/position", pos, 3);
-    f.attr("/cracks/position", "units", "m");
-    f.write("/cracks/mode", mode);
-    f.attr("/cracks/mode", "units", "1 = tension, 2 = shear");
+    f.group(L::kCracks);
+    f.write(L::kCracksTime, t);
+    f.attr(L::kCracksTime, "units", "s");
+    f.write(L::kCracksPosition, pos, 3);
+    f.attr(L::kCracksPosition, "units", "m");
+    f.write(L::kCracksMode, mode);
+    f.attr(L::kCracksMode, "units", "1 = tension, 2 = shear");
 
     for (const Dataset& d : rec.datasets) {
       f.write(d.path, d.values, d.columns);
@@ -105,7 +108,7 @@ void write_run_h5(const RunRecord& rec, const json& result, const std::filesyste
     }
     for (std::size_t k = 0; k < rec.snapshots.size(); ++k) {
       char name[32];
-      std::snprintf(name, sizeof name, "/snapshots/%06zu", k);
+      std::snprintf(name, sizeof name, L::kSnapshotFormat, k);
       const Snapshot& s = rec.snapshots[k];
       const std::string g = name;
       f.write(g + "/x", s.x, 3);

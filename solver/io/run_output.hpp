@@ -1,4 +1,5 @@
-// result.json and run.h5 of one run (README "Outputs" documents both layouts).
+// result.json and run.h5 of one run (README "Outputs" documents both layouts; the result keys read
+// elsewhere are named in io/result_keys.hpp, run.h5's paths and layout_version in io/run_layout.hpp).
 //
 // run.h5 layout version 1 (units in each dataset's "units" attribute):
 //   /                      attrs layout_version, solver_version, scene_type, scene (resolved JSON)

@@ -6,6 +6,8 @@
 
 #include "solver/records/lab_record.hpp"
 #include "solver/records/record_analysis.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::solver::records {
 
@@ -97,10 +99,10 @@ nlohmann::json record_comparison(const RunRecord& rec, const std::filesystem::pa
   // The run's clock from the pulse's t = 0 at face a: the front reaches face a at L / c.
   const double arrival = b.incident.length_m / std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3);
   SimulatedWaves sim;
-  sim.reflected = dataset_signal(rec, "/waves/reflected", "strain", arrival);
-  sim.transmitted = dataset_signal(rec, "/waves/transmitted", "strain", arrival);
-  sim.stress = dataset_signal(rec, "/specimen", "stress", arrival);
-  sim.strength_Pa = field(rec, "dynamic_strength_MPa") * 1e6;
+  sim.reflected = dataset_signal(rec, run_layout::kWavesReflected, run_layout::kStrain, arrival);
+  sim.transmitted = dataset_signal(rec, run_layout::kWavesTransmitted, run_layout::kStrain, arrival);
+  sim.stress = dataset_signal(rec, run_layout::kSpecimen, run_layout::kStress, arrival);
+  sim.strength_Pa = field(rec, result_keys::kDynamicStrength) * 1e6;
   for (int k = 0; k < 3; ++k) sim.strain_rate[k] = field(rec, "strain_rate_" + std::to_string(k + 1) + "_per_s");
   sim.particle_window_end_s = field(rec, "particle_window_us") * 1e-6 - b.wake_lead_s;
   if (!out_dir.empty()) std::filesystem::create_directories(out_dir);

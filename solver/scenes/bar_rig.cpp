@@ -8,6 +8,8 @@
 
 #include "solver/bars/shpb_coupling.hpp"
 #include "solver/dem/timestep.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::solver {
 
@@ -90,7 +92,7 @@ std::vector<double> times(const Signal& s) {
 
 void add_signal(RunRecord& rec, const std::string& group, const Signal& s, const std::string& name,
                 const std::string& units) {
-  add_dataset(rec, group + "/time", times(s), "s");
+  add_dataset(rec, group + "/" + run_layout::kTime, times(s), "s");
   add_dataset(rec, group + "/" + name, s.values, units);
 }
 
@@ -246,13 +248,13 @@ void validate_bar_scene(const Scene& s, std::vector<InputError>& errors) {
 
 void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) {
   rec.strength = d.strength;
-  add_field(rec, "dynamic_strength_MPa", d.strength / 1e6);
-  add_field(rec, "strain_rate_1_per_s", d.strain_rate[0]);
-  add_field(rec, "strain_rate_2_per_s", d.strain_rate[1]);
-  add_field(rec, "strain_rate_3_per_s", d.strain_rate[2]);
-  add_field(rec, "loading_rate_GPa_per_s", d.loading_rate / 1e9);
-  add_field(rec, "equilibrium_error", run.equilibrium.measure);
-  add_field(rec, "equilibrium_ok", run.equilibrium.pass);
+  add_field(rec, result_keys::kDynamicStrength, d.strength / 1e6);
+  add_field(rec, result_keys::kStrainRate1, d.strain_rate[0]);
+  add_field(rec, result_keys::kStrainRate2, d.strain_rate[1]);
+  add_field(rec, result_keys::kStrainRate3, d.strain_rate[2]);
+  add_field(rec, result_keys::kLoadingRate, d.loading_rate / 1e9);
+  add_field(rec, result_keys::kEquilibriumError, run.equilibrium.measure);
+  add_field(rec, result_keys::kEquilibriumOk, run.equilibrium.pass);
   add_field(rec, "particle_window_us", run.particle_window_s * 1e6);
   add_field(rec, "particle_window_end", std::string(run.window_ended_by_failure ? "load_drop" : "tail"));
   // End reflections inside the pulse (after its peak, else the scene was refused): named, not hidden.
@@ -268,17 +270,18 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   const GaugeRecord& g = run.gauges;
   std::vector<double> gt(g.incident.size());
   for (std::size_t i = 0; i < gt.size(); ++i) gt[i] = g.t0_s + static_cast<double>(i) * g.dt_s;
-  add_dataset(rec, "/gauges/time", gt, "s");
-  add_dataset(rec, "/gauges/incident_strain", g.incident, "1 (tension > 0)");
-  add_dataset(rec, "/gauges/transmission_strain", g.transmission, "1 (tension > 0)");
-  add_dataset(rec, "/gauges/face_a_force", g.face_a_N, "N (compression > 0, read at the face)");
-  add_dataset(rec, "/gauges/face_b_force", g.face_b_N, "N (compression > 0, read at the face)");
-  add_signal(rec, "/waves/incident", run.face_strains.incident, "strain", "1 (tension > 0)");
-  add_signal(rec, "/waves/reflected", run.face_strains.reflected, "strain", "1 (tension > 0)");
-  add_signal(rec, "/waves/transmitted", run.face_strains.transmitted, "strain", "1 (tension > 0)");
-  add_signal(rec, "/faces/a", run.face_forces.force_a_N, "force", "N (compression > 0)");
-  add_signal(rec, "/faces/b", run.face_forces.force_b_N, "force", "N (compression > 0)");
-  add_signal(rec, "/specimen", *d.stress, "stress", "Pa");
+  namespace L = run_layout;
+  add_dataset(rec, L::kGaugesTime, gt, "s");
+  add_dataset(rec, L::kGaugesIncidentStrain, g.incident, "1 (tension > 0)");
+  add_dataset(rec, L::kGaugesTransmissionStrain, g.transmission, "1 (tension > 0)");
+  add_dataset(rec, L::kGaugesFaceAForce, g.face_a_N, "N (compression > 0, read at the face)");
+  add_dataset(rec, L::kGaugesFaceBForce, g.face_b_N, "N (compression > 0, read at the face)");
+  add_signal(rec, L::kWavesIncident, run.face_strains.incident, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kWavesReflected, run.face_strains.reflected, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kWavesTransmitted, run.face_strains.transmitted, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kFaceA, run.face_forces.force_a_N, L::kForce, "N (compression > 0)");
+  add_signal(rec, L::kFaceB, run.face_forces.force_b_N, L::kForce, "N (compression > 0)");
+  add_signal(rec, L::kSpecimen, *d.stress, L::kStress, "Pa");
 }
 
 }  // namespace shpb::solver

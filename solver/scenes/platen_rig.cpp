@@ -6,6 +6,8 @@
 #include <cstdio>
 
 #include "solver/dem/load_drop.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::solver {
 
@@ -237,7 +239,7 @@ SecantModuli secant50_moduli(const StaticCurve& c, bool with_poisson) {
 
 void add_platen_results(RunRecord& rec, const StaticCurve& c, bool with_poisson) {
   const TangentModuli m = tangent_moduli(c, with_poisson);
-  add_field(rec, "peak_stress_MPa", m.peak_stress / 1e6);
+  add_field(rec, result_keys::kPeakStress, m.peak_stress / 1e6);
   add_field(rec, "peak_force_kN", c.force.empty() ? 0.0 : *std::max_element(c.force.begin(), c.force.end()) / 1e3);
   add_field(rec, "E_GPa", m.modulus / 1e9);
   add_field(rec, "nu", m.poisson);
@@ -258,7 +260,7 @@ void add_platen_results(RunRecord& rec, const StaticCurve& c, bool with_poisson)
       {"stress", &c.stress}, {"strain", &c.strain}, {"lateral_strain", &c.lateral_strain},
       {"broken_bonds", &c.broken_bonds}};
   const char* units[] = {"s", "m", "N", "Pa", "1", "1", "bonds"};
-  for (std::size_t k = 0; k < 7; ++k) add_dataset(rec, std::string("/curve/") + sets[k].first, *sets[k].second, units[k]);
+  for (std::size_t k = 0; k < 7; ++k) add_dataset(rec, std::string(run_layout::kCurve) + "/" + sets[k].first, *sets[k].second, units[k]);
 }
 
 RunRecord run_static_kind(const Scene& s, World& world, PlatenSetup setup, bool with_poisson) {

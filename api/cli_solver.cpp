@@ -30,6 +30,7 @@
 #include "runner/bounded_json.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/io/packing_file.hpp"
+#include "solver/scenes/kind_names.hpp"
 #include "solver/calibrate.hpp"
 #include "solver/input_file.hpp"
 #include "solver/run_scene.hpp"
@@ -114,7 +115,7 @@ int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err) {
     json scene;
     if (!f.preset.empty()) {
       if (!f.scene.empty()) throw UsageError("give a scene file or --preset, not both");
-      scene = {{"type", "static_brazilian"}, {"specimen", {{"preset", "paper"}}}};
+      scene = {{"type", solver::kind_names::kStaticBrazilian}, {"specimen", {{"preset", "paper"}}}};
     } else {
       if (f.scene.empty()) throw UsageError("expected one scene file (or --preset paper)");
       scene = read_json_file(f.scene);

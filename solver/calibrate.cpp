@@ -6,6 +6,8 @@
 #include <limits>
 #include <stdexcept>
 
+#include "solver/scenes/kind_names.hpp"
+
 namespace shpb::solver {
 
 using nlohmann::json;
@@ -39,8 +41,8 @@ StaticTests static_test_scenes(const json& scene) {
     s->erase("wave");
     s->erase("bars");
   }
-  t.ucs["type"] = "static_ucs";
-  t.brazilian["type"] = "static_brazilian";
+  t.ucs["type"] = kind_names::kStaticUcs;
+  t.brazilian["type"] = kind_names::kStaticBrazilian;
   return t;
 }
 

@@ -10,6 +10,7 @@
 
 #include "runner/figures/figure_util.hpp"
 #include "runner/figures/literature_dif.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::runner::figures {
 
@@ -48,7 +49,7 @@ std::optional<double> number_of(const json& v) {
 
 bool is_table7_row(const TableRow& r) {
   const json& l = r.labels;
-  if (!l.is_object() || l.value("type", json()) != "shpb_brazilian") return false;
+  if (!l.is_object() || l.value("type", json()) != solver::kind_names::kShpbBrazilian) return false;
   const json w = l.value("wave", json());
   if (!w.is_string()) return false;
   const std::string ws = w;

@@ -7,8 +7,11 @@
 // The outline is the nominal specimen (specimen.diameter_mm, thickness_mm of the resolved scene).
 #include "runner/figures/figure_util.hpp"
 #include "runner/figures/run_figures.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::runner::figures {
+
+namespace kinds = solver::kind_names;
 
 namespace {
 
@@ -21,8 +24,8 @@ struct View {
 
 View view_of(const RunData& run, bool side) {
   if (side) return {0, 1, "x, along the bars [mm]", "y [mm]", false};
-  if (run.scene_type == "shpb_compression") return {1, 2, "y [mm]", "z [mm]", true};
-  return {0, 1, run.scene_type == "shpb_brazilian" ? "x, along the bars [mm]" : "x [mm]", "y [mm]", true};
+  if (run.scene_type == kinds::kShpbCompression) return {1, 2, "y [mm]", "z [mm]", true};
+  return {0, 1, run.scene_type == kinds::kShpbBrazilian ? "x, along the bars [mm]" : "x [mm]", "y [mm]", true};
 }
 
 void draw_view(const RunData& run, Plot& p, bool side) {
@@ -87,7 +90,7 @@ const RunFigure& cracks_face_figure() {
 
 const RunFigure& cracks_side_figure() {
   static const RunFigure f{"cracks_side", "break positions on the cylinder's side by mode and by time (compression)",
-                           [](const RunData& r) { return r.scene_type == "shpb_compression" && r.series.count("/cracks/time"); },
+                           [](const RunData& r) { return r.scene_type == kinds::kShpbCompression && r.series.count("/cracks/time"); },
                            [](const RunData& r, Plot& p) { draw_view(r, p, true); }, /*wide=*/true};
   return f;
 }

@@ -6,6 +6,7 @@
 // result.json's (the "result" attribute of run.h5); the line is refitted here over that window.
 #include "runner/figures/figure_util.hpp"
 #include "runner/figures/run_figures.hpp"
+#include "solver/scenes/kind_names.hpp"
 #include "solver/io/result_keys.hpp"
 
 namespace shpb::runner::figures {
@@ -15,7 +16,7 @@ namespace {
 void draw(const RunData& run, Plot& p) {
   const auto& t = run.at("/specimen/time");
   const auto& sigma = run.at("/specimen/stress");
-  const bool brazilian = run.scene_type == "shpb_brazilian";
+  const bool brazilian = run.scene_type == solver::kind_names::kShpbBrazilian;
   std::string& s = p.script;
   s += "set title " + gp_quote(run_title(run)) + " noenhanced\n";
   s += "set xlabel 'time at the faces [us]' noenhanced\n";

@@ -13,6 +13,7 @@
 #include "solver/input_file.hpp"
 #include "solver/records/dispersion.hpp"
 #include "solver/records/two_gauge.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::records {
 
@@ -292,7 +293,7 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
     if (!out) fail((dir / "record.json").string() + ": cannot write");
   }
   json bars_block = bars;
-  json scene = {{"type", d.specimen.type == "compression" ? "shpb_compression" : "shpb_brazilian"},
+  json scene = {{"type", d.specimen.type == "compression" ? kind_names::kShpbCompression : kind_names::kShpbBrazilian},
                 {"specimen", {{"diameter_mm", d.specimen.diameter_m * 1e3}, {"thickness_mm", d.specimen.length_m * 1e3}}},
                 {"contact", {{"rock_modulus_GPa", d.specimen.modulus_Pa / 1e9}, {"rock_poisson", d.specimen.poisson}}},
                 {"wave", {{"record", std::filesystem::absolute(dir / "record.json").lexically_normal().string()}}},

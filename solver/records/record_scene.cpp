@@ -6,6 +6,7 @@
 
 #include "solver/records/lab_record.hpp"
 #include "solver/records/record_analysis.hpp"
+#include "solver/scenes/kind_names.hpp"
 #include "solver/io/result_keys.hpp"
 #include "solver/io/run_layout.hpp"
 
@@ -87,7 +88,7 @@ void check_scene_against_record(const Scene& s, std::vector<InputError>& errors)
   check("/bars/transmission_gauge_mm", b.transmission_gauge_m, r.transmission_gauge_m, 1e-3, "mm");
   check("/specimen/diameter_mm", s.specimen.diameter, r.specimen.diameter_m, 1e-3, "mm");
   check("/specimen/thickness_mm", s.specimen.thickness, r.specimen.length_m, 1e-3, "mm");
-  const bool compression = std::string(s.kind->name) == "shpb_compression";
+  const bool compression = std::string(s.kind->name) == kind_names::kShpbCompression;
   if (compression != (r.specimen.type == "compression"))
     errors.push_back({"/type", std::string(s.kind->name) + " does not match the record's " + r.specimen.type + " test (" + file + ")"});
 }

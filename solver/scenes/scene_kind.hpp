@@ -2,7 +2,7 @@
 // solver/scenes/kinds/ that defines its SceneKind (its own keys with defaults and ranges, its
 // validation, its run and the result fields and datasets that run reports) and one line in the
 // table of scene_kinds.cpp, which the JSON reader (solver/io/scene_json.cpp) and `shpb run --help`
-// read. Nothing else names a kind.
+// read. Its name is said once, in kind_names.hpp, which every other place that names a kind uses.
 //
 // A kind runs in one of two rigs, which own the rest of the scene's keys and the shared part of the
 // run: the static platens (block "loading", scenes/platen_rig.hpp) and the split Hopkinson bars

@@ -2,6 +2,7 @@
 // (defining `const SceneKind& NAME_kind()` in namespace shpb::solver::kinds), its line in
 // SHPB_SCENE_KINDS below, and its source in solver/CMakeLists.txt.
 #include "solver/scenes/scene_kind.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 // One line per kind, in --help order (every line ends in a backslash, the list in the comment).
 #define SHPB_SCENE_KINDS(X) \
@@ -32,7 +33,7 @@ const SceneKind* find_scene_kind(std::string_view name) {
   return nullptr;
 }
 
-const SceneKind& default_scene_kind() { return *find_scene_kind("shpb_brazilian"); }
+const SceneKind& default_scene_kind() { return *find_scene_kind(kind_names::kShpbBrazilian); }
 
 std::string scene_kind_names(std::string_view separator) {
   std::string out;

@@ -4,6 +4,7 @@
 // analyse_brazilian), DIF against static_brazilian of the same packing. Keys: the bar rig's
 // ("wave", "bars"), none of its own.
 #include "solver/scenes/bar_rig.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::kinds {
 
@@ -29,10 +30,10 @@ RunRecord run(const Scene& s, World world) {
 
 const SceneKind& shpb_brazilian_kind() {
   static const SceneKind kind{
-      .name = "shpb_brazilian",
+      .name = kind_names::kShpbBrazilian,
       .summary = "Brazilian disk between the bars: dynamic TS, three strain rates, DIF",
       .rig = TestRig::bars,
-      .static_reference = "static_brazilian",
+      .static_reference = kind_names::kStaticBrazilian,
       .validate = &validate_bar_scene,
       .run = &run,
   };

@@ -4,6 +4,7 @@
 // analyse_compression), method 3's place taken by the stress rate over E_s; DIF against static_ucs
 // of the same packing. Keys: the bar rig's ("wave", "bars"), none of its own.
 #include "solver/scenes/bar_rig.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::kinds {
 
@@ -31,10 +32,10 @@ RunRecord run(const Scene& s, World world) {
 
 const SceneKind& shpb_compression_kind() {
   static const SceneKind kind{
-      .name = "shpb_compression",
+      .name = kind_names::kShpbCompression,
       .summary = "cylinder between the bars, axis along them: dynamic UCS, strain rate, DIF",
       .rig = TestRig::bars,
-      .static_reference = "static_ucs",
+      .static_reference = kind_names::kStaticUcs,
       .axis_along_x = true,
       .validate = &validate_bar_scene,
       .run = &run,

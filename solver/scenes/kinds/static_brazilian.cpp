@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "solver/scenes/platen_rig.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::kinds {
 
@@ -22,7 +23,7 @@ RunRecord run(const Scene& s, World world) {
 
 const SceneKind& static_brazilian_kind() {
   static const SceneKind kind{
-      .name = "static_brazilian",
+      .name = kind_names::kStaticBrazilian,
       .summary = "Brazilian disk between flat rigid platens: TS = 2 P / (pi D t)",
       .rig = TestRig::platens,
       .keys = platen_program_keys(),

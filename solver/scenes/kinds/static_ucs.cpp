@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "solver/scenes/platen_rig.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::kinds {
 
@@ -24,7 +25,7 @@ RunRecord run(const Scene& s, World world) {
 
 const SceneKind& static_ucs_kind() {
   static const SceneKind kind{
-      .name = "static_ucs",
+      .name = kind_names::kStaticUcs,
       .summary = "uniaxial compression between rigid platens: UCS, E, nu",
       .rig = TestRig::platens,
       .keys = platen_program_keys(),

@@ -14,6 +14,17 @@
 
 namespace shpb::api {
 
+namespace {
+
+// "submit, run, status, ...": a group's subcommands in the order they were added.
+std::string subcommand_names(const CLI::App& group) {
+  std::string names;
+  for (const CLI::App* sub : group.get_subcommands({})) names += (names.empty() ? "" : ", ") + sub->get_name();
+  return names;
+}
+
+}  // namespace
+
 int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner::SceneOps& ops) {
   CLI::App shpb{"SHPB tests on rock: a bonded particle specimen between FE bars, and the study service.", "shpb"};
   configure_root(shpb);
@@ -37,7 +48,7 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
   add_command(shpb, "bench", "time the contact and bond force loop", declare_bench, plain(cmd_bench), chosen);
   add_command(shpb, "figures", "the figures of a run (from run.h5) or of a study (DIF against strain rate)",
               declare_figures, service(cmd_figures), chosen);
-  CLI::App* study = add_group(shpb, "study", "parameter studies: submit, run, status, export, cancel, list, retry");
+  CLI::App* study = add_group(shpb, "study", "parameter studies");  // its summary lists the lines below
   add_command(*study, "submit", "validate and queue a study", declare_study_submit, study_sub("submit"), chosen);
   add_command(*study, "run", "submit, run with local workers, print the DIF table, write the exports",
               declare_study_run, study_sub("run"), chosen);
@@ -50,6 +61,7 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
               study_sub("list"), chosen);
   add_command(*study, "retry", "queue the failed runs of a study again", declare_study_retry, study_sub("retry"),
               chosen);
+  study->description("parameter studies: " + subcommand_names(*study));
   add_command(shpb, "serve", "HTTP API for studies (127.0.0.1:8080) with local workers", declare_serve,
               service(serve_command), chosen);
   add_command(shpb, "worker", "claim queued runs and compute them one at a time", declare_worker,

@@ -1,6 +1,6 @@
-// api/cli: the `shpb` command line. One CLI11 tree (api/cli.cpp, one line per subcommand): pack, run,
-// calibrate, convergence, bench, study {submit, run, status, export, cancel, list}, serve, worker,
-// slurm (api/cli_slurm.hpp).
+// api/cli: the `shpb` command line. One CLI11 tree, built by the command table of api/cli.cpp (one
+// line per subcommand, the `study` group's included; `shpb --help` lists them): nothing else lists
+// the subcommands.
 // A subcommand is three things in the file of its body: a plain struct of its flags with their
 // defaults, a declare_* function that puts them on its CLI::App (names, types, ranges, help text;
 // helpers in api/cli_flags.hpp), and the body, which sees only the struct. The solver-facing ones are

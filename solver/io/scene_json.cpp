@@ -354,6 +354,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const FileAcce
     std::vector<std::string> laws, rates;
     for (const LawStyle* l : law_table()) laws.emplace_back(l->name);
     for (const RateVelocityChoice& rv : rate_velocity_choices()) rates.emplace_back(rv.name);
+    c.law_name = default_law().name;
     const bool has_law = r.has("law");
     r.string("law", c.law_name, laws);
     std::string rate_velocity;

@@ -19,16 +19,18 @@
 
 namespace shpb::solver {
 
-// Defaults: the calibrated set of README "Calibration". The paper's Table 2 (kn 10.4 MN/m,
-// ks 3.82 MN/m, nb 0.9 N, sb 4.1 N) gives E 36 GPa and UCS 81 MPa with this genesis, so kn and ks
-// were scaled together by 0.673 (E) and nb, sb raised (TS, UCS); mu and the genesis are the paper's.
+// kn, ks, nb and sb have no defaults of their own: the reader (io/scene_json.cpp) starts them from
+// the calibration table below (default_contact at the scene's resolution scale), the law from
+// default_law(). The paper's Table 2 (kn 10.4 MN/m, ks 3.82 MN/m, nb 0.9 N, sb 4.1 N) gives E 36 GPa
+// and UCS 81 MPa with this genesis, so the table's kn and ks are scaled together by 0.673 (E) and nb,
+// sb raised (TS, UCS); mu and the genesis are the paper's.
 struct ContactParams {           // Table 2 and Eqs. 12-14
-  std::string law_name = "filtered_bond";  // a name of law_table(); its own keys' values below
+  std::string law_name;          // a name of law_table(); its own keys' values below
   std::vector<double> law_options;       // values of the law's keys (LawStyle::keys), SI
-  double kn = 7.0e6;             // (N/m)
-  double ks = 2.57e6;            // (N/m)
-  double nb = 0.95;              // (N)
-  double sb = 5.5;               // (N)
+  double kn = 0.0;               // (N/m)
+  double ks = 0.0;               // (N/m)
+  double nb = 0.0;               // (N)
+  double sb = 0.0;               // (N)
   double friction = 0.5;
   double beta_n_prime = 0.0;     // dimensionless beta'_n; beta_n = beta'_n / c_s
   double beta_s_prime = 0.0;
@@ -90,7 +92,7 @@ inline double default_dt_safety(const SceneKind& kind) {
 }
 
 struct SolverParams {
-  double dt_safety = kDynamicDtSafety;  // dt = safety * critical step (default_dt_safety of the kind)
+  double dt_safety = 0.0;        // dt = safety * critical step (the reader starts from default_dt_safety)
   double dt = 0.0;               // requested step (s); 0 = automatic; refused above critical
   double skin_ratio = 0.2;       // Verlet skin / r_max
   double domain_radius = 0.1;    // particles farther from the specimen centre are frozen, counted lost (m)

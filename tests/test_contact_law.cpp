@@ -90,11 +90,11 @@ TEST(BondBreakage, TensionAtStaticStrength) {
 TEST(BondBreakage, TensionAtRateEnhancedStrength) {
   const double V = 0.02, dt = 1e-9;
   ContactLaw law{kKn, kKs, 0.9, 4.1, 0.5, 0.0, 0.0};
-  law.beta_n = std::log(2.5) / V;  // nb_dyn = 2.5 nb
+  law.beta_n_s_per_m = std::log(2.5) / V;  // nb_dyn = 2.5 nb
   World w = driven_bond(law, Vec3(V, 0, 0), dt);
   const double t = break_time(w, 10'000'000);
   ASSERT_GT(t, 0.0);
-  const double strength = law.nb * std::exp(law.beta_n * V), increment = kKn * V * dt;
+  const double strength = law.nb * std::exp(law.beta_n_s_per_m * V), increment = kKn * V * dt;
   EXPECT_GT(kKn * V * t, strength);
   EXPECT_LE(kKn * V * t, strength + increment * (1.0 + 1e-6));
 }

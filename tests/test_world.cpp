@@ -213,7 +213,7 @@ TEST(TimeStep, CriticalStepIsStableAndThreeTimesItIsNot) {
 
 TEST(ExtremeRate, NoInfOrNanAndBoundedExponentsAreCounted) {
   ContactLaw law = table2_law();
-  law.beta_n = law.beta_s = 1e9 / kCs;  // beta' = 1e9
+  law.beta_n_s_per_m = law.beta_s_s_per_m = 1e9 / kCs;  // beta' = 1e9
   World w = specimen(law);
   shake(w, 30.0, 11);  // tens of m/s
   start_with_step(w, 0.8);
@@ -491,11 +491,11 @@ TEST(RateCertificate, NeverHoldsABondTheExactTestBreaks) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   long held = 0, clear = 0, wrong = 0, clip_mismatch = 0;
   for (int i = 0; i < 400000; ++i) {
-    const double speed_n = (u(rng) - 0.5) * 2.0 * 45.0 / law.beta_n, speed_t = u(rng) * 45.0 / law.beta_s;
+    const double speed_n = (u(rng) - 0.5) * 2.0 * 45.0 / law.beta_n_s_per_m, speed_t = u(rng) * 45.0 / law.beta_s_s_per_m;
     double fn = -3.0 * law.nb * u(rng), fs = 3.0 * law.sb * u(rng);
     if (i % 8 == 0) {  // at the exact rate strength, to within 1e-8
-      fn = -law.nb * std::exp(std::min(law.beta_n * std::abs(speed_n), ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
-      fs = law.sb * std::exp(std::min(law.beta_s * speed_t, ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+      fn = -law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+      fs = law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
     }
     bool clipped_exact = false, clipped = false;
     const BreakMode exact = LinearBond::strength_test(law, fn, fs * fs, speed_n, Vec3(speed_t, 0.0, 0.0), nullptr, clipped_exact);
@@ -503,8 +503,8 @@ TEST(RateCertificate, NeverHoldsABondTheExactTestBreaks) {
     if (holds && exact != BreakMode::none) ++wrong;
     if (holds && clipped != clipped_exact) ++clip_mismatch;
     held += holds;
-    const bool margin = -fn < law.nb * std::exp(std::min(law.beta_n * std::abs(speed_n), 40.0)) * (1.0 - 1e-6) &&
-                        fs < law.sb * std::exp(std::min(law.beta_s * speed_t, 40.0)) * (1.0 - 1e-6);
+    const bool margin = -fn < law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), 40.0)) * (1.0 - 1e-6) &&
+                        fs < law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, 40.0)) * (1.0 - 1e-6);
     if (margin && !holds) ++clear;
   }
   EXPECT_EQ(wrong, 0);
@@ -518,7 +518,7 @@ TEST(RateCertificate, NeverHoldsABondTheExactTestBreaks) {
 TEST(RateCertificate, ExtremeRateCountsTheClippedExponentsLikeTheFullLaw) {
   auto run = [](bool fast) {
     ContactLaw law = table2_law();
-    law.beta_n = law.beta_s = 1e9 / kCs;
+    law.beta_n_s_per_m = law.beta_s_s_per_m = 1e9 / kCs;
     World w = specimen(law);
     w.params.fast_bonds = fast;
     shake(w, 30.0, 11);

@@ -192,7 +192,7 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
 template <class L>
 bool World::rate_certificate() const {
   if constexpr (!L::kRateFastPath) return false;
-  return params.law.beta_n != 0.0 || params.law.beta_s != 0.0;
+  return params.law.beta_n_s_per_m != 0.0 || params.law.beta_s_s_per_m != 0.0;
 }
 
 // The intact bonds among scratch entries [first, first + count) that the kernel left to the full

@@ -64,8 +64,8 @@ struct ContactLaw {
   double nb = 0.0;      // static normal (tensile) bond strength (N)
   double sb = 0.0;      // static shear bond strength (N)
   double mu = 0.0;      // Coulomb friction coefficient after breakage
-  double beta_n = 0.0;  // rate coefficient of nb (s/m): beta'_n / c_s
-  double beta_s = 0.0;  // rate coefficient of sb (s/m)
+  double beta_n_s_per_m = 0.0;  // rate coefficient of nb (s/m): beta'_n / c_s (JSON beta_n is beta'_n)
+  double beta_s_s_per_m = 0.0;  // rate coefficient of sb (s/m): beta'_s / c_s
 
   // Bound of the rate exponent: e^40 = 2.4e17, a bond that strong cannot break at any force the
   // model can produce; each bounded evaluation is counted and reported.
@@ -183,7 +183,7 @@ constexpr double kExpMargin = 1e-9;
 [[gnu::always_inline]] inline bool surely_holds(const ContactLaw& law, double fn, double fs2, double speed_n,
                                                 double speed_t, bool& bounded) {
   constexpr double lim = ContactLaw::kMaxExponent;
-  const double xn = law.beta_n * std::abs(speed_n), xs = law.beta_s * std::abs(speed_t);
+  const double xn = law.beta_n_s_per_m * std::abs(speed_n), xs = law.beta_s_s_per_m * std::abs(speed_t);
   const bool past_n = (fn < 0.0) & (-fn > law.nb), past_s = fs2 > law.sb * law.sb;
   const bool edge = (past_n & (std::abs(xn - lim) < kExpMargin * lim)) | (past_s & (std::abs(xs - lim) < kExpMargin * lim));
   const double strength_n = law.nb * exp_lower_bound(std::min(xn, lim));

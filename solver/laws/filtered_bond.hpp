@@ -20,7 +20,7 @@
 // steady over tau the law is the paper's.
 //
 // Keys (contact block): rate_time_us = tau (default 8 us, README "The rate velocity"),
-// rate_filter_order = 1 or 2 (default 2). With beta_n = beta_s = 0 the state is not advanced: the
+// rate_filter_order = 1 or 2 (default 2). With beta' = 0 (both) the state is not advanced: the
 // strengths do not read it, and the run is bit-identical to linear_bond.
 //
 // State per bond (kBondState doubles): [v1_n, v1_t(3), v2_n, v2_t(3)] in m/s.
@@ -45,7 +45,7 @@ struct FilteredBond : LinearBond {
   struct Params : ContactLaw {
     double a = 0.0;      // decay of one stage over one step, exp(-dt order / tau)
     int order = kDefaultOrder;
-    bool active = true;  // false with beta_n = beta_s = 0: nothing reads the filtered speeds
+    bool active = true;  // false with beta' = 0 (both): nothing reads the filtered speeds
   };
 
   static std::vector<LawKey> keys() {
@@ -59,7 +59,7 @@ struct FilteredBond : LinearBond {
     const double tau = options.size() > 0 ? options[0] : kDefaultTau_us * 1e-6;
     p.order = options.size() > 1 ? static_cast<int>(options[1]) : kDefaultOrder;
     p.a = std::exp(-dt * p.order / tau);
-    p.active = law.beta_n != 0.0 || law.beta_s != 0.0;
+    p.active = law.beta_n_s_per_m != 0.0 || law.beta_s_s_per_m != 0.0;
     return p;
   }
 
@@ -105,9 +105,9 @@ struct FilteredBond : LinearBond {
   [[gnu::always_inline]] static BreakMode strength_test(const Params& law, double fn, double fs2, double /*v_n*/,
                                                         const Vec3& /*v_t*/, const double* state, bool& bounded) {
     const double* f = law.order == 2 ? state + 4 : state;
-    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n, f[0], bounded)) return BreakMode::tension;
+    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, f[0], bounded)) return BreakMode::tension;
     if (fs2 > law.sb * law.sb &&
-        detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s, std::hypot(f[1], f[2], f[3]), bounded))
+        detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m, std::hypot(f[1], f[2], f[3]), bounded))
       return BreakMode::shear;
     return BreakMode::none;
   }

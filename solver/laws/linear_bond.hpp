@@ -100,8 +100,8 @@ struct LinearBond {
   // norm fs2 (Eqs. 12-13).
   [[gnu::always_inline]] static BreakMode strength_test(const Params& law, double fn, double fs2, double v_n,
                                                         const Vec3& v_t, const double* /*state*/, bool& bounded) {
-    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n, v_n, bounded)) return BreakMode::tension;
-    if (fs2 > law.sb * law.sb && detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s, v_t.norm(), bounded))
+    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, v_n, bounded)) return BreakMode::tension;
+    if (fs2 > law.sb * law.sb && detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m, v_t.norm(), bounded))
       return BreakMode::shear;
     return BreakMode::none;
   }

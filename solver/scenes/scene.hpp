@@ -32,7 +32,7 @@ struct ContactParams {           // Table 2 and Eqs. 12-14
   double nb = 0.0;               // (N)
   double sb = 0.0;               // (N)
   double friction = 0.5;
-  double beta_n_prime = 0.0;     // dimensionless beta'_n; beta_n = beta'_n / c_s
+  double beta_n_prime = 0.0;     // dimensionless beta'_n (JSON beta_n); law(): beta_n_s_per_m = beta'_n / c_s
   double beta_s_prime = 0.0;
   double rock_modulus = 27.3e9;  // E_s (Pa): c_s = sqrt(E_s / rho_s), strain rates of Eq. 7, 11
   double rock_density = 2700.0;  // rho_s (kg/m^3)

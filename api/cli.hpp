@@ -68,9 +68,10 @@ struct CalibrateFlags {
   std::string packing_cache;
   std::string out;  // "" = no files
   std::string target;     // --target E_GPa=27.3,nu=0.18,... ("" = measure only)
-  std::string moduli = "tangent50";  // which E and nu --target calibrates: tangent50|elastic|secant50
+  std::string moduli = "secant50";  // which E and nu --target calibrates: tangent50|elastic|secant50
+  std::string strain = "gauge";      // from which strain: gauge (mid-height) | platen
   std::string tolerance;  // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
-  int max_iterations = 8;
+  int max_iterations = 10;
   int jobs = 1;  // 2: the Brazilian test in a child `shpb run` beside the UCS
 };
 void declare_calibrate(CLI::App& app, CalibrateFlags& f);

@@ -229,7 +229,9 @@ std::string fixed(double v, int digits) {
 std::string step_line(std::size_t i, const solver::CalibrationStep& s, const solver::Properties& targets) {
   std::ostringstream o;
   o << std::setw(2) << i << "  kn " << fixed(s.point.kn_MN_per_m, 4) << "  ks " << fixed(s.point.ks_MN_per_m, 4)
-    << "  nb " << fixed(s.point.nb_N, 4) << "  sb " << fixed(s.point.sb_N, 4) << "  ->";
+    << "  nb " << fixed(s.point.nb_N, 4) << "  sb " << fixed(s.point.sb_N, 4);
+  if (s.point.genesis_pressure_GPa > 0.0) o << "  genesis " << fixed(s.point.genesis_pressure_GPa, 3);
+  o << "  ->";
   for (std::size_t k = 0; k < 4; ++k) {
     o << "  " << solver::kPropertyNames[k] << " " << fixed(s.measured[k], k == solver::kNu ? 3 : 2);
     if (!std::isnan(targets[k]))
@@ -251,31 +253,39 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
                  "search kn, ks/kn, nb, sb for these properties (any subset), e.g. E_GPa=27.3,nu=0.18,UCS_MPa=125,TS_MPa=10.7")
       ->type_name("KEY=VALUE,...");
   app.add_option("--moduli", f.moduli,
-                 "which E and nu are reported first and calibrated: tangent50 (40-60 % of the peak, the paper's), "
-                 "elastic (before the first bond break), secant50 (ISRM)")
+                 "which E and nu are reported first and calibrated: secant50 (ISRM, at half the peak), tangent50 "
+                 "(40-60 % of the peak, the paper's; sees early bond breaks), elastic (before the first bond break)")
       ->check(one_of({"tangent50", "elastic", "secant50"}))
-      ->default_str("tangent50");
+      ->default_str("secant50");
+  app.add_option("--strain", f.strain,
+                 "which strain E and nu are measured from: gauge (an affine fit of the displacements of the particles "
+                 "in the middle third of the height, as a lab's gauges) or platen (the platen displacement)")
+      ->check(one_of({"gauge", "platen"}))
+      ->default_str("gauge");
   app.add_option("--tolerance", f.tolerance,
                  "per target: relative for E_GPa, UCS_MPa, TS_MPa, absolute for nu (defaults E_GPa=0.02,nu=0.01,"
                  "UCS_MPa=0.03,TS_MPa=0.03)")
       ->type_name("KEY=VALUE,...");
   add_integer(app, "--max-iterations", f.max_iterations, 1, 100, "points the --target search measures at most")
-      ->default_str("8");
+      ->default_str("10");
   add_integer(app, "--jobs", f.jobs, 1, 2,
               "1: the two static tests one after the other; 2: the Brazilian test in a child process beside the UCS "
               "(same numbers, about half the wall time on two cores)")
       ->default_str("1");
   app.footer("Runs the static UCS and Brazilian tests of the scene's packing and prints E, nu, UCS and TS\n"
              "beside the paper's Table 4 (E and nu as tangent50, elastic and secant50). With --target it\n"
-             "searches kn, ks/kn, nb, sb by the model's scalings, prints every point it measured and its\n"
-             "errors, and ends with the scene 'contact' block as JSON; exit 0 within tolerance, 1 not.");
+             "starts from the model's measured scalings (studies/calibration/scalings.csv), ties the genesis\n"
+             "pressure to kn, searches kn, ks/kn, nb, sb (bounded Broyden), prints every point it measured\n"
+             "and its errors, the best point in every measure, and ends with the scene's 'specimen' and\n"
+             "'contact' blocks as JSON (every key the run needs); exit 0 within tolerance, 1 not, 2 for a\n"
+             "bad flag or a target outside the bonded model's reach, 3 when the search meets a bound.");
 }
 
 namespace {
 
 solver::Moduli moduli_of(const std::string& name) {
-  return name == "elastic" ? solver::Moduli::elastic : name == "secant50" ? solver::Moduli::secant50
-                                                                           : solver::Moduli::tangent50;
+  return name == "elastic" ? solver::Moduli::elastic : name == "tangent50" ? solver::Moduli::tangent50
+                                                                            : solver::Moduli::secant50;
 }
 
 // --jobs 2: the Brazilian test runs as a child `shpb run` while this process runs the UCS. Both are
@@ -357,41 +367,74 @@ solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int
   return t;
 }
 
-int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& out) {
+int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& out, std::ostream& err) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
-  solver::CalibrationSpec spec;
-  spec.targets = parse_properties("--target", f.target, {nan, nan, nan, nan}, false);
-  spec.tolerances = parse_properties("--tolerance", f.tolerance, solver::default_tolerances(), true);
-  spec.max_iterations = f.max_iterations;
+  solver::CalibrationOptions o;
+  o.targets = parse_properties("--target", f.target, {nan, nan, nan, nan}, false);
+  o.tolerances = parse_properties("--tolerance", f.tolerance, solver::default_tolerances(), true);
+  o.max_iterations = f.max_iterations;
   for (std::size_t k : {solver::kE, solver::kUcs, solver::kTs})
-    if (!std::isnan(spec.targets[k]) && !(spec.targets[k] > 0.0))
-      throw UsageError("--target: " + std::string(solver::kPropertyNames[k]) + " must be > 0");
-  const solver::Moduli moduli = moduli_of(f.moduli);
+    if (!std::isnan(o.targets[k]) && !(o.targets[k] > 0.0))
+      throw UsageError("--target: " + std::string(solver::kPropertyNames[k]) + "=" + fixed(o.targets[k], 3) +
+                       ": expected > 0");
+  if (!std::isnan(o.targets[solver::kNu]) && !(o.targets[solver::kNu] > 0.0 && o.targets[solver::kNu] < 0.5))
+    throw UsageError("--target: nu=" + fixed(o.targets[solver::kNu], 3) + ": expected 0 < nu < 0.5");
+  o.moduli = moduli_of(f.moduli);
+  o.strain = f.strain == "platen" ? solver::StrainMeasure::platen : solver::StrainMeasure::gauge;
   const auto t0 = std::chrono::steady_clock::now();
   int point = 0;
-  const solver::MeasureFn measure = [&](const solver::ContactPoint& p) {
-    return solver::static_properties(static_tests(solver::with_contact(scene, p), f, point++), moduli);
-  };
-  out << "calibrating " << f.moduli << " E and nu; targets";
-  for (std::size_t k = 0; k < 4; ++k)
-    if (!std::isnan(spec.targets[k])) out << " " << solver::kPropertyNames[k] << "=" << spec.targets[k];
-  out << "; contact kn, ks in MN/m, nb, sb in N at the scene's resolution scale\n";
+  o.run_tests = [&](const json& s) { return static_tests(s, f, point++); };
   std::size_t index = 0;
-  const solver::CalibrationResult r =
-      solver::calibrate_search(solver::contact_point(scene), spec, measure, [&](const solver::CalibrationStep& s) {
-        out << step_line(index++, s, spec.targets) << "\n" << std::flush;
-      });
+  if (!f.json) {
+    out << "calibrating " << f.moduli << " " << f.strain << " E and nu; targets";
+    for (std::size_t k = 0; k < 4; ++k)
+      if (!std::isnan(o.targets[k])) out << " " << solver::kPropertyNames[k] << "=" << o.targets[k];
+    out << "; start from the scalings table, genesis pressure (GPa) in proportion to kn; kn, ks in MN/m, nb, sb in "
+           "N at the scene's resolution scale\n";
+    o.on_step = [&](const solver::CalibrationStep& s) { out << step_line(index++, s, o.targets) << "\n" << std::flush; };
+  }
+  solver::CalibrationResult r;
+  try {
+    r = solver::calibrate_to_target(scene, o);
+  } catch (const solver::CalibrationUnreachable& e) {
+    throw UsageError(std::string("--target: ") + e.what());
+  }
   const solver::CalibrationStep& best = r.steps[r.best];
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  out << (r.converged ? "within tolerance" : "NOT within tolerance") << " at point " << r.best << " of "
-      << r.steps.size() << " (distance " << fixed(best.distance, 2) << " tolerances), " << fixed(wall, 1) << " s\n";
-  const json contact = {{"contact",
-                         {{"kn_MN_per_m", best.point.kn_MN_per_m},
-                          {"ks_MN_per_m", best.point.ks_MN_per_m},
-                          {"nb_N", best.point.nb_N},
-                          {"sb_N", best.point.sb_N}}}};
-  out << contact.dump(2) << "\n";
-  return r.converged ? 0 : 1;
+  const int rc = !r.unreachable.empty() ? 3 : r.converged ? 0 : 1;
+  if (f.json) {
+    json steps = json::array();
+    for (const solver::CalibrationStep& s : r.steps) {
+      json m, e;
+      for (std::size_t k = 0; k < 4; ++k) {
+        m[solver::kPropertyNames[k]] = s.measured[k];
+        e[solver::kPropertyNames[k]] = std::isnan(s.errors[k]) ? json() : json(s.errors[k]);
+      }
+      steps.push_back({{"kn_MN_per_m", s.point.kn_MN_per_m}, {"ks_MN_per_m", s.point.ks_MN_per_m},
+                       {"nb_N", s.point.nb_N}, {"sb_N", s.point.sb_N},
+                       {"genesis_pressure_GPa", s.point.genesis_pressure_GPa}, {"measured", m}, {"errors", e},
+                       {"distance", s.distance}});
+    }
+    json j = {{"converged", r.converged}, {"best", r.best}, {"points", r.steps.size()},
+              {"distance", best.distance}, {"moduli", f.moduli}, {"strain", f.strain}, {"steps", steps},
+              {"best_measures", r.best_tests}, {"block", r.block}, {"wall_s", wall}};
+    if (!r.unreachable.empty()) j["unreachable"] = r.unreachable;
+    out << j.dump(2) << "\n";
+  } else {
+    out << (r.converged ? "within tolerance" : "NOT within tolerance") << " at point " << r.best << " of "
+        << r.steps.size() << " (distance " << fixed(best.distance, 2) << " tolerances), " << fixed(wall, 1) << " s\n";
+    const json& m = r.best_tests;
+    auto show = [&](const char* key) { return m.contains(key) && m.at(key).is_number() ? fixed(m.at(key).get<double>(), 3) : std::string("-"); };
+    out << "point " << r.best << " in every measure (E GPa / nu): gauge tangent50 " << show("E_gauge_GPa") << " / "
+        << show("nu_gauge") << ", elastic " << show("E_elastic_gauge_GPa") << " / " << show("nu_elastic_gauge")
+        << ", secant50 " << show("E_secant50_gauge_GPa") << " / " << show("nu_secant50_gauge") << "; platen tangent50 "
+        << show("E_GPa") << " / " << show("nu") << ", elastic " << show("E_elastic_GPa") << " / " << show("nu_elastic")
+        << ", secant50 " << show("E_secant50_GPa") << " / " << show("nu_secant50") << "; platen/gauge strain "
+        << show("platen_to_gauge_strain") << "\n";
+    out << r.block.dump(2) << "\n";
+  }
+  if (!r.unreachable.empty()) err << "shpb calibrate: " << r.unreachable << "\n";
+  return rc;
 }
 
 }  // namespace
@@ -406,7 +449,7 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
     }
     json scene = read_json_file(f.scene);
     if (!scene.is_object()) throw UsageError(f.scene + ": expected a scene object");
-    if (!f.target.empty()) return calibrate_search(f, scene, out);
+    if (!f.target.empty()) return calibrate_search(f, scene, out, err);
     const auto t0 = std::chrono::steady_clock::now();
     const solver::StaticTests t = static_tests(scene, f, 0);
     const json& r_ucs = t.ucs;
@@ -417,6 +460,12 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
               {"E_elastic_GPa", r_ucs.at("E_elastic_GPa")}, {"nu_elastic", r_ucs.at("nu_elastic")},
               {"elastic_window_MPa", r_ucs.at("elastic_window_MPa")},
               {"E_secant50_GPa", r_ucs.at("E_secant50_GPa")}, {"nu_secant50", r_ucs.at("nu_secant50")},
+              {"E_gauge_GPa", r_ucs.value("E_gauge_GPa", json())}, {"nu_gauge", r_ucs.value("nu_gauge", json())},
+              {"E_elastic_gauge_GPa", r_ucs.value("E_elastic_gauge_GPa", json())},
+              {"nu_elastic_gauge", r_ucs.value("nu_elastic_gauge", json())},
+              {"E_secant50_gauge_GPa", r_ucs.value("E_secant50_gauge_GPa", json())},
+              {"nu_secant50_gauge", r_ucs.value("nu_secant50_gauge", json())},
+              {"platen_to_gauge_strain", r_ucs.value("platen_to_gauge_strain", json())},
               {"particles", r_ucs.at("particles")}, {"porosity", r_ucs.at("packing").at("porosity")},
               {"coordination", r_ucs.at("packing").at("coordination")},
               {"energy_error_ucs", r_ucs.at("energy_error")},
@@ -428,7 +477,8 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
       return 0;
     }
     // The row E and nu are the --moduli ones; the other two definitions follow the table.
-    const std::string suffix = f.moduli == "elastic" ? "_elastic" : f.moduli == "secant50" ? "_secant50" : "";
+    const std::string suffix = std::string(f.moduli == "elastic" ? "_elastic" : f.moduli == "secant50" ? "_secant50" : "") +
+                               (f.strain == "gauge" ? "_gauge" : "");
     const auto number = [&](const std::string& key) {
       return j.at(key).is_null() ? std::numeric_limits<double>::quiet_NaN() : j.at(key).get<double>();
     };
@@ -440,10 +490,14 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
       out << labels[k] << "  " << std::setw(9) << model << "  " << std::setw(12) << paper << "   "
           << std::setw(7) << model / paper << "\n";
     }
-    out << "E, nu (GPa, 1): tangent50 " << number("E_GPa") << ", " << number("nu") << "; elastic "
+    out << "platen E, nu (GPa, 1): tangent50 " << number("E_GPa") << ", " << number("nu") << "; elastic "
         << number("E_elastic_GPa") << ", " << number("nu_elastic") << " (" << r_ucs.at("elastic_window_MPa")[0].get<double>()
         << "-" << r_ucs.at("elastic_window_MPa")[1].get<double>() << " MPa, before the first break); secant50 "
         << number("E_secant50_GPa") << ", " << number("nu_secant50") << "\n";
+    out << "gauge E, nu (GPa, 1): tangent50 " << number("E_gauge_GPa") << ", " << number("nu_gauge") << "; elastic "
+        << number("E_elastic_gauge_GPa") << ", " << number("nu_elastic_gauge") << "; secant50 "
+        << number("E_secant50_gauge_GPa") << ", " << number("nu_secant50_gauge") << "; platen/gauge strain at 50 % "
+        << number("platen_to_gauge_strain") << "\n";
     if (j.contains("elastic_note")) out << "elastic window: " << j.at("elastic_note").get<std::string>() << "\n";
     out << "particles " << j.at("particles") << ", coordination " << j.at("coordination").get<double>()
         << ", wall " << wall << " s\n";

@@ -26,6 +26,7 @@ add_library(shpb_solver STATIC
   io/run_output.cpp
   run_scene.cpp
   calibrate.cpp
+  calibrate_start.cpp
   bars/bar.cpp
   bars/wave.cpp
   scenes/analysis.cpp

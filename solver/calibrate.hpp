@@ -1,19 +1,18 @@
-// Calibration of the contact micro-parameters to macroscopic targets (DESIGN.md 2.2, README
-// "Calibration (Table 4)"): the static UCS and Brazilian tests of a scene's packing, and a search
-// over kn, ks/kn, nb and sb that uses the model's scalings instead of a blind optimiser. It is a
-// Broyden search (the many-dimensional secant) in x = (log kn, log a, log nb, log sb), a = ks/kn,
-// for y = (log E, nu, log UCS, log TS), whose first Jacobian is the scalings:
-//   - E is proportional to kn at a fixed a (d log E / d log kn = 1; genesis also compacts with kn,
-//     hence iterate), a little stiffer with a (0.25);
-//   - nu is set by a: the Voigt-type estimate nu = (1 - a) / (4 + a), d nu / d log a = -5a/(4+a)^2;
-//   - nb and sb scaled together by lambda scale both static strengths by lambda (quasi-static, force
-//     units), and UCS / TS is set by sb / nb: log UCS ~ 0.6 log nb + 0.4 log sb, log TS ~ 0.8 log nb
-//     + 0.2 log sb (each pair sums to 1);
-// then the secant condition on each step. Only the parameters whose targets are given move: E alone
-// moves kn (ks with it), nu alone a, TS or UCS alone nb and sb together, both of them each. E and
-// nu are searched first and the strengths after, on the packing kn then gives (a new kn is a new
-// packing, and the strengths of a coarse one jump with it); a step changes no parameter by more
-// than a factor 2.
+// Calibration of the contact micro-parameters to a rock's static properties (DESIGN.md 2.2, docs
+// "Calibration"): the static UCS and Brazilian tests of a scene's packing, and a search over kn,
+// a = ks/kn, nb and r = sb/nb that starts from the model's measured scalings.
+//
+// The scalings (studies/calibration/scalings.csv, solver/calibrate_start.hpp): with the genesis
+// pressure in proportion to kn (a fixed genesis overlap 4 sigma_0 r / kn) the packing is the same
+// at every kn, so
+//   E = kn / r_mean * E_n(a, r),  nu = nu(a, r),  UCS = nb / r_mean^2 * UCS_n(a, r),  TS likewise,
+// and the four targets are four nearly separate problems: a from nu, r from UCS / TS, then kn from
+// E and nb from the strengths, each exact up to the packing noise. The search is a bounded Broyden
+// (multi-dimensional secant) iteration in x = (log kn, log a, log nb, log r) for
+// y = (log E, nu, log TS, log UCS/TS), whose first point is the table's solution and whose first
+// Jacobian is the table's slopes there. a and r stay inside the table's range (nu < 0.5, positive
+// stiffnesses and strengths; friction is the scene's); a target that needs a or r beyond its bound
+// stops the search with a message that says which target and by how much.
 //
 // Units: the contact point in the scene's keys (MN/m, N: the values at the scene's resolution
 // scale, as the scene's `contact` block gives them); the properties in GPa, 1, MPa.
@@ -23,6 +22,7 @@
 #include <cstddef>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -40,9 +40,20 @@ using Properties = std::array<double, 4>;  // NaN: not given / not measured
 // nu_elastic), or the ISRM secant at 50 % of the peak (E_secant50_GPa / nu_secant50).
 enum class Moduli { tangent50, elastic, secant50 };
 const char* moduli_name(Moduli m);
+// Which strain: the mid-height gauge (an affine fit of the displacements of the particles in the
+// middle third of the height, what a lab's gauges measure; result keys *_gauge) or the platen
+// displacement over the height (includes the platen contacts and end zones).
+enum class StrainMeasure { gauge, platen };
+const char* strain_name(StrainMeasure s);
+// The UCS result key of E (k = kE) or nu (kNu) in a measure, e.g. "E_elastic_gauge_GPa".
+std::string modulus_key(std::size_t k, Moduli m, StrainMeasure s);
 
 struct ContactPoint {
   double kn_MN_per_m = 0.0, ks_MN_per_m = 0.0, nb_N = 0.0, sb_N = 0.0;
+  // The packing: genesis at this pressure with this spring (specimen keys genesis_pressure_GPa,
+  // genesis_kn_MN_per_m); 0: the scene's. The search keeps both at the start's: every point runs
+  // on one packing, so E follows kn exactly and the strengths nb, free of packing noise.
+  double genesis_pressure_GPa = 0.0, genesis_kn_MN_per_m = 0.0;
 };
 
 // The static UCS and Brazilian tests of the scene's packing (any scene type: its specimen, contact
@@ -55,19 +66,34 @@ StaticTests static_test_scenes(const nlohmann::json& scene);
 StaticTests run_static_tests(const nlohmann::json& scene, const RunOptions& ucs_options,
                              const RunOptions& brazilian_options);
 
-// E, nu (the chosen moduli), UCS, TS of two static results. Throws std::runtime_error when the
-// chosen moduli were not measured (e.g. the elastic window too short: its note is the message).
-Properties static_properties(const StaticTests& tests, Moduli moduli);
+// E, nu (the chosen moduli and strain), UCS, TS of two static results. Throws std::runtime_error
+// when the chosen moduli were not measured (e.g. the elastic window too short: its note says why).
+Properties static_properties(const StaticTests& tests, Moduli moduli, StrainMeasure strain = StrainMeasure::gauge);
 
-// The scene with its contact block's kn, ks, nb, sb replaced by the point's; and the point a scene
-// gives (its contact keys, else the defaults).
+// The scene with its contact block's kn, ks, nb, sb (and, when the point gives one, the specimen's
+// genesis_pressure_GPa) replaced by the point's; and the point a scene gives (its keys, else the
+// defaults, genesis pressure included).
 nlohmann::json with_contact(const nlohmann::json& scene, const ContactPoint& point);
 ContactPoint contact_point(const nlohmann::json& scene);
+
+// Bounds of the dimensionless ratios (the range of the scalings table).
+struct RatioBounds {
+  double a_lo = 0.02, a_hi = 1.0;   // ks / kn
+  double r_lo = 0.5, r_hi = 25.0;   // sb / nb
+};
+
+// d y / d x at a point for the search's first Jacobian, y = (log E, nu, log UCS, log TS),
+// x = (log kn, log a, log nb, log r); row-major 4 x 4.
+using Slopes = std::array<double, 16>;
 
 struct CalibrationSpec {
   Properties targets;     // NaN: not a target
   Properties tolerances;  // relative for E, UCS, TS; absolute for nu
-  int max_iterations = 8; // points measured at most
+  int max_iterations = 10; // points measured at most
+  RatioBounds bounds;
+  // The first Jacobian at a point; empty: the analytic scalings (E ~ kn, the Voigt-type nu of a,
+  // strengths ~ nb, UCS/TS ~ r^0.3).
+  std::function<Slopes(const ContactPoint&)> slopes;
 };
 Properties default_tolerances();  // E 2 %, nu 0.01, UCS 3 %, TS 3 %
 
@@ -80,12 +106,38 @@ struct CalibrationStep {
 struct CalibrationResult {
   std::vector<CalibrationStep> steps;
   bool converged = false;
-  std::size_t best = 0;   // the step with the smallest distance (the last one when converged)
+  std::size_t best = 0;     // the step with the smallest distance (the last one when converged)
+  std::string unreachable;  // non-empty: the target the bonded model cannot reach, and by how much
+  nlohmann::json block;     // calibrate_to_target: {"specimen": {...}, "contact": {...}} of the best point
+  nlohmann::json best_tests;  // calibrate_to_target: the best point's measured values in every measure
 };
 
 using MeasureFn = std::function<Properties(const ContactPoint&)>;
-// The search from `start`; `on_step` sees every point as it is measured.
+// The search from `start` (kn, nb scaled freely; a and r inside spec.bounds); `on_step` sees every
+// point as it is measured. Every point keeps start's genesis keys (one packing).
 CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationSpec& spec, const MeasureFn& measure,
                                    const std::function<void(const CalibrationStep&)>& on_step = {});
+
+// The whole calibration of a scene: targets checked against the scalings table (out of reach:
+// CalibrationUnreachable before any run), the start from the table, one packing made at the
+// start's kn with the genesis pressure that keeps the scene's genesis overlap 4 sigma_0 r / kn, rock_modulus_GPa / rock_poisson set to the E / nu targets
+// where the scene gives none, then calibrate_search. `run_tests` runs the static tests of a scene
+// (empty: run_static_tests in this process).
+struct CalibrationOptions {
+  Properties targets;
+  Properties tolerances = default_tolerances();
+  Moduli moduli = Moduli::secant50;
+  StrainMeasure strain = StrainMeasure::gauge;
+  int max_iterations = 10;
+  std::function<StaticTests(const nlohmann::json& scene)> run_tests;
+  std::function<void(const CalibrationStep&)> on_step;
+};
+struct CalibrationUnreachable : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+CalibrationResult calibrate_to_target(const nlohmann::json& scene, const CalibrationOptions& options);
+
+// The scene a calibration result describes: `scene` with the block's specimen and contact keys.
+nlohmann::json with_block(const nlohmann::json& scene, const nlohmann::json& block);
 
 }  // namespace shpb::solver

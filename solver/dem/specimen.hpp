@@ -15,6 +15,7 @@ struct SpecimenSpec {
   double radius_max = 0.225e-3;       // (m)
   double density = 2700.0;            // (kg/m^3)
   double genesis_pressure = 4.28e9;   // (Pa) Table 2
+  double genesis_kn = 0.0;            // (N/m) the spring genesis compacts with; 0: the contact kn
   std::uint64_t seed = 1;
   double gap_tolerance = 1e-3;        // bond pairs closer than this fraction of the mean radius
   double pressure_tolerance = 0.01;   // relative: genesis ends within 1 % of the genesis pressure

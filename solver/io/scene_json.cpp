@@ -343,6 +343,7 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const FileAcce
     r.number("radius_max_mm", p.radius_max, 0.0, 1e3, kMm, true);
     r.number("density_kg_m3", p.density, 0.0, 1e5, 1.0, true);
     r.number("genesis_pressure_GPa", p.genesis_pressure, 0.0, 1e3, kGPa, true);
+    r.number("genesis_kn_MN_per_m", p.genesis_kn, 0.0, 1e12, kMNm, true);
     r.integer("seed", p.seed, 0, std::numeric_limits<std::uint32_t>::max());
     r.number("gap_tolerance", p.gap_tolerance, 0.0, 0.5);
     r.number("resolution_scale", s.resolution_scale, 0.1, 10.0);
@@ -470,6 +471,7 @@ json scene_to_json(const Scene& s) {
                    {"density_kg_m3", p.density},            {"genesis_pressure_GPa", p.genesis_pressure / kGPa},
                    {"seed", p.seed},                        {"gap_tolerance", p.gap_tolerance},
                    {"resolution_scale", s.resolution_scale}};
+  if (p.genesis_kn > 0.0) j["specimen"]["genesis_kn_MN_per_m"] = p.genesis_kn / kMNm;  // only where given: hashes keep
   j["contact"] = {{"kn_MN_per_m", c.kn / kMNm}, {"ks_MN_per_m", c.ks / kMNm}, {"nb_N", c.nb},
                   {"sb_N", c.sb}, {"friction", c.friction}, {"beta_n", c.beta_n_prime},
                   {"beta_s", c.beta_s_prime}, {"rock_modulus_GPa", c.rock_modulus / kGPa},

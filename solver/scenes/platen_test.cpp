@@ -100,6 +100,29 @@ StaticCurve run_platens(const Scene& s, World& world, const PlatenSetup& setup, 
       }
     }
 
+  // The mid-height gauge: the particles whose centres lie in the middle third of the height.
+  std::vector<std::size_t> gauge;
+  std::vector<Vec3> gauge_x0;
+  Vec3 gauge_mean = Vec3::Zero();
+  Eigen::Matrix3d gauge_inv = Eigen::Matrix3d::Zero();
+  if (setup.lateral_ring) {
+    const double mid = 0.5 * (lo + hi);
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (std::abs(p.x[i][axis] - mid) < gap0 / 6.0) {
+        gauge.push_back(i);
+        gauge_x0.push_back(p.x[i]);
+        gauge_mean += p.x[i];
+      }
+    if (gauge.size() >= 4) {
+      gauge_mean /= static_cast<double>(gauge.size());
+      Eigen::Matrix3d m = Eigen::Matrix3d::Zero();
+      for (const Vec3& x : gauge_x0) m += (x - gauge_mean) * (x - gauge_mean).transpose();
+      gauge_inv = m.inverse();
+    } else {
+      gauge.clear();
+    }
+    curve.gauge_particles = gauge.size();
+  }
   const LoadDrop failure{s.loading.stop_drop};
   double peak = 0.0;
   const double max_disp = s.loading.max_strain * gap0;
@@ -119,6 +142,21 @@ StaticCurve run_platens(const Scene& s, World& world, const PlatenSetup& setup, 
     for (std::size_t k = 0; k < ring.size(); ++k)
       lateral += (std::hypot(p.x[ring[k]].x(), p.x[ring[k]].y()) - ring_r0[k]) / ring_r0[k];
     if (!ring.empty()) lateral /= static_cast<double>(ring.size());
+    if (!gauge.empty()) {
+      // Least squares u = F (X - X_mean) + c: F = sum(u' X'^T) (sum X' X'^T)^-1, u' centred.
+      Vec3 u_mean = Vec3::Zero();
+      for (std::size_t k = 0; k < gauge.size(); ++k) u_mean += p.x[gauge[k]] - gauge_x0[k];
+      u_mean /= static_cast<double>(gauge.size());
+      Eigen::Matrix3d b = Eigen::Matrix3d::Zero();
+      for (std::size_t k = 0; k < gauge.size(); ++k)
+        b += (p.x[gauge[k]] - gauge_x0[k] - u_mean) * (gauge_x0[k] - gauge_mean).transpose();
+      const Eigen::Matrix3d f = b * gauge_inv;
+      curve.gauge_strain.push_back(-f(axis, axis));
+      double lat = 0.0;
+      for (int d = 0; d < 3; ++d)
+        if (d != axis) lat += 0.5 * f(d, d);
+      curve.gauge_lateral_strain.push_back(lat);
+    }
     curve.time.push_back(world.time);
     curve.displacement.push_back(gap0 - gap);
     curve.force.push_back(force);
@@ -235,6 +273,13 @@ SecantModuli secant50_moduli(const StaticCurve& c, bool with_poisson) {
   return m;
 }
 
+StaticCurve gauge_curve(const StaticCurve& c) {
+  StaticCurve g = c;
+  g.strain = c.gauge_strain;
+  g.lateral_strain = c.gauge_lateral_strain;
+  return g;
+}
+
 void add_platen_results(RunRecord& rec, const StaticCurve& c, bool with_poisson) {
   const TangentModuli m = tangent_moduli(c, with_poisson);
   add_field(rec, "peak_stress_MPa", m.peak_stress / 1e6);
@@ -253,12 +298,31 @@ void add_platen_results(RunRecord& rec, const StaticCurve& c, bool with_poisson)
     add_field(rec, "nu_elastic", el.ok ? ResultValue(el.poisson) : null);
     add_field(rec, "nu_secant50", sec.poisson);
   }
+  const bool gauge = with_poisson && !c.gauge_strain.empty() && c.gauge_strain.size() == c.stress.size();
+  if (gauge) {
+    const StaticCurve g = gauge_curve(c);
+    const TangentModuli gm = tangent_moduli(g, true);
+    const ElasticModuli gel = elastic_moduli(g, true);
+    const SecantModuli gsec = secant50_moduli(g, true);
+    add_field(rec, "E_gauge_GPa", gm.modulus / 1e9);
+    add_field(rec, "nu_gauge", gm.poisson);
+    add_field(rec, "E_elastic_gauge_GPa", gel.ok ? ResultValue(gel.modulus / 1e9) : null);
+    add_field(rec, "nu_elastic_gauge", gel.ok ? ResultValue(gel.poisson) : null);
+    add_field(rec, "E_secant50_gauge_GPa", gsec.modulus / 1e9);
+    add_field(rec, "nu_secant50_gauge", gsec.poisson);
+    add_field(rec, "gauge_particles", static_cast<std::int64_t>(c.gauge_particles));
+    add_field(rec, "platen_to_gauge_strain", gsec.strain > 0.0 ? ResultValue(sec.strain / gsec.strain) : null);
+  }
   const std::pair<const char*, const std::vector<double>*> sets[] = {
       {"time", &c.time}, {"displacement", &c.displacement}, {"force", &c.force},
       {"stress", &c.stress}, {"strain", &c.strain}, {"lateral_strain", &c.lateral_strain},
       {"broken_bonds", &c.broken_bonds}};
   const char* units[] = {"s", "m", "N", "Pa", "1", "1", "bonds"};
   for (std::size_t k = 0; k < 7; ++k) add_dataset(rec, std::string("/curve/") + sets[k].first, *sets[k].second, units[k]);
+  if (gauge) {
+    add_dataset(rec, "/curve/gauge_strain", c.gauge_strain, "1");
+    add_dataset(rec, "/curve/gauge_lateral_strain", c.gauge_lateral_strain, "1");
+  }
 }
 
 RunRecord run_static_kind(const Scene& s, World& world, PlatenSetup setup, bool with_poisson) {

@@ -19,7 +19,17 @@ namespace shpb::solver {
 struct StaticCurve {
   std::vector<double> time, displacement, force, stress, strain, lateral_strain;  // SI, compression > 0
   std::vector<double> broken_bonds;  // bonds broken so far at each sample (a count)
+  // The mid-height gauge (with the lateral ring only): the axial and lateral strain of an affine fit
+  // u = F X + c of the displacements of the particles whose centres lie in the middle third of the
+  // specimen's height (least squares over those particles): axial -F_zz, lateral (F_xx + F_yy) / 2.
+  // What a lab's strain gauges on the specimen's middle measure, free of the platen contacts and the
+  // end zones that the platen strain includes.
+  std::vector<double> gauge_strain, gauge_lateral_strain;
+  std::size_t gauge_particles = 0;
 };
+// The same curve with the gauge's strains in place of the platen's (strain, lateral_strain): the
+// moduli functions below then give the gauge's E and nu.
+StaticCurve gauge_curve(const StaticCurve& curve);
 
 // The loading program of the platens (the static kinds' own keys, platen_program_keys()): both
 // platens close at fast_factor x loading.platen_speed while the specimen is elastic and drop to
@@ -85,7 +95,11 @@ SecantModuli secant50_moduli(const StaticCurve& curve, bool with_poisson);
 // (0 without a lateral ring; tangent at 40-60 % of the peak), E_elastic_GPa (null when the window
 // is too short, elastic_note says why), elastic_window_MPa, elastic_window_samples,
 // E_secant50_GPa, with the lateral ring nu_elastic and nu_secant50; and
-// /curve/{time, displacement, force, stress, strain, lateral_strain, broken_bonds}.
+// /curve/{time, displacement, force, stress, strain, lateral_strain, broken_bonds}. With the lateral
+// ring also the gauge's moduli of the same windows (E_gauge_GPa, nu_gauge, E_elastic_gauge_GPa,
+// nu_elastic_gauge, E_secant50_gauge_GPa, nu_secant50_gauge), gauge_particles, the ratio of the
+// platen strain to the gauge strain at half the peak (platen_to_gauge_strain) and
+// /curve/{gauge_strain, gauge_lateral_strain}.
 void add_platen_results(RunRecord& rec, const StaticCurve& curve, bool with_poisson);
 
 // Runs a static kind: the curve, the platen results and the program's fields (loading_program,

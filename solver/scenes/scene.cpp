@@ -56,6 +56,7 @@ Scene effective(const Scene& scene) {
   s.specimen.radius_min *= k;
   s.specimen.radius_max *= k;
   s.contact.kn *= k;
+  s.specimen.genesis_kn *= k;
   s.contact.ks *= k;
   s.contact.nb *= k * k;
   s.contact.sb *= k * k;
@@ -98,7 +99,7 @@ std::vector<InputError> validate(const Scene& scene) {
   // Genesis overlap measure 4 sigma_0 r / kn: the overlap, in radii, that the genesis pressure
   // presses into a contact. Beyond 2 the spheres would sink into each other by more than their
   // radii: no packing means anything there (the paper's values give 0.46).
-  const double overlap = 4.0 * p.genesis_pressure * mean_r / s.contact.kn;
+  const double overlap = 4.0 * p.genesis_pressure * mean_r / genesis_kn(s);
   if (overlap > 2.0)
     errors.push_back({"/specimen/genesis_pressure_GPa",
                       "genesis pressure " + num(p.genesis_pressure / 1e9) + " GPa with kn " + num(s.contact.kn / 1e6) +

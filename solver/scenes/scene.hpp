@@ -121,8 +121,12 @@ Scene effective(const Scene& scene);
 
 // The stiffness genesis compacts with (DESIGN.md 2.2): the contact law's kn, so that a packing is
 // made with the springs it is run with. The one place the packing (scene_run.hpp scene_genesis) and
-// its cache key (run_scene.cpp) take it from.
-inline double genesis_kn(const Scene& effective_scene) { return effective_scene.contact.kn; }
+// its cache key (run_scene.cpp) take it from. specimen.genesis_kn_MN_per_m, where given, keeps one
+// packing while kn changes (the calibration's points: the same spheres, overlaps and bonds, with
+// contact forces in proportion to kn, as a genesis at a pressure in proportion to kn would make).
+inline double genesis_kn(const Scene& effective_scene) {
+  return effective_scene.specimen.genesis_kn > 0.0 ? effective_scene.specimen.genesis_kn : effective_scene.contact.kn;
+}
 
 // Every problem of the scene's values (field paths as JSON pointers).
 std::vector<InputError> validate(const Scene& scene);

@@ -68,7 +68,7 @@ struct CalibrateFlags {
   std::string packing_cache;
   std::string out;  // "" = no files
   std::string target;     // --target E_GPa=27.3,nu=0.18,... ("" = measure only)
-  std::string moduli = "secant50";  // which E and nu --target calibrates: tangent50|elastic|secant50
+  std::string moduli = "elastic";  // which E and nu --target calibrates: tangent50|elastic|secant50
   std::string strain = "gauge";      // from which strain: gauge (mid-height) | platen
   std::string tolerance;  // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
   int max_iterations = 10;

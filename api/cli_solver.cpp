@@ -253,10 +253,11 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
                  "search kn, ks/kn, nb, sb for these properties (any subset), e.g. E_GPa=27.3,nu=0.18,UCS_MPa=125,TS_MPa=10.7")
       ->type_name("KEY=VALUE,...");
   app.add_option("--moduli", f.moduli,
-                 "which E and nu are reported first and calibrated: secant50 (ISRM, at half the peak), tangent50 "
-                 "(40-60 % of the peak, the paper's; sees early bond breaks), elastic (before the first bond break)")
+                 "which E and nu are reported first and calibrated: elastic (the linear part before the first bond "
+                 "break, what a rock's 50 % moduli measure), secant50 (ISRM, at half the peak), tangent50 (40-60 % "
+                 "of the peak, the paper's); the last two include the model's early bond breaks")
       ->check(one_of({"tangent50", "elastic", "secant50"}))
-      ->default_str("secant50");
+      ->default_str("elastic");
   app.add_option("--strain", f.strain,
                  "which strain E and nu are measured from: gauge (an affine fit of the displacements of the particles "
                  "in the middle third of the height, as a lab's gauges) or platen (the platen displacement)")
@@ -284,8 +285,8 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
 namespace {
 
 solver::Moduli moduli_of(const std::string& name) {
-  return name == "elastic" ? solver::Moduli::elastic : name == "tangent50" ? solver::Moduli::tangent50
-                                                                            : solver::Moduli::secant50;
+  return name == "secant50" ? solver::Moduli::secant50 : name == "tangent50" ? solver::Moduli::tangent50
+                                                                             : solver::Moduli::elastic;
 }
 
 // --jobs 2: the Brazilian test runs as a child `shpb run` while this process runs the UCS. Both are

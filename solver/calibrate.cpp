@@ -23,8 +23,6 @@ double error_of(std::size_t k, double measured, double target) {
   return k == kNu ? measured - target : (measured - target) / target;
 }
 
-// y of a measurement in the search's coordinates: log E, nu, log UCS, log TS.
-double coordinate(std::size_t k, double v) { return k == kNu ? v : std::log(v); }
 
 
 }  // namespace
@@ -131,6 +129,41 @@ Slopes analytic_slopes(const ContactPoint& p) {
   return d;
 }
 
+// The search's rows: log E, nu, the strength level (log UCS, log TS, or the mean of both logs when
+// both are targets) and, with both, log UCS/TS. Each has one parameter that answers it: kn, a, nb, r.
+enum Row : std::size_t { rE = 0, rNu = 1, rStrength = 2, rRatio = 3 };
+
+double row_value(std::size_t row, const Properties& t, const Properties& v) {
+  switch (row) {
+    case rE: return std::log(v[kE]);
+    case rNu: return v[kNu];
+    case rStrength:
+      if (given(t[kUcs]) && given(t[kTs])) return 0.5 * (std::log(v[kUcs]) + std::log(v[kTs]));
+      return std::log(given(t[kUcs]) ? v[kUcs] : v[kTs]);
+    default: return std::log(v[kUcs] / v[kTs]);
+  }
+}
+
+double row_slope(std::size_t row, const Properties& t, const Slopes& d, std::size_t var) {
+  switch (row) {
+    case rE: return d[kE * 4 + var];
+    case rNu: return d[kNu * 4 + var];
+    case rStrength:
+      if (given(t[kUcs]) && given(t[kTs])) return 0.5 * (d[kUcs * 4 + var] + d[kTs * 4 + var]);
+      return d[(given(t[kUcs]) ? kUcs : kTs) * 4 + var];
+    default: return d[kUcs * 4 + var] - d[kTs * 4 + var];
+  }
+}
+
+// The entries of d y / d x the search learns (Schubert's sparse Broyden update); the rest stay
+// the first Jacobian's. On one packing E is kn times a function of a and the strength level nb
+// times a function of a and r (those unit slopes are kept, not learned from noisy points); nu
+// answers a alone; neither E nor nu sees the bond strengths below the first break.
+bool allowed(std::size_t row, std::size_t var) {
+  if (row == rE || row == rNu) return var == vA;
+  return var == vA || var == vR;
+}
+
 std::string num(double v, int digits) {
   char b[48];
   std::snprintf(b, sizeof b, "%.*f", digits, v);
@@ -142,9 +175,11 @@ std::string num(double v, int digits) {
 CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationSpec& spec, const MeasureFn& measure,
                                    const std::function<void(const CalibrationStep&)>& on_step) {
   const Properties& t = spec.targets;
-  std::vector<std::size_t> rows, vars;  // the targets (y) and the parameters that answer them (x)
-  for (std::size_t k = 0; k < 4; ++k)
-    if (given(t[k])) rows.push_back(k);
+  std::vector<std::size_t> rows, vars;  // the search's rows (y) and the parameters that answer them (x)
+  if (given(t[kE])) rows.push_back(rE);
+  if (given(t[kNu])) rows.push_back(rNu);
+  if (given(t[kUcs]) || given(t[kTs])) rows.push_back(rStrength);
+  if (given(t[kUcs]) && given(t[kTs])) rows.push_back(rRatio);
   if (given(t[kE])) vars.push_back(vKn);
   if (given(t[kNu])) vars.push_back(vA);
   if (given(t[kUcs]) || given(t[kTs])) vars.push_back(vNb);
@@ -159,7 +194,7 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
   const Slopes s0 = spec.slopes ? spec.slopes(from_x(x, start)) : analytic_slopes(from_x(x, start));
   std::vector<double> J(n * n);
   for (std::size_t i = 0; i < n; ++i)
-    for (std::size_t j = 0; j < n; ++j) J[i * n + j] = s0[rows[i] * 4 + vars[j]];
+    for (std::size_t j = 0; j < n; ++j) J[i * n + j] = row_slope(rows[i], t, s0, vars[j]);
 
   CalibrationResult result;
   std::vector<double> last_dx(n, 0.0), last_y(n, 0.0);
@@ -181,21 +216,23 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
     }
     std::vector<double> y(n), r(n);
     for (std::size_t i = 0; i < n; ++i) {
-      y[i] = coordinate(rows[i], step.measured[rows[i]]);
-      r[i] = coordinate(rows[i], t[rows[i]]) - y[i];
+      y[i] = row_value(rows[i], t, step.measured);
+      r[i] = row_value(rows[i], t, t) - y[i];
     }
-    // Broyden's update: the secant condition on the last step.
-    if (it > 0) {
-      double xx = 0.0;
-      for (double v : last_dx) xx += v * v;
-      if (xx > 1e-14)
-        for (std::size_t i = 0; i < n; ++i) {
-          double jx = 0.0;
-          for (std::size_t j = 0; j < n; ++j) jx += J[i * n + j] * last_dx[j];
-          const double miss = (y[i] - last_y[i]) - jx;
-          for (std::size_t j = 0; j < n; ++j) J[i * n + j] += miss * last_dx[j] / xx;
+    // Broyden's update, row by row on the entries allowed() names: a row updated on all entries
+    // would learn the packing noise of the strengths into E.
+    if (it > 0)
+      for (std::size_t i = 0; i < n; ++i) {
+        double jx = 0.0, xx = 0.0;
+        for (std::size_t j = 0; j < n; ++j) {
+          jx += J[i * n + j] * last_dx[j];
+          if (allowed(rows[i], vars[j])) xx += last_dx[j] * last_dx[j];
         }
-    }
+        if (xx < 1e-14) continue;
+        const double miss = (y[i] - last_y[i]) - jx;
+        for (std::size_t j = 0; j < n; ++j)
+          if (allowed(rows[i], vars[j])) J[i * n + j] += miss * last_dx[j] / xx;
+      }
     // J dx = r by Gaussian elimination with partial pivoting (n <= 4).
     std::vector<double> A = J, rhs = r, dx(n, 0.0);
     bool singular = false;
@@ -234,6 +271,22 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
       if (v != vA && v != vR) continue;
       const bool at_lo = x[v] <= lo[v] + 1e-12, at_hi = x[v] >= hi[v] - 1e-12;
       if ((at_lo && dx[j] < 0.0) || (at_hi && dx[j] > 0.0)) {
+        // Only where this point is the farthest the search has come towards the target (nu, or
+        // UCS/TS): on a coarse packing the response is not monotone, and a nearer point inside the
+        // bounds is tried again from the best point's value instead.
+        auto q = [&](const CalibrationStep& c) {
+          return v == vA ? c.measured[kNu] : c.measured[kUcs] / c.measured[kTs];
+        };
+        const double want = v == vA ? t[kNu] : t[kUcs] / t[kTs];
+        const double sign = want > q(step) ? 1.0 : -1.0;
+        bool farthest = true;
+        for (const CalibrationStep& c : result.steps)
+          if (sign * q(c) > sign * q(step) + 1e-12) farthest = false;
+        if (!farthest) {
+          const double back = to_x(result.steps[result.best].point)[v];
+          dx[j] = back - x[v];
+          continue;
+        }
         const double bound = std::exp(x[v]);
         if (v == vA)
           result.unreachable = "nu=" + num(t[kNu], 3) + " is out of the contact-bonded model's reach: at ks/kn = " +
@@ -255,6 +308,9 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
       dx[j] = moved - x[v];
       x[v] = moved;
     }
+    double moved = 0.0;
+    for (double v : dx) moved = std::max(moved, std::abs(v));
+    if (moved < 1e-12) break;  // nowhere left to go: the best point stands
     last_dx = dx;
     last_y = y;
   }

@@ -126,7 +126,7 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
 struct CalibrationOptions {
   Properties targets;
   Properties tolerances = default_tolerances();
-  Moduli moduli = Moduli::secant50;
+  Moduli moduli = Moduli::elastic;
   StrainMeasure strain = StrainMeasure::gauge;
   int max_iterations = 10;
   std::function<StaticTests(const nlohmann::json& scene)> run_tests;

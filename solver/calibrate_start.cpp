@@ -234,13 +234,29 @@ std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli
              num(t.a().back(), 2) + " (" + num(v > hi ? v - hi : lo - v) + (v > hi ? " above" : " below") + " it)";
   }
   if (given(targets[kUcs]) && given(targets[kTs])) {
-    const auto [lo, hi] = t.ratio_range();
+    auto [lo, hi] = t.ratio_range();
+    std::string where;
+    if (given(targets[kNu])) {
+      // nu fixes a at each r (the ratio rises with a, nu falls with it): the reach along that line.
+      const std::string nu_col = table_column(kNu, m, s);
+      lo = 1e300;
+      hi = -1e300;
+      for (int i = 0; i <= 60; ++i) {
+        const double r = t.r().front() * std::pow(t.r().back() / t.r().front(), i / 60.0);
+        const double a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], t.a().front(),
+                                  t.a().back());
+        const double q = t.value("UCS_n", a, r) / t.value("TS_n", a, r);
+        lo = std::min(lo, q);
+        hi = std::max(hi, q);
+      }
+      where = " where nu is " + num(targets[kNu]);
+    }
     const double v = targets[kUcs] / targets[kTs];
     if (v > 1.15 * hi || v < lo / 1.15)
-      return "UCS_MPa/TS_MPa=" + num(v, 2) + " is out of the contact-bonded model's reach: its UCS/TS spans " +
-             num(lo, 2) + "-" + num(hi, 2) + " over sb/nb " + num(t.r().front(), 2) + "-" + num(t.r().back(), 2) +
-             " (the target is " + num(v > hi ? v / hi : lo / v, 2) + (v > hi ? "x the largest" : "x below the smallest") +
-             ")";
+      return "UCS_MPa/TS_MPa=" + num(v, 2) + " is out of the contact-bonded model's reach: its UCS/TS" + where +
+             " spans " + num(lo, 2) + "-" + num(hi, 2) + " over sb/nb " + num(t.r().front(), 2) + "-" +
+             num(t.r().back(), 2) + " (the target is " + num(v > hi ? v / hi : lo / v, 2) +
+             (v > hi ? "x the largest" : "x below the smallest") + ")";
   }
   return "";
 }

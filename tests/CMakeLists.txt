@@ -84,7 +84,7 @@ shpb_add_test(test_web_browser SOURCES test_web_browser.cpp LIBS shpb_runner shp
 target_compile_definitions(test_web_browser PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_web_browser shpb_fake)
 shpb_add_test(test_calibrate SOURCES test_calibrate.cpp LIBS shpb_solver LABELS calibration)
-target_compile_definitions(test_calibrate PRIVATE SHPB_EXE="$<TARGET_FILE:shpb>")
+target_compile_definitions(test_calibrate PRIVATE SHPB_EXE="$<TARGET_FILE:shpb>" SHPB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 add_dependencies(test_calibrate shpb)
 # The store and worker processes under trouble (read-only, full, empty or garbage data folders;
 # dying workers and coordinators), identical submissions, retry and exports, with real processes.

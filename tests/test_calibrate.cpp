@@ -10,8 +10,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iostream>
+#include <iterator>
+
+#include <sys/wait.h>
 
 #include "solver/calibrate.hpp"
+#include "solver/calibrate_start.hpp"
 #include "solver/scenes/platen_test.hpp"
 
 using namespace shpb::solver;
@@ -130,45 +135,180 @@ TEST(CalibrationSearch, OnlyTheTargetedParametersMove) {
   const CalibrationResult r = calibrate_search(start, spec, model);
   ASSERT_TRUE(r.converged);
   for (const CalibrationStep& s : r.steps) {
-    EXPECT_EQ(s.point.kn_MN_per_m, start.kn_MN_per_m);
-    EXPECT_EQ(s.point.ks_MN_per_m, start.ks_MN_per_m);
+    EXPECT_NEAR(s.point.kn_MN_per_m, start.kn_MN_per_m, 1e-12 * start.kn_MN_per_m);  // exp(log x): a few ulp
+    EXPECT_NEAR(s.point.ks_MN_per_m, start.ks_MN_per_m, 1e-12 * start.ks_MN_per_m);  // exp(log x): a few ulp
     EXPECT_NEAR(s.point.sb_N / s.point.nb_N, start.sb_N / start.nb_N, 1e-12);  // nb, sb scaled together
   }
   spec.targets = {NAN, 0.2, NAN, NAN};
   for (const CalibrationStep& s : calibrate_search(start, spec, model).steps) {
-    EXPECT_EQ(s.point.kn_MN_per_m, start.kn_MN_per_m);
-    EXPECT_EQ(s.point.nb_N, start.nb_N);
-    EXPECT_EQ(s.point.sb_N, start.sb_N);
+    EXPECT_NEAR(s.point.kn_MN_per_m, start.kn_MN_per_m, 1e-12 * start.kn_MN_per_m);  // exp(log x): a few ulp
+    EXPECT_NEAR(s.point.nb_N, start.nb_N, 1e-12 * start.nb_N);  // exp(log x): a few ulp
+    EXPECT_NEAR(s.point.sb_N, start.sb_N, 1e-12 * start.sb_N);  // exp(log x): a few ulp
   }
 }
 
-// The real static tests of a coarse specimen (6.35 x 6.35 mm at resolution scale 3: 256 particles,
-// platens at 0.05 m/s, about 1.5 s a point): targets the defaults miss by about 30 % (E x 1.3,
-// TS x 1.3, nu + 0.03, elastic moduli) are reached within the cap, and the final contact block
-// reproduces them. UCS is not a target here: at 256 particles the UCS and TS of one packing move
-// by tens of percent between neighbouring points (a few bonds decide them), so both together do
-// not settle within 3 % in a dozen points.
-TEST(CalibrationSearch, CoarseSpecimenReachesTargetsItsDefaultsMissByThirtyPercent) {
-  const json scene = {{"type", "static_ucs"},
-                      {"specimen", {{"preset", "paper"}, {"diameter_mm", 6.35}, {"thickness_mm", 6.35}, {"resolution_scale", 3.0}}},
-                      {"loading", {{"platen_speed_m_per_s", 0.05}}}};
-  const auto measure = [&](const ContactPoint& p) {
-    return static_properties(run_static_tests(with_contact(scene, p), RunOptions{}, RunOptions{}), Moduli::elastic);
-  };
-  const ContactPoint start = contact_point(scene);
-  const Properties defaults = measure(start);
-  CalibrationSpec spec;
-  spec.targets = {1.3 * defaults[kE], defaults[kNu] + 0.03, NAN, 1.3 * defaults[kTs]};
-  spec.tolerances = default_tolerances();
-  spec.max_iterations = 12;
-  const CalibrationResult r = calibrate_search(start, spec, measure);
-  ASSERT_TRUE(r.converged) << "distance " << r.steps[r.best].distance << " after " << r.steps.size() << " points";
-  EXPECT_LE(r.steps.size(), 12u);
-  const Properties again = measure(r.steps.back().point);
-  for (std::size_t k : {kE, kNu, kTs}) {
-    const double err = k == kNu ? again[k] - spec.targets[k] : (again[k] - spec.targets[k]) / spec.targets[k];
-    EXPECT_LE(std::abs(err), spec.tolerances[k]) << kPropertyNames[k];
+// The embedded scalings table is studies/calibration/scalings.csv, and it parses to a full grid.
+TEST(ScalingTable, EmbeddedIsTheStudyFile) {
+  std::ifstream in(std::string(SHPB_SOURCE_DIR) + "/studies/calibration/scalings.csv");
+  ASSERT_TRUE(in.good());
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(file, std::string(scaling_table_csv()));
+  const ScalingTable& t = scaling_table();
+  EXPECT_GE(t.a().size(), 4u);
+  EXPECT_GE(t.r().size(), 4u);
+  // The bonded model's elastic nu falls with ks/kn, and E rises with it.
+  const std::string nu = table_column(kNu, Moduli::secant50, StrainMeasure::gauge);
+  const std::string e = table_column(kE, Moduli::secant50, StrainMeasure::gauge);
+  EXPECT_GT(t.value(nu, t.a().front(), 4.0), t.value(nu, t.a().back(), 4.0) + 0.1);
+  EXPECT_LT(t.value(e, t.a().front(), 4.0), t.value(e, t.a().back(), 4.0));
+  EXPECT_THROW(ScalingTable::parse("a,r,E_n\n0.1,1,2\n"), std::runtime_error);
+}
+
+namespace {
+
+// The coarse specimen of the calibration tests: 12.7 x 12.7 mm at resolution scale 6 (256
+// particles), platens at 0.05 m/s.
+json coarse_scene(double scale = 6.0) {
+  return {{"type", "static_ucs"},
+          {"specimen", {{"preset", "paper"}, {"resolution_scale", scale}}},
+          {"loading", {{"platen_speed_m_per_s", 0.05}}}};
+}
+
+struct RockCase {
+  const char* name;
+  Properties targets, tolerances;
+  double scale = 6.0;
+};
+
+// Calibrates the coarse specimen from the defaults to a rock and runs the final block again.
+void calibrate_rock(const RockCase& rock, int max_points) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CalibrationOptions o;
+  o.targets = rock.targets;
+  o.tolerances = rock.tolerances;
+  o.max_iterations = max_points;
+  const CalibrationResult r = calibrate_to_target(coarse_scene(rock.scale), o);
+  std::string trace;
+  for (const CalibrationStep& s : r.steps)
+    trace += "\n  E " + std::to_string(s.measured[kE]) + " nu " + std::to_string(s.measured[kNu]) + " UCS " +
+             std::to_string(s.measured[kUcs]) + " TS " + std::to_string(s.measured[kTs]) + " (distance " +
+             std::to_string(s.distance) + ")";
+  ASSERT_TRUE(r.converged) << rock.name << ": " << r.unreachable << trace;
+  EXPECT_TRUE(r.unreachable.empty());
+  for (const CalibrationStep& s : r.steps) {  // every point inside the physical bounds
+    const double a = s.point.ks_MN_per_m / s.point.kn_MN_per_m, ratio = s.point.sb_N / s.point.nb_N;
+    EXPECT_GE(a, 0.02 - 1e-12);
+    EXPECT_LE(a, 1.0 + 1e-12);
+    EXPECT_GE(ratio, 0.5 - 1e-12);
+    EXPECT_LE(ratio, 25.0 + 1e-12);
+    EXPECT_GT(s.measured[kNu], 0.0);
+    EXPECT_LT(s.measured[kNu], 0.5);
   }
+  // The block is the whole set: the scene with it gives the targets again, run from scratch.
+  const json again_scene = with_block(coarse_scene(rock.scale), r.block);
+  ASSERT_TRUE(again_scene.at("specimen").contains("genesis_pressure_GPa"));
+  ASSERT_TRUE(again_scene.at("specimen").contains("genesis_kn_MN_per_m"));
+  const Properties again = static_properties(run_static_tests(again_scene, RunOptions{}, RunOptions{}), o.moduli, o.strain);
+  for (std::size_t k = 0; k < 4; ++k) {
+    if (std::isnan(rock.targets[k])) continue;
+    const double err = k == kNu ? again[k] - rock.targets[k] : (again[k] - rock.targets[k]) / rock.targets[k];
+    EXPECT_LE(std::abs(err), rock.tolerances[k]) << rock.name << " " << kPropertyNames[k];
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  std::cout << rock.name << ": " << r.steps.size() << " points, distance " << r.steps.back().distance << ", " << wall
+            << " s (with the rerun)\n";
+}
+
+}  // namespace
+
+// Four rocks across the range, each from the defaults on a coarse specimen (published-style static
+// values; E and nu are the mid-height gauge's elastic moduli, the default). Three properties each:
+// UCS and TS together do not settle on specimens this small (docs/calibration.md).
+TEST(CalibrateRocks, WeakSandstone) {
+  const double n = NAN;
+  calibrate_rock({"weak sandstone", {13.8, n, 52.0, n}, default_tolerances()}, 6);
+}
+
+TEST(CalibrateRocks, PaperTable4Rock) {
+  const double n = NAN;
+  calibrate_rock({"Table 4 rock", {27.3, 0.18, 125.0, n}, default_tolerances()}, 8);
+}
+
+TEST(CalibrateRocks, Limestone) {
+  const double n = NAN;
+  // TS on the Brazilian disk of 256 particles moves by 10-100 % between neighbouring points (a few
+  // bonds decide it): this one runs at scale 4.5 (608 particles) with TS within 5 %.
+  calibrate_rock({"limestone", {30.0, 0.25, n, 6.0}, {0.02, 0.01, 0.03, 0.05}, 4.5}, 8);
+}
+
+TEST(CalibrateRocks, StrongGranite) {
+  const double n = NAN;
+  calibrate_rock({"strong granite", {70.0, 0.22, 250.0, n}, default_tolerances()}, 8);
+}
+
+// Targets beyond the bonded model stop before any run and say which and by how much: the strong
+// granite's UCS/TS of 16.7 (TS 15 MPa), and a nu of 0.45.
+TEST(CalibrateRocks, UnreachableTargetsStopWithTheirMessage) {
+  CalibrationOptions o;
+  int runs = 0;
+  o.run_tests = [&](const json& s) {
+    ++runs;
+    return run_static_tests(s, RunOptions{}, RunOptions{});
+  };
+  o.targets = {70.0, 0.22, 250.0, 15.0};
+  try {
+    calibrate_to_target(coarse_scene(), o);
+    ADD_FAILURE() << "expected CalibrationUnreachable";
+  } catch (const CalibrationUnreachable& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("UCS_MPa/TS_MPa=16.67"), std::string::npos) << m;
+    EXPECT_NE(m.find("the largest"), std::string::npos) << m;
+  }
+  o.targets = {NAN, 0.45, NAN, NAN};
+  try {
+    calibrate_to_target(coarse_scene(), o);
+    ADD_FAILURE() << "expected CalibrationUnreachable";
+  } catch (const CalibrationUnreachable& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("nu=0.450"), std::string::npos) << m;
+    EXPECT_NE(m.find("above it"), std::string::npos) << m;
+  }
+  EXPECT_EQ(runs, 0);
+  // The command line: exit 2, the message on stderr, nothing on stdout but the usage line.
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("shpb-cal-reach-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "coarse.json") << coarse_scene().dump();
+  const std::string cmd = std::string(SHPB_EXE) + " calibrate " + (dir / "coarse.json").string() +
+                          " --target E_GPa=70,nu=0.22,UCS_MPa=250,TS_MPa=15 2> " + (dir / "err.txt").string() + " > /dev/null";
+  const int status = std::system(cmd.c_str());
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << status;
+  std::ifstream err(dir / "err.txt");
+  const std::string text((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("shpb calibrate: --target: UCS_MPa/TS_MPa=16.67 is out of the contact-bonded model's reach"),
+            std::string::npos)
+      << text;
+  std::filesystem::remove_all(dir);
+}
+
+// A search that meets a bound stops there and says how far the target is: a synthetic model whose
+// nu cannot exceed 0.3.
+TEST(CalibrationSearch, ABoundThatHoldsTheTargetBackStopsTheSearch) {
+  const ContactPoint start{7.0, 2.57, 0.95, 5.5};
+  CalibrationSpec spec;
+  spec.targets = {NAN, 0.35, NAN, NAN};
+  spec.tolerances = default_tolerances();
+  int calls = 0;
+  const CalibrationResult r = calibrate_search(start, spec, [&](const ContactPoint& p) {
+    ++calls;
+    Properties m = model(p);
+    m[kNu] = 0.3 * (1.0 - p.ks_MN_per_m / p.kn_MN_per_m);  // at most 0.294 inside the bounds
+    return m;
+  });
+  EXPECT_FALSE(r.converged);
+  EXPECT_NE(r.unreachable.find("nu=0.350"), std::string::npos) << r.unreachable;
+  EXPECT_NE(r.unreachable.find("lower bound"), std::string::npos) << r.unreachable;
+  EXPECT_LT(calls, spec.max_iterations);
+  for (const CalibrationStep& s : r.steps) EXPECT_GE(s.point.ks_MN_per_m / s.point.kn_MN_per_m, 0.02 - 1e-12);
 }
 
 // `shpb calibrate --jobs 2` runs the Brazilian test in a child `shpb run` beside the UCS: the real

@@ -12,15 +12,15 @@ is the same at every kn, so E is kn E_n(a, r) and both strengths are nb times th
     studies/calibration/make_scalings.py --inc studies/calibration/scalings.csv solver/calibrate_scalings.inc
 
 (the second embeds the table in the solver; tests/test_calibrate.cpp checks the two agree). 12.7 x
-12.7 mm at resolution scale 6 (256 particles), platens 0.05 m/s, the scale-3 contact defaults' kn
+12.7 mm at resolution scale 3 (2,052 particles), platens 0.05 m/s, the scale-3 contact defaults' kn
 and nb with ks = a kn, sb = r nb, friction 0.5, genesis 4.28 GPa; two runs at a time.
 """
 import concurrent.futures, json, os, subprocess, sys, tempfile
 
-A = [0.02, 0.05, 0.1, 0.2, 0.367, 0.6, 1.0]
-R = [0.5, 1.0, 2.0, 5.8, 12.0, 25.0]
+A = [0.02, 0.1, 0.25, 0.5, 1.0]
+R = [0.5, 1.5, 4.0, 10.0, 25.0]
 KN, NB = 7.0, 0.95            # MN/m, N at the scene's scale (the scale-3 defaults)
-SCALE = 6.0                   # 12.7 x 12.7 mm at resolution scale 6: 256 particles
+SCALE = 3.0                   # 12.7 x 12.7 mm at resolution scale 3: 2,052 particles
 R_MEAN = 0.5 * (0.15 + 0.225) * 1e-3 * SCALE  # the paper's radii 0.15-0.225 mm, scaled (m)
 KEYS = ["E_GPa", "nu", "E_elastic_GPa", "nu_elastic", "E_secant50_GPa", "nu_secant50",
         "E_gauge_GPa", "nu_gauge", "E_elastic_gauge_GPa", "nu_elastic_gauge",

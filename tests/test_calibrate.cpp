@@ -17,6 +17,7 @@
 
 #include "solver/calibrate.hpp"
 #include "solver/calibrate_start.hpp"
+#include "solver/run_scene.hpp"
 #include "solver/scenes/platen_test.hpp"
 
 using namespace shpb::solver;
@@ -244,6 +245,32 @@ TEST(CalibrateRocks, Limestone) {
 TEST(CalibrateRocks, StrongGranite) {
   const double n = NAN;
   calibrate_rock({"strong granite", {70.0, 0.22, 250.0, n}, default_tolerances()}, 8);
+}
+
+// specimen.genesis_kn_MN_per_m keeps one packing while kn changes: the same particles and bonds,
+// and E of the elastic window in proportion to kn (what the search relies on); the gauge strain is
+// smaller than the platen strain (end zones and platen contacts), the gauge nu inside (0, 0.5).
+TEST(CalibrationPacking, OnePackingGivesEInProportionToKn) {
+  json a = coarse_scene();
+  a["specimen"]["genesis_kn_MN_per_m"] = 7.0;
+  a["contact"]["kn_MN_per_m"] = 7.0;
+  json b = a;
+  b["contact"]["kn_MN_per_m"] = 10.5;
+  b["contact"]["ks_MN_per_m"] = 1.5 * 2.57;
+  a["contact"]["ks_MN_per_m"] = 2.57;
+  const json ra = run_scene(static_test_scenes(a).ucs, RunOptions{});
+  const json rb = run_scene(static_test_scenes(b).ucs, RunOptions{});
+  EXPECT_EQ(ra.at("particles"), rb.at("particles"));
+  EXPECT_EQ(ra.at("packing").at("coordination"), rb.at("packing").at("coordination"));
+  EXPECT_EQ(ra.at("packing").at("porosity"), rb.at("packing").at("porosity"));
+  const double ea = ra.at("E_elastic_gauge_GPa").get<double>(), eb = rb.at("E_elastic_gauge_GPa").get<double>();
+  EXPECT_NEAR(eb / ea, 1.5, 0.003);  // measured 1.49947
+  EXPECT_NEAR(rb.at("nu_elastic_gauge").get<double>(), ra.at("nu_elastic_gauge").get<double>(), 0.001);
+  EXPECT_GT(ra.at("platen_to_gauge_strain").get<double>(), 1.0);
+  EXPECT_GT(ra.at("nu_elastic_gauge").get<double>(), 0.0);
+  EXPECT_LT(ra.at("nu_elastic_gauge").get<double>(), 0.5);
+  std::cout << "E ratio " << eb / ea << ", nu " << ra.at("nu_elastic_gauge") << " / " << rb.at("nu_elastic_gauge")
+            << ", platen/gauge " << ra.at("platen_to_gauge_strain") << "\n";
 }
 
 // Targets beyond the bonded model stop before any run and say which and by how much: the strong

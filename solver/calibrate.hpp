@@ -1,18 +1,19 @@
-// Calibration of the contact micro-parameters to a rock's static properties (DESIGN.md 2.2, docs
-// "Calibration"): the static UCS and Brazilian tests of a scene's packing, and a search over kn,
-// a = ks/kn, nb and r = sb/nb that starts from the model's measured scalings.
+// Calibration of the contact micro-parameters to a rock's static properties (docs/calibration.md):
+// the static UCS and Brazilian tests of a scene's packing, and a search over kn, a = ks/kn, nb and
+// r = sb/nb that starts from the model's measured scalings.
 //
-// The scalings (studies/calibration/scalings.csv, solver/calibrate_start.hpp): with the genesis
-// pressure in proportion to kn (a fixed genesis overlap 4 sigma_0 r / kn) the packing is the same
-// at every kn, so
+// The scalings (studies/calibration/scalings.csv, solver/calibrate_start.hpp): every point of a
+// search runs on one packing (made once at the start's kn, specimen genesis_kn_MN_per_m, at the
+// scene's genesis overlap 4 sigma_0 r / kn), so
 //   E = kn / r_mean * E_n(a, r),  nu = nu(a, r),  UCS = nb / r_mean^2 * UCS_n(a, r),  TS likewise,
-// and the four targets are four nearly separate problems: a from nu, r from UCS / TS, then kn from
-// E and nb from the strengths, each exact up to the packing noise. The search is a bounded Broyden
-// (multi-dimensional secant) iteration in x = (log kn, log a, log nb, log r) for
-// y = (log E, nu, log TS, log UCS/TS), whose first point is the table's solution and whose first
-// Jacobian is the table's slopes there. a and r stay inside the table's range (nu < 0.5, positive
-// stiffnesses and strengths; friction is the scene's); a target that needs a or r beyond its bound
-// stops the search with a message that says which target and by how much.
+// and the targets are nearly separate problems: a from nu, r from UCS / TS, kn from E and nb from
+// the strength level. The search is a bounded Broyden (multi-dimensional secant) iteration in
+// x = (log kn, log a, log nb, log r) for y = (log E, nu, strength level, log UCS/TS), whose first
+// point is the table's solution and whose first Jacobian is the table's slopes there; only the
+// entries the model's structure leaves unknown are learned (Schubert's sparse update). a and r stay
+// inside the table's range (nu < 0.5, positive stiffnesses and strengths; friction is the scene's);
+// a target that needs a or r beyond its bound stops the search with a message that says which
+// target and by how much.
 //
 // Units: the contact point in the scene's keys (MN/m, N: the values at the scene's resolution
 // scale, as the scene's `contact` block gives them); the properties in GPa, 1, MPa.

@@ -30,6 +30,7 @@
 #include "runner/bounded_json.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/calibrate.hpp"
+#include "solver/calibrate_start.hpp"
 #include "solver/input_file.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/io/scene_json.hpp"
@@ -385,13 +386,17 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
   const auto t0 = std::chrono::steady_clock::now();
   int point = 0;
   o.run_tests = [&](const json& s) { return static_tests(s, f, point++); };
+  // Out of the bonded model's reach: refused before anything is printed or run.
+  if (const std::string reach = solver::table_reach(solver::scaling_table(), o.targets, o.moduli, o.strain);
+      !reach.empty())
+    throw UsageError("--target: " + reach);
   std::size_t index = 0;
   if (!f.json) {
     out << "calibrating " << f.moduli << " " << f.strain << " E and nu; targets";
     for (std::size_t k = 0; k < 4; ++k)
       if (!std::isnan(o.targets[k])) out << " " << solver::kPropertyNames[k] << "=" << o.targets[k];
-    out << "; start from the scalings table, genesis pressure (GPa) in proportion to kn; kn, ks in MN/m, nb, sb in "
-           "N at the scene's resolution scale\n";
+    out << "; start from the scalings table, one packing (genesis at the start's kn, pressure in GPa); kn, ks in "
+           "MN/m, nb, sb in N at the scene's resolution scale\n";
     o.on_step = [&](const solver::CalibrationStep& s) { out << step_line(index++, s, o.targets) << "\n" << std::flush; };
   }
   solver::CalibrationResult r;

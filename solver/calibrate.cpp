@@ -326,6 +326,9 @@ json with_block(const json& scene, const json& block) {
 }
 
 CalibrationResult calibrate_to_target(const json& scene_in, const CalibrationOptions& o) {
+  if (o.max_iterations < 1)
+    throw std::invalid_argument("calibrate_to_target: max_iterations " + std::to_string(o.max_iterations) +
+                                ": expected >= 1");
   const ScalingTable& table = scaling_table();
   const std::string reach = table_reach(table, o.targets, o.moduli, o.strain);
   if (!reach.empty()) throw CalibrationUnreachable(reach);

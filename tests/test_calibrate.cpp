@@ -1,6 +1,7 @@
-// Calibration: the moduli windows on a synthetic curve with a known answer, the scaling search on a
-// synthetic model (exact scalings plus coupling), target subsets, and the real static tests of a
-// coarse specimen searched back to targets its defaults miss.
+// Calibration: the moduli windows on a synthetic curve with a known answer, the search on a
+// synthetic model (exact scalings plus coupling), target subsets and a bound that holds it, the
+// embedded scalings table, one packing for any kn, four rocks calibrated from the defaults on
+// coarse specimens and their blocks run again, and targets out of the bonded model's reach.
 #include <gtest/gtest.h>
 
 #include <unistd.h>

@@ -27,6 +27,7 @@ add_library(shpb_solver STATIC
   io/packing_file.cpp
   run_scene.cpp
   calibrate.cpp
+  calibrate_start.cpp
   bars/bar.cpp
   bars/wave.cpp
   scenes/analysis.cpp

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <ostream>
 
 #include "api/cli_flags.hpp"
@@ -74,13 +75,18 @@ int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, con
       if (dir.empty()) dir = "figures-run-" + f.run;
     }
     if (dir.empty()) dir = (fs::is_directory(h5) ? h5 : h5.parent_path()) / "figures";
-    list = write_run(figs::read_run(h5), format, dir);
+    std::optional<figs::RunData> run;
+    try {
+      run = figs::read_run(h5);
+    } catch (const figs::RunFileError& e) {
+      throw UsageError(std::string("RUN: ") + e.what());  // the file given is the input
+    }
+    list = write_run(*run, format, dir);
   } else {
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     const auto status = store.catalog().status(f.study);
     if (!status) throw UsageError("--study: no study with id " + std::to_string(f.study));
     const fs::path dir = f.out.empty() ? fs::path("figures-study-" + std::to_string(f.study)) : fs::path(f.out);
-    fs::create_directories(dir);
     const runner::Table table{f.study, (*status)["name"].get<std::string>(), store.reports().table_rows(f.study)};
     figs::DifFigureOptions o;
     o.rate_method = f.rate;
@@ -88,7 +94,12 @@ int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, con
     o.literature = f.literature;
     o.fcm_MPa = f.fcm_MPa;
     const fs::path file = dir / ("dif_rate" + std::to_string(f.rate) + "." + figs::format_name(format));
-    std::ofstream(file, std::ios::binary) << figs::render_dif_figure(table, o, format);
+    const std::string bytes = figs::render_dif_figure(table, o, format);  // drawn before any file is made
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
+    if (!figs::write_file_whole(file, bytes))
+      throw std::runtime_error("cannot write " + file.string() + (fs::is_directory(file, ec) ? " (a folder is in its place)" : ""));
     list.push_back({{"name", file.stem().string()}, {"file", file.string()},
                     {"caption", "DIF against strain rate (method " + std::to_string(f.rate) + ")"}});
     if (f.runs)

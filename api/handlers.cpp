@@ -347,6 +347,13 @@ HttpResponse dispatch(ServiceContext& ctx, const HttpRequest& request) {
   HttpRequest req = request;
   if (req.method == "HEAD") req.method = "GET";  // the transport sends the headers only
   HttpResponse out = route(ctx, req);
+  if (out.unlocked) {  // route() has released the store lock
+    try {
+      out = out.unlocked();
+    } catch (const std::exception& e) {
+      out = internal_error(e.what());
+    }
+  }
   if (out.status == 405) out.headers["Allow"] = allowed_methods(req.path);
   return out;
 }

@@ -56,6 +56,9 @@ struct HttpResponse {
   std::string body;
   std::string file;  // when set, the body is this file's content (served by the transport)
   std::map<std::string, std::string> headers;  // extra headers (the web page's Content-Security-Policy)
+  // When set, dispatch() answers with what it returns, called after the store lock is released: work that
+  // reads no store but its own arguments (a figure's file reads and gnuplot) holds up no other request.
+  std::function<HttpResponse()> unlocked;
 };
 
 struct ServiceContext {

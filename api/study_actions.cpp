@@ -6,6 +6,8 @@
 #include "api/service_cli.hpp"
 #include "runner/bounded_json.hpp"
 #include "runner/table_writer.hpp"
+#include "runner/figures/dif_figure.hpp"
+#include <memory>
 
 namespace shpb::api {
 
@@ -96,6 +98,25 @@ HttpResponse handle_study_export(ServiceContext& ctx, const std::string& id, con
     }
   }
   HttpResponse r;
+  if (writer->is_figure()) {  // the page's DIF figure, drawn after the store lock is released
+    auto table = std::make_shared<runner::Table>(runner::Table{*n, "study " + std::to_string(*n), ctx.store.reports().table_rows(*n)});
+    r.unlocked = [table, options, n = *n, ext = writer->extension()] {
+      runner::figures::DifFigureOptions o;
+      o.rate_method = options.rate_method;
+      HttpResponse out;
+      try {
+        out.body = runner::figures::render_dif_figure(*table, o, runner::figures::Format::svg);
+      } catch (const runner::NothingToPlot& e) {
+        return error_response(409, "figure", e.what());
+      } catch (const std::exception& e) {
+        return internal_error(std::string("svg export: ") + e.what());  // gnuplot's text names server files
+      }
+      out.content_type = "image/svg+xml";
+      out.headers["Content-Disposition"] = "attachment; filename=\"study-" + std::to_string(n) + "." + ext + "\"";
+      return out;
+    };
+    return r;
+  }
   try {
     r.body = runner::render(*writer, {*n, "study " + std::to_string(*n), ctx.store.reports().table_rows(*n)}, options);
   } catch (const std::runtime_error& e) {

@@ -52,7 +52,7 @@ std::string plot(const Table& table, int rate_method) {
     if (inserted) series.push_back({name, {}});
     series[it->second].second.emplace_back(*rate, *dif);
   }
-  if (series.empty()) throw std::runtime_error("no run has both a DIF and a positive strain rate yet: nothing to plot");
+  if (series.empty()) throw NothingToPlot("no run has both a DIF and a positive strain rate yet: nothing to plot");
 
   char tmpl[] = "/tmp/shpb-plot-XXXXXX";
   if (!mkdtemp(tmpl)) throw std::runtime_error("cannot create a temporary folder for gnuplot");

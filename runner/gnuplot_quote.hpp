@@ -6,6 +6,7 @@
 // ^ _ @ & { } are not markup.
 #pragma once
 
+#include <stdexcept>
 #include <string>
 
 namespace shpb::runner {
@@ -19,5 +20,10 @@ inline std::string gp_quote(const std::string& s) {
   }
   return out + "'";
 }
+
+// A figure with nothing to draw yet (a state of the data, not a fault: HTTP answers it with 409).
+struct NothingToPlot : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 }  // namespace shpb::runner

@@ -132,4 +132,72 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
   return result;
 }
 
+void write_hostile_run_h5(const std::filesystem::path& path, Hostile what) {
+  SyntheticRun run;
+  if (what == Hostile::result_types) run.result = {{"equilibrium_ok", "yes"}};
+  if (what == Hostile::cracks_over_count) run.result = {{"bonds_broken_tension", 3}, {"bonds_broken_shear", 0}};
+  write_synthetic_run_h5(path, run);
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+  if (f < 0) throw std::runtime_error("hostile run.h5: cannot reopen " + path.string());
+  const auto replace = [&](const char* name, hid_t type, hsize_t rows, hid_t dcpl, const void* data) {
+    H5Ldelete(f, name, H5P_DEFAULT);
+    hsize_t dims[1] = {rows};
+    hid_t space = H5Screate_simple(1, dims, nullptr);
+    hid_t set = H5Dcreate2(f, name, type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    if (set < 0) throw std::runtime_error(std::string("hostile run.h5: cannot create ") + name);
+    if (data) H5Dwrite(set, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data);
+    H5Dclose(set);
+    H5Sclose(space);
+  };
+  const hsize_t n = 1601;  // the synthetic signals' rows
+  switch (what) {
+    case Hostile::huge_contiguous:
+      replace("/specimen/stress", H5T_IEEE_F64LE, hsize_t(1) << 33, H5P_DEFAULT, nullptr);
+      break;
+    case Hostile::huge_chunked: {
+      hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+      hsize_t chunk[1] = {1024};
+      H5Pset_chunk(dcpl, 1, chunk);
+      replace("/specimen/stress", H5T_IEEE_F64LE, hsize_t(1) << 33, dcpl, nullptr);
+      H5Pclose(dcpl);
+      break;
+    }
+    case Hostile::nan_sample: {
+      std::vector<double> v(n, 1e6);
+      v[700] = NAN;
+      replace("/specimen/stress", H5T_NATIVE_DOUBLE, n, H5P_DEFAULT, v.data());
+      break;
+    }
+    case Hostile::string_dataset: {
+      hid_t type = H5Tcopy(H5T_C_S1);
+      H5Tset_size(type, 8);
+      const std::string data(n * 8, 'a');
+      replace("/gauges/time", type, n, H5P_DEFAULT, data.data());
+      H5Tclose(type);
+      break;
+    }
+    case Hostile::int_dataset: {
+      std::vector<int> v(n, 1000);
+      replace("/faces/b/force", H5T_NATIVE_INT, n, H5P_DEFAULT, v.data());
+      break;
+    }
+    case Hostile::short_group: {
+      std::vector<double> v(n - 1, 1000.0);
+      replace("/faces/b/force", H5T_NATIVE_DOUBLE, n - 1, H5P_DEFAULT, v.data());
+      break;
+    }
+    case Hostile::bad_mode: {
+      std::vector<double> v(40, 1.0);
+      v[5] = 7;
+      replace("/cracks/mode", H5T_NATIVE_DOUBLE, 40, H5P_DEFAULT, v.data());
+      break;
+    }
+    case Hostile::cracks_over_count:
+    case Hostile::result_types:
+      break;
+  }
+  H5Fclose(f);
+}
+
 }  // namespace shpb::testing

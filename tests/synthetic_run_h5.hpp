@@ -28,4 +28,18 @@ struct SyntheticRun {
 // Writes the file; returns the result JSON stored in it.
 nlohmann::json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRun& run);
 
+// A hostile run.h5: the synthetic SHPB run with one thing wrong.
+enum class Hostile {
+  huge_contiguous,   // /specimen/stress declares 2^33 doubles, none stored (a file of a few KB)
+  huge_chunked,      // the same as a chunked dataset with no chunk written
+  nan_sample,        // /specimen/stress holds a NaN
+  string_dataset,    // /gauges/time holds strings
+  int_dataset,       // /faces/b/force holds 32-bit integers
+  short_group,       // /faces/b/force is one row shorter than /faces/b/time
+  cracks_over_count, // /cracks holds more events than the result's broken bonds
+  bad_mode,          // /cracks/mode holds a 7
+  result_types,      // the result's equilibrium_ok is "yes"
+};
+void write_hostile_run_h5(const std::filesystem::path& path, Hostile what);
+
 }  // namespace shpb::testing

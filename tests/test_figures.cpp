@@ -7,6 +7,8 @@
 
 #include <cstdlib>
 #include <regex>
+#include <set>
+#include <sstream>
 
 #include "runner/figures/dif_figure.hpp"
 #include "runner/figures/literature_dif.hpp"
@@ -30,14 +32,27 @@ std::string unescape(std::string s) {
 // What a gnuplot SVG shows: its text elements (axis labels, tick labels, key entries, labels) and the
 // titles of its plot groups (one per series).
 struct Svg {
-  std::vector<std::string> texts, series;
+  std::vector<std::string> texts, series;  // series: the titled plots (a notitle plot's is gnuplot_plot_N)
+  struct KeyEntry {
+    double x, font_px;  // where its text starts, its font size
+    std::string text;
+  };
+  std::vector<KeyEntry> key;
+  double width = 0;  // the viewBox's
   explicit Svg(const std::string& svg) {
     static const std::regex text_re("<text[^>]*>([\\s\\S]*?)</text>"), tag_re("<[^>]+>"),
-        series_re("<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>([\\s\\S]*?)</title>");
+        series_re("<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>([\\s\\S]*?)</title>"),
+        key_re("<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>[^<]*</title>\\s*(<g[^>]*>\\s*</g>\\s*)*<g[^>]*>\\s*"
+               "<g transform=\"translate\\(([0-9.]+),[0-9.]+\\)\"[^>]*font-size=\"([0-9.]+)\"[^>]*text-anchor=\"start\">\\s*<text>([^<]*)</text>"),
+        box_re("viewBox=\"0 0 ([0-9.]+) [0-9.]+\""), untitled_re("gnuplot_plot_[0-9]+[a-z]?");
     for (std::sregex_iterator it(svg.begin(), svg.end(), text_re), end; it != end; ++it)
       texts.push_back(unescape(std::regex_replace((*it)[1].str(), tag_re, "")));
     for (std::sregex_iterator it(svg.begin(), svg.end(), series_re), end; it != end; ++it)
-      series.push_back(unescape((*it)[1].str()));
+      if (!std::regex_match((*it)[1].str(), untitled_re)) series.push_back(unescape((*it)[1].str()));
+    for (std::sregex_iterator it(svg.begin(), svg.end(), key_re), end; it != end; ++it)
+      key.push_back({std::stod((*it)[2].str()), std::stod((*it)[3].str()), unescape((*it)[4].str())});
+    std::smatch m;
+    if (std::regex_search(svg, m, box_re)) width = std::stod(m[1].str());
   }
   bool has_text(const std::string& t) const { return std::find(texts.begin(), texts.end(), t) != texts.end(); }
   bool has_series(const std::string& t) const { return std::find(series.begin(), series.end(), t) != series.end(); }
@@ -74,6 +89,44 @@ shpb::runner::TableRow dif_row(const std::string& type, const json& wave, double
   r.equilibrium_ok = true;
   return r;
 }
+
+// The (wave, beta') pair of the table row whose point is (rate, DIF), as text.
+std::pair<std::string, std::string> script_point(const shpb::runner::Table& t, const std::pair<double, double>& xy) {
+  for (const auto& r : t.rows)
+    if (r.strain_rate_2 && std::fabs(*r.strain_rate_2 - xy.first) < 1e-6 * xy.first)
+      return {r.labels["wave"], r.labels["beta_n"].dump() + "/" + r.labels["beta_s"].dump()};
+  return {"?", "?"};
+}
+
+// The DIF figure drawn, with the gnuplot script it ran (SHPB_FIGURE_SCRIPT): each series of runs (a
+// `notitle` plot of run*.dat) with its colour, its marker (pt and ps) and its first point.
+struct Script {
+  struct Run {
+    std::string colour, marker;
+    std::pair<double, double> first_point;
+  };
+  std::vector<Run> runs;
+  std::vector<std::string> paper;  // paper*.dat plots
+  Svg svg{""};
+  Script(const shpb::runner::Table& t, const figs::DifFigureOptions& o) {
+    TempDir d;
+    const fs::path copy = d.path / "figure.gp";
+    setenv("SHPB_FIGURE_SCRIPT", copy.c_str(), 1);
+    const std::string out = figs::render_dif_figure(t, o, figs::Format::svg);
+    unsetenv("SHPB_FIGURE_SCRIPT");
+    svg = Svg(out);
+    static const std::regex run_re("'([^']*run[0-9]+\\.dat)' using 1:2 with linespoints lw [0-9.]+ pt ([0-9]+) ps ([0-9.]+) lc rgb '(#[0-9a-f]{6})' notitle"),
+        paper_re("paper[0-9]\\.dat'");
+    const std::string script = slurp(copy);
+    for (std::sregex_iterator it(script.begin(), script.end(), run_re), end; it != end; ++it) {
+      std::istringstream data(slurp(copy.string() + "." + fs::path((*it)[1].str()).filename().string()));
+      Run r{(*it)[4].str(), (*it)[2].str() + "/" + (*it)[3].str(), {NAN, NAN}};
+      data >> r.first_point.first >> r.first_point.second;
+      runs.push_back(r);
+    }
+    for (std::sregex_iterator it(script.begin(), script.end(), paper_re), end; it != end; ++it) paper.push_back(it->str());
+  }
+};
 
 }  // namespace
 
@@ -179,31 +232,74 @@ TEST(DifFigure, OneSeriesPerWaveAndBetaPairWithTheTable7OverlayAndLiteratureCurv
   ASSERT_TRUE(figs::is_paper_study(t));
   figs::DifFigureOptions o;
   o.literature = true;
-  const Svg svg(figs::render_dif_figure(t, o, figs::Format::svg));
+  const Script script(t, o);
+  const Svg& svg = script.svg;
   EXPECT_TRUE(svg.has_text("strain rate, method (2) [1/s]"));
   EXPECT_TRUE(svg.has_text("DIF = dynamic / static strength [-]"));
   EXPECT_TRUE(svg.has_text("paper-like"));
-  EXPECT_TRUE(svg.has_series("wave2 beta'=(318000, 318000)"));
-  EXPECT_FALSE(svg.has_series("wave1 beta'=(0, 0)"));
-  for (int w = 1; w <= 3; ++w)
-    EXPECT_TRUE(svg.has_series("Table 7 (paper), wave " + std::to_string(w))) << w;
-  EXPECT_TRUE(svg.has_text("31.8/159"));  // the beta' labels of the overlay points
-  EXPECT_TRUE(svg.has_series("CEB-FIP 1990 (f_cm = 125 MPa)"));
-  EXPECT_TRUE(svg.has_series("fib Model Code 2010"));
-  EXPECT_EQ(svg.series.size(), 6u);
+  // The key: the three waves (the overlay's), the one beta' pair plotted, the paper's points, the curves.
+  for (const char* k : {"wave1", "wave2", "wave3", "beta' 31.8/31.8", "Table 7 (paper), beta' x1e4 beside",
+                        "CEB-FIP 1990 (f_cm = 125 MPa)", "fib Model Code 2010"})
+    EXPECT_TRUE(svg.has_series(k)) << k << " in " << ::testing::PrintToString(svg.series);
+  EXPECT_FALSE(svg.has_series("beta' 0/0"));  // the running row
+  EXPECT_EQ(svg.series.size(), 7u);
+  EXPECT_EQ(script.runs.size(), 1u);  // one series of runs (two points)
+  EXPECT_EQ(script.paper.size(), 3u);
+  EXPECT_TRUE(svg.has_text("31.8/159"));  // the beta' labels of the overlay points, x1e4 as in the key
 
   // A fake study is not the paper's: no overlay unless asked; nothing plottable is an error.
   shpb::runner::Table fake{1, "fake", {dif_row("fake", "wave1", 0, 0, 12, 20)}};
   EXPECT_FALSE(figs::is_paper_study(fake));
-  EXPECT_EQ(Svg(figs::render_dif_figure(fake, {}, figs::Format::svg)).series.size(), 1u);
+  const Script plain(fake, {});
+  EXPECT_EQ(plain.runs.size(), 1u);
+  EXPECT_EQ(plain.svg.series.size(), 2u);  // wave1, beta' 0/0
   o = {};
   o.paper = figs::PaperOverlay::on;
   o.rate_method = 1;
-  const Svg forced(figs::render_dif_figure(fake, o, figs::Format::svg));
-  EXPECT_EQ(forced.series.size(), 4u);
-  EXPECT_TRUE(forced.has_text("strain rate, method (1) [1/s]"));
+  const Script forced(fake, o);
+  EXPECT_EQ(forced.paper.size(), 3u);
+  EXPECT_TRUE(forced.svg.has_text("strain rate, method (1) [1/s]"));
   fake.rows[0].state = "queued", fake.rows[0].dynamic_strength_MPa.reset();
-  EXPECT_THROW(figs::render_dif_figure(fake, {}, figs::Format::svg), std::runtime_error);
+  EXPECT_THROW(figs::render_dif_figure(fake, {}, figs::Format::svg), shpb::runner::NothingToPlot);
+}
+
+// The paper's whole Table 7 as a study: 18 series, each its own (colour, marker); a wave is one colour,
+// a beta' pair one marker; every key entry is whole inside the figure; beta' is in 1e4 everywhere.
+TEST(DifFigure, EighteenSeriesAreTellApartAndTheKeyIsWholeInOneUnit) {
+  shpb::runner::Table t{1, "Table 7", {}};
+  for (const auto& p : figs::paper_table7())
+    t.rows.push_back(dif_row("shpb_brazilian", "wave" + std::to_string(p.wave), p.beta_n, p.beta_s, p.dif * 10,
+                             20.0 + static_cast<double>(t.rows.size())));  // a rate of its own: the row's key
+  const Script script(t, {});
+  ASSERT_EQ(script.runs.size(), 18u);
+  std::set<std::string> styles;
+  std::map<std::string, std::set<std::string>> colour_of_wave, marker_of_beta;
+  for (size_t i = 0; i < 18; ++i) {
+    const auto& r = script.runs[i];
+    styles.insert(r.colour + " " + r.marker);
+    const auto& p = script_point(t, r.first_point);
+    colour_of_wave[p.first].insert(r.colour);
+    marker_of_beta[p.second].insert(r.marker);
+  }
+  EXPECT_EQ(styles.size(), 18u) << "two series look the same";
+  EXPECT_EQ(colour_of_wave.size(), 3u);
+  for (const auto& [w, c] : colour_of_wave) EXPECT_EQ(c.size(), 1u) << w;
+  EXPECT_EQ(marker_of_beta.size(), 7u);  // Table 7 has 7 beta' pairs
+  for (const auto& [b, m] : marker_of_beta) EXPECT_EQ(m.size(), 1u) << b;
+  // The key: 3 waves, 7 pairs, the paper's points; every entry's text ends inside the figure.
+  for (const char* k : {"beta' 0/0", "beta' 12.7/12.7", "beta' 25.4/25.4", "beta' 31.8/31.8", "beta' 31.8/159",
+                        "beta' 159/31.8", "beta' 159/159"})
+    EXPECT_TRUE(script.svg.has_series(k)) << k << " in " << ::testing::PrintToString(script.svg.series);
+  ASSERT_GT(script.svg.width, 0);
+  ASSERT_FALSE(script.svg.key.empty());
+  for (const auto& [x, px, text] : script.svg.key)  // Helvetica: digits 0.56 em, most letters less
+    EXPECT_LE(x + 0.56 * px * static_cast<double>(text.size()), script.svg.width) << "'" << text << "' is clipped";
+  // No beta' in raw units anywhere: not in the key, not beside the paper's points.
+  for (const auto& text : script.svg.texts) {
+    EXPECT_EQ(text.find("127000"), std::string::npos) << text;
+    EXPECT_EQ(text.find("1590000"), std::string::npos) << text;
+  }
+  for (const auto& text : script.svg.series) EXPECT_EQ(text.find("318000"), std::string::npos) << text;
 }
 
 TEST(DifFigure, HostileStudyNameAndLabelsCannotRunGnuplotCommands) {
@@ -213,7 +309,7 @@ TEST(DifFigure, HostileStudyNameAndLabelsCannotRunGnuplotCommands) {
   shpb::runner::Table t{1, name, {dif_row("fake", "w' . system('touch " + marker.string() + "') . '", 0, 0, 12, 20)}};
   const Svg svg(figs::render_dif_figure(t, {}, figs::Format::svg));
   EXPECT_FALSE(fs::exists(marker));
-  EXPECT_TRUE(svg.has_series("w' . system('touch " + marker.string() + "') . ' beta'=(0, 0)"));
+  EXPECT_TRUE(svg.has_series("w' . system('touch " + marker.string() + "') . '"));
 }
 
 TEST(DifFigure, EmbeddedTable7IsTheReferenceFile) {

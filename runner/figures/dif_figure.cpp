@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <sstream>
 #include <stdexcept>
 #include <string_view>
@@ -64,28 +65,75 @@ bool is_table7_row(const TableRow& r) {
 
 bool is_paper_study(const Table& table) { return std::any_of(table.rows.begin(), table.rows.end(), is_table7_row); }
 
+namespace {
+
+// Colour by wave: the paper's three waves first, any other wave (a file, a record) after them.
+const char* const kWaveColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+// Marker by beta' pair (filled shapes, open shapes, crosses); the open circle (pt 6) is the paper's.
+const int kMarkers[] = {7, 5, 9, 11, 13, 15, 4, 8, 10, 12, 14, 1, 2, 3};
+constexpr size_t kMarkerCount = sizeof kMarkers / sizeof kMarkers[0];
+const double kMarkerSizes[] = {1.1, 1.6, 0.7};  // past kMarkerCount pairs, the shapes again at another size
+
+// "12.7/1.27": a beta' pair in units of 1e4, as the paper prints it.
+std::string beta_text(std::optional<double> n, std::optional<double> s) {
+  const auto one = [](std::optional<double> v) { return v ? text("%g", *v / 1e4) : std::string("?"); };
+  return one(n) + "/" + one(s);
+}
+
+struct Series {
+  size_t wave = 0, beta = 0;  // indices into the figure's waves and beta' pairs
+  std::vector<std::pair<double, double>> points;  // (rate, DIF)
+};
+
+}  // namespace
+
+SeriesStyle dif_series_style(size_t wave_index, size_t beta_index) {
+  const size_t shapes = kMarkerCount * (sizeof kMarkerSizes / sizeof kMarkerSizes[0]);
+  return {kWaveColours[wave_index % (sizeof kWaveColours / sizeof kWaveColours[0])], kMarkers[beta_index % kMarkerCount],
+          kMarkerSizes[(beta_index % shapes) / kMarkerCount]};
+}
+
 std::string render_dif_figure(const Table& table, const DifFigureOptions& o, Format format) {
   if (o.rate_method < 1 || o.rate_method > 3)
     throw std::invalid_argument("rate method " + std::to_string(o.rate_method) + " (expected 1, 2 or 3)");
   const Column& rate_column = column("strain_rate_" + std::to_string(o.rate_method) + "_per_s");
   const Column& dif_column = column("DIF");
-  std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> series;
-  std::map<std::string, size_t> index;
+  // Waves in order of their names (wave1, wave2, wave3 first), beta' pairs in numeric order.
+  std::vector<std::string> waves;
+  std::vector<std::pair<std::optional<double>, std::optional<double>>> betas;
+  struct Point {
+    std::string wave;
+    std::pair<std::optional<double>, std::optional<double>> beta;
+    double rate, dif;
+  };
+  std::vector<Point> points;
   double lo = INFINITY, hi = 0;
   for (const auto& r : table.rows) {
     const auto dif = number_of(dif_column.value(r));
     const auto rate = number_of(rate_column.value(r));
     if (!dif || !rate || !(*rate > 0) || !std::isfinite(*dif) || !std::isfinite(*rate)) continue;
-    const std::string name = label_text(column("wave").value(r)) + " beta'=(" + label_text(column("beta_n").value(r)) +
-                             ", " + label_text(column("beta_s").value(r)) + ")";
-    auto [it, inserted] = index.try_emplace(name, series.size());
-    if (inserted) series.push_back({name, {}});
-    series[it->second].second.emplace_back(*rate, *dif);
+    const auto bn = number_of(column("beta_n").value(r)), bs = number_of(column("beta_s").value(r));
+    points.push_back({label_text(column("wave").value(r)), {bn, bs}, *rate, *dif});
     lo = std::min(lo, *rate), hi = std::max(hi, *rate);
   }
   const bool paper = o.paper == PaperOverlay::on || (o.paper == PaperOverlay::automatic && is_paper_study(table));
-  if (series.empty() && !paper && !o.literature)
-    throw std::runtime_error("no run has both a DIF and a positive strain rate yet: nothing to plot");
+  if (points.empty() && !paper && !o.literature) throw NothingToPlot("no run has both a DIF and a positive strain rate yet: nothing to plot");
+  if (paper)
+    for (const char* w : {"wave1", "wave2", "wave3"}) waves.push_back(w);
+  for (const auto& q : points) {
+    if (std::find(waves.begin(), waves.end(), q.wave) == waves.end()) waves.push_back(q.wave);
+    if (std::find(betas.begin(), betas.end(), q.beta) == betas.end()) betas.push_back(q.beta);
+  }
+  std::stable_sort(waves.begin(), waves.end());
+  std::sort(betas.begin(), betas.end());
+  const auto index_of = [](const auto& list, const auto& v) { return static_cast<size_t>(std::find(list.begin(), list.end(), v) - list.begin()); };
+  std::vector<Series> series;
+  for (const auto& q : points) {
+    const size_t w = index_of(waves, q.wave), b = index_of(betas, q.beta);
+    auto it = std::find_if(series.begin(), series.end(), [&](const Series& x) { return x.wave == w && x.beta == b; });
+    if (it == series.end()) it = series.insert(series.end(), Series{w, b, {}});
+    it->points.emplace_back(q.rate, q.dif);
+  }
   if (paper)
     for (const auto& p : paper_table7()) lo = std::min(lo, p.rate[o.rate_method - 1]), hi = std::max(hi, p.rate[o.rate_method - 1]);
   if (!(hi > 0)) lo = 1, hi = 1000;
@@ -93,37 +141,52 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
 
   Plot p;
   std::string& s = p.script;
-  // The key sits right of the axes, one entry a line: the figure grows with the series.
-  s += "set logscale x\nset grid\nset key outside right top vertical Left reverse samplen 2 noenhanced maxrows __ROWS__\n";
+  // The key sits right of the axes, one entry a line: one per wave (its colour), one per beta' pair (its
+  // marker), then the paper's points and the curves; the data series themselves carry no title. Its
+  // width is widened by an eighth of the longest entry (gnuplot's estimate alone clips the svg's text).
+  s += "set logscale x\nset grid\nset key outside right top vertical Left reverse samplen 1.5 noenhanced maxrows __ROWS__ "
+       "width __WIDTH__ title 'wave: colour, beta''_n/beta''_s x1e4: marker' noenhanced font ',7'\n";
   s += "set xrange [" + gp_number(x0) + ":" + gp_number(x1) + "]\n";
   s += "set xlabel " + gp_quote(text("strain rate, method (%d) [1/s]", o.rate_method)) + " noenhanced\n";
   s += "set ylabel 'DIF = dynamic / static strength [-]' noenhanced\n";
   if (!table.title.empty()) s += "set title " + gp_quote(table.title) + " noenhanced\n";
-  std::vector<std::string> plots;
+  std::vector<std::string> plots, keys;
+  size_t longest = std::string("wave: colour, beta'_n/beta'_s x1e4: marker").size();
+  const auto key = [&](const std::string& entry, const std::string& title) {
+    keys.push_back("keyentry " + entry + " title " + gp_quote(title) + " noenhanced");
+    longest = std::max(longest, title.size() + 4);
+  };
+  for (size_t w = 0; w < waves.size(); ++w)
+    key(std::string("with lines lw 4 lc rgb '") + dif_series_style(w, 0).colour + "'", waves[w]);
+  for (size_t b = 0; b < betas.size(); ++b) {
+    const SeriesStyle st = dif_series_style(0, b);
+    key(text("with points pt %d ps %g lc rgb '#000000'", st.point_type, st.point_size),
+        "beta' " + beta_text(betas[b].first, betas[b].second));
+  }
   for (size_t i = 0; i < series.size(); ++i) {
-    auto& pts = series[i].second;
+    auto& pts = series[i].points;
     std::sort(pts.begin(), pts.end());
     std::string rows;
     for (const auto& [x, y] : pts) rows += gp_number(x) + " " + gp_number(y) + "\n";
-    plots.push_back(p.data_file("run" + std::to_string(i) + ".dat", rows) + " using 1:2 with linespoints pt " +
-                    std::to_string(5 + 2 * (i % 4)) + " lc " + std::to_string(i % 8 + 1) + " title " +
-                    gp_quote(series[i].first) + " noenhanced");
+    const SeriesStyle st = dif_series_style(series[i].wave, series[i].beta);
+    plots.push_back(p.data_file("run" + std::to_string(i) + ".dat", rows) +
+                    text(" using 1:2 with linespoints lw 1.2 pt %d ps %g lc rgb '%s' notitle", st.point_type,
+                         st.point_size, st.colour));
   }
   if (paper) {
-    s += "set label 'paper points: beta''_n/beta''_s x1e4' at graph 0.01, graph 0.96 font ',7' noenhanced\n";
-    const char* colours[] = {"#555555", "#8c564b", "#9467bd"};
+    key("with points pt 6 ps 2 lw 1.5 lc rgb '#444444'", "Table 7 (paper), beta' x1e4 beside");
     for (int wave = 1; wave <= 3; ++wave) {
+      const char* colour = dif_series_style(index_of(waves, "wave" + std::to_string(wave)), 0).colour;
       std::string rows;
       for (const auto& q : paper_table7())
         if (q.wave == wave) {
           const double x = q.rate[o.rate_method - 1];
           rows += gp_number(x) + " " + gp_number(q.dif) + "\n";
-          s += "set label " + gp_quote(text("%g/%g", q.beta_n / 1e4, q.beta_s / 1e4)) + " at " + gp_number(x) + "," +
-               gp_number(q.dif) + " offset 0.6,0.35 font ',6' tc rgb '" + colours[wave - 1] + "' noenhanced\n";
+          s += "set label " + gp_quote(beta_text(q.beta_n, q.beta_s)) + " at " + gp_number(x) + "," + gp_number(q.dif) +
+               " offset 0.9,0.45 font ',6' tc rgb '" + colour + "' noenhanced\n";
         }
       plots.push_back(p.data_file("paper" + std::to_string(wave) + ".dat", rows) +
-                      " using 1:2 with points pt 6 ps 1.3 lw 1.5 lc rgb '" + colours[wave - 1] + "' title " +
-                      gp_quote(text("Table 7 (paper), wave %d", wave)) + " noenhanced");
+                      " using 1:2 with points pt 6 ps 2 lw 1.5 lc rgb '" + colour + "' notitle");
     }
   }
   if (o.literature) {
@@ -133,16 +196,22 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
       ceb += gp_number(x) + " " + gp_number(ceb_fip_1990_tension_dif(x, o.fcm_MPa)) + "\n";
       fib += gp_number(x) + " " + gp_number(fib_mc2010_tension_dif(x)) + "\n";
     }
+    const std::string ceb_title = text("CEB-FIP 1990 (f_cm = %g MPa)", o.fcm_MPa);
     plots.push_back(p.data_file("ceb.dat", ceb) + " using 1:2 with lines lw 1.5 dt 2 lc rgb '#000000' title " +
-                    gp_quote(text("CEB-FIP 1990 (f_cm = %g MPa)", o.fcm_MPa)) + " noenhanced");
+                    gp_quote(ceb_title) + " noenhanced");
     plots.push_back(p.data_file("fib.dat", fib) +
                     " using 1:2 with lines lw 1.5 dt 4 lc rgb '#000000' title 'fib Model Code 2010' noenhanced");
+    longest = std::max(longest, ceb_title.size() + 4);
   }
-  s.replace(s.find("__ROWS__"), 8, std::to_string(plots.size()));  // one column
+  const size_t entries = keys.size() + (o.literature ? 2 : 0);
+  s.replace(s.find("__ROWS__"), 8, std::to_string(std::max<size_t>(entries, 1)));  // one column
+  s.replace(s.find("__WIDTH__"), 9, std::to_string(2 + longest / 8));
   s += "plot ";
-  for (size_t i = 0; i < plots.size(); ++i) s += (i ? ", \\\n     " : "") + plots[i];
+  std::vector<std::string> all = keys;
+  all.insert(all.end(), plots.begin(), plots.end());
+  for (size_t i = 0; i < all.size(); ++i) s += (i ? ", \\\n     " : "") + all[i];
   s += "\n";
-  return p.render(format, /*wide=*/true, std::max(3.4, 1.2 + 0.16 * static_cast<double>(plots.size())));
+  return p.render(format, /*wide=*/true, std::max(3.4, 1.2 + 0.16 * static_cast<double>(entries)));
 }
 
 }  // namespace shpb::runner::figures

@@ -1,6 +1,8 @@
 // runner/figures/dif_figure: a study's DIF against strain rate (gnuplot): the strain rate of method 1, 2
-// or 3 on a log x axis, one series per (wave, beta'_n, beta'_s) group of done runs with a DIF, and on
-// request
+// or 3 on a log x axis, one series per (wave, beta'_n, beta'_s) group of done runs with a DIF: its colour
+// says the wave, its marker the beta' pair (dif_series_style); the key lists the waves (colours) and
+// the beta' pairs (markers, in units of 1e4 as the paper prints them) once each, not every combination.
+// On request
 //   - the paper's Table 7 points (studies/reference/paper_table7_dif.csv, embedded in the binary), at the
 //     same rate method, one series per wave, each point labelled with its beta' pair (x1e4, as the paper
 //     prints them); `auto` draws them when some row of the study is a Table 7 point (a shpb_brazilian run
@@ -33,7 +35,18 @@ struct Table7Point {
 const std::vector<Table7Point>& paper_table7();
 bool is_paper_study(const Table& table);  // some row is a Table 7 point
 
-// Throws std::runtime_error when there is nothing to plot (no run with a DIF and a positive rate, and no
+// How a series of the DIF figure is drawn: the colour of its wave (by the figure's order of waves: wave1,
+// wave2, wave3 first), the marker of its beta' pair (by numeric order); (colour, marker, size) differ for
+// any two series while the figure has at most 8 waves and 42 beta' pairs. A marker variant for a DIF
+// that is only a bound belongs here too.
+struct SeriesStyle {
+  const char* colour;  // "#1f77b4"
+  int point_type;      // gnuplot pt
+  double point_size;   // gnuplot ps
+};
+SeriesStyle dif_series_style(size_t wave_index, size_t beta_index);
+
+// Throws NothingToPlot when there is nothing to plot (no run with a DIF and a positive rate, and no
 // overlay), or gnuplot fails.
 std::string render_dif_figure(const Table& table, const DifFigureOptions& options, Format format);
 

@@ -25,7 +25,8 @@ void draw(const RunData& run, Plot& p) {
     while (j > 0 && fb[j - 1] >= 0.02 * fb[k]) --j;
     if (fb[k] > 0 && k < tb.size()) {
       const auto eq = run.number("equilibrium_error");
-      const bool ok = run.result.value("equilibrium_ok", false);
+      const bool ok = run.result.contains("equilibrium_ok") && run.result["equilibrium_ok"].is_boolean() &&
+                      run.result["equilibrium_ok"].get<bool>();
       s += "set object 1 rectangle from " + gp_number(tb[j] * 1e6) + ", graph 0 to " + gp_number(tb[k] * 1e6) +
            ", graph 1 behind fillcolor rgb '#e6e6e6' fillstyle solid 1.0 noborder\n";
       s += "set label 1 " +

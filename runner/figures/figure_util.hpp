@@ -32,7 +32,9 @@ inline std::string xy_rows(const std::vector<double>& x, const std::vector<doubl
 
 inline double scene_number(const RunData& run, const char* pointer, double fallback) {
   const nlohmann::json::json_pointer p(pointer);
-  return run.scene.contains(p) && run.scene.at(p).is_number() ? run.scene.at(p).get<double>() : fallback;
+  if (!run.scene.contains(p) || !run.scene.at(p).is_number()) return fallback;
+  const double v = run.scene.at(p).get<double>();
+  return std::isfinite(v) && v > 0 ? v : fallback;  // lengths and gauge distances: positive
 }
 
 // "shpb_brazilian, wave2, beta' = (318000, 318000)": what run a figure shows, for its title.
@@ -42,7 +44,7 @@ inline std::string run_title(const RunData& run) {
   if (run.scene.contains(wave) && run.scene.at(wave).is_string()) t += ", " + run.scene.at(wave).get<std::string>();
   const nlohmann::json::json_pointer bn("/contact/beta_n"), bs("/contact/beta_s");
   if (run.scene.contains(bn) && run.scene.contains(bs) && run.scene.at(bn).is_number() && run.scene.at(bs).is_number())
-    t += text(", beta' = (%g, %g)", run.scene.at(bn).get<double>(), run.scene.at(bs).get<double>());
+    t += text(", beta' = (%g, %g) x1e4", run.scene.at(bn).get<double>() / 1e4, run.scene.at(bs).get<double>() / 1e4);
   return t;
 }
 

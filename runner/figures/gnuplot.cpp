@@ -89,8 +89,12 @@ std::string Plot::render(Format format, bool wide, double height_in) const {
     gp << terminal(format, wide, height_in) << "\nset output " << gp_quote(out.string()) << "\n" << script;
   }
   const std::string script_path = (dir_ / "figure.gp").string();
-  if (const char* keep = std::getenv("SHPB_FIGURE_SCRIPT"); keep && *keep)  // debugging: the last script drawn
-    fs::copy_file(script_path, keep, fs::copy_options::overwrite_existing);
+  if (const char* keep = std::getenv("SHPB_FIGURE_SCRIPT"); keep && *keep) {  // debugging: the last script drawn,
+    fs::copy_file(script_path, keep, fs::copy_options::overwrite_existing);  // its data files as KEEP.NAME
+    for (const auto& e : fs::directory_iterator(dir_))
+      if (e.path().extension() == ".dat")
+        fs::copy_file(e.path(), std::string(keep) + "." + e.path().filename().string(), fs::copy_options::overwrite_existing);
+  }
   std::vector<char*> argv = {const_cast<char*>("gnuplot"), const_cast<char*>(script_path.c_str()), nullptr};
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);

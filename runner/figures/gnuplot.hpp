@@ -9,6 +9,8 @@
 // skips those points).
 // Formats: svg (gnuplot's svg terminal), pdf (pdfcairo), png (pngcairo, 300 dpi at the size asked). A
 // figure is sized for a paper's column (3.5 in wide) or, `wide`, for the page (7 in).
+// Debugging: with SHPB_FIGURE_SCRIPT=FILE set, the last script drawn is copied to FILE and its data files
+// to FILE.NAME.
 #pragma once
 
 #include <filesystem>
@@ -27,6 +29,7 @@ std::string format_name(Format f);
 std::string format_content_type(Format f);
 
 using runner::gp_quote;  // runner/gnuplot_quote.hpp
+using runner::NothingToPlot;
 std::string gp_number(double v);
 
 // A script being written: its data files live in the same temporary folder (removed on destruction).

@@ -46,15 +46,32 @@ std::string render_run_figure(const RunFigure& figure, const RunData& run, Forma
   return plot.render(format, figure.wide);
 }
 
+bool write_file_whole(const std::filesystem::path& path, const std::string& bytes) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return false;
+  {
+    std::ofstream out(path, std::ios::binary | std::ios::trunc);
+    if (out && out.write(bytes.data(), static_cast<std::streamsize>(bytes.size())) && out.flush()) return true;
+  }
+  if (std::filesystem::is_regular_file(path, ec)) std::filesystem::remove(path, ec);  // nothing half-written left
+  return false;
+}
+
 std::vector<std::filesystem::path> write_run_figures(const RunData& run, Format format,
                                                      const std::filesystem::path& out_dir) {
-  std::filesystem::create_directories(out_dir);
+  // Every figure drawn before any file is written; a failed write removes what this call wrote.
+  std::vector<std::pair<std::filesystem::path, std::string>> drawn;
+  for (const RunFigure* f : figures_for(run))
+    drawn.emplace_back(out_dir / (f->name + "." + format_name(format)), render_run_figure(*f, run, format));
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec) throw std::runtime_error("cannot create " + out_dir.string() + ": " + ec.message());
   std::vector<std::filesystem::path> written;
-  for (const RunFigure* f : figures_for(run)) {
-    const std::filesystem::path path = out_dir / (f->name + "." + format_name(format));
-    std::ofstream out(path, std::ios::binary);
-    out << render_run_figure(*f, run, format);
-    if (!out) throw std::runtime_error("cannot write " + path.string());
+  for (const auto& [path, bytes] : drawn) {
+    if (!write_file_whole(path, bytes)) {
+      for (const auto& w : written) std::filesystem::remove(w, ec);
+      throw std::runtime_error("cannot write " + path.string());
+    }
     written.push_back(path);
   }
   return written;

@@ -31,7 +31,12 @@ const RunFigure* find_run_figure(const std::string& name);  // nullptr when unkn
 std::vector<const RunFigure*> figures_for(const RunData& run);
 
 std::string render_run_figure(const RunFigure& figure, const RunData& run, Format format);
-// Writes OUT/NAME.FORMAT for every figure that applies; returns the paths written.
+// Writes `bytes` to `path` whole; false (and no file left) when it cannot (a folder in its place, a full
+// disk, no permission).
+bool write_file_whole(const std::filesystem::path& path, const std::string& bytes);
+// Writes OUT/NAME.FORMAT for every figure that applies; returns the paths written. Every figure is drawn
+// before the first file is written: a figure that fails leaves no file; a failed write removes the files
+// this call wrote. Throws std::runtime_error naming the file.
 std::vector<std::filesystem::path> write_run_figures(const RunData& run, Format format,
                                                      const std::filesystem::path& out_dir);
 

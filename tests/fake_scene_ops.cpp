@@ -87,8 +87,11 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
   if (f.value("hang", false))
     while (true) std::this_thread::sleep_for(std::chrono::seconds(1));
   if (f.value("throw", false)) throw std::runtime_error("fake solver failure");
-  if (f.value("h5", false))  // a real run.h5 with known signals (tests/synthetic_run_h5.hpp): run figures work
-    write_synthetic_run_h5(ctx.out_dir / "run.h5", {s["type"] == "fake" ? "shpb_brazilian" : "static_ucs", s, {}, 40,
+  // "h5": true (or a number of breaks, 40 by default): a real run.h5 with known signals
+  // (tests/synthetic_run_h5.hpp), so run figures work.
+  const int breaks = f.contains("h5") && f["h5"].is_number_unsigned() ? f["h5"].get<int>() : f.value("h5", json(false)) == true ? 40 : 0;
+  if (breaks > 0)
+    write_synthetic_run_h5(ctx.out_dir / "run.h5", {s["type"] == "fake" ? "shpb_brazilian" : "static_ucs", s, {}, breaks,
                                                     f.value("strength", 10.0)});
   else
     std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";

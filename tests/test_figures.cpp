@@ -5,6 +5,7 @@
 // hostile strings in scenes, study names and labels cannot run gnuplot commands.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdlib>
 #include <regex>
 #include <set>
@@ -38,6 +39,8 @@ struct Svg {
     std::string text;
   };
   std::vector<KeyEntry> key;
+  std::map<std::string, std::pair<double, double>> at;  // where each text is drawn (px, y downwards)
+  std::vector<std::string> rotated;  // texts drawn rotated
   double width = 0;  // the viewBox's
   explicit Svg(const std::string& svg) {
     static const std::regex text_re("<text[^>]*>([\\s\\S]*?)</text>"), tag_re("<[^>]+>"),
@@ -51,6 +54,11 @@ struct Svg {
       if (!std::regex_match((*it)[1].str(), untitled_re)) series.push_back(unescape((*it)[1].str()));
     for (std::sregex_iterator it(svg.begin(), svg.end(), key_re), end; it != end; ++it)
       key.push_back({std::stod((*it)[2].str()), std::stod((*it)[3].str()), unescape((*it)[4].str())});
+    static const std::regex placed_re("<g transform=\"translate\\(([0-9.]+),([0-9.]+)\\)( rotate\\([^)]*\\))?\"[^>]*>\\s*<text>([^<]*)</text>");
+    for (std::sregex_iterator it(svg.begin(), svg.end(), placed_re), end; it != end; ++it) {
+      at[unescape((*it)[4].str())] = {std::stod((*it)[1].str()), std::stod((*it)[2].str())};
+      if ((*it)[3].matched) rotated.push_back(unescape((*it)[4].str()));
+    }
     std::smatch m;
     if (std::regex_search(svg, m, box_re)) width = std::stod(m[1].str());
   }
@@ -165,7 +173,7 @@ TEST(RunFigures, BrazilianRunGivesGaugesFacesStressAndCrackMapWithTheirAxesAndNu
   EXPECT_TRUE(c.has_series("tension"));
   EXPECT_TRUE(c.has_series("shear"));
   EXPECT_TRUE(c.has_text("by mode: 36 tension, 4 shear"));
-  EXPECT_TRUE(c.has_text("break time [us]"));
+  EXPECT_TRUE(c.has_text("by break time [us]"));
   EXPECT_TRUE(c.has_text("x, along the bars [mm]"));
 }
 
@@ -338,4 +346,99 @@ TEST(LiteratureDif, CebFip1990AndFibMc2010MeetTheirPublishedValues) {
   EXPECT_NEAR(above / below, 1.0, 0.01);
   // Stronger concrete is less rate-sensitive.
   EXPECT_LT(figs::ceb_fip_1990_tension_dif(100, 125), figs::ceb_fip_1990_tension_dif(100, 30));
+}
+
+// A run.h5 is hostile input: each broken file is refused before anything is allocated or drawn, by an
+// error naming the file, the dataset or field and what was expected, and no figure file is left.
+TEST(RunFigures, HostileRunFilesAreRefusedByNameBeforeAnythingIsReadOrDrawn) {
+  TempDir d;
+  const std::pair<Hostile, std::string> cases[] = {
+      {Hostile::huge_contiguous, "dataset /specimen/stress declares 8589934592 rows (at most 8388608)"},
+      {Hostile::huge_chunked, "dataset /specimen/stress declares 8589934592 rows (at most 8388608)"},
+      {Hostile::nan_sample, "dataset /specimen/stress value 700 is NaN (expected finite numbers)"},
+      {Hostile::string_dataset, "dataset /gauges/time is not of 64-bit floats"},
+      {Hostile::int_dataset, "dataset /faces/b/force is not of 64-bit floats"},
+      {Hostile::short_group, "dataset /faces/b/force has 1600 rows but /faces/b/time has 1601 (expected the same)"},
+      {Hostile::cracks_over_count, "/cracks holds 40 break events but the result declares 3 broken bonds"},
+      {Hostile::bad_mode, "dataset /cracks/mode value 5 is 7.000000 (expected 1 tension or 2 shear)"},
+      {Hostile::result_types, "result field equilibrium_ok is \"yes\" (expected true or false)"},
+  };
+  for (const auto& [what, message] : cases) {
+    const fs::path h5 = d.path / ("hostile" + std::to_string(static_cast<int>(what)) + ".h5");
+    write_hostile_run_h5(h5, what);
+    EXPECT_LT(fs::file_size(h5), 300000u) << message;  // a small file, whatever it declares
+    const auto t0 = std::chrono::steady_clock::now();
+    try {
+      figs::write_run_figures(figs::read_run(h5), figs::Format::svg, d.path / "out");
+      ADD_FAILURE() << "read: " << message;
+    } catch (const figs::RunFileError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(h5.string() + ": ", 0), 0u) << e.what();
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0) << message;
+    EXPECT_FALSE(fs::exists(d.path / "out")) << message;
+  }
+  // Named as the caller says (a server names no path of its own).
+  try {
+    figs::read_run(d.path / "hostile2.h5", "run 7's run.h5");
+    FAIL();
+  } catch (const figs::RunFileError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("run 7's run.h5: dataset /specimen/stress value 700 is NaN", 0), 0u) << e.what();
+    EXPECT_EQ(std::string(e.what()).find(d.path.string()), std::string::npos) << e.what();
+  }
+}
+
+// A figure that cannot be written (a folder in its place) leaves none of the others behind.
+TEST(RunFigures, AFailedWriteLeavesNoFigureBehind) {
+  TempDir d;
+  write_synthetic_run_h5(d.path / "run.h5", {});
+  fs::create_directories(d.path / "out" / "stress.svg");  // the third figure's place
+  EXPECT_THROW(figs::write_run_figures(figs::read_run(d.path / "run.h5"), figs::Format::svg, d.path / "out"), std::runtime_error);
+  size_t files = 0;
+  for (const auto& e : fs::directory_iterator(d.path / "out")) files += e.is_regular_file();
+  EXPECT_EQ(files, 0u);
+}
+
+// What the run figures place stays where it belongs: the wave labels inside the axes, the keys of the
+// gauges and faces below them (over the axes the faces' key covered F_b), the crack map's colour-bar
+// unit in the panel's title (a rotated bar title sat over the bar's tick labels).
+TEST(RunFigures, LabelsStayInsideTheAxesAndKeysAndTitlesCoverNothing) {
+  TempDir d;
+  write_synthetic_run_h5(d.path / "run.h5", {});
+  const figs::RunData run = figs::read_run(d.path / "run.h5");
+  const fs::path copy = d.path / "figure.gp";
+  setenv("SHPB_FIGURE_SCRIPT", copy.c_str(), 1);
+  const Svg gauges(figs::render_run_figure(*figs::find_run_figure("gauges"), run, figs::Format::svg));
+  const std::string script = slurp(copy);
+  const Svg faces(figs::render_run_figure(*figs::find_run_figure("faces"), run, figs::Format::svg));
+  const Svg cracks(figs::render_run_figure(*figs::find_run_figure("cracks_face"), run, figs::Format::svg));
+  unsetenv("SHPB_FIGURE_SCRIPT");
+  // Labels: each within the y range with a tenth of it to spare, right-aligned in the right quarter.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(script, m, std::regex("set yrange \\[([-0-9.e]+):([-0-9.e]+)\\]")));
+  const double y0 = std::stod(m[1].str()), y1 = std::stod(m[2].str());
+  ASSERT_TRUE(std::regex_search(script, m, std::regex("set xrange \\[([-0-9.e]+):([-0-9.e]+)\\]")));
+  const double x0 = std::stod(m[1].str()), x1 = std::stod(m[2].str());
+  static const std::regex label_re("set label '([a-z]+)' at ([-0-9.e]+),([-0-9.e]+) (left|right) offset");
+  int labels = 0;
+  for (std::sregex_iterator it(script.begin(), script.end(), label_re), end; it != end; ++it, ++labels) {
+    const double x = std::stod((*it)[2].str()), y = std::stod((*it)[3].str());
+    EXPECT_GE(y, y0 + 0.1 * (y1 - y0)) << (*it)[1];
+    EXPECT_LE(y, y1 - 0.1 * (y1 - y0)) << (*it)[1];
+    EXPECT_EQ((*it)[4].str(), x > x0 + 0.75 * (x1 - x0) ? "right" : "left") << (*it)[1];
+  }
+  EXPECT_EQ(labels, 3);
+  // Keys below the x axis label.
+  for (const auto& [svg, xlabel] : {std::pair<const Svg*, std::string>{&gauges, "time [us]"}, {&faces, "time at the faces [us]"}}) {
+    ASSERT_TRUE(svg->at.count(xlabel)) << xlabel;
+    ASSERT_FALSE(svg->key.empty());
+    for (const auto& k : svg->key) {
+      ASSERT_TRUE(svg->at.count(k.text)) << k.text;
+      EXPECT_GT(svg->at.at(k.text).second, svg->at.at(xlabel).second) << "'" << k.text << "' is not below the axes";
+    }
+  }
+  EXPECT_TRUE(faces.has_text("F_b (transmission face)"));
+  // The crack map: no rotated colour-bar title; the unit in the right panel's title.
+  EXPECT_TRUE(cracks.has_text("by break time [us]"));
+  for (const auto& t : cracks.rotated) EXPECT_EQ(t.find("break time"), std::string::npos) << t;
 }

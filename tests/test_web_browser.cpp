@@ -178,17 +178,27 @@ TEST(Browser, StudyPageTableMatchesTheCsvExportRowForRowAndSortsAndMarksFailingR
   ASSERT_TRUE(page.wait_for("document.querySelectorAll('#dif-table tbody tr').length === 6", 20));
   const json header = page.eval("[...document.querySelectorAll('#dif-table thead th')].map(th => th.dataset.key)");
   const json cells = page.eval("[...document.querySelectorAll('#dif-table tbody tr')].map(tr => [...tr.cells].map(td => td.dataset.value))");
-  EXPECT_EQ(header, json(expected[0]));
+  // The same columns; the page puts the run, the DIF and the figure's strain rate first.
+  std::vector<std::string> shown_keys = header.get<std::vector<std::string>>(), csv_keys = expected[0];
+  ASSERT_GE(shown_keys.size(), 3u);
+  EXPECT_EQ(std::vector<std::string>(shown_keys.begin(), shown_keys.begin() + 3),
+            (std::vector<std::string>{"run", "DIF", "strain_rate_2_per_s"}));
+  std::sort(shown_keys.begin(), shown_keys.end());
+  std::sort(csv_keys.begin(), csv_keys.end());
+  EXPECT_EQ(shown_keys, csv_keys);
   for (size_t r = 0; r < 6; ++r) {
     ASSERT_EQ(cells[r].size(), expected[r + 1].size()) << "row " << r;
     for (size_t c = 0; c < cells[r].size(); ++c) {
-      const std::string shown = cells[r][c], exported = expected[r + 1][c];
+      const size_t k = static_cast<size_t>(std::find(expected[0].begin(), expected[0].end(), header[c].get<std::string>()) -
+                                           expected[0].begin());
+      ASSERT_LT(k, expected[0].size());
+      const std::string shown = cells[r][c], exported = expected[r + 1][k];
       char* end = nullptr;
       const double x = std::strtod(exported.c_str(), &end);
       if (!exported.empty() && *end == '\0')  // numbers: the CSV has 6 significant digits
-        EXPECT_NEAR(std::stod(shown), x, 1e-5 * std::fabs(x)) << "row " << r << " " << expected[0][c];
+        EXPECT_NEAR(std::stod(shown), x, 1e-5 * std::fabs(x)) << "row " << r << " " << expected[0][k];
       else
-        EXPECT_EQ(shown, exported) << "row " << r << " " << expected[0][c];
+        EXPECT_EQ(shown, exported) << "row " << r << " " << expected[0][k];
     }
   }
   // Failing equilibrium (the fake's wave3 rows) is marked.
@@ -249,4 +259,80 @@ TEST(Browser, WithATokenThePageAsksForItAndSendsItAsBearerNeverInTheUrl) {
   EXPECT_EQ(page.eval("performance.getEntriesByType('resource').some(e => e.name.includes(" + js(token) + "))"), false);
   EXPECT_EQ(slurp(server.dir.path / "serve.out").find(token), std::string::npos);
   EXPECT_EQ(slurp(server.dir.path / "serve.err").find(token), std::string::npos);
+}
+
+// At 1400 px the columns the figure plots (the DIF and its strain rate) are in view without scrolling,
+// and follow the figure's rate when it changes.
+TEST(Browser, AtFourteenHundredPixelsTheDifAndTheFiguresStrainRateAreInView) {
+  REQUIRE_CHROMIUM();
+  Server server;
+  const int64_t id = server.submit(fake_study(3));
+  server.work();
+  Browser browser(*chromium);
+  Page page = browser.open("about:blank");
+  page.call("Emulation.setDeviceMetricsOverride", {{"width", 1400}, {"height", 900}, {"deviceScaleFactor", 1}, {"mobile", false}});
+  page.navigate(server.url("#/study/" + std::to_string(id)));
+  ASSERT_TRUE(page.wait_for("document.querySelectorAll('#dif-table tbody tr').length === 3", 20));
+  EXPECT_EQ(page.eval("window.innerWidth"), 1400);
+  // Whole inside the window and inside the scrolling box that holds the table.
+  const auto in_view = [&](const std::string& key) {
+    return "(() => { const th = document.querySelector('#dif-table th[data-key=\"" + key + "\"]');"
+           " const box = document.getElementById('dif-table-box').getBoundingClientRect();"
+           " const r = th.getBoundingClientRect();"
+           " return r.left >= Math.max(0, box.left) - 0.5 && r.right <= Math.min(window.innerWidth, box.right) + 0.5; })()";
+  };
+  EXPECT_EQ(page.eval(in_view("DIF")), true) << page.eval("document.querySelector('#dif-table th[data-key=\"DIF\"]').getBoundingClientRect().right");
+  EXPECT_EQ(page.eval(in_view("strain_rate_2_per_s")), true);
+  page.eval("const s = document.getElementById('rate'); s.value = '3'; s.dispatchEvent(new Event('change'))");
+  ASSERT_TRUE(page.wait_for("document.querySelector('#dif-table thead th:nth-child(3)').dataset.key === 'strain_rate_3_per_s'", 20));
+  EXPECT_EQ(page.eval(in_view("strain_rate_3_per_s")), true);
+  EXPECT_EQ(page.eval(in_view("DIF")), true);
+}
+
+// No studies: the note says so, and no table header stands over nothing; the first study shows the table.
+TEST(Browser, NoStudiesShowsTheNoteAndNoEmptyTableHeader) {
+  REQUIRE_CHROMIUM();
+  Server server;
+  Browser browser(*chromium);
+  Page page = browser.open(server.url("#/"));
+  ASSERT_TRUE(page.wait_for("Number(document.body.dataset.refreshes) >= 1", 20));
+  EXPECT_EQ(page.eval("document.getElementById('no-studies').offsetParent !== null"), true);
+  EXPECT_EQ(page.eval("document.getElementById('studies').offsetParent === null"), true) << "a header over no rows";
+  EXPECT_EQ(page.eval("document.getElementById('studies').getBoundingClientRect().height"), 0);
+  server.submit(fake_study(1));
+  ASSERT_TRUE(page.wait_for("document.querySelector('#studies tr[data-study-id=\"1\"]') !== null", 20));
+  EXPECT_EQ(page.eval("document.getElementById('studies').offsetParent !== null"), true);
+  EXPECT_EQ(page.eval("document.getElementById('no-studies').offsetParent === null"), true);
+}
+
+// A run of 60000 breaks: its crack map comes as PNG (an SVG of that many markers took Chromium tens of
+// seconds to lay out), the line figures as SVG; the page shows them all. With SHPB_TIMINGS set, prints
+// how long the page took until every figure was drawn.
+TEST(Browser, ARunWithManyBreaksGetsItsCrackMapAsPngAndShowsEveryFigure) {
+  REQUIRE_CHROMIUM();
+  Server server;
+  json study = fake_study(1, /*h5=*/true);
+  study["base"]["fake"]["h5"] = 60000;  // breaks in the synthetic run.h5
+  server.submit(study);
+  server.work();
+  const auto list = server.http("GET", "/api/runs/2/figures");
+  ASSERT_EQ(list->status, 200);
+  std::map<std::string, std::string> formats;
+  for (const auto& f : json::parse(list->body)["figures"]) formats[f["name"]] = f["format"];
+  EXPECT_EQ(formats["cracks_face"], "png");
+  EXPECT_EQ(formats["stress"], "svg");
+  const auto png = server.http("GET", "/api/runs/2/figures/cracks_face?format=png");
+  ASSERT_EQ(png->status, 200);
+  EXPECT_EQ(png->get_header_value("Content-Type"), "image/png");
+  EXPECT_EQ(png->body.substr(1, 3), "PNG");
+
+  Browser browser(*chromium);
+  const auto t0 = std::chrono::steady_clock::now();
+  Page page = browser.open(server.url("#/run/2"));
+  ASSERT_TRUE(page.wait_for("document.querySelectorAll('#run-figures img').length === 4", 60));
+  ASSERT_TRUE(page.wait_for("[...document.querySelectorAll('#run-figures img')].every(i => i.complete && i.naturalWidth > 0)", 60));
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (std::getenv("SHPB_TIMINGS")) std::cerr << "run page with 60000 breaks: every figure drawn after " << s << " s\n";
+  EXPECT_EQ(page.eval("document.querySelector('#run-figures [data-figure=\"cracks_face\"]').dataset.format"), "png");
+  EXPECT_EQ(page.eval("document.querySelector('#run-figures [data-figure=\"stress\"]').dataset.format"), "svg");
 }

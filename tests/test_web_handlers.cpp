@@ -3,6 +3,9 @@
 // token, their errors naming the parameter, and the study status's elapsed time and time left.
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <future>
+#include <mutex>
 #include <regex>
 #include <sstream>
 
@@ -11,6 +14,7 @@
 #include "runner/worker.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
+#include "tests/synthetic_run_h5.hpp"
 
 using nlohmann::json;
 using namespace shpb::api;
@@ -112,7 +116,7 @@ TEST(WebPage, StudyFigureTakesRatePaperAndLiteratureAndNamesABadParameter) {
   EXPECT_NE(svg.body.find("strain rate, method (3) [1/s]"), std::string::npos);
   EXPECT_NE(svg.body.find("fib Model Code 2010"), std::string::npos);
   EXPECT_EQ(svg.body.find("Table 7 (paper)"), std::string::npos);  // a fake study is not the paper's
-  EXPECT_NE(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "on"}}).body.find("Table 7 (paper), wave 3"),
+  EXPECT_NE(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "on"}}).body.find("Table 7 (paper), beta' x1e4 beside"),
             std::string::npos);
   EXPECT_EQ(error_path(api.call("GET", "/api/studies/" + id + "/figure", {{"rate", "4"}})), "rate");
   EXPECT_EQ(error_path(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "yes"}})), "paper");
@@ -125,6 +129,77 @@ TEST(WebPage, StudyFigureTakesRatePaperAndLiteratureAndNamesABadParameter) {
   const HttpResponse none = api.call("GET", "/api/studies/" + q + "/figure");
   EXPECT_EQ(none.status, 409);
   EXPECT_EQ(error_path(none), "figure");
+  // The export of the same figure says the same, in the same form.
+  const HttpResponse export_none = api.call("GET", "/api/studies/" + q + "/export/svg");
+  EXPECT_EQ(export_none.status, 409) << export_none.body;
+  EXPECT_EQ(export_none.content_type, "application/json");
+  EXPECT_EQ(export_none.body, none.body);
+  const HttpResponse exported = api.call("GET", "/api/studies/" + id + "/export/svg", {{"rate", "3"}});
+  ASSERT_EQ(exported.status, 200) << exported.body;
+  EXPECT_EQ(exported.content_type, "image/svg+xml");
+  EXPECT_NE(exported.body.find("strain rate, method (3) [1/s]"), std::string::npos);
+}
+
+std::string h5_of(Api& api, const std::string& run) {
+  return json::parse(api.call("GET", "/api/runs/" + run).body)["h5_path"];
+}
+
+// A hostile run.h5 (a worker uploads it) is refused before anything is read or drawn, by a message
+// that names the run, never a path of the server.
+TEST(WebPage, AHostileRunFileIsRefusedQuicklyNamingTheRunNotTheServersPath) {
+  Api api;
+  api.run_study(fake_h5_study());
+  const std::string h5 = h5_of(api, "2");
+  for (const auto what : {shpb::testing::Hostile::huge_contiguous, shpb::testing::Hostile::nan_sample,
+                          shpb::testing::Hostile::string_dataset}) {
+    shpb::testing::write_hostile_run_h5(h5, what);
+    const auto t0 = std::chrono::steady_clock::now();
+    const HttpResponse r = api.call("GET", "/api/runs/2/figures/stress");
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+    EXPECT_EQ(r.status, 404) << r.body;
+    const std::string message = json::parse(r.body)["errors"][0]["message"];
+    EXPECT_EQ(message.rfind("run 2's run.h5: dataset ", 0), 0u) << message;
+    EXPECT_EQ(r.body.find(api.dir.path.string()), std::string::npos) << r.body;
+    const json list = json::parse(api.call("GET", "/api/runs/2/figures").body);
+    EXPECT_TRUE(list["figures"].empty());
+    EXPECT_EQ(list["error"], message);
+  }
+}
+
+// A figure is drawn after the store lock is released: with gnuplot held on purpose, the lock is free
+// and another route answers; a gnuplot failure is answered by an id, its text (server paths) logged.
+TEST(WebPage, FiguresAreDrawnOutsideTheStoreLockAndGnuplotFailuresNameNoPath) {
+  Api api;
+  std::mutex store_lock;
+  api.ctx.store_lock = &store_lock;
+  api.run_study(fake_h5_study());
+  const fs::path bin = api.dir.path / "bin", started = api.dir.path / "started", go = api.dir.path / "go";
+  fs::create_directories(bin);
+  const std::string real = "/usr/bin/gnuplot";
+  shpb::testing::write_text(bin / "gnuplot", "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" + go.string() +
+                                                 "' ]; do sleep 0.02; done\n[ -e '" + (api.dir.path / "fail").string() +
+                                                 "' ] && { echo \"gnuplot: cannot open $1\" >&2; exit 1; }\nexec " + real + " \"$@\"\n");
+  fs::permissions(bin / "gnuplot", fs::perms::owner_all);
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  setenv("PATH", (bin.string() + ":" + path).c_str(), 1);
+  auto figure = std::async(std::launch::async, [&] { return api.call("GET", "/api/runs/2/figures/stress"); });
+  ASSERT_TRUE(shpb::testing::wait_until([&] { return fs::exists(started); }, 30));
+  // gnuplot is running: the lock is free and a store route answers.
+  EXPECT_TRUE(store_lock.try_lock());
+  store_lock.unlock();
+  auto list = std::async(std::launch::async, [&] { return api.call("GET", "/api/studies").status; });
+  ASSERT_EQ(list.wait_for(std::chrono::seconds(30)), std::future_status::ready);
+  EXPECT_EQ(list.get(), 200);
+  shpb::testing::write_text(go, "");
+  const HttpResponse r = figure.get();
+  EXPECT_EQ(r.status, 200) << r.body;
+  // gnuplot fails: the client gets an id, not gnuplot's text with the temporary folder's path.
+  shpb::testing::write_text(api.dir.path / "fail", "");
+  const HttpResponse failed = api.call("GET", "/api/runs/2/figures/stress");
+  setenv("PATH", path.c_str(), 1);
+  EXPECT_EQ(failed.status, 500);
+  EXPECT_EQ(failed.body.find("/tmp"), std::string::npos) << failed.body;
+  EXPECT_NE(failed.body.find("internal error (id "), std::string::npos) << failed.body;
 }
 
 TEST(WebPage, StudyStatusGivesElapsedTimeAndTimeLeft) {

@@ -173,13 +173,14 @@ function refreshEvery(fn) {
 function viewStudies() {
   document.title = "shpb: studies";
   const body = el("tbody");
-  const empty = el("p", { class: "muted", hidden: true }, "No studies yet. ", el("a", { href: "#/submit" }, "Submit one."));
-  main.append(el("h1", {}, "Studies"), empty,
-    el("div", { class: "wide-scroll" }, el("table", { id: "studies" },
-      el("thead", {}, el("tr", {}, ["id", "name", "runs", "progress", "time"].map((h) => el("th", {}, h)))), body)));
+  const empty = el("p", { class: "muted", id: "no-studies", hidden: true }, "No studies yet. ", el("a", { href: "#/submit" }, "Submit one."));
+  const table = el("table", { id: "studies", hidden: true },
+    el("thead", {}, el("tr", {}, ["id", "name", "runs", "progress", "time"].map((h) => el("th", {}, h)))), body);
+  main.append(el("h1", {}, "Studies"), empty, el("div", { class: "wide-scroll" }, table));
   refreshEvery(async () => {
     const list = await api("/api/studies");
     empty.hidden = list.length > 0;
+    table.hidden = list.length === 0;  // no header over nothing
     const rows = list.slice().reverse().map((s) => el("tr", { "data-study-id": s.id, "data-finished": String(s.finished) },
       el("td", { class: "num" }, el("a", { href: `#/study/${s.id}` }, String(s.id))),
       el("td", { class: "name" }, el("a", { href: `#/study/${s.id}` }, s.name), s.cancelled ? el("span", { class: "muted" }, " (cancelled)") : null),
@@ -190,9 +191,16 @@ function viewStudies() {
   });
 }
 
+// The columns in the page's order: the run, the DIF and the strain rate the figure plots first (a wide
+// table scrolls; what the figure shows stays in view), then the rest as the exports have them.
+function difColumns(columns, rateMethod) {
+  const first = ["run", "DIF", `strain_rate_${rateMethod}_per_s`].filter((c) => columns.includes(c));
+  return first.concat(columns.filter((c) => !first.includes(c)));
+}
+
 // The DIF table, sortable by any column; rows failing the equilibrium check are marked.
-function difTable(doc, sort) {
-  const cols = doc.columns;
+function difTable(doc, sort, rateMethod) {
+  const cols = difColumns(doc.columns, rateMethod);
   const rows = doc.runs.slice();
   if (sort.key) {
     const k = sort.key, dir = sort.dir;
@@ -250,7 +258,7 @@ function viewStudy(id) {
 
   let doc = null, lastSignature = "";
   const sort = { key: null, dir: 1, set(k) { this.dir = this.key === k ? -this.dir : 1; this.key = k; render(); } };
-  const render = () => { if (doc) clear(tableBox).append(difTable(doc, sort)); };
+  const render = () => { if (doc) clear(tableBox).append(difTable(doc, sort, rate.value)); };
   const figureQuery = () => `rate=${rate.value}&paper=${paper.value}&literature=${literature.checked ? 1 : 0}`;
   const loadFigure = async () => {
     const q = figureQuery();
@@ -264,6 +272,7 @@ function viewStudy(id) {
   exports.querySelector("#figure-download").replaceWith(
     el("a", { href: "#", id: "figure-download", onclick: (ev) => { ev.preventDefault(); download(`/api/studies/${id}/figure?${figureQuery()}`, `study-${id}-dif.svg`, "svg").click(); } }, "svg"));
   for (const c of [rate, paper, literature]) c.addEventListener("change", loadFigure);
+  rate.addEventListener("change", render);  // the rate the figure plots moves to the front
 
   refreshEvery(async () => {
     const s = await api(`/api/studies/${id}`);
@@ -338,7 +347,9 @@ async function viewRun(id) {
       const fig = el("figure", { class: f.name.startsWith("cracks") ? "figure wide" : "figure", "data-figure": f.name },
         el("figcaption", {}, f.caption));
       figures.append(fig);
-      blobUrl(`/api/runs/${id}/figures/${encodeURIComponent(f.name)}`)
+      const format = f.format === "png" ? "?format=png" : "";  // large crack maps come as PNG
+      fig.dataset.format = f.format || "svg";
+      blobUrl(`/api/runs/${id}/figures/${encodeURIComponent(f.name)}${format}`)
         .then((url) => fig.prepend(el("img", { src: url, alt: f.caption })))
         .catch((e) => fig.append(el("p", { class: "error" }, e.message)));
     }

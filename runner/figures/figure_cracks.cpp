@@ -65,7 +65,8 @@ void draw_view(const RunData& run, Plot& p, bool side) {
     s += plot + "\n";
   }
   // Right: by time.
-  s += "set title 'by break time' noenhanced font ',7'\nunset key\nset cblabel 'break time [us]' noenhanced\n"
+  // The colour bar's unit is in the panel's title: a rotated bar title sat over its tick labels.
+  s += "set title 'by break time [us]' noenhanced font ',7'\nunset key\nunset cblabel\n"
        "set palette rgbformulae 30,31,32\nset colorbox\n";
   if (timed.empty()) {
     s += "set label 2 'no bond broke' at 0,0 center noenhanced\nset cbrange [0:1]\nplot 1/0 notitle\n";

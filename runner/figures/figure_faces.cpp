@@ -16,9 +16,11 @@ void draw(const RunData& run, Plot& p) {
   s += "set title " + gp_quote(run_title(run)) + " noenhanced\n";
   s += "set xlabel 'time at the faces [us]' noenhanced\nset ylabel 'strain [1e-6]' noenhanced\n";
   s += "set y2label 'face force [kN]' noenhanced\nset ytics nomirror\nset y2tics\n";
-  s += "set grid\nset key top left font ',7' samplen 2\nset xzeroaxis\n";
+  // The key right of the axes (of a wide figure): over the axes it covered F_b and the y axis.
+  s += "set grid\nset key below horizontal Left reverse font ',7' samplen 2 width -6 maxcols 2\nset xzeroaxis\n";
   const auto& tb = run.at("/faces/b/time");
   const auto& fb = run.at("/faces/b/force");
+  std::string window_key;  // the shaded window's key entry
   if (!fb.empty()) {
     const size_t k = argmax(fb);
     size_t j = k;
@@ -29,13 +31,22 @@ void draw(const RunData& run, Plot& p) {
                       run.result["equilibrium_ok"].get<bool>();
       s += "set object 1 rectangle from " + gp_number(tb[j] * 1e6) + ", graph 0 to " + gp_number(tb[k] * 1e6) +
            ", graph 1 behind fillcolor rgb '#e6e6e6' fillstyle solid 1.0 noborder\n";
-      s += "set label 1 " +
-           gp_quote(eq ? text("equilibrium window: error %.3f (%s)", *eq, ok ? "passes 0.15" : "fails 0.15")
-                       : std::string("equilibrium window")) +
-           " at graph 0.02, graph 0.05 noenhanced font ',7'\n";
+      window_key = "keyentry with boxes fillstyle solid 1.0 noborder fillcolor rgb '#e6e6e6' title " +
+                   gp_quote(eq ? text("equilibrium window: error %.3f (%s)", *eq, ok ? "passes 0.15" : "fails 0.15")
+                               : std::string("equilibrium window")) +
+                   " noenhanced, \\\n     ";
     }
   }
-  std::string plot = "plot ";
+  Range strain;
+  for (const char* w : {"incident", "reflected", "transmitted"})
+    if (run.has(std::string("/waves/") + w + "/strain")) {
+      const Range r = range_of({&run.at(std::string("/waves/") + w + "/strain")}, 1e6);
+      strain.lo = std::min(strain.lo, r.lo), strain.hi = std::max(strain.hi, r.hi);
+    }
+  if (strain.valid()) s += "set yrange [" + gp_number(strain.padded(0.08).lo) + ":" + gp_number(strain.padded(0.08).hi) + "]\n";
+  const Range force = range_of({&fb, &run.at("/faces/a/force")}, 1e-3).padded(0.08);
+  if (force.valid()) s += "set y2range [" + gp_number(force.lo) + ":" + gp_number(force.hi) + "]\n";
+  std::string plot = "plot " + window_key;
   const char* colours[] = {"#1f77b4", "#ff7f0e", "#2ca02c"};
   int i = 0;
   for (const char* w : {"incident", "reflected", "transmitted"}) {
@@ -56,7 +67,8 @@ void draw(const RunData& run, Plot& p) {
 
 const RunFigure& faces_figure() {
   static const RunFigure f{"faces", "waves shifted to the faces with F_a, F_b and the equilibrium window",
-                           [](const RunData& r) { return r.has("/faces/b/time") && r.has("/faces/a/time"); }, draw};
+                           [](const RunData& r) { return r.has("/faces/b/time") && r.has("/faces/a/time"); }, draw,
+                           /*wide=*/true};  // room for its key of six entries beside the axes
   return f;
 }
 

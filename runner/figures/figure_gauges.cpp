@@ -21,14 +21,18 @@ void draw(const RunData& run, Plot& p) {
   std::string& s = p.script;
   s += "set title " + gp_quote(run_title(run)) + " noenhanced\n";
   s += "set xlabel 'time [us]' noenhanced\nset ylabel 'strain [1e-6] (tension > 0)' noenhanced\n";
-  s += "set grid\nset key top right font ',7' samplen 2\nset xzeroaxis\n";
+  // The key below the axes (never over a signal); the ranges leave room for the labels inside them.
+  s += "set grid\nset key below Left reverse font ',7' samplen 2\nset xzeroaxis\n";
+  const Range x = range_of({&t}, 1e6), y = range_of({&inc, &tr}, 1e6).padded(0.18);
+  if (x.valid()) s += "set xrange [" + gp_number(x.lo) + ":" + gp_number(x.hi) + "]\n";
+  if (y.valid()) s += "set yrange [" + gp_number(y.lo) + ":" + gp_number(y.hi) + "]\n";
   const auto label = [&](const char* what, const std::vector<double>& v, bool at_min) {
     size_t k = 0;
     for (size_t i = 1; i < v.size() && i < t.size(); ++i)
       if (at_min ? v[i] < v[k] : v[i] > v[k]) k = i;
     if (k >= t.size() || !std::isfinite(v[k]) || v[k] == 0) return;
     s += "set label " + gp_quote(what) + " at " + gp_number(t[k] * 1e6) + "," + gp_number(v[k] * 1e6) +
-         " offset 1," + (at_min ? "-0.6" : "0.6") + " noenhanced font ',7'\n";
+         inside(x, t[k] * 1e6) + (at_min ? ",-0.8" : ",0.8") + " noenhanced font ',7'\n";
   };
   label("incident", inc, true);
   label("reflected", inc, false);

@@ -1,7 +1,9 @@
 // runner/figures/figure_util: small helpers shared by the figure files (internal to runner/figures).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
+#include <initializer_list>
 #include <cstdio>
 #include <optional>
 #include <string>
@@ -46,6 +48,28 @@ inline std::string run_title(const RunData& run) {
   if (run.scene.contains(bn) && run.scene.contains(bs) && run.scene.at(bn).is_number() && run.scene.at(bs).is_number())
     t += text(", beta' = (%g, %g) x1e4", run.scene.at(bn).get<double>() / 1e4, run.scene.at(bs).get<double>() / 1e4);
   return t;
+}
+
+// The span of some series (times `scale`), for explicit axis ranges with room for labels.
+struct Range {
+  double lo = INFINITY, hi = -INFINITY;
+  bool valid() const { return lo < hi; }
+  Range padded(double fraction) const {  // widened by `fraction` of the span on both sides
+    const double pad = fraction * (hi - lo);
+    return valid() ? Range{lo - pad, hi + pad} : *this;
+  }
+};
+inline Range range_of(std::initializer_list<const std::vector<double>*> series, double scale) {
+  Range r;
+  for (const auto* v : series)
+    for (double x : *v)
+      if (std::isfinite(x * scale)) r.lo = std::min(r.lo, x * scale), r.hi = std::max(r.hi, x * scale);
+  return r;
+}
+// A label's alignment and horizontal offset at x: left of the point in the right quarter of the range,
+// right of it elsewhere, so that it stays inside the axes. Ends with the x offset (the caller adds ",dy").
+inline std::string inside(const Range& x, double at) {
+  return x.valid() && at > x.lo + 0.75 * (x.hi - x.lo) ? " right offset -1" : " left offset 1";
 }
 
 // Least-squares slope and intercept of y(x) over the points with x in [x0, x1]; nullopt below 2 points.

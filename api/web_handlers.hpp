@@ -9,13 +9,18 @@
 // page response carries a Content-Security-Policy that allows scripts, styles, images and fetches from
 // the same origin only (images also from blob: URLs, which the page makes from authenticated fetches).
 //
-// Figures (token as for the API; gnuplot SVG, runner/figures/):
+// Figures (token as for the API; gnuplot, runner/figures/), each drawn after the store lock is released
+// (HttpResponse::unlocked): the run.h5 read and gnuplot hold up no other request. Errors name a run's
+// file as "run ID's run.h5", never a path of the server; a gnuplot failure is a 500 with an id.
 //   GET /api/studies/{id}/figure  ?rate=1|2|3 (default 2) &paper=auto|on|off &literature=0|1
-//                                 the DIF against strain rate; 404 no study, 400 bad parameter,
-//                                 409 nothing to plot yet
-//   GET /api/runs/{id}/figures    200 {"figures": [{"name", "caption"}], "error"}: the run's figures
-//                                 ([] and an error while it has no readable run.h5)
-//   GET /api/runs/{id}/figures/{name}   the figure (image/svg+xml); 404 unknown run, figure or no run.h5
+//                                 the DIF against strain rate (SVG); 404 no study, 400 bad parameter,
+//                                 409 nothing to plot yet (as /export/svg)
+//   GET /api/runs/{id}/figures    200 {"figures": [{"name", "caption", "format"}], "error"}: the run's
+//                                 figures and the format the page shows each in (png for a crack map of
+//                                 more than 3000 breaks, else svg); [] and the reason while it has no
+//                                 readable run.h5 (runner/figures/run_data.hpp says what is refused)
+//   GET /api/runs/{id}/figures/{name}  ?format=svg|png (default svg)
+//                                 the figure; 404 unknown run, figure or no readable run.h5
 #pragma once
 
 #include <optional>

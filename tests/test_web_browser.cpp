@@ -296,29 +296,31 @@ TEST(Browser, NoStudiesShowsTheNoteAndNoEmptyTableHeader) {
   Browser browser(*chromium);
   Page page = browser.open(server.url("#/"));
   ASSERT_TRUE(page.wait_for("Number(document.body.dataset.refreshes) >= 1", 20));
-  EXPECT_EQ(page.eval("document.getElementById('no-studies').offsetParent !== null"), true);
+  const std::string note = "[...document.querySelectorAll('main p')].find(p => p.textContent.startsWith('No studies yet'))";
+  EXPECT_EQ(page.eval(note + ".offsetParent !== null"), true);
   EXPECT_EQ(page.eval("document.getElementById('studies').offsetParent === null"), true) << "a header over no rows";
   EXPECT_EQ(page.eval("document.getElementById('studies').getBoundingClientRect().height"), 0);
   server.submit(fake_study(1));
   ASSERT_TRUE(page.wait_for("document.querySelector('#studies tr[data-study-id=\"1\"]') !== null", 20));
   EXPECT_EQ(page.eval("document.getElementById('studies').offsetParent !== null"), true);
-  EXPECT_EQ(page.eval("document.getElementById('no-studies').offsetParent === null"), true);
+  EXPECT_EQ(page.eval(note + ".offsetParent === null"), true);
 }
 
-// A run of 60000 breaks: its crack map comes as PNG (an SVG of that many markers took Chromium tens of
+// A run of 4000 breaks (60000 with SHPB_TIMINGS): its crack map comes as PNG (an SVG of that many markers took Chromium tens of
 // seconds to lay out), the line figures as SVG; the page shows them all. With SHPB_TIMINGS set, prints
 // how long the page took until every figure was drawn.
 TEST(Browser, ARunWithManyBreaksGetsItsCrackMapAsPngAndShowsEveryFigure) {
   REQUIRE_CHROMIUM();
   Server server;
   json study = fake_study(1, /*h5=*/true);
-  study["base"]["fake"]["h5"] = 60000;  // breaks in the synthetic run.h5
+  study["base"]["fake"]["h5"] = std::getenv("SHPB_TIMINGS") ? 60000 : 4000;  // breaks in the synthetic run.h5
   server.submit(study);
   server.work();
   const auto list = server.http("GET", "/api/runs/2/figures");
   ASSERT_EQ(list->status, 200);
   std::map<std::string, std::string> formats;
-  for (const auto& f : json::parse(list->body)["figures"]) formats[f["name"]] = f["format"];
+  const json listed = json::parse(list->body);
+  for (const auto& f : listed["figures"]) formats[f["name"].get<std::string>()] = f["format"].get<std::string>();
   EXPECT_EQ(formats["cracks_face"], "png");
   EXPECT_EQ(formats["stress"], "svg");
   const auto png = server.http("GET", "/api/runs/2/figures/cracks_face?format=png");
@@ -333,6 +335,22 @@ TEST(Browser, ARunWithManyBreaksGetsItsCrackMapAsPngAndShowsEveryFigure) {
   ASSERT_TRUE(page.wait_for("[...document.querySelectorAll('#run-figures img')].every(i => i.complete && i.naturalWidth > 0)", 60));
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (std::getenv("SHPB_TIMINGS")) std::cerr << "run page with 60000 breaks: every figure drawn after " << s << " s\n";
+  if (std::getenv("SHPB_TIMINGS")) {  // the crack map as SVG, as the page showed it before: drawn and shown alone
+    const auto t1 = std::chrono::steady_clock::now();
+    page.eval("fetch('/api/runs/2/figures/cracks_face').then(r => r.blob()).then(b => { const i = new Image(); "
+              "i.id = 'svg-map'; i.src = URL.createObjectURL(b); document.body.append(i); })");
+    ASSERT_TRUE(page.wait_for("document.getElementById('svg-map') && document.getElementById('svg-map').complete && "
+                              "document.getElementById('svg-map').naturalWidth > 0", 300));
+    std::cerr << "the crack map of 60000 breaks as SVG: fetched and shown after "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count() << " s\n";
+    const auto t2 = std::chrono::steady_clock::now();
+    page.eval("fetch('/api/runs/2/figures/cracks_face?format=png').then(r => r.blob()).then(b => { const i = new Image(); "
+              "i.id = 'png-map'; i.src = URL.createObjectURL(b); document.body.append(i); })");
+    ASSERT_TRUE(page.wait_for("document.getElementById('png-map') && document.getElementById('png-map').complete && "
+                              "document.getElementById('png-map').naturalWidth > 0", 300));
+    std::cerr << "the crack map of 60000 breaks as PNG: fetched and shown after "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - t2).count() << " s\n";
+  }
   EXPECT_EQ(page.eval("document.querySelector('#run-figures [data-figure=\"cracks_face\"]').dataset.format"), "png");
   EXPECT_EQ(page.eval("document.querySelector('#run-figures [data-figure=\"stress\"]').dataset.format"), "svg");
 }

@@ -9,6 +9,7 @@
 #include <regex>
 #include <sstream>
 
+#include "api/cli.hpp"
 #include "api/handlers.hpp"
 #include "api/web_handlers.hpp"
 #include "runner/worker.hpp"
@@ -19,6 +20,7 @@
 using nlohmann::json;
 using namespace shpb::api;
 using shpb::testing::TempDir;
+namespace fs = std::filesystem;
 
 namespace {
 
@@ -215,4 +217,43 @@ TEST(WebPage, StudyStatusGivesElapsedTimeAndTimeLeft) {
   EXPECT_GT(after["elapsed_s"].get<double>(), 0.0);
   EXPECT_LT(after["elapsed_s"].get<double>(), 60.0);
   (void)r;
+}
+
+// `shpb figures` on what it cannot use or write: a hostile run.h5 is an input error naming the file and
+// the dataset (exit 2, no folder made); a study's DIF figure whose file cannot be written (a folder in
+// its place, a full disk) is exit 1 naming the file, and nothing is listed as written.
+TEST(FiguresCli, AHostileRunFileIsExit2AndAnUnwritableStudyFigureIsExit1) {
+  Api api;
+  const std::string id = api.run_study(fake_h5_study());
+  const auto cli = [&](const shpb::api::Args& args, std::string* out_text = nullptr) {
+    std::ostringstream out, err;
+    const int code = run_cli(args, out, err, api.ctx.ops);
+    if (out_text) *out_text = out.str() + err.str();
+    return std::make_pair(code, err.str());
+  };
+  const fs::path h5 = api.dir.path / "hostile.h5", outs = api.dir.path / "figs";
+  shpb::testing::write_hostile_run_h5(h5, shpb::testing::Hostile::huge_chunked);
+  const auto hostile = cli({"figures", h5.string(), "--out", outs.string()});
+  EXPECT_EQ(hostile.first, 2);
+  EXPECT_EQ(hostile.second, "shpb figures: RUN: " + h5.string() +
+                                ": dataset /specimen/stress declares 8589934592 rows (at most 8388608)\n");
+  EXPECT_FALSE(fs::exists(outs));
+
+  const fs::path study_out = api.dir.path / "study-figs";
+  fs::create_directories(study_out / "dif_rate2.svg");  // a folder in the figure's place
+  std::string all;
+  const auto folder = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", study_out.string()}, &all);
+  EXPECT_EQ(folder.first, 1) << all;
+  EXPECT_EQ(folder.second, "shpb figures: cannot write " + (study_out / "dif_rate2.svg").string() + " (a folder is in its place)\n");
+  EXPECT_EQ(all.find("\"figures\""), std::string::npos) << all;  // nothing listed as written
+  if (fs::exists("/dev/full")) {  // a full disk
+    fs::remove(study_out / "dif_rate2.svg");
+    fs::create_symlink("/dev/full", study_out / "dif_rate2.svg");
+    const auto full = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", study_out.string()});
+    EXPECT_EQ(full.first, 1);
+    EXPECT_EQ(full.second, "shpb figures: cannot write " + (study_out / "dif_rate2.svg").string() + "\n");
+  }
+  const auto ok = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", (api.dir.path / "ok").string()});
+  EXPECT_EQ(ok.first, 0) << ok.second;
+  EXPECT_GT(fs::file_size(api.dir.path / "ok" / "dif_rate2.svg"), 1000u);
 }

@@ -155,11 +155,12 @@ void write_hostile_run_h5(const std::filesystem::path& path, Hostile what) {
     case Hostile::huge_contiguous:
       replace("/specimen/stress", H5T_IEEE_F64LE, hsize_t(1) << 33, H5P_DEFAULT, nullptr);
       break;
-    case Hostile::huge_chunked: {
+    case Hostile::huge_chunked:
+    case Hostile::unstored: {
       hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
       hsize_t chunk[1] = {1024};
       H5Pset_chunk(dcpl, 1, chunk);
-      replace("/specimen/stress", H5T_IEEE_F64LE, hsize_t(1) << 33, dcpl, nullptr);
+      replace("/specimen/stress", H5T_IEEE_F64LE, hsize_t(1) << (what == Hostile::unstored ? 20 : 33), dcpl, nullptr);
       H5Pclose(dcpl);
       break;
     }

@@ -32,6 +32,7 @@ nlohmann::json write_synthetic_run_h5(const std::filesystem::path& path, const S
 enum class Hostile {
   huge_contiguous,   // /specimen/stress declares 2^33 doubles, none stored (a file of a few KB)
   huge_chunked,      // the same as a chunked dataset with no chunk written
+  unstored,          // /specimen/stress declares 2^20 doubles (under the cap), a chunked dataset storing none
   nan_sample,        // /specimen/stress holds a NaN
   string_dataset,    // /gauges/time holds strings
   int_dataset,       // /faces/b/force holds 32-bit integers

@@ -302,8 +302,8 @@ TEST(CommandLine, FiguresWritesARunsFiguresAndNamesBadInput) {
   std::filesystem::create_directories(d.path / "bad");
   std::ofstream(d.path / "bad" / "run.h5") << "token 1\n";
   const Outcome text = run_shpb({"figures", (d.path / "bad").string()});
-  EXPECT_EQ(text.code, 1);
-  EXPECT_EQ(text.err, "shpb figures: " + (d.path / "bad" / "run.h5").string() + " is not an HDF5 file\n");
+  EXPECT_EQ(text.code, 2);  // the file given is bad input
+  EXPECT_EQ(text.err, "shpb figures: RUN: " + (d.path / "bad" / "run.h5").string() + " is not an HDF5 file\n");
 }
 
 // calibrate --target: an unknown key, a value that is no number, a key given twice are usage

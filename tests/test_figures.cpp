@@ -355,6 +355,7 @@ TEST(RunFigures, HostileRunFilesAreRefusedByNameBeforeAnythingIsReadOrDrawn) {
   const std::pair<Hostile, std::string> cases[] = {
       {Hostile::huge_contiguous, "dataset /specimen/stress declares 8589934592 rows (at most 8388608)"},
       {Hostile::huge_chunked, "dataset /specimen/stress declares 8589934592 rows (at most 8388608)"},
+      {Hostile::unstored, "dataset /specimen/stress declares 1048576 values but the file stores 0 of them"},
       {Hostile::nan_sample, "dataset /specimen/stress value 700 is NaN (expected finite numbers)"},
       {Hostile::string_dataset, "dataset /gauges/time is not of 64-bit floats"},
       {Hostile::int_dataset, "dataset /faces/b/force is not of 64-bit floats"},
@@ -380,7 +381,7 @@ TEST(RunFigures, HostileRunFilesAreRefusedByNameBeforeAnythingIsReadOrDrawn) {
   }
   // Named as the caller says (a server names no path of its own).
   try {
-    figs::read_run(d.path / "hostile2.h5", "run 7's run.h5");
+    figs::read_run(d.path / ("hostile" + std::to_string(static_cast<int>(Hostile::nan_sample)) + ".h5"), "run 7's run.h5");
     FAIL();
   } catch (const figs::RunFileError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("run 7's run.h5: dataset /specimen/stress value 700 is NaN", 0), 0u) << e.what();

@@ -15,6 +15,7 @@
 #include "runner/sqlite_db.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
+#include "tests/synthetic_run_h5.hpp"
 
 using nlohmann::json;
 using namespace shpb::api;
@@ -604,6 +605,88 @@ TEST(HttpServer, AClientThatReadsNothingIsDroppedAfterTheWriteTimeout) {
   close(s);
   EXPECT_GT(received, 0u);
   EXPECT_LT(received, bytes.size()) << "the whole file went out: the test's client did not stall the server";
+}
+
+
+// A run.h5 uploaded as a worker would, for a run of a new study (of specimen seed `seed`); the run's id,
+// "" on failure.
+std::string upload_run_h5(httplib::Client& c, int seed, const std::string& bytes) {
+  const json study = {{"name", "upload"}, {"base", {{"type", "fake"}, {"specimen", {{"seed", seed}}}}}};
+  const auto submitted = c.Post("/api/studies", study.dump(), "application/json");
+  if (!submitted || submitted->status != 201) return "";
+  const auto claimed = c.Post("/api/queue/claim", R"({"owner": "test", "lease_s": 60})", "application/json");
+  if (!claimed || claimed->status != 200) return "";
+  const json claim = json::parse(claimed->body)["claim"];
+  if (!claim.is_object()) return "";
+  const std::string id = std::to_string(claim["run_id"].get<int64_t>());
+  const std::string token = claim["token"].is_string() ? claim["token"].get<std::string>() : claim["token"].dump();
+  const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
+  if (!put || put->status != 200) return "";
+  const json done = {{"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
+  const auto completed = c.Post(("/api/queue/runs/" + id + "/complete").c_str(), done.dump(), "application/json");
+  return completed && completed->status == 200 ? id : "";
+}
+
+// A worker-uploaded hostile run.h5 (a few KB declaring 2^33 doubles) is refused at once by a message
+// naming the run, not the server's path; and while a good run's figure is being drawn (gnuplot held on
+// purpose) the store lock is free: health and the study list answer.
+TEST(HttpServer, AHostileUploadIsRefusedAtOnceAndAFigureBeingDrawnHoldsUpNoOtherRoute) {
+  TempDir dir;
+  const fs::path bin = dir.path / "bin", started = dir.path / "started", go = dir.path / "go";
+  fs::create_directories(bin);
+  shpb::testing::write_text(bin / "gnuplot", "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" + go.string() +
+                                                 "' ]; do sleep 0.02; done\nexec /usr/bin/gnuplot \"$@\"\n");
+  fs::permissions(bin / "gnuplot", fs::perms::owner_all);
+  const int port = shpb::testing::free_port();
+  const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
+  setenv("PATH", (bin.string() + ":" + path).c_str(), 1);  // the server's gnuplot is the held one
+  const pid_t pid = shpb::testing::spawn_fake(
+      {"serve", "--port", std::to_string(port), "--workers", "0", "--data", (dir.path / "data").string()},
+      dir.path / "serve.out", dir.path / "serve.err");
+  setenv("PATH", path.c_str(), 1);
+  struct Cleanup {  // whatever fails: gnuplot let go, the server stopped
+    fs::path go;
+    pid_t pid;
+    ~Cleanup() {
+      shpb::testing::write_text(go, "");
+      if (pid > 0) shpb::testing::kill_and_reap(pid);
+    }
+  } cleanup{go, pid};
+  httplib::Client c("127.0.0.1", port);
+  c.set_read_timeout(std::chrono::seconds(20));
+  ASSERT_TRUE(wait_until([&] { const auto r = c.Get("/api/health"); return r && r->status == 200; }, 30));
+
+  shpb::testing::write_hostile_run_h5(dir.path / "hostile.h5", shpb::testing::Hostile::huge_chunked);
+  const std::string hostile = upload_run_h5(c, 1, shpb::testing::slurp(dir.path / "hostile.h5"));
+  ASSERT_FALSE(hostile.empty()) << shpb::testing::slurp(dir.path / "serve.err");
+  const auto t0 = Clock::now();
+  const auto refused = c.Get(("/api/runs/" + hostile + "/figures/stress").c_str());
+  ASSERT_TRUE(refused);
+  EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 5.0);
+  EXPECT_EQ(refused->status, 404) << refused->body;
+  EXPECT_NE(refused->body.find("run " + hostile + "'s run.h5: dataset /specimen/stress declares 8589934592 rows"),
+            std::string::npos) << refused->body;
+  EXPECT_EQ(refused->body.find(dir.path.string()), std::string::npos) << refused->body;
+
+  shpb::testing::write_synthetic_run_h5(dir.path / "good.h5", {});
+  const std::string good = upload_run_h5(c, 2, shpb::testing::slurp(dir.path / "good.h5"));
+  ASSERT_FALSE(good.empty());
+  auto figure = std::async(std::launch::async, [&] {
+    httplib::Client f("127.0.0.1", port);
+    f.set_read_timeout(std::chrono::seconds(60));
+    const auto r = f.Get(("/api/runs/" + good + "/figures/stress").c_str());
+    return r ? r->status : -1;
+  });
+  ASSERT_TRUE(wait_until([&] { return fs::exists(started); }, 60));
+  const auto t1 = Clock::now();
+  const auto list = c.Get("/api/studies");
+  ASSERT_TRUE(list);
+  EXPECT_EQ(list->status, 200);
+  const double list_ms = std::chrono::duration<double, std::milli>(Clock::now() - t1).count();
+  EXPECT_LT(list_ms, kHealthBound_ms);
+  EXPECT_EQ(figure.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout);  // still drawing
+  shpb::testing::write_text(go, "");
+  EXPECT_EQ(figure.get(), 200);
 }
 
 }  // namespace

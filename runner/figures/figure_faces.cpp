@@ -16,7 +16,7 @@ void draw(const RunData& run, Plot& p) {
   s += "set title " + gp_quote(run_title(run)) + " noenhanced\n";
   s += "set xlabel 'time at the faces [us]' noenhanced\nset ylabel 'strain [1e-6]' noenhanced\n";
   s += "set y2label 'face force [kN]' noenhanced\nset ytics nomirror\nset y2tics\n";
-  // The key right of the axes (of a wide figure): over the axes it covered F_b and the y axis.
+  // The key below the axes, in two columns of a wide figure: over the axes it covered F_b and the y axis.
   s += "set grid\nset key below horizontal Left reverse font ',7' samplen 2 width -6 maxcols 2\nset xzeroaxis\n";
   const auto& tb = run.at("/faces/b/time");
   const auto& fb = run.at("/faces/b/force");
@@ -68,7 +68,7 @@ void draw(const RunData& run, Plot& p) {
 const RunFigure& faces_figure() {
   static const RunFigure f{"faces", "waves shifted to the faces with F_a, F_b and the equilibrium window",
                            [](const RunData& r) { return r.has("/faces/b/time") && r.has("/faces/a/time"); }, draw,
-                           /*wide=*/true};  // room for its key of six entries beside the axes
+                           /*wide=*/true};  // room for its key's two columns below the axes
   return f;
 }
 

@@ -6,6 +6,10 @@
 // inside single quotes, and `noenhanced` keeps ^ _ @ & { } literal. Control characters (a newline
 // would end the command) become spaces. gnuplot writes & < > into the SVG as entities itself.
 // gnuplot runs from PATH with the script as its only argument (posix_spawnp, no shell).
+// A program linking the figures library draws the page's DIF figure instead (runner/figures/dif_figure:
+// colour by wave, marker by beta' pair, beta' in 1e4): it sets dif_svg_renderer() when it is loaded, so
+// `shpb study export --format svg`, the study's exports and /export/svg show one figure. This drawing
+// is what a program of the runner library alone gets.
 #include <fcntl.h>
 #include <spawn.h>
 #include <sys/wait.h>
@@ -13,6 +17,7 @@
 
 #include <algorithm>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <map>
 #include <ostream>
@@ -25,6 +30,8 @@
 extern char** environ;
 
 namespace shpb::runner {
+
+std::function<std::string(const Table&, int)>& dif_svg_renderer();  // declared in runner/figures/dif_figure.cpp too
 
 namespace {
 
@@ -116,11 +123,17 @@ class SvgWriter : public TableWriter {
   bool has_summary() const override { return false; }
   bool is_figure() const override { return true; }
   void write(const Table& table, const ExportOptions& options, std::ostream& out) const override {
-    out << plot(table, options.rate_method);
+    const auto& drawn = dif_svg_renderer();
+    out << (drawn ? drawn(table, options.rate_method) : plot(table, options.rate_method));
   }
 };
 
 }  // namespace
+
+std::function<std::string(const Table&, int)>& dif_svg_renderer() {
+  static std::function<std::string(const Table&, int)> renderer;
+  return renderer;
+}
 
 const TableWriter& svg_writer() {
   static const SvgWriter w;

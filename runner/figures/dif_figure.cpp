@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <map>
 #include <optional>
 #include <sstream>
@@ -11,6 +12,10 @@
 
 #include "runner/figures/figure_util.hpp"
 #include "runner/figures/literature_dif.hpp"
+
+namespace shpb::runner {
+std::function<std::string(const Table&, int)>& dif_svg_renderer();  // runner/export_svg.cpp
+}
 
 namespace shpb::runner::figures {
 
@@ -213,5 +218,19 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   s += "\n";
   return p.render(format, /*wide=*/true, std::max(3.4, 1.2 + 0.16 * static_cast<double>(entries)));
 }
+
+namespace {
+
+// The runner's svg export (runner/export_svg.cpp) draws this figure wherever this file is linked.
+const bool registered = [] {
+  runner::dif_svg_renderer() = [](const Table& table, int rate_method) {
+    DifFigureOptions o;
+    o.rate_method = rate_method == 1 || rate_method == 3 ? rate_method : 2;
+    return render_dif_figure(table, o, Format::svg);
+  };
+  return true;
+}();
+
+}  // namespace
 
 }  // namespace shpb::runner::figures

@@ -677,6 +677,10 @@ TEST(HttpServer, AHostileUploadIsRefusedAtOnceAndAFigureBeingDrawnHoldsUpNoOther
     const auto r = f.Get(("/api/runs/" + good + "/figures/stress").c_str());
     return r ? r->status : -1;
   });
+  struct LetGo {  // gnuplot let go whatever fails (destroyed before `figure`, which waits for it)
+    fs::path go;
+    ~LetGo() { shpb::testing::write_text(go, ""); }
+  } let_go{go};
   ASSERT_TRUE(wait_until([&] { return fs::exists(started); }, 60));
   const auto t1 = Clock::now();
   const auto list = c.Get("/api/studies");

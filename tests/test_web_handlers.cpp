@@ -185,10 +185,19 @@ TEST(WebPage, FiguresAreDrawnOutsideTheStoreLockAndGnuplotFailuresNameNoPath) {
   const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
   setenv("PATH", (bin.string() + ":" + path).c_str(), 1);
   auto figure = std::async(std::launch::async, [&] { return api.call("GET", "/api/runs/2/figures/stress"); });
+  struct LetGo {  // gnuplot let go whatever fails (destroyed before `figure`, which waits for it)
+    fs::path go, bin_path;
+    std::string path;
+    ~LetGo() {
+      shpb::testing::write_text(go, "");
+      setenv("PATH", path.c_str(), 1);
+    }
+  } let_go{go, bin, path};
   ASSERT_TRUE(shpb::testing::wait_until([&] { return fs::exists(started); }, 30));
   // gnuplot is running: the lock is free and a store route answers.
-  EXPECT_TRUE(store_lock.try_lock());
-  store_lock.unlock();
+  const bool free = store_lock.try_lock();
+  if (free) store_lock.unlock();
+  EXPECT_TRUE(free) << "the store lock is held while gnuplot draws";
   auto list = std::async(std::launch::async, [&] { return api.call("GET", "/api/studies").status; });
   ASSERT_EQ(list.wait_for(std::chrono::seconds(30)), std::future_status::ready);
   EXPECT_EQ(list.get(), 200);

@@ -29,6 +29,8 @@
 #include "api/cli_flags.hpp"
 #include "runner/bounded_json.hpp"
 #include "solver/dem/packing.hpp"
+#include "solver/io/packing_file.hpp"
+#include "solver/scenes/kind_names.hpp"
 #include "solver/calibrate.hpp"
 #include "solver/input_file.hpp"
 #include "solver/run_scene.hpp"
@@ -77,7 +79,7 @@ solver::CostLimits cost_limits(const std::map<std::string, double>& raised) {
 }
 
 // The paper's Table 4: the macroscopic properties of the rock that the micro-parameters are
-// calibrated to (README "Calibration (Table 4)"). E is also the scene default
+// calibrated to (docs/calibration.md). E is also the scene default
 // contact.rock_modulus_GPa; the Poisson ratio of the strain rates (0.162, Eq. 11) is not this nu.
 const json kPaperTable4 = {{"E_GPa", 27.3}, {"nu", 0.18}, {"UCS_MPa", 125.0}, {"TS_MPa", 10.7}};
 
@@ -113,7 +115,7 @@ int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err) {
     json scene;
     if (!f.preset.empty()) {
       if (!f.scene.empty()) throw UsageError("give a scene file or --preset, not both");
-      scene = {{"type", "static_brazilian"}, {"specimen", {{"preset", "paper"}}}};
+      scene = {{"type", solver::kind_names::kStaticBrazilian}, {"specimen", {{"preset", "paper"}}}};
     } else {
       if (f.scene.empty()) throw UsageError("expected one scene file (or --preset paper)");
       scene = read_json_file(f.scene);

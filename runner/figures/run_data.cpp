@@ -7,11 +7,15 @@
 
 #include <cmath>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
+
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::runner::figures {
 
 namespace fs = std::filesystem;
+namespace layout = solver::run_layout;
 using nlohmann::json;
 
 const std::vector<double>& RunData::at(const std::string& name) const {
@@ -44,19 +48,25 @@ struct Group {
 };
 
 const std::vector<Group>& groups() {
+  namespace L = layout;
   static const std::vector<Group> g = {
-      {{"/gauges/time", "/gauges/incident_strain", "/gauges/transmission_strain", "/gauges/face_a_force",
-        "/gauges/face_b_force"}, 3},
-      {{"/waves/incident/time", "/waves/incident/strain"}, 2},
-      {{"/waves/reflected/time", "/waves/reflected/strain"}, 2},
-      {{"/waves/transmitted/time", "/waves/transmitted/strain"}, 2},
-      {{"/faces/a/time", "/faces/a/force"}, 2},
-      {{"/faces/b/time", "/faces/b/force"}, 2},
-      {{"/specimen/time", "/specimen/stress"}, 2},
-      {{"/curve/strain", "/curve/stress", "/curve/time", "/curve/displacement", "/curve/force", "/curve/lateral_strain"}, 2},
-      {{"/cracks/time", "/cracks/mode", "/cracks/position"}, 3},
+      {{L::kGaugesTime, L::kGaugesIncidentStrain, L::kGaugesTransmissionStrain, L::kGaugesFaceAForce, L::kGaugesFaceBForce}, 3},
+      {{L::kWavesIncidentTime, L::kWavesIncidentStrain}, 2},
+      {{L::kWavesReflectedTime, L::kWavesReflectedStrain}, 2},
+      {{L::kWavesTransmittedTime, L::kWavesTransmittedStrain}, 2},
+      {{L::kFaceATime, L::kFaceAForce}, 2},
+      {{L::kFaceBTime, L::kFaceBForce}, 2},
+      {{L::kSpecimenTime, L::kSpecimenStress}, 2},
+      {{L::kCurveStrain, L::kCurveStress, L::kCurveTime, L::kCurveDisplacement, L::kCurveForce, L::kCurveLateralStrain}, 2},
+      {{L::kCracksTime, L::kCracksMode, L::kCracksPosition}, 3},
   };
   return g;
+}
+
+std::string number_text(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
 }
 
 struct Reader {
@@ -83,6 +93,19 @@ struct Reader {
     return value;
   }
 
+  std::optional<double> number_attr(const char* name) const {
+    if (H5Aexists(file, name) <= 0) return std::nullopt;
+    Id a{H5Aopen(file, name, H5P_DEFAULT), H5Aclose};
+    Id type{H5Aget_type(a.id), H5Tclose};
+    Id space{H5Aget_space(a.id), H5Sclose};
+    if ((H5Tget_class(type.id) != H5T_FLOAT && H5Tget_class(type.id) != H5T_INTEGER) ||
+        H5Sget_simple_extent_npoints(space.id) != 1)
+      return std::nullopt;
+    double value = 0.0;
+    if (H5Aread(a.id, H5T_NATIVE_DOUBLE, &value) < 0) return std::nullopt;
+    return value;
+  }
+
   bool link_exists(const std::string& path) const {
     // Each component must exist before the next is asked (H5Lexists on a missing parent is an error).
     size_t pos = 0;
@@ -101,7 +124,7 @@ struct Reader {
       fail("dataset " + name + " is not of 64-bit floats (expected them, as layout version 1 writes)");
     Id space{H5Dget_space(set), H5Sclose};
     const int rank = H5Sget_simple_extent_ndims(space.id);
-    const bool matrix = name == "/cracks/position";
+    const bool matrix = name == layout::kCracksPosition;
     if (rank != (matrix ? 2 : 1))
       fail("dataset " + name + " has rank " + std::to_string(rank) + " (expected " + (matrix ? "2: M x 3" : "1") + ")");
     hsize_t dims[2] = {0, 1};
@@ -170,11 +193,15 @@ RunData read_run(const fs::path& path, const std::string& shown_as) {
   H5Fget_filesize(file.id, &file_bytes);
   const Reader reader{file.id, d.shown, file_bytes};
 
-  const auto type = reader.string_attr("scene_type");
+  const auto type = reader.string_attr(layout::kSceneTypeAttr);
   if (!type) throw RunFileError(d.shown + " has no scene_type attribute: not a run.h5 of shpb");
+  const auto version = reader.number_attr(layout::kLayoutVersionAttr);
+  if (!version || *version != layout::kLayoutVersion)
+    reader.fail("run.h5 layout_version " + (version ? number_text(*version) : std::string("(none)")) + ", expected " +
+                number_text(layout::kLayoutVersion) + " (written by another solver version)");
   d.scene_type = *type;
-  if (const auto s = reader.string_attr("scene")) d.scene = parse_attr(reader, *s, "scene");
-  if (const auto r = reader.string_attr("result")) {
+  if (const auto s = reader.string_attr(layout::kSceneAttr)) d.scene = parse_attr(reader, *s, "scene");
+  if (const auto r = reader.string_attr(layout::kResultAttr)) {
     d.result = parse_attr(reader, *r, "result");
   } else if (const fs::path beside = d.h5_path.parent_path() / "result.json"; fs::is_regular_file(beside)) {
     // Older files: the result beside run.h5 (read bounded, as the attributes are).
@@ -226,7 +253,7 @@ RunData read_run(const fs::path& path, const std::string& shown_as) {
   const json& bt = d.result.contains("bonds_broken_tension") ? d.result["bonds_broken_tension"] : json();
   const json& bs = d.result.contains("bonds_broken_shear") ? d.result["bonds_broken_shear"] : json();
   for (const auto& p : pending)
-    if (p.name == "/cracks/time" && bt.is_number_unsigned() && bs.is_number_unsigned() &&
+    if (p.name == layout::kCracksTime && bt.is_number_unsigned() && bs.is_number_unsigned() &&
         p.shape.rows > bt.get<std::uint64_t>() + bs.get<std::uint64_t>())
       reader.fail("/cracks holds " + std::to_string(p.shape.rows) + " break events but the result declares " +
                   std::to_string(bt.get<std::uint64_t>() + bs.get<std::uint64_t>()) + " broken bonds");
@@ -235,20 +262,20 @@ RunData read_run(const fs::path& path, const std::string& shown_as) {
   for (const auto& p : pending) {
     Id set{H5Dopen2(file.id, p.name.c_str(), H5P_DEFAULT), H5Dclose};
     std::vector<double> v = reader.read(set.id, p.name, p.shape);
-    if (p.name == "/cracks/position") {
+    if (p.name == layout::kCracksPosition) {
       position = std::move(v);
       continue;
     }
-    if (p.name == "/cracks/mode")
+    if (p.name == layout::kCracksMode)
       for (size_t i = 0; i < v.size(); ++i)
         if (v[i] != 1 && v[i] != 2)
           reader.fail("dataset /cracks/mode value " + std::to_string(i) + " is " + std::to_string(v[i]) +
                       " (expected 1 tension or 2 shear)");
     d.series[p.name] = std::move(v);
   }
-  if (d.series.count("/cracks/time")) {
-    const auto& t = d.series["/cracks/time"];
-    const auto& m = d.series["/cracks/mode"];
+  if (d.series.count(layout::kCracksTime)) {
+    const auto& t = d.series[layout::kCracksTime];
+    const auto& m = d.series[layout::kCracksMode];
     for (size_t i = 0; i < t.size(); ++i) {
       d.cracks.time.push_back(t[i]);
       d.cracks.position.push_back({position[3 * i], position[3 * i + 1], position[3 * i + 2]});

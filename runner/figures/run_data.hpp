@@ -1,6 +1,7 @@
-// runner/figures/run_data: what the run figures read from one run's run.h5 (layout version 1, README
-// "Outputs"; written by solver/run_output.cpp), read here with the HDF5 C library, never the solver's
-// code. SI units as stored (s, m, N, Pa); figures convert to us, mm, kN, MPa.
+// runner/figures/run_data: what the run figures read from one run's run.h5 (its layout, version and
+// dataset paths: solver/io/run_layout.hpp, shared with the writer solver/io/run_output.cpp; docs/results.md
+// "Outputs"), read here with the HDF5 C library, never the solver's code. SI units as stored (s, m, N, Pa);
+// figures convert to us, mm, kN, MPa.
 //
 // `result` is the root attribute "result" (the result.json of the run). When the file lacks it, a
 // result.json beside run.h5 is read instead; the figures need from it only the analysis numbers
@@ -63,7 +64,8 @@ inline constexpr std::size_t kMaxAttributeBytes = std::size_t(16) << 20;
 
 // Reads `path` (a run.h5, or a folder holding one). Throws std::runtime_error naming the file (as
 // `shown_as` when given: a server names no path of its own to a client), the dataset or field, the value
-// and what was expected (not HDF5, no scene_type, a dataset too long, of the wrong type, NaN, ...).
+// and what was expected (not HDF5, no scene_type, a layout_version other than run_layout::kLayoutVersion,
+// a dataset too long, of the wrong type, NaN, ...).
 RunData read_run(const std::filesystem::path& path, const std::string& shown_as = "");
 
 }  // namespace shpb::runner::figures

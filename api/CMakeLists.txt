@@ -26,6 +26,7 @@ add_library(shpb_api STATIC
   server.cpp
   cli_slurm.cpp
   cli_record.cpp
+  cli_fit.cpp
 )
 target_include_directories(shpb_api PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shpb_api PUBLIC shpb_figures shpb_runner shpb_solver CLI11::CLI11 PkgConfig::HTTPLIB nlohmann_json::nlohmann_json)

@@ -6,6 +6,7 @@
 #include <ostream>
 
 #include "api/cli_figures.hpp"
+#include "api/cli_fit.hpp"
 #include "api/cli_flags.hpp"
 #include "api/cli_record.hpp"
 #include "api/cli_slurm.hpp"
@@ -57,6 +58,7 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
   add_command(shpb, "slurm", "submit a Slurm job array of workers for a study of shpb serve", declare_slurm,
               service(slurm_command), chosen);
   add_record_commands(shpb, out, err, chosen);  // record import, record analyse (api/cli_record.cpp)
+  add_fit_command(shpb, out, err, ops, chosen);  // fit (api/cli_fit.cpp)
 
   shpb.footer(  // after the subcommands, which would inherit it
       "Exit codes: 0 success, 1 a failed run, 2 a usage or input error (one line on stderr,\n"

@@ -86,6 +86,7 @@ struct ConvergenceFlags {
   std::string out = "convergence";            // folder of the table and figure
   std::string packing_cache;
   bool json = false;
+  std::vector<int> seeds;  // specimen.seed of each run of a level (empty: the scene's own); means +- s.e.
 };
 void declare_convergence(CLI::App& app, ConvergenceFlags& f);
 int cmd_convergence(const ConvergenceFlags& f, std::ostream& out, std::ostream& err);

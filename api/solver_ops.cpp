@@ -43,6 +43,8 @@ runner::ResultSchema solver_result_schema() {
   r.equilibrium_ok = {"equilibrium_ok", "bool"};
   r.wall_time = {"wall_s", "s"};
   r.energy_error = {"energy_error", "1"};
+  r.dif_lower_bound = {"dif_is_lower_bound", "bool"};
+  r.dif_bound_reason = {"dif_bound_reason", "text"};
   return r;
 }
 

@@ -1,6 +1,6 @@
 // runner/export_json: the DIF table as one JSON document with both tables:
-//   {"study": ID, "columns": [keys], "runs": [{key: value, ..., "error"}], "summary": [{"wave",
-//    "beta_n", "beta_s", "n", KEY: {"mean", "std", "n"} per summarized column}]}
+//   {"study": ID, "columns": [keys], "runs": [{key: value, ..., "error", "dif_bound_reason"}], "summary":
+//    [{"wave", "beta_n", "beta_s", "n", "n_lower_bound", KEY: {"mean", "std", "n"} per summarized column}]}
 // Values are JSON numbers, booleans, strings or null (never formatted text). Escaping is
 // nlohmann::json's: quotes, backslashes and control characters inside strings are \-escaped.
 #include <cmath>
@@ -28,13 +28,14 @@ class JsonWriter : public TableWriter {
       json j = json::object();
       for (const auto& c : run_columns()) j[c.key] = c.value(r);
       j["error"] = r.error.empty() ? json() : json(r.error);
+      j["dif_bound_reason"] = r.dif_bound_reason.empty() ? json() : json(r.dif_bound_reason);
       runs.push_back(j);
     }
     json cols = json::array();
     for (const auto& c : run_columns()) cols.push_back(c.key);
     json summary = json::array();
     for (const auto& s : summarize(table.rows)) {
-      json j = {{"wave", s.wave}, {"beta_n", s.beta_n}, {"beta_s", s.beta_s}, {"n", s.n}};
+      json j = {{"wave", s.wave}, {"beta_n", s.beta_n}, {"beta_s", s.beta_s}, {"n", s.n}, {"n_lower_bound", s.n_lower_bound}};
       for (const auto& c : run_columns())
         if (c.stat) {
           const Stat& st = s.*c.stat;

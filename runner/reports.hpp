@@ -12,6 +12,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "runner/result_schema.hpp"
 #include "runner/sqlite_db.hpp"
 
 namespace shpb::runner {
@@ -26,12 +27,15 @@ struct TableRow {
   std::optional<double> dynamic_strength_MPa, static_strength_MPa, strain_rate_1, strain_rate_2, strain_rate_3,
       loading_rate_GPa_per_s, equilibrium_error, wall_s, energy_error;
   std::optional<bool> equilibrium_ok;
+  std::optional<bool> dif_lower_bound;  // the strength is only a lower bound (dif_bound_reason says why)
+  std::string dif_bound_reason;
   std::string static_state;  // "" when the run has no reference
 };
 
 class Reports {
  public:
-  explicit Reports(Db& db) : db_(db) {}
+  // `results` names the result.json keys read from the stored result (the bound flag and its reason).
+  explicit Reports(Db& db, ResultSchema results = {}) : db_(db), results_(std::move(results)) {}
 
   // {"id", "hash", "kind", "scene", "state", "attempts", "max_attempts", "error", "exit_status",
   //  "result", "h5_path"}; nothing when there is no such run.
@@ -43,6 +47,7 @@ class Reports {
 
  private:
   Db& db_;
+  ResultSchema results_;
 };
 
 }  // namespace shpb::runner

@@ -6,7 +6,7 @@
 // runner never spells a result key itself. check_result_schema() refuses a schema whose unit is not the
 // unit of the slot (so a solver that switched to kPa is an error at start, not a wrong table), or that
 // leaves a key empty.
-// Units: "MPa", "1/s", "GPa/s", "s", "1" (dimensionless), "bool" (a JSON boolean).
+// Units: "MPa", "1/s", "GPa/s", "s", "1" (dimensionless), "bool" (a JSON boolean), "text" (a string).
 #pragma once
 
 #include <string>
@@ -30,6 +30,8 @@ struct ResultSchema {
   ResultField equilibrium_ok;     // bool
   ResultField wall_time;          // s, the run's computing time
   ResultField energy_error;       // 1
+  ResultField dif_lower_bound;    // bool: the strength (and so the DIF) is only a lower bound
+  ResultField dif_bound_reason;   // text: why, when it is
 };
 
 // One readable error per bad field ("dynamic_strength: unit is 'kPa', the store keeps MPa"); empty = ok.

@@ -10,6 +10,6 @@ Store::Store(const std::filesystem::path& data_dir, const ResultSchema& results)
       db_(open_store_db(files_.db_path())),
       queue_(*db_, files_, results),
       catalog_(*db_),
-      reports_(*db_) {}
+      reports_(*db_, results) {}
 
 }  // namespace shpb::runner

@@ -37,6 +37,12 @@ const Column& count_column() {
   return n;
 }
 
+// How many of a group's done runs are lower bounds (their stress peak was set by the pulse or the window).
+const Column& bound_count_column() {
+  static const Column n{"n_lower_bound", "n lower bound", "", "$n_{\\geq}$", CellKind::exact, nullptr, nullptr};
+  return n;
+}
+
 }  // namespace
 
 const std::vector<Column>& run_columns() {
@@ -61,6 +67,8 @@ const std::vector<Column>& run_columns() {
       {"loading_rate_GPa_per_s", "loading rate", "GPa/s", "$\\dot\\sigma$", K::measure,
        [](R r) { return jnum(r.loading_rate_GPa_per_s); }, &SummaryRow::loading_rate},
       {"DIF", "DIF", "", "", K::measure, [](R r) { return jnum(dif_of(r)); }, &SummaryRow::dif},
+      {"dif_is_lower_bound", "DIF is a lower bound", "", "DIF $\\geq$", K::flag,
+       [](R r) { return r.state == "done" && r.dif_lower_bound ? json(*r.dif_lower_bound) : json(); }},
       {"equilibrium_error", "equilibrium error", "", "equil.\\ error", K::measure,
        [](R r) { return jnum(r.equilibrium_error); }},
       {"equilibrium_ok", "equilibrium ok", "", "equil.\\ ok", K::flag,
@@ -106,6 +114,7 @@ std::vector<SummaryRow> summarize(const std::vector<TableRow>& rows) {
     Acc& a = groups[it->second];
     if (r.state != "done") continue;
     ++a.row.n;
+    if (r.dif_lower_bound.value_or(false)) ++a.row.n_lower_bound;
     for (size_t i = 0; i < summarized.size(); ++i) {
       const json v = summarized[i]->value(r);  // null when absent or non-finite
       if (v.is_number()) a.values[i].push_back(v.get<double>());
@@ -138,14 +147,14 @@ Grid run_grid(const Table& table) {
 
 Grid summary_grid(const Table& table) {
   Grid g;
-  g.columns = {{&column("wave")}, {&column("beta_n")}, {&column("beta_s")}, {&count_column()}};
+  g.columns = {{&column("wave")}, {&column("beta_n")}, {&column("beta_s")}, {&count_column()}, {&bound_count_column()}};
   for (const auto& c : run_columns())
     if (c.stat) {
       g.columns.push_back({&c, Statistic::mean});
       g.columns.push_back({&c, Statistic::std});
     }
   for (const auto& s : summarize(table.rows)) {
-    std::vector<json> cells = {s.wave, s.beta_n, s.beta_s, s.n};
+    std::vector<json> cells = {s.wave, s.beta_n, s.beta_s, s.n, s.n_lower_bound};
     for (const auto& c : run_columns())
       if (c.stat) {
         cells.push_back(jnum((s.*c.stat).mean));

@@ -5,11 +5,13 @@
 //   run, wave, beta_n, beta_s (dimensionless beta'), seed, dynamic_strength_MPa, static_strength_MPa,
 //   strain_rate_1_per_s, strain_rate_2_per_s, strain_rate_3_per_s, loading_rate_GPa_per_s,
 //   DIF = dynamic_strength_MPa / static_strength_MPa (computed here, empty while either is missing),
+//   dif_is_lower_bound (the run's stress peak was set by the incident pulse or the particle window, so
+//   its strength and DIF are only lower bounds; empty while not done),
 //   equilibrium_error, equilibrium_ok, run_time_s, energy_error, state.
 // Each column is defined once (run_columns()): its key (the CSV header and JSON key), its label and
 // unit in words, its TeX markup, how its cells read, and how to get its value from a row. Formats
 // derive their headers from these; no format repeats a header.
-// Summary (per (wave, beta_n, beta_s), over the done runs, i.e. over seeds): n, then mean and sample
+// Summary (per (wave, beta_n, beta_s), over the done runs, i.e. over seeds): n, n_lower_bound, then mean and sample
 // standard deviation (n - 1; empty for n = 1) of every column that has a `stat` slot.
 #pragma once
 
@@ -39,6 +41,7 @@ struct Stat {
 struct SummaryRow {
   nlohmann::json wave, beta_n, beta_s;
   int n = 0;  // done runs in the group
+  int n_lower_bound = 0;  // of which lower bounds (dif_is_lower_bound)
   Stat dynamic_strength, static_strength, rate1, rate2, rate3, loading_rate, dif;
 };
 
@@ -82,8 +85,8 @@ std::optional<double> dif_of(const TableRow& r);
 std::vector<SummaryRow> summarize(const std::vector<TableRow>& rows);
 bool has_repeats(const std::vector<SummaryRow>& summary);  // some group has n > 1
 
-Grid run_grid(const Table& table);      // the 17 run columns, one row per run
-Grid summary_grid(const Table& table);  // wave, beta_n, beta_s, n, then mean and std per summarized column
+Grid run_grid(const Table& table);      // the 18 run columns, one row per run
+Grid summary_grid(const Table& table);  // wave, beta_n, beta_s, n, n_lower_bound, then mean and std per summarized column
 
 // A label value as text: strings as they are, integers without a decimal point, other numbers to 6
 // significant digits, null as "".

@@ -91,3 +91,9 @@ add_dependencies(test_calibrate shpb)
 shpb_add_test(test_store_hardening SOURCES test_store_hardening.cpp LIBS shpb_api shpb_fake_ops PkgConfig::HTTPLIB LABELS service)
 target_compile_definitions(test_store_hardening PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_store_hardening shpb_fake)
+
+# shpb fit: the search on a synthetic law in-process, and a killed fit resumed with real processes
+# over the fake solver (a few seconds).
+shpb_add_test(test_fit SOURCES test_fit.cpp LIBS shpb_api shpb_fake_ops LABELS fit)
+target_compile_definitions(test_fit PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
+add_dependencies(test_fit shpb_fake)

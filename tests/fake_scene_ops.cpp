@@ -107,6 +107,8 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
     r["loading_rate_GPa_per_s"] = 100 * wave;
     r["equilibrium_error"] = 0.05 * wave;
     r["equilibrium_ok"] = wave < 3;
+    r["dif_is_lower_bound"] = wave == 3 && s["contact"]["beta_n"].get<double>() >= 1e6;
+    if (r["dif_is_lower_bound"]) r["dif_bound_reason"] = "the fake pulse set the peak";
   }
   return r;
 }
@@ -139,6 +141,8 @@ runner::ResultSchema fake_result_schema() {
   r.equilibrium_ok = {"equilibrium_ok", "bool"};
   r.wall_time = {"wall_s", "s"};
   r.energy_error = {"energy_error", "1"};
+  r.dif_lower_bound = {"dif_is_lower_bound", "bool"};
+  r.dif_bound_reason = {"dif_bound_reason", "text"};
   return r;
 }
 

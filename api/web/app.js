@@ -190,7 +190,8 @@ function viewStudies() {
   });
 }
 
-// The DIF table, sortable by any column; rows failing the equilibrium check are marked.
+// The DIF table, sortable by any column; rows failing the equilibrium check are marked, a DIF that is
+// only a lower bound (dif_is_lower_bound) reads "\u2265 DIF" with the reason as its tooltip.
 function difTable(doc, sort) {
   const cols = doc.columns;
   const rows = doc.runs.slice();
@@ -216,6 +217,8 @@ function difTable(doc, sort) {
     let content = number(v);
     if (c === "run") content = el("a", { href: `#/run/${v}` }, String(v));
     else if (c === "equilibrium_ok" && v !== null) content = el("span", { class: v ? "flag-ok" : "flag-fail" }, v ? "yes" : "FAILS");
+    else if (c === "DIF" && v !== null && r.dif_is_lower_bound) content = el("span", { class: "dif-bound", title: r.dif_bound_reason || "a lower bound" }, "\u2265 " + number(v));
+    else if (c === "dif_is_lower_bound" && v !== null) content = el("span", { class: v ? "flag-fail" : null, title: r.dif_bound_reason || null }, v ? "LOWER BOUND" : "no");
     else if (c === "state" && r.error) content = el("span", { title: r.error }, String(v), " (!)");
     return el("td", { class: typeof v === "number" ? "num" : null, "data-key": c, "data-value": v === null ? "" : String(v) }, content);
   })));

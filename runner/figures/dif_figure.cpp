@@ -72,10 +72,12 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> series;
   std::map<std::string, size_t> index;
   double lo = INFINITY, hi = 0;
+  std::string bounds;  // runs whose DIF is only a lower bound, drawn again as upward triangles
   for (const auto& r : table.rows) {
     const auto dif = number_of(dif_column.value(r));
     const auto rate = number_of(rate_column.value(r));
     if (!dif || !rate || !(*rate > 0) || !std::isfinite(*dif) || !std::isfinite(*rate)) continue;
+    if (r.dif_lower_bound.value_or(false)) bounds += gp_number(*rate) + " " + gp_number(*dif) + "\n";
     const std::string name = label_text(column("wave").value(r)) + " beta'=(" + label_text(column("beta_n").value(r)) +
                              ", " + label_text(column("beta_s").value(r)) + ")";
     auto [it, inserted] = index.try_emplace(name, series.size());
@@ -109,6 +111,20 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
                     std::to_string(5 + 2 * (i % 4)) + " lc " + std::to_string(i % 8 + 1) + " title " +
                     gp_quote(series[i].first) + " noenhanced");
   }
+  // The seed spread: where a (wave, beta') group has several done runs, its mean with +-1 sample
+  // standard deviation in both axes.
+  std::string spread;
+  for (const auto& g : summarize(table.rows)) {
+    const Stat& r = o.rate_method == 1 ? g.rate1 : o.rate_method == 2 ? g.rate2 : g.rate3;
+    if (g.dif.n < 2 || !g.dif.mean || !g.dif.std || !r.mean || !r.std || !(*r.mean > 0)) continue;
+    spread += gp_number(*r.mean) + " " + gp_number(*g.dif.mean) + " " + gp_number(*r.std) + " " + gp_number(*g.dif.std) + "\n";
+  }
+  if (!spread.empty())
+    plots.push_back(p.data_file("spread.dat", spread) +
+                    " using 1:2:3:4 with xyerrorbars pt 1 ps 1.5 lw 1.2 lc rgb '#444444' title 'seed mean +- sd' noenhanced");
+  if (!bounds.empty())
+    plots.push_back(p.data_file("bounds.dat", bounds) +
+                    " using 1:2 with points pt 8 ps 2 lw 1.5 lc rgb '#000000' title 'lower bound (the pulse or the window set the peak)' noenhanced");
   if (paper) {
     s += "set label 'paper points: beta''_n/beta''_s x1e4' at graph 0.01, graph 0.96 font ',7' noenhanced\n";
     const char* colours[] = {"#555555", "#8c564b", "#9467bd"};

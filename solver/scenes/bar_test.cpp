@@ -134,6 +134,8 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
 
   run.particle_window_s = b.window_end() - (b.arrival_time() - def.wake_lead_s);
   run.window_ended_by_failure = b.failed_early();
+  run.window_end_s = b.window_end();
+  run.incident_peak_time_s = b.arrival_time() + wave_peak_time(def.wave);
 
   // Analysis (DESIGN.md 2.4): split the incident gauge, shift to the faces, forces, equilibrium.
   run.gauges = b.gauges();
@@ -178,6 +180,21 @@ void validate_bar_scene(const Scene& s, std::vector<InputError>& errors) {
                                                      " mm: expected <= a tenth of the gauge distance"});
 }
 
+StrengthBound strength_bound(double stress_peak_time_s, double incident_peak_time_s, double window_end_s) {
+  StrengthBound b;
+  const auto us = [](double t) { return num(std::round(t * 1e7) / 10.0); };
+  if (stress_peak_time_s >= window_end_s - 1e-6) {
+    b.lower_bound = true;
+    b.reason = "the stress peaks at " + us(stress_peak_time_s) + " us, at the end of the particle window (" +
+               us(window_end_s) + " us): the specimen had not failed when the particles stopped";
+  } else if (stress_peak_time_s >= incident_peak_time_s) {
+    b.lower_bound = true;
+    b.reason = "the stress peaks at " + us(stress_peak_time_s) + " us, after the incident pulse stopped rising at face a (" +
+               us(incident_peak_time_s) + " us): the specimen had not failed while the load rose, so the pulse set the peak";
+  }
+  return b;
+}
+
 void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) {
   rec.strength = d.strength;
   add_field(rec, "dynamic_strength_MPa", d.strength / 1e6);
@@ -189,6 +206,12 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   add_field(rec, "equilibrium_ok", run.equilibrium.pass);
   add_field(rec, "particle_window_us", run.particle_window_s * 1e6);
   add_field(rec, "particle_window_end", std::string(run.window_ended_by_failure ? "load_drop" : "tail"));
+  const double stress_peak = peak_time(*d.stress);
+  add_field(rec, "incident_peak_time_us", run.incident_peak_time_s * 1e6);
+  add_field(rec, "strength_peak_time_us", stress_peak * 1e6);
+  const StrengthBound bound = strength_bound(stress_peak, run.incident_peak_time_s, run.window_end_s);
+  add_field(rec, "dif_is_lower_bound", bound.lower_bound);
+  if (bound.lower_bound) add_field(rec, "dif_bound_reason", bound.reason);
   // End reflections inside the pulse (after its peak, else the scene was refused): named, not hidden.
   const SplitBarsDef& b = rec.scene.shpb.bars;
   const double c = std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3), T = duration(b.wave);

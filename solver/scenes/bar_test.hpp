@@ -8,6 +8,7 @@
 // Units: SI; bar strains tension > 0, loads compression > 0 (analysis.hpp).
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include "solver/scenes/analysis.hpp"
@@ -23,7 +24,19 @@ struct BarRun {
   Equilibrium equilibrium;
   double particle_window_s = 0.0;        // time the particles were stepped (s)
   bool window_ended_by_failure = false;  // the load-drop rule ended the window, not its tail
+  double incident_peak_time_s = 0.0;     // the incident pulse stops rising at face a (simulation clock)
+  double window_end_s = 0.0;             // the particles stop being stepped (simulation clock)
 };
+
+// Whether a run's strength is only a lower bound of the specimen's: its stress peak comes when the
+// incident pulse has stopped rising at face a (the specimen had not failed while the load rose, so the
+// pulse set the peak) or within 1 us of the end of the particle window. `reason` says which, with
+// the times; empty when the strength is the specimen's.
+struct StrengthBound {
+  bool lower_bound = false;
+  std::string reason;
+};
+StrengthBound strength_bound(double stress_peak_time_s, double incident_peak_time_s, double window_end_s);
 
 // Runs the scene on `world` (its bonded world, axis along the bars): the record's common part
 // (energy over the particle window, snapshots when asked) and the shared analysis.
@@ -51,7 +64,8 @@ struct DynamicResult {
 };
 // The fields and datasets every SHPB kind reports: dynamic_strength_MPa, strain_rate_{1,2,3}_per_s,
 // loading_rate_GPa_per_s, equilibrium_error, equilibrium_ok, particle_window_us,
-// particle_window_end; /gauges/*, /waves/{incident,reflected,transmitted}, /faces/{a,b}, /specimen.
+// particle_window_end, incident_peak_time_us, strength_peak_time_us, dif_is_lower_bound (with
+// dif_bound_reason when true, strength_bound); /gauges/*, /waves/{incident,reflected,transmitted}, /faces/{a,b}, /specimen.
 void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& result);
 
 }  // namespace shpb::solver

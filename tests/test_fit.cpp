@@ -1,0 +1,211 @@
+// shpb fit (runner/fit.hpp, api/cli_fit.cpp): the fit file's checks, the Student t quantile, the
+// search on a synthetic noisy DIF law (closed loop: the known beta' recovered within the interval),
+// and with real processes over the fake solver: a fit killed after its first iteration and run again
+// gives the same answer without computing a finished run twice.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "runner/fit.hpp"
+#include "runner/store.hpp"
+#include "runner/study.hpp"
+#include "tests/fake_scene_ops.hpp"
+#include "tests/service_test_util.hpp"
+
+using nlohmann::json;
+using namespace shpb::testing;
+namespace rf = shpb::runner::fit;
+using shpb::runner::TableRow;
+
+namespace {
+
+// A synthetic DIF law: DIF = 1.2 + 6e-6 beta' (x a seed's own +-5 % "cascade" factor).
+double seed_factor(int seed) { return 1.0 + 0.05 * std::sin(1.7 * seed + 0.3); }
+double synthetic_dif(double beta, int seed) { return (1.2 + 6e-6 * beta) * seed_factor(seed); }
+
+// Evaluates a fit's study in-process: plans it with the fake solver's ops and fills each run's row.
+struct SyntheticQueue {
+  int studies = 0, runs = 0;
+  std::pair<int64_t, std::vector<TableRow>> operator()(const json& study) {
+    const auto p = shpb::runner::plan_study(study, fake_scene_ops());
+    EXPECT_TRUE(p.plan) << (p.errors.empty() ? "" : p.errors[0].path + ": " + p.errors[0].message);
+    std::vector<TableRow> rows;
+    for (const auto& r : p.plan->runs) {
+      TableRow t;
+      t.run_id = ++runs;
+      t.state = "done";
+      t.labels = r.labels;
+      t.static_strength_MPa = 10.0;
+      t.dynamic_strength_MPa = 10.0 * synthetic_dif(r.labels["beta_n"].get<double>(), r.labels["seed"].get<int>());
+      rows.push_back(t);
+    }
+    return {++studies, rows};
+  }
+};
+
+json fit_file(const json& targets, const json& seeds) {
+  return {{"name", "synthetic"}, {"base", {{"type", "fake"}}}, {"targets", targets}, {"seeds", seeds}, {"max_iterations", 12}};
+}
+
+}  // namespace
+
+TEST(Fit, StudentQuantilesMatchTheTables) {
+  EXPECT_NEAR(rf::student_t(0.95, 1), 12.706, 2e-3);
+  EXPECT_NEAR(rf::student_t(0.95, 2), 4.303, 1e-3);
+  EXPECT_NEAR(rf::student_t(0.95, 4), 2.776, 1e-3);
+  EXPECT_NEAR(rf::student_t(0.95, 30), 2.042, 1e-3);
+  EXPECT_NEAR(rf::student_t(0.68, 10), 1.0, 0.05);
+  EXPECT_TRUE(std::isnan(rf::student_t(0.95, 0)));
+}
+
+TEST(Fit, BadFitFilesAreListedWithTheirPaths) {
+  std::vector<shpb::runner::PathError> errors;
+  rf::parse_fit_spec({{"base", {{"type", "fake"}}},
+                      {"targets", {{{"wave", "wave2"}}, {{"dif", -1}}, {{"dif", 2}, {"strength_MPa", 3}}}},
+                      {"parameters", {{{"path", "contact.beta_n"}, {"min", 5}, {"max", 1}, {"start", {9}}}}},
+                      {"seeds", {1, 1}},
+                      {"tied", {"contact.beta_n"}},
+                      {"bogus", 1}},
+                     errors);
+  std::map<std::string, std::string> by_path;
+  for (const auto& e : errors) by_path[e.path] = e.message;
+  EXPECT_TRUE(by_path.count("/bogus"));
+  EXPECT_TRUE(by_path.count("/targets/0"));            // neither dif nor strength
+  EXPECT_EQ(by_path["/targets/1/dif"], "expected a number > 0, got -1");
+  EXPECT_TRUE(by_path.count("/targets/2"));            // both
+  EXPECT_EQ(by_path["/parameters/0/max"], "expected max > min, got 1 <= 5");
+  EXPECT_TRUE(by_path.count("/parameters/0/start/0"));
+  EXPECT_EQ(by_path["/seeds/1"], "seed 1 is listed twice");
+  EXPECT_TRUE(by_path.count("/tied/0"));               // a fitted parameter cannot be tied
+  EXPECT_EQ(errors.size(), 8u);
+}
+
+// Closed loop: the target is the DIF of seed 1 at beta' = 3e5; the fit runs on seeds 2-4 with the
+// target's own per-run spread as its sd, and must bracket 3e5 within its interval.
+TEST(Fit, OneParameterRecoversTheKnownBetaWithinItsInterval) {
+  const double known = 3e5;
+  const double target = synthetic_dif(known, 1);
+  std::vector<shpb::runner::PathError> errors;
+  const rf::FitSpec spec =
+      rf::parse_fit_spec(fit_file({{{"wave", "wave2"}, {"dif", target}, {"sd", 0.05 * target}}}, {2, 3, 4}), errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  SyntheticQueue q;
+  const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
+  EXPECT_TRUE(r.converged) << r.stop_reason;
+  ASSERT_EQ(r.x.size(), 1u);
+  EXPECT_LE(q.studies, 5);  // the start pair, then secant steps on a linear law
+  EXPECT_NEAR(r.slope[0], 6e-6 * (seed_factor(2) + seed_factor(3) + seed_factor(4)) / 3, 1e-7);
+  EXPECT_GT(r.half_width[0], 0);
+  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0]) << r.x[0] << " +- " << r.half_width[0];
+  ASSERT_EQ(r.fitted.size(), 1u);
+  EXPECT_LT(std::abs(r.fitted[0].residual), std::max(0.01 * target, r.fitted[0].se) + 1e-12);
+  EXPECT_EQ(r.block, json::parse(R"({"contact": {"beta_n": )" + std::to_string(r.x[0]) + R"(, "beta_s": )" +
+                                 std::to_string(r.x[0]) + "}}"));
+}
+
+TEST(Fit, HeldOutTargetsArePredictedOverTheInterval) {
+  std::vector<shpb::runner::PathError> errors;
+  const double t2 = synthetic_dif(2e5, 1), t3 = synthetic_dif(2e5, 1);
+  const rf::FitSpec spec = rf::parse_fit_spec(
+      fit_file({{{"wave", "wave2"}, {"dif", t2}, {"sd", 0.05 * t2}}, {{"wave", "wave3"}, {"dif", t3}, {"hold_out", true}}},
+               {2, 3, 4}),
+      errors);
+  ASSERT_TRUE(errors.empty());
+  SyntheticQueue q;
+  const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
+  ASSERT_EQ(r.held_out.size(), 1u);
+  const auto& h = r.held_out[0];
+  ASSERT_TRUE(h.predicted_low && h.predicted_high);
+  EXPECT_LT(*h.predicted_low, h.stat.mean);
+  EXPECT_GT(*h.predicted_high, h.stat.mean);
+  EXPECT_LT(*h.predicted_low, t3);  // the synthetic law is the same for both waves
+  EXPECT_GT(*h.predicted_high, t3);
+  EXPECT_EQ(r.points.back().purpose, "hold-out");
+}
+
+TEST(Fit, TwoTargetsGoThroughNlopt) {
+  std::vector<shpb::runner::PathError> errors;
+  const double a = 1.2 + 6e-6 * 4e5, b = a;  // two targets of the same law at 4e5, no seed noise
+  const rf::FitSpec spec = rf::parse_fit_spec(fit_file({{{"wave", "wave1"}, {"dif", a}}, {{"wave", "wave2"}, {"dif", b}}}, {7}), errors);
+  ASSERT_TRUE(errors.empty());
+  struct Exact {
+    int studies = 0;
+    std::pair<int64_t, std::vector<TableRow>> operator()(const json& study) {
+      const auto p = shpb::runner::plan_study(study, fake_scene_ops());
+      std::vector<TableRow> rows;
+      for (const auto& r : p.plan->runs) {
+        TableRow t;
+        t.state = "done";
+        t.labels = r.labels;
+        t.static_strength_MPa = 10.0;
+        t.dynamic_strength_MPa = 10.0 * (1.2 + 6e-6 * r.labels["beta_n"].get<double>());
+        rows.push_back(t);
+      }
+      return {++studies, rows};
+    }
+  } q;
+  const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
+  EXPECT_NE(r.method.find("NLopt"), std::string::npos);
+  EXPECT_NEAR(r.x[0], 4e5, 0.01 * 4e5) << r.stop_reason;
+  EXPECT_EQ(r.points.back().purpose, "jacobian");
+}
+
+#ifdef FAKE_SHPB
+// A fit killed (SIGKILL) once its second iteration's study is stored, then run again, answers as an
+// uninterrupted fit does, and no run that had finished is computed again.
+TEST(Fit, KilledFitResumesFromTheStoreWithTheSameAnswer) {
+  const json file = {{"name", "resume"},
+                     {"base", {{"type", "fake"}, {"fake", {{"sleep_s", 0.2}}}}},
+                     {"targets", {{{"wave", "wave1"}, {"dif", 2.9}}}},
+                     {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 3e6}, {"start", {1e5, 2e5}}}}},
+                     {"seeds", {1, 2}}};
+  FakeEnv whole;
+  whole.fresh_output = true;
+  ASSERT_EQ(whole.run({"fit", whole.study(file, "fit.json").string(), "--workers", "2", "--lease", "1", "--json"}, 120), 0)
+      << whole.stderr_text();
+  const json expected = json::parse(whole.stdout_text());
+  // DIF = 2 (1 + beta_n / 1e6) in the fake solver: 2.9 at 4.5e5.
+  EXPECT_NEAR(expected["parameters"][0]["value"].get<double>(), 4.5e5, 1.0);
+
+  FakeEnv e;
+  e.fresh_output = true;
+  const std::string path = e.study(file, "fit.json").string();
+  const pid_t fit = e.start({"fit", path, "--workers", "1", "--lease", "1", "--json"});
+  ASSERT_GT(fit, 0);
+  {
+    shpb::runner::Store store(e.data(), fake_result_schema());
+    // The second study is stored: the first iteration is whole.
+    ASSERT_TRUE(wait_until([&] { return store.catalog().list().size() >= 2; }, 60)) << e.stderr_text();
+  }
+  kill_and_reap(fit);
+  const std::map<int64_t, int> before = e.executions();
+  ASSERT_EQ(e.run({"fit", path, "--workers", "2", "--lease", "1", "--json"}, 120), 0) << e.stderr_text();
+  const json resumed = json::parse(e.stdout_text());
+  EXPECT_EQ(resumed["parameters"], expected["parameters"]);
+  EXPECT_EQ(resumed["fitted"], expected["fitted"]);
+  EXPECT_EQ(resumed["studies"], expected["studies"]);
+  shpb::runner::Store store(e.data(), fake_result_schema());
+  shpb::runner::Store reference(whole.data(), fake_result_schema());
+  EXPECT_EQ(store.reports().count_runs(), reference.reports().count_runs());
+  EXPECT_EQ(store.reports().count_runs({"done"}), store.reports().count_runs());
+  // Every run finished before the kill ran once; at most the one in flight at the kill ran twice.
+  int twice = 0;
+  for (const auto& [run, n] : e.executions()) {
+    if (before.count(run) && store.reports().run_state(run) == "done" && n > 1) ++twice;
+    EXPECT_LE(n, 2) << "run " << run;
+  }
+  EXPECT_LE(twice, 1);
+  EXPECT_LT(resumed["runs_computed"].get<int>(), expected["runs_computed"].get<int>());
+}
+
+TEST(Fit, BadFitFileIsAUsageErrorAndStoresNothing) {
+  FakeEnv e;
+  e.fresh_output = true;
+  const json bad = {{"base", {{"type", "fake"}, {"wave", {{"preset", "wave9"}}}}}, {"targets", {{{"dif", 2.0}}}}};
+  EXPECT_EQ(e.run({"fit", e.study(bad, "bad.json").string()}), 2);
+  EXPECT_NE(e.stderr_text().find("/base/wave/preset"), std::string::npos) << e.stderr_text();
+  EXPECT_NE(e.stderr_text().find("shpb fit: "), std::string::npos);
+  EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
+}
+#endif

@@ -249,15 +249,27 @@ json iteration_study(const FitSpec& spec, const std::string& label, const std::v
 }
 
 std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::vector<TableRow>& rows,
-                                               size_t n_candidates, const std::vector<size_t>& targets) {
+                                               const std::vector<std::vector<double>>& candidates,
+                                               const std::vector<size_t>& targets) {
+  const size_t n_candidates = candidates.size();
   std::vector<std::vector<PointStat>> out(n_candidates, std::vector<PointStat>(targets.size()));
   std::vector<std::vector<std::pair<int64_t, double>>> values(n_candidates * targets.size());
+  // The point (pointer -> value) each (candidate, target) row sets, as the study's rows write it.
+  std::map<std::string, size_t> index;
+  const json study = iteration_study(spec, "", candidates, targets);
+  for (size_t i = 0; i < study["rows"].size(); ++i) {
+    json point = json::object();
+    for (const auto& [k, v] : study["rows"][i].items()) point[to_pointer(k)] = v;
+    index[point.dump()] = i;
+  }
   std::string failure;
   for (const auto& r : rows) {
-    const json point = r.labels.value("point", json());
-    if (!point.is_number_integer()) continue;
-    const size_t idx = point.get<size_t>();
-    if (idx >= values.size()) continue;
+    json point = r.labels.value("point", json::object());
+    if (!point.is_object()) continue;
+    point.erase("/specimen/seed");
+    const auto it = index.find(point.dump());
+    if (it == index.end()) continue;
+    const size_t idx = it->second;
     const size_t c = idx / targets.size(), t = idx % targets.size();
     const Target& target = spec.targets[targets[t]];
     std::optional<double> v;
@@ -340,7 +352,7 @@ class Fitter {
     const json study = iteration_study(spec_, purpose + " " + std::to_string(iteration_), candidates, targets, override);
     const auto [id, rows] = evaluate_(study);
     ++r_.studies;
-    auto stats = read_study(spec_, rows, candidates.size(), targets);
+    auto stats = read_study(spec_, rows, candidates, targets);
     for (size_t c = 0; c < candidates.size(); ++c) {
       Measured m{iteration_, purpose, id, candidates[c], targets, stats[c], override};
       r_.points.push_back(m);

@@ -137,10 +137,11 @@ struct FitResult {
 nlohmann::json iteration_study(const FitSpec& spec, const std::string& label,
                                const std::vector<std::vector<double>>& candidates, const std::vector<size_t>& targets,
                                const nlohmann::json& base_override = nullptr);
-// The statistics of each (candidate, target) from the rows of such a study (labels.point = row index,
-// candidate-major).
+// The statistics of each (candidate, target) from the rows of such a study (each row found by its
+// labels.point, the values the study set, without the seed).
 std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::vector<TableRow>& rows,
-                                               size_t n_candidates, const std::vector<size_t>& targets);
+                                               const std::vector<std::vector<double>>& candidates,
+                                               const std::vector<size_t>& targets);
 
 // Submits a study (the JSON of iteration_study) and returns its id and table rows once it has finished.
 using Evaluate = std::function<std::pair<int64_t, std::vector<TableRow>>(const nlohmann::json& study)>;

@@ -10,6 +10,8 @@
 #include "runner/fit.hpp"
 #include "runner/store.hpp"
 #include "runner/study.hpp"
+#include "runner/table_writer.hpp"
+#include "solver/scenes/bar_test.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
 
@@ -149,6 +151,58 @@ TEST(Fit, TwoTargetsGoThroughNlopt) {
   EXPECT_NE(r.method.find("NLopt"), std::string::npos);
   EXPECT_NEAR(r.x[0], 4e5, 0.01 * 4e5) << r.stop_reason;
   EXPECT_EQ(r.points.back().purpose, "jacobian");
+}
+
+// The bound rule of an SHPB run (solver/scenes/bar_test.hpp): measured at resolution scale 3 (the
+// quick study, seed 1) the stress peaks 13-90 us before the incident pulse stops rising wherever the
+// specimen breaks at its own strength, and 14-33 us after it where the pulse sets the peak.
+TEST(DifBound, PeakAfterThePulseStopsRisingOrAtTheWindowEndIsALowerBound) {
+  using shpb::solver::strength_bound;
+  EXPECT_FALSE(strength_bound(475.7e-6, 488.3e-6, 600e-6).lower_bound);  // wave 1, 31.8e4 / 159e4
+  const auto pulse = strength_bound(442.2e-6, 428.3e-6, 600e-6);         // wave 3, 25.4e4
+  EXPECT_TRUE(pulse.lower_bound);
+  EXPECT_NE(pulse.reason.find("after the incident pulse stopped rising at face a (428.3 us)"), std::string::npos) << pulse.reason;
+  const auto window = strength_bound(399.5e-6, 428.3e-6, 400e-6);
+  EXPECT_TRUE(window.lower_bound);
+  EXPECT_NE(window.reason.find("end of the particle window (400 us)"), std::string::npos) << window.reason;
+  EXPECT_TRUE(strength_bound(0, 0, 400e-6).lower_bound);  // a peak at the pulse's peak itself counts
+}
+
+// The flag travels from result.json through the store into every table format and the summary.
+TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
+  TempDir dir;
+  shpb::runner::Store store(dir.path, fake_result_schema());
+  const json spec = {{"base", {{"type", "fake"}}},
+                     {"rows", {{{"wave.preset", "wave3"}, {"contact.beta_n", 2e6}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 0}}}},
+                     {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}};
+  const auto id = store.catalog().submit(*shpb::runner::plan_study(spec, fake_scene_ops()).plan).study_id;
+  shpb::runner::ComputeContext ctx;
+  ctx.out_dir = dir.path / "attempt";
+  fs::create_directories(ctx.out_dir);
+  while (auto c = store.queue().claim("t", 10)) {
+    const json r = fake_scene_ops().compute(c->scene, ctx);
+    ASSERT_TRUE(store.queue().complete(*c, r, ""));
+  }
+  const shpb::runner::Table t{id, "bounds", store.reports().table_rows(id)};
+  ASSERT_EQ(t.rows.size(), 4u);
+  EXPECT_EQ(t.rows[0].dif_lower_bound, std::optional<bool>(true));
+  EXPECT_EQ(t.rows[0].dif_bound_reason, "the fake pulse set the peak");
+  EXPECT_EQ(t.rows[2].dif_lower_bound, std::optional<bool>(false));
+  const auto render = [&](const char* f, bool summary = false) {
+    return shpb::runner::render(*shpb::runner::find_table_writer(f), t, {summary});
+  };
+  EXPECT_NE(render("csv").find(",DIF,dif_is_lower_bound,"), std::string::npos);
+  EXPECT_NE(render("csv").find(",6,true,"), std::string::npos) << render("csv");  // the fake: 20 (1 + 2) MPa / 10 MPa
+  EXPECT_NE(render("md").find("| DIF is a lower bound |"), std::string::npos);
+  EXPECT_NE(render("md").find("| yes |"), std::string::npos);
+  EXPECT_NE(render("tex").find("DIF $\\geq$"), std::string::npos);
+  const json j = json::parse(render("json"));
+  EXPECT_EQ(j["runs"][0]["dif_is_lower_bound"], true);
+  EXPECT_EQ(j["runs"][0]["dif_bound_reason"], "the fake pulse set the peak");
+  EXPECT_EQ(j["runs"][2]["dif_bound_reason"], nullptr);
+  EXPECT_EQ(j["summary"][0]["n_lower_bound"], 2);
+  EXPECT_EQ(j["summary"][1]["n_lower_bound"], 0);
+  EXPECT_NE(render("csv", true).find("\nwave3,2000000,0,2,2,"), std::string::npos) << render("csv", true);
 }
 
 #ifdef FAKE_SHPB

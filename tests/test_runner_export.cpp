@@ -62,10 +62,10 @@ TEST(Export, CsvHasUnitsInHeadersAndExactValues) {
   const std::string csv = as("csv", f.table());
   EXPECT_EQ(csv,
             "run,wave,beta_n,beta_s,seed,dynamic_strength_MPa,static_strength_MPa,strain_rate_1_per_s,strain_rate_2_per_s,"
-            "strain_rate_3_per_s,loading_rate_GPa_per_s,DIF,equilibrium_error,equilibrium_ok,run_time_s,energy_error,state\n"
-            "3,wave1,0,0,1,11.8,10,12.3,31.5,45.7,75.5,1.18,0.05,true,1.25,0.002,done\n"
-            "4,wave1,0,0,2,13,12.5,12.3,31.5,45.7,75.5,1.04,0.05,true,1.25,0.002,done\n"
-            "5,wave2,127000,127000,1,24.4,10,27.9,42.2,62.7,150,2.44,0.25,false,1.25,0.002,done\n");
+            "strain_rate_3_per_s,loading_rate_GPa_per_s,DIF,dif_is_lower_bound,equilibrium_error,equilibrium_ok,run_time_s,energy_error,state\n"
+            "3,wave1,0,0,1,11.8,10,12.3,31.5,45.7,75.5,1.18,,0.05,true,1.25,0.002,done\n"
+            "4,wave1,0,0,2,13,12.5,12.3,31.5,45.7,75.5,1.04,,0.05,true,1.25,0.002,done\n"
+            "5,wave2,127000,127000,1,24.4,10,27.9,42.2,62.7,150,2.44,,0.25,false,1.25,0.002,done\n");
 }
 
 TEST(Export, MarkdownAndLatexTables) {
@@ -74,16 +74,16 @@ TEST(Export, MarkdownAndLatexTables) {
   const std::string md = as("md", t);
   EXPECT_EQ(md,
             "| run | wave | beta'_n | beta'_s | seed | dynamic strength (MPa) | static strength (MPa) | strain rate 1 (1/s) | "
-            "strain rate 2 (1/s) | strain rate 3 (1/s) | loading rate (GPa/s) | DIF | equilibrium error | equilibrium ok | "
+            "strain rate 2 (1/s) | strain rate 3 (1/s) | loading rate (GPa/s) | DIF | DIF is a lower bound | equilibrium error | equilibrium ok | "
             "run time (s) | energy error | state |\n"
-            "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | --- |\n"
-            "| 3 | wave1 | 0 | 0 | 1 | 11.8 | 10 | 12.3 | 31.5 | 45.7 | 75.5 | 1.18 | 0.05 | yes | 1.25 | 0.002 | done |\n"
-            "| 4 | wave1 | 0 | 0 | 2 | 13 | 12.5 | 12.3 | 31.5 | 45.7 | 75.5 | 1.04 | 0.05 | yes | 1.25 | 0.002 | done |\n"
-            "| 5 | wave2 | 127000 | 127000 | 1 | 24.4 | 10 | 27.9 | 42.2 | 62.7 | 150 | 2.44 | 0.25 | no | 1.25 | 0.002 | done |\n");
+            "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | --- | ---: | ---: | --- |\n"
+            "| 3 | wave1 | 0 | 0 | 1 | 11.8 | 10 | 12.3 | 31.5 | 45.7 | 75.5 | 1.18 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
+            "| 4 | wave1 | 0 | 0 | 2 | 13 | 12.5 | 12.3 | 31.5 | 45.7 | 75.5 | 1.04 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
+            "| 5 | wave2 | 127000 | 127000 | 1 | 24.4 | 10 | 27.9 | 42.2 | 62.7 | 150 | 2.44 |  | 0.25 | no | 1.25 | 0.002 | done |\n");
   const std::string tex = as("tex", t);
-  EXPECT_EQ(tex.substr(0, 36), "\\begin{tabular}{rlrrrrrrrrrrrlrrl}\n\\");
+  EXPECT_EQ(tex.substr(0, 37), "\\begin{tabular}{rlrrrrrrrrrrlrlrrl}\n\\");
   EXPECT_NE(tex.find("\\toprule\nrun & wave & $\\beta'_n$ & $\\beta'_s$ & seed & $\\sigma_d$ (MPa)"), std::string::npos);
-  EXPECT_NE(tex.find("\\midrule\n3 & wave1 & 0 & 0 & 1 & 11.8 & 10 & 12.3 & 31.5 & 45.7 & 75.5 & 1.18 & 0.05 & yes & 1.25 & 0.002 & done \\\\\n"),
+  EXPECT_NE(tex.find("\\midrule\n3 & wave1 & 0 & 0 & 1 & 11.8 & 10 & 12.3 & 31.5 & 45.7 & 75.5 & 1.18 & -- & 0.05 & yes & 1.25 & 0.002 & done \\\\\n"),
             std::string::npos);
   EXPECT_NE(tex.find("\\bottomrule\n\\end{tabular}\n"), std::string::npos);
   EXPECT_EQ(tex.find('|'), std::string::npos);  // booktabs: no vertical rules
@@ -103,11 +103,11 @@ TEST(Export, SummaryGivesMeanAndSampleStdOverSeeds) {
   EXPECT_TRUE(has_repeats(s));
   const std::string csv = as("csv", f.table(), true);
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "wave,beta_n,beta_s,n,dynamic_strength_MPa_mean,dynamic_strength_MPa_std,static_strength_MPa_mean,"
+            "wave,beta_n,beta_s,n,n_lower_bound,dynamic_strength_MPa_mean,dynamic_strength_MPa_std,static_strength_MPa_mean,"
             "static_strength_MPa_std,strain_rate_1_per_s_mean,strain_rate_1_per_s_std,strain_rate_2_per_s_mean,"
             "strain_rate_2_per_s_std,strain_rate_3_per_s_mean,strain_rate_3_per_s_std,loading_rate_GPa_per_s_mean,"
             "loading_rate_GPa_per_s_std,DIF_mean,DIF_std");
-  EXPECT_NE(csv.find("\nwave1,0,0,2,12.4,0.848528,11.25,1.76777,12.3,0,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find("\nwave1,0,0,2,0,12.4,0.848528,11.25,1.76777,12.3,0,"), std::string::npos) << csv;
 }
 
 TEST(Export, JsonCarriesRunsAndSummary) {
@@ -119,7 +119,7 @@ TEST(Export, JsonCarriesRunsAndSummary) {
   EXPECT_EQ(j["runs"][2]["equilibrium_ok"], false);
   EXPECT_EQ(j["runs"][0]["state"], "done");
   EXPECT_EQ(j["summary"][0]["n"], 2);
-  EXPECT_EQ(j["columns"].size(), 17u);
+  EXPECT_EQ(j["columns"].size(), 18u);
 }
 
 TEST(Export, UnfinishedRunsHaveEmptyCellsAndNoDif) {
@@ -128,7 +128,7 @@ TEST(Export, UnfinishedRunsHaveEmptyCellsAndNoDif) {
   auto plan = plan_study({{"base", {{"type", "fake"}}}}, shpb::testing::fake_scene_ops());
   const auto id = store.catalog().submit(*plan.plan).study_id;
   const std::string csv = as("csv", {id, "", store.reports().table_rows(id)});
-  EXPECT_EQ(csv.substr(csv.find('\n') + 1), "2,wave1,0,0,1,,,,,,,,,,,,queued\n");
+  EXPECT_EQ(csv.substr(csv.find('\n') + 1), "2,wave1,0,0,1,,,,,,,,,,,,,queued\n");
 }
 
 TEST(Export, SvgFigureIsDrawnByGnuplot) {
@@ -171,22 +171,22 @@ std::string body_of(const std::string& text, size_t header_lines) {
 
 TEST(ExportEscaping, CsvQuotesAndDefusesFormulas) {
   EXPECT_EQ(body_of(as("csv", hostile_table()), 1),
-            "7,\"a\"\"b,c|d&e%f\\g$h#i_j{k}l;m\nn<script>o[p](q)`r`*s*~t^u\",0,0,1,,,,,,,,,,,,done\n"
-            "8,'=cmd|' /C calc'!A0,0,0,1,,,,,,,,,,,,done\n");
+            "7,\"a\"\"b,c|d&e%f\\g$h#i_j{k}l;m\nn<script>o[p](q)`r`*s*~t^u\",0,0,1,,,,,,,,,,,,,done\n"
+            "8,'=cmd|' /C calc'!A0,0,0,1,,,,,,,,,,,,,done\n");
 }
 
 TEST(ExportEscaping, MarkdownKeepsOneCellPerColumnAndNoHtml) {
   EXPECT_EQ(body_of(as("md", hostile_table()), 2),
             "| 7 | a\"b,c\\|d&amp;e%f\\\\g\\$h#i_j{k}l;m<br>n&lt;script&gt;o\\[p\\](q)\\`r\\`\\*s\\*\\~t^u | 0 | 0 | 1 "
-            "|  |  |  |  |  |  |  |  |  |  |  | done |\n"
-            "| 8 | =cmd\\|' /C calc'!A0 | 0 | 0 | 1 |  |  |  |  |  |  |  |  |  |  |  | done |\n");
+            "|  |  |  |  |  |  |  |  |  |  |  |  | done |\n"
+            "| 8 | =cmd\\|' /C calc'!A0 | 0 | 0 | 1 |  |  |  |  |  |  |  |  |  |  |  |  | done |\n");
 }
 
 TEST(ExportEscaping, LatexEscapesEverySpecial) {
   const std::string tex = as("tex", hostile_table());
   EXPECT_NE(tex.find("\\midrule\n7 & a\"b,c\\textbar{}d\\&e\\%f\\textbackslash{}g\\$h\\#i\\_j\\{k\\}l;m "
                      "n\\textless{}script\\textgreater{}o[p](q)`r`*s*\\textasciitilde{}t\\textasciicircum{}u & 0 & 0 & 1 & "
-                     "-- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & done \\\\\n"
+                     "-- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & done \\\\\n"
                      "8 & =cmd\\textbar{}' /C calc'!A0 & 0 & 0 & 1 & "),
             std::string::npos)
       << tex;

@@ -263,6 +263,7 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     index[point.dump()] = i;
   }
   std::string failure;
+  std::vector<std::vector<double>> rates(values.size());
   for (const auto& r : rows) {
     json point = r.labels.value("point", json::object());
     if (!point.is_object()) continue;
@@ -280,6 +281,7 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     const json seed = r.labels.value("seed", json());
     values[idx].push_back({seed.is_number_integer() ? seed.get<int64_t>() : 0, *v});
     if (r.dif_lower_bound.value_or(false)) ++out[c][t].n_lower_bound;
+    if (r.strain_rate_2) rates[idx].push_back(*r.strain_rate_2);
   }
   for (size_t idx = 0; idx < values.size(); ++idx) {
     auto& vs = values[idx];
@@ -290,7 +292,9 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
       throw std::runtime_error("candidate " + std::to_string(idx / targets.size()) + " on target '" +
                                spec.targets[targets[idx % targets.size()]].label + "' has no finished run" +
                                (failure.empty() ? "" : " (" + failure + ")"));
-    double sum = 0;
+    double sum = 0, rate = 0;
+    for (double x : rates[idx]) rate += x;
+    if (!rates[idx].empty()) s.strain_rate_2 = rate / static_cast<double>(rates[idx].size());
     for (const auto& [seed, v] : vs) sum += v, s.values.push_back(v);
     s.mean = sum / s.n;
     if (s.n > 1) {
@@ -642,7 +646,8 @@ class Fitter {
 
 json stat_json(const PointStat& s) {
   const auto n = [](double v) { return std::isfinite(v) ? json(v) : json(); };
-  return {{"n", s.n}, {"mean", n(s.mean)}, {"sd", n(s.sd)}, {"se", n(s.se)}, {"n_lower_bound", s.n_lower_bound}, {"values", s.values}};
+  return {{"n", s.n}, {"mean", n(s.mean)}, {"sd", n(s.sd)}, {"se", n(s.se)}, {"n_lower_bound", s.n_lower_bound},
+          {"values", s.values}, {"strain_rate_2_per_s", n(s.strain_rate_2)}};
 }
 
 std::string x_text(const FitSpec& spec, const std::vector<double>& x) {
@@ -778,14 +783,14 @@ std::string summary_markdown(const FitSpec& spec, const FitResult& r) {
     o << "| " << md(spec.parameters[p].path) << " | " << num(r.x[p], 4) << " | "
       << (std::isfinite(r.half_width[p]) ? num(r.x[p] - r.half_width[p], 4) + " to " + num(r.x[p] + r.half_width[p], 4) : "none (one seed)")
       << " |\n";
-  o << "\ninterval: " << r.interval_method << "\n\n| target | quantity | value | at the fit: seed mean +- s.e. | residual | role |\n|---|---|---:|---:|---:|---|\n";
+  o << "\ninterval: " << r.interval_method << "\n\n| target | quantity | value | at the fit: seed mean +- s.e. | strain rate (2), 1/s | residual | role |\n|---|---|---:|---:|---:|---:|---|\n";
   const auto row = [&](const TargetResidual& t, const std::string& role) {
     const Target& g = spec.targets[t.target];
     std::string pred = pm(t.stat.mean, t.stat.se);
     if (t.predicted_low) pred += " (" + num(*t.predicted_low, 4) + " to " + num(*t.predicted_high, 4) + " over the interval)";
     if (t.stat.n_lower_bound > 0) pred += " [" + std::to_string(t.stat.n_lower_bound) + " of " + std::to_string(t.stat.n) + " lower bounds]";
     o << "| " << md(g.label) << " | " << g.quantity << " | " << num(g.value, 4) << " | " << pred << " | "
-      << num(t.residual, 3) << " (" << num(100 * t.residual / g.value, 3) << " %) | " << role << " |\n";
+      << num(t.stat.strain_rate_2, 3) << " | " << num(t.residual, 3) << " (" << num(100 * t.residual / g.value, 3) << " %) | " << role << " |\n";
   };
   for (const auto& t : r.fitted) row(t, "fitted");
   for (const auto& t : r.held_out) row(t, "held out (predicted)");
@@ -806,9 +811,9 @@ bool write_figure(const FitSpec& spec, const FitResult& r, const std::string& di
   const fs::path d(dir);
   // Data: the search points (first parameter against each fitted target's seed mean, with s.e.).
   std::ofstream dat(d / "fit-points.dat");
-  std::set<size_t> fitted;
-  for (const auto& t : r.fitted) fitted.insert(t.target);
-  std::vector<size_t> order(fitted.begin(), fitted.end());
+  std::vector<size_t> order;  // the fitted targets, then the held-out ones
+  for (const auto& t : r.fitted) order.push_back(t.target);
+  for (const auto& t : r.held_out) order.push_back(t.target);
   for (size_t k = 0; k < order.size(); ++k) {
     std::vector<std::pair<double, const PointStat*>> pts;
     for (const auto& m : r.points)
@@ -825,8 +830,8 @@ bool write_figure(const FitSpec& spec, const FitResult& r, const std::string& di
   dat.close();
   const double x = r.x[0], hw = r.half_width[0];
   std::ofstream gp(d / "fit.gp");
-  gp << "set terminal svg size 800,520 dynamic font 'Helvetica,12'\nset output " << gp_quote((d / "fit.svg").string()) << "\n"
-     << "set grid\nset key outside right top noenhanced\n"
+  gp << "set terminal svg size 800,600 dynamic font 'Helvetica,12'\nset output " << gp_quote((d / "fit.svg").string()) << "\n"
+     << "set grid\nset key below noenhanced\nset format x '%.3g'\n"
      << "set xlabel " << gp_quote(spec.parameters[0].path) << " noenhanced\n"
      << "set ylabel 'seed mean / target value (1 = matched)' noenhanced\n"
      << "set title " << gp_quote("fit " + spec.name + ": " + spec.parameters[0].path + " = " + num(x, 4) +
@@ -838,7 +843,8 @@ bool write_figure(const FitSpec& spec, const FitResult& r, const std::string& di
   gp << "plot 1 with lines dt 2 lc rgb '#000000' title 'target'";
   for (size_t k = 0; k < order.size(); ++k)
     gp << ", " << gp_quote((d / "fit-points.dat").string()) << " index " << k << " using 1:2:3 with yerrorlines pt 7 title "
-       << gp_quote(spec.targets[order[k]].label + " (seed mean +- s.e.)") << " noenhanced";
+       << gp_quote(spec.targets[order[k]].label + (k < r.fitted.size() ? " (fitted" : " (held out") + ", seed mean +- s.e.)")
+       << " noenhanced";
   gp << "\n";
   gp.close();
   std::string shell = "'";

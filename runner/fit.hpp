@@ -89,6 +89,7 @@ struct PointStat {
   double mean = NAN, sd = NAN, se = NAN;
   int n_lower_bound = 0;  // runs whose value is only a lower bound (the pulse set the peak)
   std::vector<double> values;  // per seed, in seed order
+  double strain_rate_2 = NAN;  // seed mean of the strain rate by the paper's method (2), 1/s
 };
 
 struct Measured {

@@ -5,8 +5,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 
+#include "api/service_cli.hpp"
 #include "runner/fit.hpp"
 #include "runner/store.hpp"
 #include "runner/study.hpp"
@@ -203,6 +205,73 @@ TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
   EXPECT_EQ(j["summary"][0]["n_lower_bound"], 2);
   EXPECT_EQ(j["summary"][1]["n_lower_bound"], 0);
   EXPECT_NE(render("csv", true).find("\nwave3,2000000,0,2,2,"), std::string::npos) << render("csv", true);
+}
+
+// Closed loop with the real solver at resolution scale 4.5 (608 particles, the coarsest at which the
+// disk still breaks with a seed spread of about 5 %; 0.3 s per SHPB run and 3 s per static reference
+// of CPU): the target is seed 1's wave 2 DIF at beta' = 1.5e5 (its sd the measured per-run spread,
+// 6 %); fitted on seeds 2-4, the interval must hold 1.5e5. Runs in-process (no store): statics once
+// per packing.
+TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
+  const shpb::runner::SceneOps ops = shpb::api::solver_scene_ops();
+  TempDir dir;
+  std::map<std::string, double> statics;  // hash -> strength
+  int computed = 0;
+  const auto evaluate = [&](const json& study) -> std::pair<int64_t, std::vector<TableRow>> {
+    const auto p = shpb::runner::plan_study(study, ops);
+    EXPECT_TRUE(p.plan);
+    shpb::runner::ComputeContext ctx;
+    ctx.packing_cache = dir.path / "packings";
+    std::vector<TableRow> rows;
+    for (const auto& r : p.plan->runs) {
+      const auto& st = p.plan->statics[r.static_index];
+      if (!statics.count(st.hash)) {
+        ctx.out_dir = dir.path / ("s" + std::to_string(++computed));
+        fs::create_directories(ctx.out_dir);
+        statics[st.hash] = ops.compute(st.scene, ctx)["peak_stress_MPa"].get<double>();
+      }
+      ctx.out_dir = dir.path / ("r" + std::to_string(++computed));
+      fs::create_directories(ctx.out_dir);
+      ctx.static_strength_MPa = statics[st.hash];
+      const json res = ops.compute(r.scene, ctx);
+      TableRow t;
+      t.state = "done";
+      t.labels = r.labels;
+      t.static_strength_MPa = statics[st.hash];
+      t.dynamic_strength_MPa = res["dynamic_strength_MPa"].get<double>();
+      t.dif_lower_bound = res.value("dif_is_lower_bound", false);
+      rows.push_back(t);
+    }
+    return {computed, rows};
+  };
+  json base = {{"type", "shpb_brazilian"},
+               {"specimen", {{"diameter_mm", 12.7}, {"thickness_mm", 12.7}, {"radius_min_mm", 0.15}, {"radius_max_mm", 0.225},
+                             {"resolution_scale", 4.5}, {"seed", 1}}},
+               {"wave", {{"preset", "wave2"}}}};
+  const double known = 1.5e5;
+  std::vector<shpb::runner::PathError> errors;
+  json make = {{"name", "target"}, {"base", base}, {"targets", {{{"wave", "wave2"}, {"dif", 1.0}}}}, {"seeds", {1}},
+               {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 1e6}, {"start", {known}}}}}};
+  const rf::FitSpec maker = rf::parse_fit_spec(make, errors);
+  ASSERT_TRUE(errors.empty());
+  const auto target_rows = evaluate(rf::iteration_study(maker, "target", {{known}}, {0})).second;
+  const double target = rf::read_study(maker, target_rows, {{known}}, {0})[0][0].mean;
+  EXPECT_GT(target, 1.2);  // the rate term matters at this beta'
+  json file = {{"name", "closed-loop"}, {"base", base},
+               {"targets", {{{"wave", "wave2"}, {"dif", target}, {"sd", 0.06 * target}}}},
+               {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 1e6}, {"start", {5e4, 2.5e5}}}}},
+               {"seeds", {2, 3, 4}}, {"max_iterations", 8}};
+  const rf::FitSpec spec = rf::parse_fit_spec(file, errors);
+  ASSERT_TRUE(errors.empty());
+  const rf::FitResult r = rf::run_fit(spec, {}, evaluate);
+  EXPECT_TRUE(r.converged) << r.stop_reason;
+  EXPECT_LE(r.studies, 8);
+  EXPECT_GT(r.half_width[0], 0);
+  EXPECT_LT(r.half_width[0], 0.5 * known);  // an interval that says something
+  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0]) << "fitted " << r.x[0] << " +- " << r.half_width[0]
+                                                        << ", target DIF " << target;
+  std::printf("closed loop: target DIF %.4g (seed 1, beta' %.4g); fitted on seeds 2-4: %.4g +- %.3g in %d studies\n", target,
+              known, r.x[0], r.half_width[0], r.studies);
 }
 
 #ifdef FAKE_SHPB

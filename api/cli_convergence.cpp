@@ -115,6 +115,7 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
       json row = {{"rate_velocity", law.empty() ? "-" : law}, {"scale", s}, {"dt_factor", f}, {"seeds", static_cast<int>(seeds.size())}};
       std::map<std::string, std::vector<double>> per_seed;  // quantity -> value per seed
       double wall = 0, static_wall = 0;
+      if (shpb) row["lower_bounds"] = 0;  // seeds whose DIF is only a lower bound (dif_is_lower_bound)
       for (int seed : seeds) {
       json scene = level;
       scene["specimen"]["seed"] = seed;
@@ -147,7 +148,7 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
       if (shpb) {
         for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
           if (r.contains(q) && r[q].is_number()) per_seed[q].push_back(r[q].get<double>());
-        if (r.value("dif_is_lower_bound", false)) row["lower_bounds"] = row.value("lower_bounds", 0) + 1;
+        if (r.value("dif_is_lower_bound", false)) row["lower_bounds"] = row["lower_bounds"].get<int>() + 1;
       }
       }
       row["wall_s"] = wall;

@@ -635,11 +635,13 @@ class Fitter {
         r_.corrected.push_back({fitted_[i], s1[i], s1[i].mean - spec_.targets[fitted_[i]].value,
                                 combined_se(s1[i], fitted_[i]), {}, {}});
     }
-    // The block to paste: the parameters (and the tied paths) as a nested scene fragment.
+    // The block to paste: the parameters (and the tied paths) as a nested scene fragment; after a
+    // correction step, the corrected values (for that resolution scale).
     json block = json::object();
+    const std::vector<double>& x = r_.corrected_x.empty() ? r_.x : r_.corrected_x;
     const auto put = [&](const std::string& path, double v) { block[json::json_pointer(to_pointer(path))] = v; };
-    for (size_t p = 0; p < np; ++p) put(spec_.parameters[p].path, r_.x[p]);
-    for (const auto& t : spec_.tied) put(t, r_.x[0]);
+    for (size_t p = 0; p < np; ++p) put(spec_.parameters[p].path, x[p]);
+    for (const auto& t : spec_.tied) put(t, x[0]);
     r_.block = block;
   }
 };
@@ -795,10 +797,14 @@ std::string summary_markdown(const FitSpec& spec, const FitResult& r) {
   for (const auto& t : r.fitted) row(t, "fitted");
   for (const auto& t : r.held_out) row(t, "held out (predicted)");
   if (r.corrected_scale) {
-    o << "\ncorrected at resolution scale " << num(*r.corrected_scale) << ": " << x_text(spec, r.corrected_x) << "\n";
+    o << "\ncorrected at resolution scale " << num(*r.corrected_scale) << " (one secant step with the slope above): "
+      << x_text(spec, r.corrected_x) << "\n\n| target | quantity | value | at the corrected value: seed mean +- s.e. | "
+      << "strain rate (2), 1/s | residual | role |\n|---|---|---:|---:|---:|---:|---|\n";
     for (const auto& t : r.corrected) row(t, "after the correction step");
+    o << "\nblock (for resolution scale " << num(*r.corrected_scale) << "):\n\n    " << r.block.dump() << "\n";
+  } else {
+    o << "\nblock:\n\n    " << r.block.dump() << "\n";
   }
-  o << "\nblock:\n\n    " << r.block.dump() << "\n";
   return o.str();
 }
 

@@ -190,7 +190,8 @@ TEST(DifFigure, OneSeriesPerWaveAndBetaPairWithTheTable7OverlayAndLiteratureCurv
   EXPECT_TRUE(svg.has_text("31.8/159"));  // the beta' labels of the overlay points
   EXPECT_TRUE(svg.has_series("CEB-FIP 1990 (f_cm = 125 MPa)"));
   EXPECT_TRUE(svg.has_series("fib Model Code 2010"));
-  EXPECT_EQ(svg.series.size(), 6u);
+  EXPECT_TRUE(svg.has_series("seed mean +- sd"));  // the two wave 2 runs of one beta' pair
+  EXPECT_EQ(svg.series.size(), 7u);
 
   // A fake study is not the paper's: no overlay unless asked; nothing plottable is an error.
   shpb::runner::Table fake{1, "fake", {dif_row("fake", "wave1", 0, 0, 12, 20)}};

@@ -137,7 +137,7 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   run.window_end_s = b.window_end();
   run.incident_peak_time_s = b.arrival_time() + wave_peak_time(def.wave);
 
-  // Analysis (DESIGN.md 2.4): split the incident gauge, shift to the faces, forces, equilibrium.
+  // Analysis (docs/model.md): split the incident gauge, shift to the faces, forces, equilibrium.
   run.gauges = b.gauges();
   const double gdt = run.gauges.dt_s;
   const double g0 = run.gauges.t0_s;

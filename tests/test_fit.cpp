@@ -156,7 +156,7 @@ TEST(Fit, TwoTargetsGoThroughNlopt) {
 }
 
 // The bound rule of an SHPB run (solver/scenes/bar_test.hpp): measured at resolution scale 3 (the
-// quick study, seed 1) the stress peaks 13-90 us before the incident pulse stops rising wherever the
+// quick study, seed 1) the stress peaks 13-69 us before the incident pulse stops rising wherever the
 // specimen breaks at its own strength, and 14-33 us after it where the pulse sets the peak.
 TEST(DifBound, PeakAfterThePulseStopsRisingOrAtTheWindowEndIsALowerBound) {
   using shpb::solver::strength_bound;

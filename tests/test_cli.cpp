@@ -70,7 +70,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--seed, --tile, --threads, --json)\n"},
       {{"convergence", "s.json", "--scale", "1"},
        "shpb convergence: unknown flag --scale (expected one of: --help, --scales, --dt-factors, "
-       "--rate-velocities, --out, --packing-cache, --json)\n"},
+       "--rate-velocities, --out, --packing-cache, --json, --seeds)\n"},
       {{"pack", "-p", "paper"}, "shpb pack: unknown flag -p (expected one of: --help, --preset, --out)\n"},
       {{"calibrate", "--jsn", "s.json"},
        "shpb calibrate: unknown flag --jsn (expected one of: --help, --json, --packing-cache, --out, --target, --moduli, "
@@ -90,10 +90,10 @@ TEST(CommandLine, ExtraArgumentsAndUnknownCommandsAreExit2) {
       {{"serve", "8080"}, "shpb serve: unexpected argument '8080'\n"},
       {{"study", "list", "1"}, "shpb study list: unexpected argument '1'\n"},
       {{"frob"}, "shpb: unknown command 'frob' (expected one of: pack, run, calibrate, convergence, bench, figures, study, "
-                 "serve, worker, slurm, record)\n"},
+                 "serve, worker, slurm, record, fit)\n"},
       {{"study", "stat", "1"}, "shpb study: unknown command 'stat' (expected one of: submit, run, status, export, "
                                "cancel, list, retry)\n"},
-      {{}, "shpb: expected a command (one of: pack, run, calibrate, convergence, bench, figures, study, serve, worker, slurm, record)\n"},
+      {{}, "shpb: expected a command (one of: pack, run, calibrate, convergence, bench, figures, study, serve, worker, slurm, record, fit)\n"},
       {{"study"}, "shpb study: expected a command (one of: submit, run, status, export, cancel, list, retry)\n"},
       {{"run", "s.json"}, "shpb run: --out is required\n"},
       {{"run", "--out", "d"}, "shpb run: SCENE is required\n"},
@@ -168,7 +168,8 @@ TEST(CommandLine, HelpExits0WithTheGeneratedHelpOfEachCommand) {
                                       {"study", "cancel"},
                                       {"study", "list"},
                                       {"serve"},
-                                      {"worker"}};
+                                      {"worker"},
+                                      {"fit"}};
   for (const auto& command : commands) {
     std::string path = "shpb";
     for (const auto& word : command) path += " " + word;

@@ -199,6 +199,7 @@ TEST(ShpbRun, FailureEndsTheWindowEarlyWithTheFullWindowsNumbers) {
     for (const char* key : {"dynamic_strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s",
                             "strain_rate_3_per_s", "loading_rate_GPa_per_s", "equilibrium_error", "peak_time_us"})
       EXPECT_EQ(early[key].get<double>(), full[key].get<double>()) << key;
+    EXPECT_EQ(early["dif_is_lower_bound"], full["dif_is_lower_bound"]);
   }
 }
 

@@ -209,7 +209,9 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   const double stress_peak = peak_time(*d.stress);
   add_field(rec, "incident_peak_time_us", run.incident_peak_time_s * 1e6);
   add_field(rec, "strength_peak_time_us", stress_peak * 1e6);
-  const StrengthBound bound = strength_bound(stress_peak, run.incident_peak_time_s, run.window_end_s);
+  // A window ended by the load-drop rule ended because the specimen failed: only a tail end can cut a peak.
+  const double cut = run.window_ended_by_failure ? INFINITY : run.window_end_s;
+  const StrengthBound bound = strength_bound(stress_peak, run.incident_peak_time_s, cut);
   add_field(rec, "dif_is_lower_bound", bound.lower_bound);
   if (bound.lower_bound) add_field(rec, "dif_bound_reason", bound.reason);
   // End reflections inside the pulse (after its peak, else the scene was refused): named, not hidden.

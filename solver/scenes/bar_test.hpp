@@ -30,7 +30,8 @@ struct BarRun {
 
 // Whether a run's strength is only a lower bound of the specimen's: its stress peak comes when the
 // incident pulse has stopped rising at face a (the specimen had not failed while the load rose, so the
-// pulse set the peak) or within 1 us of the end of the particle window. `reason` says which, with
+// pulse set the peak) or within 1 us of the end of the particle window (its tail end: a window ended by
+// the load-drop rule ended because the specimen failed, and is passed as +inf). `reason` says which, with
 // the times; empty when the strength is the specimen's.
 struct StrengthBound {
   bool lower_bound = false;

@@ -93,7 +93,7 @@ target_compile_definitions(test_store_hardening PRIVATE FAKE_SHPB="$<TARGET_FILE
 add_dependencies(test_store_hardening shpb_fake)
 
 # shpb fit: the search on a synthetic law in-process, a closed loop with the real solver at resolution
-# scale 4.5 (about 30 s of CPU), and a killed fit resumed with real processes over the fake solver.
+# scale 4.5 (about 16 s of CPU), and a killed fit resumed with real processes over the fake solver.
 shpb_add_test(test_fit SOURCES test_fit.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp LIBS shpb_api shpb_fake_ops LABELS fit)
 target_compile_definitions(test_fit PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_fit shpb_fake)

@@ -796,6 +796,11 @@ std::string summary_markdown(const FitSpec& spec, const FitResult& r) {
   };
   for (const auto& t : r.fitted) row(t, "fitted");
   for (const auto& t : r.held_out) row(t, "held out (predicted)");
+  for (const auto& t : r.fitted)
+    if (t.stat.n_lower_bound > 0)
+      o << "\nwarning: at the answer " << t.stat.n_lower_bound << " of " << t.stat.n << " seeds of '" << md(spec.targets[t.target].label)
+        << "' are lower bounds (the pulse or the particle window set their peak): the fit matched the pulse there, "
+           "not the rock; a stronger pulse or another target is needed\n";
   if (r.corrected_scale) {
     o << "\ncorrected at resolution scale " << num(*r.corrected_scale) << " (one secant step with the slope above): "
       << x_text(spec, r.corrected_x) << "\n\n| target | quantity | value | at the corrected value: seed mean +- s.e. | "

@@ -31,6 +31,7 @@ double synthetic_dif(double beta, int seed) { return (1.2 + 6e-6 * beta) * seed_
 // Evaluates a fit's study in-process: plans it with the fake solver's ops and fills each run's row.
 struct SyntheticQueue {
   int studies = 0, runs = 0;
+  double bound_above = INFINITY;  // runs above this beta' are flagged as lower bounds
   std::pair<int64_t, std::vector<TableRow>> operator()(const json& study) {
     const auto p = shpb::runner::plan_study(study, fake_scene_ops());
     EXPECT_TRUE(p.plan) << (p.errors.empty() ? "" : p.errors[0].path + ": " + p.errors[0].message);
@@ -42,6 +43,7 @@ struct SyntheticQueue {
       t.labels = r.labels;
       t.static_strength_MPa = 10.0;
       t.dynamic_strength_MPa = 10.0 * synthetic_dif(r.labels["beta_n"].get<double>(), r.labels["seed"].get<int>());
+      t.dif_lower_bound = r.labels["beta_n"].get<double>() > bound_above;
       rows.push_back(t);
     }
     return {++studies, rows};
@@ -106,6 +108,20 @@ TEST(Fit, OneParameterRecoversTheKnownBetaWithinItsInterval) {
   EXPECT_LT(std::abs(r.fitted[0].residual), std::max(0.01 * target, r.fitted[0].se) + 1e-12);
   EXPECT_EQ(r.block, json::parse(R"({"contact": {"beta_n": )" + std::to_string(r.x[0]) + R"(, "beta_s": )" +
                                  std::to_string(r.x[0]) + "}}"));
+}
+
+TEST(Fit, AnAnswerOnLowerBoundsIsFlagged) {
+  std::vector<shpb::runner::PathError> errors;
+  const double target = synthetic_dif(3e5, 1);
+  const rf::FitSpec spec = rf::parse_fit_spec(fit_file({{{"label", "w2"}, {"wave", "wave2"}, {"dif", target}}}, {2, 3, 4}), errors);
+  ASSERT_TRUE(errors.empty());
+  SyntheticQueue q;
+  q.bound_above = 2e5;
+  const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
+  ASSERT_EQ(r.fitted.size(), 1u);
+  EXPECT_EQ(r.fitted[0].stat.n_lower_bound, 3);
+  EXPECT_NE(rf::summary_markdown(spec, r).find("warning: at the answer 3 of 3 seeds of 'w2' are lower bounds"), std::string::npos)
+      << rf::summary_markdown(spec, r);
 }
 
 TEST(Fit, HeldOutTargetsArePredictedOverTheInterval) {

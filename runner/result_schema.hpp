@@ -30,6 +30,7 @@ struct ResultSchema {
   ResultField equilibrium_ok;     // bool
   ResultField wall_time;          // s, the run's computing time
   ResultField energy_error;       // 1
+  // Optional (an empty key: the solver does not report it; the table's cell stays empty):
   ResultField dif_lower_bound;    // bool: the strength (and so the DIF) is only a lower bound
   ResultField dif_bound_reason;   // text: why, when it is
 };

@@ -186,6 +186,20 @@ TEST(DifBound, PeakAfterThePulseStopsRisingOrAtTheWindowEndIsALowerBound) {
   EXPECT_TRUE(strength_bound(0, 0, 400e-6).lower_bound);  // a peak at the pulse's peak itself counts
 }
 
+// The bound slots of the result schema are optional (a solver may not report them), but a key given
+// must carry the slot's unit.
+TEST(DifBound, TheSchemaSlotsAreOptionalButTyped) {
+  shpb::runner::ResultSchema schema = fake_result_schema();
+  EXPECT_TRUE(shpb::runner::check_result_schema(schema).empty());
+  schema.dif_lower_bound = {};
+  schema.dif_bound_reason = {};
+  EXPECT_TRUE(shpb::runner::check_result_schema(schema).empty());
+  schema.dif_lower_bound = {"bound", "1"};
+  const auto errors = shpb::runner::check_result_schema(schema);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0], "dif_lower_bound: unit is '1', the store keeps bool");
+}
+
 // The flag travels from result.json through the store into every table format and the summary.
 TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
   TempDir dir;

@@ -45,6 +45,8 @@ runner::ResultSchema solver_result_schema() {
   r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
   r.wall_time = {K::kWallTime, "s"};
   r.energy_error = {K::kEnergyError, "1"};
+  r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
+  r.dif_bound_reason = {K::kDifBoundReason, "text"};
   return r;
 }
 

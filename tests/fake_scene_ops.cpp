@@ -112,6 +112,8 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
     r[K::kLoadingRate] = 100 * wave;
     r[K::kEquilibriumError] = 0.05 * wave;
     r[K::kEquilibriumOk] = wave < 3;
+    r[K::kDifIsLowerBound] = wave == 3 && s["contact"]["beta_n"].get<double>() >= 1e6;
+    if (r[K::kDifIsLowerBound]) r[K::kDifBoundReason] = "the fake pulse set the peak";
   }
   return r;
 }
@@ -145,6 +147,8 @@ runner::ResultSchema fake_result_schema() {
   r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
   r.wall_time = {K::kWallTime, "s"};
   r.energy_error = {"energy_error", "1"};
+  r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
+  r.dif_bound_reason = {K::kDifBoundReason, "text"};
   return r;
 }
 

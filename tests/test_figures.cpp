@@ -267,12 +267,13 @@ TEST(DifFigure, OneSeriesPerWaveAndBetaPairWithTheTable7OverlayAndLiteratureCurv
   EXPECT_TRUE(svg.has_text("strain rate, method (2) [1/s]"));
   EXPECT_TRUE(svg.has_text("DIF = dynamic / static strength [-]"));
   EXPECT_TRUE(svg.has_text("paper-like"));
-  // The key: the three waves (the overlay's), the one beta' pair plotted, the paper's points, the curves.
-  for (const char* k : {"wave1", "wave2", "wave3", "beta' 31.8/31.8", "Table 7 (paper), beta' x1e4 beside",
+  // The key: the three waves (the overlay's), the one beta' pair plotted, the seed spread of its two
+  // wave 2 runs, the paper's points, the curves.
+  for (const char* k : {"wave1", "wave2", "wave3", "beta' 31.8/31.8", "seed mean +- sd", "Table 7 (paper), beta' x1e4 beside",
                         "CEB-FIP 1990 (f_cm = 125 MPa)", "fib Model Code 2010"})
     EXPECT_TRUE(svg.has_series(k)) << k << " in " << ::testing::PrintToString(svg.series);
   EXPECT_FALSE(svg.has_series("beta' 0/0"));  // the running row
-  EXPECT_EQ(svg.series.size(), 7u);
+  EXPECT_EQ(svg.series.size(), 8u);
   EXPECT_EQ(script.runs.size(), 1u);  // one series of runs (two points)
   EXPECT_EQ(script.paper.size(), 3u);
   EXPECT_TRUE(svg.has_text("31.8/159"));  // the beta' labels of the overlay points, x1e4 as in the key

@@ -114,10 +114,12 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   };
   std::vector<Point> points;
   double lo = INFINITY, hi = 0;
+  std::string bounds;  // runs whose DIF is only a lower bound, drawn again as upward triangles
   for (const auto& r : table.rows) {
     const auto dif = number_of(dif_column.value(r));
     const auto rate = number_of(rate_column.value(r));
     if (!dif || !rate || !(*rate > 0) || !std::isfinite(*dif) || !std::isfinite(*rate)) continue;
+    if (r.dif_lower_bound.value_or(false)) bounds += gp_number(*rate) + " " + gp_number(*dif) + "\n";
     const auto bn = number_of(column("beta_n").value(r)), bs = number_of(column("beta_s").value(r));
     points.push_back({label_text(column("wave").value(r)), {bn, bs}, *rate, *dif});
     lo = std::min(lo, *rate), hi = std::max(hi, *rate);
@@ -178,6 +180,24 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
     plots.push_back(p.data_file("run" + std::to_string(i) + ".dat", rows) +
                     text(" using 1:2 with linespoints lw 1.2 pt %d ps %g lc rgb '%s' notitle", st.point_type,
                          st.point_size, st.colour));
+  }
+  // The seed spread: where a (wave, beta') group has several done runs, its mean with +-1 sample
+  // standard deviation in both axes.
+  std::string spread;
+  for (const auto& g : summarize(table.rows)) {
+    const Stat& r = o.rate_method == 1 ? g.rate1 : o.rate_method == 2 ? g.rate2 : g.rate3;
+    if (g.dif.n < 2 || !g.dif.mean || !g.dif.std || !r.mean || !r.std || !(*r.mean > 0)) continue;
+    spread += gp_number(*r.mean) + " " + gp_number(*g.dif.mean) + " " + gp_number(*r.std) + " " + gp_number(*g.dif.std) + "\n";
+  }
+  if (!spread.empty()) {
+    key("with xyerrorbars pt 1 ps 1.5 lw 1.2 lc rgb '#444444'", "seed mean +- sd");
+    plots.push_back(p.data_file("spread.dat", spread) +
+                    " using 1:2:3:4 with xyerrorbars pt 1 ps 1.5 lw 1.2 lc rgb '#444444' notitle");
+  }
+  if (!bounds.empty()) {
+    key("with points pt 8 ps 2 lw 1.5 lc rgb '#000000'", "lower bound (the pulse or the window set the peak)");
+    plots.push_back(p.data_file("bounds.dat", bounds) +
+                    " using 1:2 with points pt 8 ps 2 lw 1.5 lc rgb '#000000' notitle");
   }
   if (paper) {
     key("with points pt 6 ps 2 lw 1.5 lc rgb '#444444'", "Table 7 (paper), beta' x1e4 beside");

@@ -15,6 +15,10 @@ inline constexpr const char* kStrainRate3 = "strain_rate_3_per_s";
 inline constexpr const char* kLoadingRate = "loading_rate_GPa_per_s";
 inline constexpr const char* kEquilibriumError = "equilibrium_error";
 inline constexpr const char* kEquilibriumOk = "equilibrium_ok";
+// Whether the DIF is only a lower bound (the specimen had not failed when the load stopped rising),
+// and why (scenes/bar_rig.cpp).
+inline constexpr const char* kDifIsLowerBound = "dif_is_lower_bound";
+inline constexpr const char* kDifBoundReason = "dif_bound_reason";
 // With a static reference (io/run_output.cpp): the DIF's denominator and the DIF.
 inline constexpr const char* kStaticStrength = "static_strength_MPa";
 inline constexpr const char* kDif = "DIF";

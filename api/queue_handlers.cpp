@@ -73,11 +73,11 @@ class Body {
     errors_.push_back({{"path", path}, {"message", message}});
   }
 
-  int64_t token() {
+  std::string token() {
     const json* v = field("token");
-    if (v && v->is_number_integer() && v->get<int64_t>() > 0) return v->get<int64_t>();
-    if (v) add("/token", "expected the claim's lease token (an integer >= 1), got " + shorten(v->dump()));
-    return 0;
+    if (v && v->is_string() && runner::looks_like_lease_token(v->get<std::string>())) return v->get<std::string>();
+    if (v) add("/token", "expected the claim's lease token (a string of 32 hex digits), got " + type_of(*v));
+    return "";
   }
   double lease_s() {
     const json* v = field("lease_s");
@@ -120,6 +120,10 @@ class Body {
 
  private:
   static std::string shorten(const std::string& s) { return s.size() > 60 ? s.substr(0, 60) + "..." : s; }
+  // A refused token is never echoed (it may be a real token of another run): its type and length only.
+  static std::string type_of(const json& v) {
+    return v.is_string() ? "a string of " + std::to_string(v.get<std::string>().size()) + " characters" : std::string(v.type_name());
+  }
   const json* field(const std::string& key) {
     if (!j_.is_object()) return nullptr;
     if (!j_.contains(key)) {
@@ -135,12 +139,12 @@ class Body {
 HttpResponse no_run(const std::string& id) { return error_response(404, "id", "no run with id '" + id + "'"); }
 
 // The 409 of a token that is not (or no longer) the run's current lease.
-HttpResponse stale(ServiceContext& ctx, int64_t run_id, int64_t token) {
+HttpResponse stale(ServiceContext& ctx, int64_t run_id) {
   const auto info = ctx.store.reports().run_info(run_id);
   const std::string state = info ? (*info)["state"].get<std::string>() : "absent";
   return error_response(409, "/token",
-                        "lease token " + std::to_string(token) + " of run " + std::to_string(run_id) +
-                            " is not current (run state: " + state +
+                        "the lease token is not the current lease of run " + std::to_string(run_id) +
+                            " (run state: " + state +
                             "; the lease expired and was given to another worker, or the run finished or was cancelled)");
 }
 
@@ -149,11 +153,11 @@ struct Held {
   std::optional<runner::Claim> claim;
   HttpResponse refusal;
 };
-Held find_held(ServiceContext& ctx, const std::string& id, int64_t token) {
+Held find_held(ServiceContext& ctx, const std::string& id, const std::string& token) {
   const auto n = parse_positive(id);
   if (!n || !ctx.store.reports().run_info(*n)) return {std::nullopt, no_run(id)};
   if (auto c = ctx.store.queue().held(*n, token)) return {c, {}};
-  return {std::nullopt, stale(ctx, *n, token)};
+  return {std::nullopt, stale(ctx, *n)};
 }
 
 void remove_quietly(const fs::path& p) {
@@ -161,24 +165,23 @@ void remove_quietly(const fs::path& p) {
   fs::remove(p, ec);
 }
 
-// A new claim makes every earlier token's staged upload of the run useless (a worker that uploaded,
+// A new claim makes every other token's staged upload of the run useless (a worker that uploaded,
 // then died before its complete); parts still being received are left to their own end, which
 // refuses them.
-void remove_stale_uploads(const runner::DataDir& files, int64_t run_id, int64_t token) {
+void remove_stale_uploads(const runner::DataDir& files, int64_t run_id, const std::string& token) {
   const std::string prefix = "upload-" + std::to_string(run_id) + "-";
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(files.tmp_dir(), ec)) {
     const std::string name = e.path().filename().string();
     if (name.rfind(prefix, 0) != 0 || name.size() < 3 || name.substr(name.size() - 3) != ".h5") continue;
-    const auto t = parse_positive(name.substr(prefix.size(), name.size() - 3 - prefix.size()));
-    if (t && *t < token) remove_quietly(e.path());
+    if (name.substr(prefix.size(), name.size() - 3 - prefix.size()) != token) remove_quietly(e.path());
   }
 }
 
 }  // namespace
 
-fs::path staged_upload(const runner::DataDir& files, int64_t run_id, int64_t token) {
-  return files.tmp_dir() / ("upload-" + std::to_string(run_id) + "-" + std::to_string(token) + ".h5");
+fs::path staged_upload(const runner::DataDir& files, int64_t run_id, const std::string& token) {
+  return files.tmp_dir() / ("upload-" + std::to_string(run_id) + "-" + token + ".h5");
 }
 
 HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
@@ -189,7 +192,7 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
   if (!b.ok()) return errors_response(400, b.errors());
   const std::optional<runner::Claim> c = ctx.store.queue().claim(owner, lease);
   if (!c) return ok_response({{"claim", nullptr}, {"unfinished", ctx.store.queue().has_unfinished()}});
-  if (c->attempt > 1 || c->token > 1) remove_stale_uploads(ctx.store.files(), c->run_id, c->token);
+  remove_stale_uploads(ctx.store.files(), c->run_id, c->token);
   const json claim = {{"run_id", c->run_id},
                       {"token", c->token},
                       {"attempt", c->attempt},
@@ -203,20 +206,29 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
 
 HttpResponse handle_queue_heartbeat(ServiceContext& ctx, const std::string& id, const std::string& text) {
   Body b(text, {"token", "lease_s"});
-  const int64_t token = b.token();
+  const std::string token = b.token();
   const double lease = b.lease_s();
   if (!b.ok()) return errors_response(400, b.errors());
   const Held h = find_held(ctx, id, token);
   if (!h.claim) return h.refusal;
-  return ctx.store.queue().heartbeat(*h.claim, lease) ? ok_response() : stale(ctx, h.claim->run_id, token);
+  return ctx.store.queue().heartbeat(*h.claim, lease) ? ok_response() : stale(ctx, h.claim->run_id);
 }
 
 HttpResponse handle_queue_complete(ServiceContext& ctx, const std::string& id, const std::string& text) {
   Body b(text, {"token", "result", "h5"});
-  const int64_t token = b.token();
+  const std::string token = b.token();
   const json result = b.object("result");
   const bool with_h5 = b.flag("h5");
   if (!b.ok()) return errors_response(400, b.errors());
+  // The result schema before the lease: a refused result stores nothing and keeps the lease (the
+  // worker then records the attempt as failed).
+  if (const auto problems = runner::check_result(ctx.store.queue().schema(), result); !problems.empty()) {
+    json errors = json::array();
+    for (const auto& p : problems)
+      errors.push_back({{"path", "/result" + (p.key.empty() ? std::string() : "/" + runner::pointer_token(p.key))},
+                        {"message", p.message}});
+    return errors_response(422, errors);
+  }
   const Held h = find_held(ctx, id, token);
   const auto n = parse_positive(id);
   if (!h.claim) {
@@ -226,37 +238,37 @@ HttpResponse handle_queue_complete(ServiceContext& ctx, const std::string& id, c
   const fs::path staged = staged_upload(ctx.store.files(), h.claim->run_id, token);
   if (with_h5 && !fs::exists(staged))
     return error_response(400, "/h5",
-                          "no HDF5 upload for run " + id + " under token " + std::to_string(token) + " (PUT /api/queue/runs/" +
-                              id + "/h5?token=" + std::to_string(token) + " first, or send \"h5\": false)");
+                          "no HDF5 upload for run " + id + " under this token (PUT /api/queue/runs/" + id +
+                              "/h5?token=TOKEN first, or send \"h5\": false)");
   if (!with_h5) remove_quietly(staged);
   const bool done = ctx.store.queue().complete(*h.claim, result, with_h5 ? staged : fs::path());
   if (!done) {
     remove_quietly(staged);
-    return stale(ctx, h.claim->run_id, token);
+    return stale(ctx, h.claim->run_id);
   }
   return ok_response();
 }
 
 HttpResponse handle_queue_fail(ServiceContext& ctx, const std::string& id, const std::string& text) {
   Body b(text, {"token", "error", "exit_status"});
-  const int64_t token = b.token();
+  const std::string token = b.token();
   const std::string error = b.text("error", kMaxError);
   const std::optional<int> status = b.exit_status();
   if (!b.ok()) return errors_response(400, b.errors());
   const Held h = find_held(ctx, id, token);
   if (!h.claim) return h.refusal;
   remove_quietly(staged_upload(ctx.store.files(), h.claim->run_id, token));
-  return ctx.store.queue().fail(*h.claim, error, status) ? ok_response() : stale(ctx, h.claim->run_id, token);
+  return ctx.store.queue().fail(*h.claim, error, status) ? ok_response() : stale(ctx, h.claim->run_id);
 }
 
 HttpResponse handle_queue_release(ServiceContext& ctx, const std::string& id, const std::string& text) {
   Body b(text, {"token"});
-  const int64_t token = b.token();
+  const std::string token = b.token();
   if (!b.ok()) return errors_response(400, b.errors());
   const Held h = find_held(ctx, id, token);
   if (!h.claim) return h.refusal;
   remove_quietly(staged_upload(ctx.store.files(), h.claim->run_id, token));
-  return ctx.store.queue().release(*h.claim) ? ok_response() : stale(ctx, h.claim->run_id, token);
+  return ctx.store.queue().release(*h.claim) ? ok_response() : stale(ctx, h.claim->run_id);
 }
 
 HttpResponse dispatch_queue(ServiceContext& ctx, const HttpRequest& req) {
@@ -288,10 +300,11 @@ std::optional<HttpResponse> queue_upload_begin(ServiceContext& ctx, const QueueU
     return error_response(401, "Authorization", "missing or wrong bearer token (send 'Authorization: Bearer TOKEN')");
   for (const auto& [k, v] : up.query)
     if (k != "token") return error_response(400, k, "unknown query parameter (expected token)");
-  const auto token = up.query.count("token") ? parse_positive(up.query.at("token")) : std::nullopt;
+  const std::string given = up.query.count("token") ? up.query.at("token") : std::string();
+  const auto token = runner::looks_like_lease_token(given) ? std::optional<std::string>(given) : std::nullopt;
   if (!token)
-    return error_response(400, "token", "expected ?token=T, the claim's lease token (an integer >= 1), got '" +
-                                            (up.query.count("token") ? up.query.at("token") : std::string()) + "'");
+    return error_response(400, "token", "expected ?token=T, the claim's lease token (32 hex digits), got " +
+                                            std::to_string(given.size()) + " characters");
   if (!up.content_length)
     return error_response(411, "Content-Length", "the HDF5 upload needs a Content-Length header (no chunked bodies)");
   if (*up.content_length > ctx.max_upload)
@@ -318,7 +331,7 @@ HttpResponse queue_upload_end(ServiceContext& ctx, const QueueUpload& up, const 
     return error_response(400, "body", "partial HDF5 upload: received " + std::to_string(received) + " of " +
                                            std::to_string(declared) + " bytes; nothing stored");
   }
-  const int64_t token = *parse_positive(up.query.at("token"));
+  const std::string token = up.query.at("token");  // checked by queue_upload_begin
   try {
     const Held h = find_held(ctx, up.id, token);  // the lease may have been lost during the transfer
     if (!h.claim) {

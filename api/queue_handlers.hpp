@@ -14,8 +14,12 @@
 //   POST /api/queue/runs/{id}/complete    {"token", "result", "h5": bool}        200 {"ok": true}
 //   POST /api/queue/runs/{id}/fail        {"token", "error", "exit_status"|null} 200 {"ok": true}
 //   POST /api/queue/runs/{id}/release     {"token"}                              200 {"ok": true}
-// 409 (path "/token") is the queue's `false`: the token is not the run's current lease (taken over
-// after an expiry, finished, cancelled); 404 (path "id"): no such run. 400: a bad body, nothing changed.
+// Tokens are 32 hex digits, random per claim (runner/sqlite_queue.hpp) and valid on their own run only.
+// 409 (path "/token") is the queue's `false`: the token is not the run's current lease (another run's,
+// taken over after an expiry, finished, cancelled); a refused token is never echoed. 404 (path "id"):
+// no such run. 400: a bad body, nothing changed. 422 on complete: the result fails the result schema
+// (runner/result_schema.hpp: check_result), one error per field at "/result/KEY"; nothing stored, the
+// lease still held.
 //
 // The HDF5 upload is a request of its own, so that it can have its own, larger limit (--max-upload)
 // and be streamed to disk (api/queue_routes.cpp) instead of held in memory. It needs Content-Length
@@ -61,6 +65,6 @@ HttpResponse queue_upload_end(ServiceContext& ctx, const QueueUpload& up, const 
                               std::uint64_t received, bool whole);
 
 // DATA/tmp/upload-ID-TOKEN.h5: where a whole upload waits for its complete.
-std::filesystem::path staged_upload(const runner::DataDir& files, int64_t run_id, int64_t token);
+std::filesystem::path staged_upload(const runner::DataDir& files, int64_t run_id, const std::string& token);
 
 }  // namespace shpb::api

@@ -1,7 +1,7 @@
 // api/service_cli: see service_cli.hpp. File helpers and the body of `study run`, then the declare_*
-// functions (each command's flags), then the other bodies. Exit codes: 0 success, 1 failure (bad
-// study, failed runs, I/O), 2 usage error, 3 a worker stopped by its store or disk; every failure
-// ends with a one-line reason on stderr.
+// functions (each command's flags), then the other bodies. Exit codes: 0 success, 1 failure (failed
+// runs, I/O), 2 usage or input error (a bad flag, an invalid study file), 3 a worker stopped by its
+// store or disk; every failure ends with a one-line reason on stderr.
 #include "api/service_cli.hpp"
 
 #include <unistd.h>
@@ -108,7 +108,7 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
   const int workers = flags.workers;
   const double lease = flags.lease_s;
   auto plan = load_study(flags.file, ops, err, "shpb study run", flags.limits);
-  if (!plan) return 1;
+  if (!plan) return 2;
   const fs::path data = runner::resolve_data_dir(flags.data);
   runner::Store store(data, ops.results);
   // Always a study of its own (the record of this run and of its exports); its runs are shared with
@@ -130,7 +130,9 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
     const int64_t total = status["total"], done = c["done"], failed = c["failed"], cancelled = c["cancelled"];
     const int64_t finished = done + failed + cancelled;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double eta = finished > 0 ? elapsed / static_cast<double>(finished) * static_cast<double>(total - finished) : NAN;
+    // The store's estimate: from the runs' durations, so runs shared with an earlier study, done
+    // before this one started, do not make the rest look fast.
+    const double eta = status["eta_s"].is_number() ? status["eta_s"].get<double>() : NAN;
     out << "\r\033[K[study " << sub.study_id << "] " << finished << "/" << total << " runs, " << failed << " failed, "
         << c["running"].get<int64_t>() << " running, elapsed " << format_duration(elapsed) << ", ETA "
         << (finished == total ? std::string("0m00s") : format_duration(eta)) << std::flush;
@@ -322,7 +324,7 @@ int study_command_body(const std::string& sub, const StudyFlags& f, std::ostream
     }
     if (sub == "submit") {
     auto plan = load_study(f.file, ops, err, "shpb study submit", f.limits);
-      if (!plan) return 1;
+      if (!plan) return 2;
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     const auto r = store.catalog().submit(*plan, /*reuse_identical=*/!f.resubmit);
     json answer = {{"id", r.study_id}, {"runs", r.runs}, {"new_runs", r.new_runs}, {"requeued", r.requeued}};

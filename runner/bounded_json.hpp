@@ -20,9 +20,21 @@ namespace shpb::runner {
 
 constexpr int kMaxJsonDepth = 64;
 
+// `path`: the JSON pointer of the value that went past the bound (cut to its first 200 characters at
+// a "/", so the pointer of a value it is under).
 class JsonTooDeep : public std::runtime_error {
  public:
-  JsonTooDeep() : std::runtime_error("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels") {}
+  explicit JsonTooDeep(std::string path = "")
+      : std::runtime_error("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"), path_(cut(std::move(path))) {}
+  const std::string& path() const { return path_; }
+
+ private:
+  static std::string cut(std::string p) {
+    if (p.size() <= 200) return p;
+    const std::size_t slash = p.rfind('/', 200);
+    return p.substr(0, slash == 0 || slash == std::string::npos ? 200 : slash);
+  }
+  std::string path_;
 };
 
 // One JSON-pointer reference token for `s` (RFC 6901: "~" as "~0", "/" as "~1").
@@ -106,7 +118,7 @@ class BoundedSax {
     return true;
   }
   bool open(json&& container) {
-    if (stack_.size() > static_cast<std::size_t>(kMaxJsonDepth)) throw JsonTooDeep();  // the root is depth 0
+    if (stack_.size() > static_cast<std::size_t>(kMaxJsonDepth)) throw JsonTooDeep(pointer(true));  // the root is depth 0
     stack_.push_back(place(std::move(container)));
     keys_.emplace_back();
     return true;

@@ -10,15 +10,72 @@ namespace shpb::runner {
 
 using nlohmann::json;
 
+namespace {
+
+// One row of study_run as submit() writes it: role, the run's hash, its static reference's hash ("" for
+// none), the labels' JSON text. A study's identity is the list of these in position order, plus its
+// name and attempt/timeout settings: what would run and how it is shown, file contents included (the
+// hashes cover them), whatever the text that named them.
+struct Link {
+  std::string role, hash, static_hash, labels;
+  bool operator==(const Link&) const = default;
+};
+
+std::vector<Link> planned_links(const StudyPlan& plan) {
+  std::vector<Link> links;
+  for (const auto& r : plan.runs)
+    links.push_back({"run", r.hash, r.static_index >= 0 ? plan.statics[static_cast<size_t>(r.static_index)].hash : "",
+                     r.labels.dump()});
+  for (const auto& st : plan.statics) links.push_back({"static", st.hash, "", ""});
+  return links;
+}
+
+std::string study_name(const StudyPlan& plan) { return plan.name.empty() ? std::string("study") : plan.name; }
+
+// The newest studies compared as duplicates (of the same name, not cancelled): an older identical one
+// is then simply not found, and a new study is stored that shares its runs.
+constexpr int kDuplicateCandidates = 20;
+
+}  // namespace
+
+int64_t StudyCatalog::find_identical(const StudyPlan& plan) {
+  const std::vector<Link> want = planned_links(plan);
+  std::vector<int64_t> candidates;
+  std::vector<std::string> specs;
+  auto same = db_.prepare("SELECT id, spec FROM study WHERE name=? AND cancelled=0 ORDER BY id DESC LIMIT ?");
+  same.bind(1, study_name(plan)).bind(2, kDuplicateCandidates);
+  while (same.step()) {
+    candidates.push_back(same.int64(0));
+    specs.push_back(same.text(1));
+  }
+  auto links = db_.prepare(
+      "SELECT sr.role, r.hash, COALESCE(s.hash, ''), COALESCE(sr.labels, '') FROM study_run sr JOIN run r ON r.id = sr.run_id "
+      "LEFT JOIN run s ON s.id = sr.static_run_id WHERE sr.study_id=? ORDER BY sr.position");
+  for (size_t i = 0; i < candidates.size(); ++i) {
+    const json spec = json::parse(specs[i], nullptr, /*allow_exceptions=*/false);
+    if (!spec.is_object() || spec.value("max_attempts", 3) != plan.max_attempts ||
+        spec.value("timeout_s", 3600.0) != plan.timeout_s)
+      continue;
+    links.reset();
+    links.bind(1, candidates[i]);
+    size_t n = 0;
+    bool equal = true;
+    while (equal && links.step()) {
+      equal = n < want.size() && want[n] == Link{links.text(0), links.text(1), links.text(2), links.text(3)};
+      ++n;
+    }
+    if (equal && n == want.size()) return candidates[i];
+  }
+  return 0;
+}
+
 SubmitResult StudyCatalog::submit(const StudyPlan& plan, bool reuse_identical) {
   SubmitResult res;
   const double t = now_s();
   Tx tx(db_);
   if (reuse_identical) {
-    auto same = db_.prepare("SELECT id FROM study WHERE spec=? AND cancelled=0 ORDER BY id DESC LIMIT 1");
-    same.bind(1, plan.spec.dump());
-    if (same.step()) {
-      res.study_id = res.duplicate_of = same.int64(0);
+    if (const int64_t same = find_identical(plan)) {
+      res.study_id = res.duplicate_of = same;
       auto count = db_.prepare("SELECT COUNT(DISTINCT run_id) FROM study_run WHERE study_id=?");
       count.bind(1, res.study_id).step();
       res.runs = static_cast<int>(count.int64(0));
@@ -27,7 +84,7 @@ SubmitResult StudyCatalog::submit(const StudyPlan& plan, bool reuse_identical) {
     }
   }
   db_.prepare("INSERT INTO study(name, spec, created_at) VALUES (?, ?, ?)")
-      .bind(1, plan.name.empty() ? std::string("study") : plan.name)
+      .bind(1, study_name(plan))
       .bind(2, plan.spec.dump())
       .bind(3, t)
       .run();
@@ -162,14 +219,23 @@ std::optional<json> StudyCatalog::status(int64_t id) {
       "id IN (SELECT run_id FROM study_run WHERE study_id=?)");
   times.bind(1, id).step();
   const int64_t finished = counts["done"].get<int64_t>() + counts["failed"].get<int64_t>() + counts["cancelled"].get<int64_t>();
-  // Elapsed since submission (until the last run finished, once all have); the time left assumes the
-  // remaining runs take as long on average as the finished ones did (null before any has finished).
+  // Elapsed since submission (until the last run finished, once all have). The time left comes from
+  // the runs, not from the study's age: a study sharing runs done before it was submitted would
+  // otherwise count them as its own progress (see catalog.hpp).
   const double created = s.real(1), last = times.is_null(0) ? created : times.real(0);
   const double elapsed = std::max(0.0, (finished == total ? std::max(last, created) : now_s()) - created);
   j["elapsed_s"] = elapsed;
-  j["eta_s"] = finished == total ? json(0.0)
-               : finished > 0   ? json(elapsed / static_cast<double>(finished) * static_cast<double>(total - finished))
-                                : json();
+  auto mean = db_.prepare(
+      "SELECT AVG(finished_at - started_at) FROM run WHERE state='done' AND started_at IS NOT NULL AND "
+      "finished_at >= started_at AND id IN (SELECT run_id FROM study_run WHERE study_id=?)");
+  mean.bind(1, id).step();
+  auto computing = db_.prepare("SELECT COUNT(*) FROM run WHERE state='running'");
+  computing.step();
+  const int64_t remaining = counts["queued"].get<int64_t>() + counts["running"].get<int64_t>();
+  j["eta_s"] = remaining == 0   ? json(0.0)
+               : mean.is_null(0) ? json()
+                                 : json(mean.real(0) * static_cast<double>(remaining) /
+                                        static_cast<double>(std::max<int64_t>(1, computing.int64(0))));
   j["table_rows"] = roles.int64(0);
   j["static_references"] = roles.int64(1);
   j["total"] = total;

@@ -5,10 +5,12 @@
 // transaction (a killed submitter leaves the study whole or absent); resubmitting queues cancelled runs
 // again, failed runs stay parked (retry() queues them again). cancel() marks the study cancelled and
 // cancels its queued and running runs unless a live study shares them.
-// Identical submissions: with reuse_identical, a study whose spec (the submitted JSON, canonical: key
-// order and spacing do not matter) equals that of a study that is not cancelled is not stored again:
-// the newest such study is returned with duplicate_of set (the CLI and HTTP default; `--new` /
-// ?resubmit=1 ask for a new row).
+// Identical submissions: with reuse_identical, a study that would run exactly what a stored study (not
+// cancelled) runs is not stored again: the same name, max_attempts and timeout_s, and the same runs in
+// the same order with the same labels and static references, compared by their hashes (so a wave file
+// whose content changed makes new runs and a new study, while a change of spacing or key order does
+// not). The newest such study among the 20 newest of that name
+// is returned with duplicate_of set (the CLI and HTTP default; `--new` / ?resubmit=1 ask for a new row).
 #pragma once
 
 #include <cstdint>
@@ -56,12 +58,17 @@ class StudyCatalog {
   std::optional<int> cancel(int64_t id);
   bool exists(int64_t id);
   // {"id", "name", "created_at", "cancelled", "counts" by state, "total", "table_rows",
-  //  "static_references", "finished", "progress", "held": [{"run_id", "owner", "attempt", "lease_left_s"}]
-  //  for its running runs}; nothing when there is no such study.
+  //  "static_references", "finished", "progress", "elapsed_s", "eta_s", "held": [{"run_id", "owner",
+  //  "attempt", "lease_left_s"}] for its running runs}; nothing when there is no such study.
+  // eta_s: the study's queued and running runs times the mean duration (started_at to finished_at) of
+  // its done runs, over the runs computing at once in the whole store (at least one); so it depends on
+  // the runs only, and two studies that share their remaining runs get the same time left whenever
+  // they were submitted. Null before any run of the study is done, 0 when all are finished.
   std::optional<nlohmann::json> status(int64_t id);
   nlohmann::json list(const StudyFilter& filter = {});  // status of the matching studies, by id
 
  private:
+  int64_t find_identical(const StudyPlan& plan);  // 0: none
   Db& db_;
 };
 

@@ -174,7 +174,7 @@ std::optional<Claim> HttpQueue::claim(const std::string& owner, double lease_s) 
   const json& k = j["claim"];
   Claim c;
   c.run_id = k.at("run_id").get<int64_t>();
-  c.token = k.at("token").get<int64_t>();
+  c.token = k.at("token").get<std::string>();
   c.attempt = k.at("attempt").get<int>();
   c.hash = k.at("hash").get<std::string>();
   c.scene = k.at("scene");
@@ -201,7 +201,7 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
   if (with_h5) {
     const std::string what = "upload of " + run + "'s HDF5 file";
     const Reply up = with_retry(what, options_.record_retry_s, [&] {
-      return checked(put_file(run_path(c, "h5") + "?token=" + std::to_string(c.token), h5), what, {409, 404, 413});
+      return checked(put_file(run_path(c, "h5") + "?token=" + c.token, h5), what, {409, 404, 413});
     });
     if (up.status == 413) {
       const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) + " bytes refused by the server (" +
@@ -214,8 +214,10 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
   }
   const Reply r = with_retry("complete of " + run, options_.record_retry_s, [&] {
     return checked(post(run_path(c, "complete"), {{"token", c.token}, {"result", result}, {"h5", with_h5}}),
-                   "complete of " + run);
+                   "complete of " + run, {409, 404, 422});
   });
+  // 422: the server's result schema refuses the result (nothing stored, the lease still ours).
+  if (r.status == 422) throw ResultRefused("result refused by the server: " + server_message(r.body));
   return r.status == 200;
 }
 

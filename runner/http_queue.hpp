@@ -17,7 +17,8 @@
 //              expires and the run is requeued. A server back within the window accepts the result
 //              as long as no other worker has claimed the run since (the token is still current).
 // Anything else (401 wrong token, 400 a refused body) is a std::runtime_error with the server's
-// message: the worker stops, because trying again cannot help. An HDF5 file over the server's upload
+// message: the worker stops, because trying again cannot help. A result the server's result schema
+// refuses (422 on complete) is ResultRefused: the worker records that attempt as failed. An HDF5 file over the server's upload
 // limit (413) fails the attempt with that reason instead, so the run is parked, not lost in a loop.
 #pragma once
 

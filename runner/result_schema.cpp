@@ -1,26 +1,100 @@
 // runner/result_schema: see result_schema.hpp.
 #include "runner/result_schema.hpp"
 
+#include <cmath>
+#include <limits>
+
 namespace shpb::runner {
 
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Every slot of a ResultSchema: its name, where it is, the unit the store keeps, and the range of a
+// stored value (numbers only; "bool" slots take a JSON boolean).
+struct Slot {
+  const char* name;
+  ResultField ResultSchema::*field;
+  const char* unit;
+  double min = -kInf;
+  double max = kInf;
+};
+
+const Slot kSlots[] = {
+    {"dynamic_strength", &ResultSchema::dynamic_strength, "MPa", 0},
+    {"static_strength", &ResultSchema::static_strength, "MPa", 0},
+    {"strain_rate_1", &ResultSchema::strain_rate_1, "1/s"},
+    {"strain_rate_2", &ResultSchema::strain_rate_2, "1/s"},
+    {"strain_rate_3", &ResultSchema::strain_rate_3, "1/s"},
+    {"loading_rate", &ResultSchema::loading_rate, "GPa/s"},
+    {"equilibrium_error", &ResultSchema::equilibrium_error, "1"},
+    {"equilibrium_ok", &ResultSchema::equilibrium_ok, "bool"},
+    {"wall_time", &ResultSchema::wall_time, "s", 0},
+    {"energy_error", &ResultSchema::energy_error, "1"},
+};
+
+std::string show(const nlohmann::json& v) {
+  if (v.is_null()) return "null";
+  std::string text = v.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  return std::string(v.type_name()) + " " + text;
+}
+
+std::string number_text(double x) {
+  std::string s = std::to_string(x);
+  while (s.find('.') != std::string::npos && (s.back() == '0' || s.back() == '.')) {
+    const bool dot = s.back() == '.';
+    s.pop_back();
+    if (dot) break;
+  }
+  return s;
+}
+
+std::string expectation(const Slot& slot) {
+  if (std::string(slot.unit) == "bool") return "true or false";
+  std::string e = std::string("a finite number") + (std::string(slot.unit) == "1" ? "" : std::string(" of ") + slot.unit);
+  if (slot.min > -kInf && slot.max < kInf) e += " in [" + number_text(slot.min) + ", " + number_text(slot.max) + "]";
+  else if (slot.min > -kInf) e += " >= " + number_text(slot.min);
+  else if (slot.max < kInf) e += " <= " + number_text(slot.max);
+  return e;
+}
+
+}  // namespace
+
 std::vector<std::string> check_result_schema(const ResultSchema& s) {
-  struct Slot {
-    const char* name;
-    const ResultField& field;
-    const char* unit;
-  };
-  const Slot slots[] = {{"dynamic_strength", s.dynamic_strength, "MPa"}, {"static_strength", s.static_strength, "MPa"},
-                        {"strain_rate_1", s.strain_rate_1, "1/s"},       {"strain_rate_2", s.strain_rate_2, "1/s"},
-                        {"strain_rate_3", s.strain_rate_3, "1/s"},       {"loading_rate", s.loading_rate, "GPa/s"},
-                        {"equilibrium_error", s.equilibrium_error, "1"}, {"equilibrium_ok", s.equilibrium_ok, "bool"},
-                        {"wall_time", s.wall_time, "s"},                 {"energy_error", s.energy_error, "1"}};
   std::vector<std::string> errors;
-  for (const auto& slot : slots) {
-    if (slot.field.key.empty()) errors.push_back(std::string(slot.name) + ": no result key");
-    if (slot.field.unit != slot.unit)
-      errors.push_back(std::string(slot.name) + ": unit is '" + slot.field.unit + "', the store keeps " + slot.unit);
+  for (const Slot& slot : kSlots) {
+    const ResultField& field = s.*slot.field;
+    if (field.key.empty()) errors.push_back(std::string(slot.name) + ": no result key");
+    if (field.unit != slot.unit)
+      errors.push_back(std::string(slot.name) + ": unit is '" + field.unit + "', the store keeps " + slot.unit);
   }
   return errors;
+}
+
+std::vector<ResultProblem> check_result(const ResultSchema& s, const nlohmann::json& result) {
+  if (!result.is_object()) return {{"", "expected a JSON object, got " + show(result)}};
+  std::vector<ResultProblem> problems;
+  for (const Slot& slot : kSlots) {
+    const std::string& key = (s.*slot.field).key;
+    if (key.empty() || !result.contains(key)) continue;
+    const nlohmann::json& v = result[key];
+    bool ok = false;
+    if (std::string(slot.unit) == "bool") {
+      ok = v.is_boolean();
+    } else if (v.is_number()) {
+      const double x = v.get<double>();
+      ok = std::isfinite(x) && x >= slot.min && x <= slot.max;
+    }
+    if (!ok) problems.push_back({key, "expected " + expectation(slot) + ", got " + show(v)});
+  }
+  return problems;
+}
+
+std::string describe(const std::vector<ResultProblem>& problems) {
+  std::string out;
+  for (const auto& p : problems) out += (out.empty() ? "" : "; ") + (p.key.empty() ? std::string("result") : p.key) + ": " + p.message;
+  return out;
 }
 
 }  // namespace shpb::runner

@@ -7,10 +7,19 @@
 // unit of the slot (so a solver that switched to kPa is an error at start, not a wrong table), or that
 // leaves a key empty.
 // Units: "MPa", "1/s", "GPa/s", "s", "1" (dimensionless), "bool" (a JSON boolean).
+//
+// check_result() is the gate of every completed result, whoever computed it (a local worker's child,
+// a remote worker's HTTP complete): each slot's key, when present, must hold its type (a JSON number,
+// or a boolean for "bool") with a finite value in the slot's range (strengths and times >= 0); a key
+// may be absent (a static run reports no strain rates). Anything else refuses the whole result before
+// a byte is stored. The slots are one table in result_schema.cpp (name, member, unit, range): a new
+// slot is one row there and one field here.
 #pragma once
 
 #include <string>
 #include <vector>
+
+#include <nlohmann/json.hpp>
 
 namespace shpb::runner {
 
@@ -34,5 +43,14 @@ struct ResultSchema {
 
 // One readable error per bad field ("dynamic_strength: unit is 'kPa', the store keeps MPa"); empty = ok.
 std::vector<std::string> check_result_schema(const ResultSchema& schema);
+
+struct ResultProblem {
+  std::string key;      // the result.json key ("dynamic_strength_MPa"), "" for the result itself
+  std::string message;  // the value and what was expected
+};
+// The problems of a completed result under `schema` (empty = it may be stored).
+std::vector<ResultProblem> check_result(const ResultSchema& schema, const nlohmann::json& result);
+// "dynamic_strength_MPa: expected a finite number of MPa >= 0, got string \"NaN\"; ..." (for logs).
+std::string describe(const std::vector<ResultProblem>& problems);
 
 }  // namespace shpb::runner

@@ -5,7 +5,8 @@
 // status; the queue decides between retry and parking), or releases it (shutting down; the attempt is
 // not counted). Every call after claim carries the claim's lease token; a call whose token is no longer
 // current (the lease expired and the run was claimed again, or the study was cancelled) is refused and
-// returns false, so a worker that lost its lease can never overwrite a newer result.
+// returns false, so a worker that lost its lease can never overwrite a newer result. Tokens are random
+// (not a counter), so a worker holding one run cannot name the token of another.
 // Implementations: SqliteQueue (runner/sqlite_queue.hpp, the embedded store); an HTTP client of
 // `shpb serve` fits the same interface. Implementations throw QueueUnavailable for transient trouble
 // (a locked database, a lost connection): the worker logs it and tries again; and QueueFailure for
@@ -26,7 +27,7 @@ namespace shpb::runner {
 
 struct Claim {
   int64_t run_id = 0;
-  int64_t token = 0;  // the lease token: unique per claim of a run
+  std::string token;  // the lease token: 32 random hex digits (128 bits), new at every claim, valid on this run only
   int attempt = 0;    // 1 for the first claim of a run
   std::string hash;
   nlohmann::json scene;  // resolved
@@ -45,6 +46,13 @@ class QueueFailure : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// complete() of a result that check_result (runner/result_schema.hpp) refuses: nothing was stored, the
+// lease is still held; the worker records the attempt as failed with this reason.
+class ResultRefused : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
 class RunQueue {
  public:
   virtual ~RunQueue() = default;
@@ -53,6 +61,7 @@ class RunQueue {
   // Extends the lease by lease_s from now. False: the lease is no longer ours.
   virtual bool heartbeat(const Claim& c, double lease_s) = 0;
   // Records a successful attempt; h5 (the attempt's HDF5 file; "" or absent = none) is taken over.
+  // Throws ResultRefused, storing nothing, when the result does not pass the result schema.
   virtual bool complete(const Claim& c, const nlohmann::json& result, const std::filesystem::path& h5) = 0;
   // Records a failed attempt: queued again while attempts remain, else parked failed with the error.
   virtual bool fail(const Claim& c, const std::string& error, std::optional<int> exit_status) = 0;

@@ -48,7 +48,7 @@ struct ComputeContext {
   std::filesystem::path packing_cache;  // shared packings folder under the data folder
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();
   int64_t run_id = 0;
-  int64_t lease_token = 0;  // unique per claim of a run
+  std::string lease_token;  // the claim's lease token (Claim::token)
   int attempt = 0;
 };
 

@@ -1,7 +1,12 @@
 // runner/sqlite_queue: see sqlite_queue.hpp.
 #include "runner/sqlite_queue.hpp"
 
+#include <sys/random.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <fstream>
 #include <stdexcept>
 #include <system_error>
 
@@ -39,6 +44,35 @@ auto guarded(const DataDir& files, F&& f) -> decltype(f()) {
 }
 
 }  // namespace
+
+std::string new_lease_token() {
+  unsigned char bytes[16];
+  std::size_t got = 0;
+  while (got < sizeof bytes) {
+    const ssize_t n = getrandom(bytes + got, sizeof bytes - got, 0);
+    if (n > 0) got += static_cast<std::size_t>(n);
+    else if (n < 0 && errno != EINTR) break;
+  }
+  if (got < sizeof bytes) {  // no getrandom(2): the kernel's pool through its file
+    std::ifstream urandom("/dev/urandom", std::ios::binary);
+    if (!urandom.read(reinterpret_cast<char*>(bytes), sizeof bytes))
+      throw QueueFailure("cannot draw a lease token: neither getrandom(2) nor /dev/urandom answers");
+  }
+  std::string hex;
+  char buf[3];
+  for (unsigned char b : bytes) {
+    std::snprintf(buf, sizeof buf, "%02x", b);
+    hex += buf;
+  }
+  return hex;
+}
+
+bool looks_like_lease_token(const std::string& s) {
+  if (s.size() != 32) return false;
+  for (char c : s)
+    if (!((c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'))) return false;
+  return true;
+}
 
 SqliteQueue::SqliteQueue(Db& db, const DataDir& files, ResultSchema schema)
     : db_(db), files_(files), schema_(std::move(schema)) {
@@ -125,18 +159,19 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
     c.scene = json::parse(pick.text(2));
     c.timeout_s = pick.real(3);
     c.lease_s = lease_s;
+    c.token = new_lease_token();
     db_.prepare(
-           "UPDATE run SET state='running', attempts=attempts+1, lease_token=lease_token+1, lease_owner=?, "
-           "lease_expires=?, started_at=? WHERE id=?")
-        .bind(1, owner)
-        .bind(2, t + lease_s)
-        .bind(3, t)
-        .bind(4, c.run_id)
+           "UPDATE run SET state='running', attempts=attempts+1, lease_token=lease_token+1, lease_key=?, "
+           "lease_owner=?, lease_expires=?, started_at=? WHERE id=?")
+        .bind(1, c.token)
+        .bind(2, owner)
+        .bind(3, t + lease_s)
+        .bind(4, t)
+        .bind(5, c.run_id)
         .run();
-    auto back = db_.prepare("SELECT attempts, lease_token FROM run WHERE id=?");
+    auto back = db_.prepare("SELECT attempts FROM run WHERE id=?");
     back.bind(1, c.run_id).step();
     c.attempt = static_cast<int>(back.int64(0));
-    c.token = back.int64(1);
     auto ref = db_.prepare(
         "SELECT s.peak_stress_MPa FROM study_run sr JOIN run s ON s.id = sr.static_run_id "
         "WHERE sr.run_id=? AND s.state='done' AND s.peak_stress_MPa IS NOT NULL LIMIT 1");
@@ -147,9 +182,10 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
   });
 }
 
-std::optional<Claim> SqliteQueue::held(int64_t run_id, int64_t token) {
+std::optional<Claim> SqliteQueue::held(int64_t run_id, const std::string& token) {
+  if (!looks_like_lease_token(token)) return std::nullopt;
   return guarded(files_, [&]() -> std::optional<Claim> {
-    auto s = db_.prepare("SELECT attempts, hash, timeout_s FROM run WHERE id=? AND lease_token=? AND state='running'");
+    auto s = db_.prepare("SELECT attempts, hash, timeout_s FROM run WHERE id=? AND lease_key=? AND state='running'");
     s.bind(1, run_id).bind(2, token);
     if (!s.step()) return std::nullopt;
     Claim c;
@@ -164,16 +200,19 @@ std::optional<Claim> SqliteQueue::held(int64_t run_id, int64_t token) {
 
 bool SqliteQueue::heartbeat(const Claim& c, double lease_s) {
   return guarded(files_, [&] {
-    auto s = db_.prepare("UPDATE run SET lease_expires=? WHERE id=? AND lease_token=? AND state='running'");
+    auto s = db_.prepare("UPDATE run SET lease_expires=? WHERE id=? AND lease_key=? AND state='running'");
     s.bind(1, now_s() + lease_s).bind(2, c.run_id).bind(3, c.token).run();
     return db_.changes() == 1;
   });
 }
 
 bool SqliteQueue::complete(const Claim& c, const json& r, const fs::path& tmp_h5) {
+  // Before the transaction: a refused result changes nothing, and the lease stays with its holder.
+  if (const auto problems = check_result(schema_, r); !problems.empty())
+    throw ResultRefused("result refused: " + describe(problems));
   return guarded(files_, [&] {
     Tx tx(db_);
-    auto check = db_.prepare("SELECT 1 FROM run WHERE id=? AND lease_token=? AND state='running'");
+    auto check = db_.prepare("SELECT 1 FROM run WHERE id=? AND lease_key=? AND state='running'");
     check.bind(1, c.run_id).bind(2, c.token);
     if (!check.step()) return false;  // stale: taken over, cancelled or already finished
     std::string h5;
@@ -187,7 +226,7 @@ bool SqliteQueue::complete(const Claim& c, const json& r, const fs::path& tmp_h5
         "UPDATE run SET state='done', result=?, error=NULL, exit_status=0, lease_owner=NULL, lease_expires=NULL, "
         "finished_at=?, h5_path=?, dynamic_strength_MPa=?, peak_stress_MPa=?, strain_rate_1_per_s=?, "
         "strain_rate_2_per_s=?, strain_rate_3_per_s=?, loading_rate_GPa_per_s=?, equilibrium_error=?, "
-        "equilibrium_ok=?, wall_s=?, energy_error=? WHERE id=? AND lease_token=? AND state='running'");
+        "equilibrium_ok=?, wall_s=?, energy_error=? WHERE id=? AND lease_key=? AND state='running'");
     s.bind(1, r.dump()).bind(2, now_s());
     if (h5.empty()) s.bind_null(3);
     else s.bind(3, h5);
@@ -196,7 +235,7 @@ bool SqliteQueue::complete(const Claim& c, const json& r, const fs::path& tmp_h5
     s.bind(6, num(r, f.strain_rate_1.key)).bind(7, num(r, f.strain_rate_2.key)).bind(8, num(r, f.strain_rate_3.key));
     s.bind(9, num(r, f.loading_rate.key)).bind(10, num(r, f.equilibrium_error.key));
     const std::string& ok = f.equilibrium_ok.key;
-    if (r.contains(ok) && r[ok].is_boolean()) s.bind(11, r[ok].get<bool>() ? 1 : 0);
+    if (r.contains(ok)) s.bind(11, r[ok].get<bool>() ? 1 : 0);  // check_result: a boolean when present
     else s.bind_null(11);
     s.bind(12, num(r, f.wall_time.key)).bind(13, num(r, f.energy_error.key)).bind(14, c.run_id).bind(15, c.token);
     s.run();
@@ -213,7 +252,7 @@ bool SqliteQueue::fail(const Claim& c, const std::string& error, std::optional<i
         "UPDATE run SET state = CASE WHEN attempts >= max_attempts THEN 'failed' ELSE 'queued' END, "
         "finished_at = CASE WHEN attempts >= max_attempts THEN ? ELSE NULL END, "
         "error=?, exit_status=?, lease_owner=NULL, lease_expires=NULL "
-        "WHERE id=? AND lease_token=? AND state='running'");
+        "WHERE id=? AND lease_key=? AND state='running'");
     s.bind(1, now_s()).bind(2, "attempt " + std::to_string(c.attempt) + ": " + error);
     if (exit_status) s.bind(3, *exit_status);
     else s.bind_null(3);
@@ -229,7 +268,7 @@ bool SqliteQueue::release(const Claim& c) {
     Tx tx(db_);
     db_.prepare(
            "UPDATE run SET state='queued', attempts=attempts-1, lease_owner=NULL, lease_expires=NULL "
-           "WHERE id=? AND lease_token=? AND state='running'")
+           "WHERE id=? AND lease_key=? AND state='running'")
         .bind(1, c.run_id)
         .bind(2, c.token)
         .run();

@@ -67,6 +67,13 @@ CREATE TABLE study_run (
 CREATE INDEX study_run_run ON study_run(run_id);
 )sql";
 
+// Version 2: the lease token is a random secret (lease_key), not the claim counter lease_token, so that
+// the token of one run or claim is never valid on another. Running runs of an older store hold no key:
+// their workers' calls are refused and their leases expire into the queue as usual.
+const char* const kSchemaV2 = R"sql(
+ALTER TABLE run ADD COLUMN lease_key TEXT;
+)sql";
+
 }  // namespace
 
 namespace {
@@ -83,6 +90,7 @@ std::unique_ptr<Db> open_and_migrate(const fs::path& file) {
     throw std::runtime_error("database " + file.string() + " has schema version " + std::to_string(v) +
                              ", newer than this shpb understands (" + std::to_string(kSchemaVersion) + ")");
   if (v == 0) db->exec(kSchemaV1);
+  if (v <= 1) db->exec(kSchemaV2);
   db->exec("PRAGMA user_version=" + std::to_string(kSchemaVersion));
   tx.commit();
   return db;

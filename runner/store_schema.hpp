@@ -1,9 +1,10 @@
 // runner/store_schema: the study database's tables and their migration (PRAGMA user_version).
 //
-// Tables (version 1):
+// Tables (version 2):
 //   study(id, name, spec, created_at, cancelled)
 //   run(id, hash UNIQUE, kind 'dynamic'|'static', scene, state, attempts, max_attempts, timeout_s,
-//       lease_token, lease_owner, lease_expires, error, exit_status, result, key numbers, h5_path, times)
+//       lease_token (claims so far), lease_key (the current claim's secret token), lease_owner, lease_expires,
+//       error, exit_status, result, key numbers, h5_path, times)
 //   study_run(study_id, position, run_id, role 'run'|'static', static_run_id, labels)
 // The key numbers (dynamic_strength_MPa ... energy_error) are the runner's slots of a ResultSchema
 // (runner/result_schema.hpp), copied out of the result JSON on completion so that tables are queries.
@@ -18,7 +19,7 @@
 
 namespace shpb::runner {
 
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 
 double now_s();
 

@@ -60,7 +60,7 @@ StudyParse plan_study_text(const std::string& text, const SceneOps& ops) {
     if (!bad_path.empty()) return {std::nullopt, {{bad_path, std::string("refused: ") + e.what()}}};
     return {std::nullopt, {{"", std::string("not valid JSON: ") + e.what()}}};
   } catch (const JsonTooDeep& e) {
-    return {std::nullopt, {{"", std::string("refused: ") + e.what()}}};
+    return {std::nullopt, {{e.path(), std::string("refused: ") + e.what()}}};
   }
   return plan_study(spec, ops);
 }
@@ -97,8 +97,11 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
       err("/timeout_s", "expected a number of seconds in (0, 604800], got " + show_value(v));
     else plan.timeout_s = v.get<double>();
   }
-  if (!spec.contains("base")) err("/base", "missing: the base scene (a JSON object) is required");
-  else if (!spec["base"].is_object()) err("/base", "expected a scene object, got " + type_name(spec["base"]));
+  // Every error of the submission is reported at once: only a study without a base scene, or one
+  // whose sweep is too large to expand, stops before its scenes are checked.
+  bool fatal = false;
+  if (!spec.contains("base")) err("/base", "missing: the base scene (a JSON object) is required"), fatal = true;
+  else if (!spec["base"].is_object()) err("/base", "expected a scene object, got " + type_name(spec["base"])), fatal = true;
 
   // Explicit rows: each row is one point.
   std::vector<std::vector<Override>> rows;
@@ -153,12 +156,33 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
     total *= axis.choices.size();
     if (total > static_cast<size_t>(kMaxRunsPerStudy)) break;
   }
-  if (total > static_cast<size_t>(kMaxRunsPerStudy))
+  if (total > static_cast<size_t>(kMaxRunsPerStudy)) {
     err(axes.empty() ? "/rows" : "/axes", "the sweep expands to more than " + std::to_string(kMaxRunsPerStudy) + " runs");
-  if (!errors.empty()) return {std::nullopt, errors};
+    fatal = true;
+  }
+  if (fatal) return {std::nullopt, errors};
+
+  std::set<std::pair<std::string, std::string>> seen_errors;
+  // The base as written: a value it sets is checked even when every row or axis overrides it (a
+  // negative beta' there is an error, not a default that happens to be unused). Only errors at values
+  // the base holds count (a key it leaves to the rows is not missing), and only once its files were
+  // admitted under the policy (admit's own errors, files and costs, are the runs' to report).
+  if (!rows.front().empty() || !axes.empty()) {
+    json base = spec["base"];
+    const bool admitted = !ops.admit || ops.admit(base, ops.policy).empty();
+    if (admitted)
+      for (const auto& e : ops.validate(base)) {
+        bool written = false;
+        try {
+          written = !e.path.empty() && spec["base"].contains(json::json_pointer(e.path));
+        } catch (const json::exception&) {
+        }
+        if (!written) continue;
+        if (seen_errors.insert({"/base" + e.path, e.message}).second) err("/base" + e.path, e.message);
+      }
+  }
 
   // Expand: rows x axis_0 x ... x axis_k (last fastest).
-  std::set<std::pair<std::string, std::string>> seen_errors;
   std::map<std::string, int> static_by_hash;
   for (size_t n = 0; n < total; ++n) {
     std::vector<const Override*> overrides;

@@ -125,8 +125,13 @@ AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& 
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) std::_Exit(5);  // the worker died before prctl took effect
-    signal(SIGTERM, SIG_DFL);
-    signal(SIGINT, SIG_DFL);
+    // Stopping is the worker's decision: Slurm (scancel, a time limit, preemption) and a terminal's
+    // Ctrl-C signal every process of the task or group at once, and a child that died of that signal
+    // first would read as a failed attempt. The worker kills the child itself when it stops (and the
+    // child dies with the worker, PR_SET_PDEATHSIG).
+    signal(SIGTERM, SIG_IGN);
+    signal(SIGINT, SIG_IGN);
+    signal(SIGHUP, SIG_IGN);
     child_main(claim, ops, ctx);
   }
 
@@ -138,15 +143,29 @@ AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& 
     int st = 0;
     waitpid(pid, &st, 0);
   };
+  const auto stopped = [] { return AttemptOutcome{AttemptOutcome::Kind::stopped, {}, "worker stopped", std::nullopt}; };
   while (true) {
     int status = 0;
     const pid_t r = waitpid(pid, &status, WNOHANG);
-    if (r == pid) return reap_status(status, out_dir);
-    const auto now = clock::now();
+    if (r == pid) {
+      // A child killed by a signal while the worker is being stopped (the same scancel, time limit or
+      // preemption reached both) is handed back, never counted as a failed attempt. A stop signal
+      // meant for the whole task reaches the worker's handler within moments of the child's death.
+      if (WIFSIGNALED(status)) {
+        const int sig = WTERMSIG(status);
+        if (sig == SIGTERM || sig == SIGINT || sig == SIGHUP) {
+          const auto until = clock::now() + std::chrono::seconds(2);
+          while (!g_stop && clock::now() < until) sleep_s(0.01);
+        }
+        if (g_stop) return stopped();
+      }
+      return reap_status(status, out_dir);  // a child that exited on its own: its own outcome
+    }
     if (g_stop) {
       kill_child();
-      return {AttemptOutcome::Kind::stopped, {}, "worker stopped", std::nullopt};
+      return stopped();
     }
+    const auto now = clock::now();
     const double elapsed = std::chrono::duration<double>(now - start).count();
     if (elapsed > claim.timeout_s) {
       kill_child();
@@ -238,7 +257,7 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
       sleep_s(options.poll_s);
       continue;
     }
-    const fs::path out_dir = local.tmp_dir() / (claim->hash + "-" + std::to_string(claim->token));
+    const fs::path out_dir = local.tmp_dir() / (claim->hash + "-" + claim->token);
     std::error_code ec;
     fs::remove_all(out_dir, ec);
     fs::create_directories(out_dir, ec);
@@ -247,7 +266,14 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
       return stop("cannot make the attempt folder " + out_dir.string() + ": " + ec.message() +
                   " (is the disk holding " + local.root().string() + " full or read-only?)");
     }
-    const AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache());
+    AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache());
+    if (o.kind == AttemptOutcome::Kind::ok) {
+      // A result the store would refuse is the run's failure (the solver wrote a bad value), not done.
+      if (const auto problems = check_result(ops.results, o.result); !problems.empty()) {
+        o.kind = AttemptOutcome::Kind::failed;
+        o.error = "result refused: " + describe(problems);
+      }
+    }
     if (o.kind == AttemptOutcome::Kind::failed && disk_full(local.root(), o.error)) {
       fs::remove_all(out_dir, ec);  // may free what the attempt wrote
       give_back(*claim);
@@ -258,9 +284,15 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
     try {
       switch (o.kind) {
         case AttemptOutcome::Kind::ok:
-          if (!queue.complete(*claim, o.result, out_dir / "run.h5"))
-            log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
-                << ": result refused (lease taken over or run cancelled)\n";
+          try {
+            if (!queue.complete(*claim, o.result, out_dir / "run.h5"))
+              log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
+                  << ": result refused (lease taken over or run cancelled)\n";
+          } catch (const ResultRefused& e) {  // the queue's schema check (a remote server's): a failed attempt
+            log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << e.what() << "\n";
+            if (!queue.fail(*claim, e.what(), std::nullopt))
+              log << "shpb worker: run " << claim->run_id << ": failure not recorded (lease no longer ours)\n";
+          }
           break;
         case AttemptOutcome::Kind::failed:
           log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << o.error << "\n";

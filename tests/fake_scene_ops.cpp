@@ -73,7 +73,7 @@ json static_reference(const json& s) {
 
 json compute(const json& s, const runner::ComputeContext& ctx) {
   if (const char* log = std::getenv("SHPB_FAKE_LOG")) {
-    const std::string line = std::to_string(ctx.run_id) + " " + std::to_string(ctx.lease_token) + " " +
+    const std::string line = std::to_string(ctx.run_id) + " " + ctx.lease_token + " " +
                              std::to_string(ctx.attempt) + " " + std::to_string(getpid()) + "\n";
     const int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (fd >= 0) {

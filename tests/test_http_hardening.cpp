@@ -548,7 +548,7 @@ std::string store_h5(const Serve& srv, const std::string& bytes) {
   if (!claimed || claimed->status != 200) return "";
   const json claim = json::parse(claimed->body)["claim"];
   if (!claim.is_object()) return "";
-  const std::string id = std::to_string(claim["run_id"].get<int64_t>()), token = std::to_string(claim["token"].get<int64_t>());
+  const std::string id = std::to_string(claim["run_id"].get<int64_t>()), token = claim["token"].get<std::string>();
   const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
   if (!put || put->status != 200) return "";
   const json done = {{"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};

@@ -38,7 +38,7 @@ struct Api {
   // A whole upload of `bytes` for claim c through the two halves; the response of the second.
   HttpResponse upload(const json& c, const std::string& bytes, std::optional<uint64_t> length = std::nullopt,
                       bool whole = true) {
-    QueueUpload up{std::to_string(c["run_id"].get<int64_t>()), {{"token", std::to_string(c["token"].get<int64_t>())}},
+    QueueUpload up{std::to_string(c["run_id"].get<int64_t>()), {{"token", c["token"].get<std::string>()}},
                    "", length ? length : std::optional<uint64_t>(bytes.size())};
     fs::path part;
     if (auto refusal = queue_upload_begin(ctx, up, part)) return *refusal;
@@ -65,7 +65,8 @@ TEST(HttpQueue, ClaimUploadCompleteStoresTheResultAndTheFile) {
   ASSERT_TRUE(c.is_object());
   EXPECT_EQ(c["run_id"], 1);  // the static reference first
   EXPECT_EQ(c["attempt"], 1);
-  EXPECT_EQ(c["token"], 1);
+  ASSERT_TRUE(c["token"].is_string());
+  EXPECT_TRUE(shpb::runner::looks_like_lease_token(c["token"])) << c["token"];
   EXPECT_EQ(c["lease_s"], 30.0);
   EXPECT_TRUE(c["static_strength_MPa"].is_null());
   EXPECT_EQ(c["scene"]["type"], "fake_static");
@@ -98,7 +99,7 @@ TEST(HttpQueue, AStaleTokenIsRefusedAfterTheLeaseWasGivenToAnother) {
   json b;
   ASSERT_TRUE(shpb::testing::wait_until([&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
   EXPECT_EQ(b["attempt"], 2);
-  EXPECT_EQ(b["token"], a["token"].get<int64_t>() + 1);
+  EXPECT_NE(b["token"], a["token"]);
   const HttpResponse beat = api.post(api.run(a, "heartbeat"), {{"token", a["token"]}, {"lease_s", 30}});
   EXPECT_EQ(beat.status, 409);
   EXPECT_EQ(first_path(beat), "/token");
@@ -113,14 +114,14 @@ TEST(HttpQueue, AStaleTokenIsRefusedAfterTheLeaseWasGivenToAnother) {
   EXPECT_EQ(api.post(api.run(a, "complete"), {{"token", a["token"]}, {"result", {{"peak_stress_MPa", 1}}}}).status, 409);
   EXPECT_EQ(api.info(1)["result"]["peak_stress_MPa"], 2);
   EXPECT_EQ(shpb::testing::slurp(api.store.files().h5_path(api.info(1)["hash"])), "new");
-  EXPECT_EQ(api.post("/api/queue/runs/77/heartbeat", {{"token", 1}, {"lease_s", 1}}).status, 404);
+  EXPECT_EQ(api.post("/api/queue/runs/77/heartbeat", {{"token", b["token"]}, {"lease_s", 1}}).status, 404);
 }
 
 TEST(HttpQueue, ANewClaimDropsTheUploadOfAnAttemptThatNeverCompleted) {
   Api api;
   const json a = api.claim(0.05)["claim"];
   ASSERT_EQ(api.upload(a, "orphan").status, 200);  // then its worker dies before complete
-  const fs::path staged = staged_upload(api.store.files(), a["run_id"], a["token"]);
+  const fs::path staged = staged_upload(api.store.files(), a["run_id"], a["token"].get<std::string>());
   EXPECT_TRUE(fs::exists(staged));
   json b;
   ASSERT_TRUE(shpb::testing::wait_until([&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
@@ -176,13 +177,15 @@ TEST(HttpQueue, BadBodiesNameTheFieldAndChangeNothing) {
   expect_400("/api/queue/claim", R"({"owner": "", "lease_s": 1})", "/owner", "non-empty");
   expect_400("/api/queue/claim", "[1]", "", "expected a JSON object");
   expect_400("/api/queue/claim", "{\"owner\":", "", "not JSON");
-  expect_400(api.run(c, "heartbeat"), R"({"token": "1", "lease_s": 3})", "/token", "integer >= 1), got \"1\"");
-  expect_400(api.run(c, "heartbeat"), R"({"token": 1, "lease_s": 3, "extra": 0})", "/extra", "unknown key");
-  expect_400(api.run(c, "complete"), R"({"token": 1, "result": [1]})", "/result", "expected a JSON object");
-  expect_400(api.run(c, "complete"), R"({"token": 1, "result": {}, "h5": "yes"})", "/h5", "true or false");
-  expect_400(api.run(c, "complete"), R"({"token": 1, "result": {}, "h5": true})", "/h5", "no HDF5 upload");
-  expect_400(api.run(c, "fail"), R"({"token": 1, "error": "x", "exit_status": 999})", "/exit_status", "[0, 255], got 999");
-  expect_400(api.run(c, "fail"), R"({"token": 1, "exit_status": 1})", "/error", "missing");
+  expect_400(api.run(c, "heartbeat"), R"({"token": "1", "lease_s": 3})", "/token", "32 hex digits), got a string of 1 characters");
+  expect_400(api.run(c, "heartbeat"), R"({"token": 1, "lease_s": 3})", "/token", "32 hex digits), got number");
+  const std::string t = c["token"];
+  expect_400(api.run(c, "heartbeat"), R"({"token": ")" + t + R"(", "lease_s": 3, "extra": 0})", "/extra", "unknown key");
+  expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": [1]})", "/result", "expected a JSON object");
+  expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": {}, "h5": "yes"})", "/h5", "true or false");
+  expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": {}, "h5": true})", "/h5", "no HDF5 upload");
+  expect_400(api.run(c, "fail"), R"({"token": ")" + t + R"(", "error": "x", "exit_status": 999})", "/exit_status", "[0, 255], got 999");
+  expect_400(api.run(c, "fail"), R"({"token": ")" + t + R"(", "exit_status": 1})", "/error", "missing");
   const json info = api.info(1);
   EXPECT_EQ(info["state"], "running");
   EXPECT_EQ(info["attempts"], 1);
@@ -203,7 +206,7 @@ TEST(HttpQueue, PartialOversizedOrUnlengthedUploadsStoreNothing) {
   const HttpResponse big = api.upload(c, std::string(10, 'x'), 1001);  // ctx.max_upload is 1000
   EXPECT_EQ(big.status, 413);
   EXPECT_NE(big.body.find("1001 bytes exceeds the limit of 1000"), std::string::npos);
-  QueueUpload chunked{"1", {{"token", "1"}}, "", std::nullopt};
+  QueueUpload chunked{"1", {{"token", c["token"].get<std::string>()}}, "", std::nullopt};
   fs::path part;
   EXPECT_EQ(queue_upload_begin(api.ctx, chunked, part)->status, 411);
   QueueUpload bad_token{"1", {{"token", "abc"}}, "", 3};

@@ -22,12 +22,13 @@ bool alive(pid_t pid) {
 }
 
 // (run, token) -> lines of the fake log, and whether any pair was held twice.
-std::set<std::pair<int64_t, int64_t>> holders(const Remote& r, bool& duplicate) {
-  std::set<std::pair<int64_t, int64_t>> out;
+std::set<std::pair<int64_t, std::string>> holders(const Remote& r, bool& duplicate) {
+  std::set<std::pair<int64_t, std::string>> out;
   duplicate = false;
   for (const auto& l : lines_of(r.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0;
+    int64_t run = 0;
+    std::string token;
     in >> run >> token;
     if (!out.insert({run, token}).second) duplicate = true;
   }
@@ -63,7 +64,7 @@ TEST(RemoteWorkers, KilledMidRunTheRunIsRequeuedAndFinishedByAnother) {
   EXPECT_EQ(info["result"]["attempt"], 2);
   EXPECT_EQ(r.executions()[2], 2);
   EXPECT_EQ(slurp(store.files().h5_path(info["hash"])),
-            "token " + std::to_string(info["result"]["lease_token"].get<int64_t>()) + "\n");
+            "token " + info["result"]["lease_token"].get<std::string>() + "\n");
 }
 
 TEST(RemoteWorkers, ServerRestartedUnderRunningWorkersTheyBackOffAndCarryOn) {
@@ -125,7 +126,7 @@ TEST(RemoteWorkers, ACompletionAfterTheLeaseWentToAnotherIsRefused) {
   EXPECT_EQ(after["result"]["lease_token"], newer["result"]["lease_token"]);
   EXPECT_EQ(after["result"]["attempt"], 2);
   EXPECT_EQ(slurp(store.files().h5_path(after["hash"])),
-            "token " + std::to_string(after["result"]["lease_token"].get<int64_t>()) + "\n");
+            "token " + after["result"]["lease_token"].get<std::string>() + "\n");
   EXPECT_TRUE(fs::is_empty(store.files().tmp_dir()));  // the stale upload was not kept
   kill(a, SIGTERM);
   kill(b, SIGTERM);
@@ -145,7 +146,7 @@ TEST(RemoteWorkers, APartialUploadIsRefusedAndStoresNothing) {
   ASSERT_EQ(claim.status, 200) << claim.body;
   const json c = json::parse(claim.body)["claim"];
   const std::string run = "/api/queue/runs/" + std::to_string(c["run_id"].get<int64_t>());
-  const std::string token = std::to_string(c["token"].get<int64_t>());
+  const std::string token = c["token"].get<std::string>();
 
   // 1000 of the 50000 bytes announced, then the connection is closed.
   const int s = socket(AF_INET, SOCK_STREAM, 0);
@@ -218,8 +219,94 @@ TEST(RemoteWorkers, ThirtyTwoConcurrentHttpWorkersGiveEachAttemptExactlyOneHolde
   EXPECT_EQ(held.size(), 101u);  // every run once: a lease of 60 s never expires here
   for (const auto& l : lines_of(r.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0, attempt = 0;
+    int64_t run = 0, attempt = 0;
+    std::string token;
     in >> run >> token >> attempt;
     EXPECT_EQ(attempt, 1) << "run " << run;
   }
+}
+
+// A lease token is a random secret of one claim of one run: the token of run 1 names nothing on run
+// 3 (every call 409, nothing stored), and the real holder of run 3 still completes it.
+TEST(RemoteWorkers, ATokenIsValidOnItsOwnRunOnly) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({json::object(), {{"strength", 30.0}}})), 0);  // static 1, dynamic 2 and 3
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  std::map<int64_t, json> claims;
+  for (int i = 0; i < 3; ++i) {
+    const auto c = r.post("/api/queue/claim", {{"owner", "test " + std::to_string(i)}, {"lease_s", 60}});
+    ASSERT_EQ(c.status, 200) << c.body;
+    const json k = json::parse(c.body)["claim"];
+    claims[k["run_id"].get<int64_t>()] = k;
+  }
+  ASSERT_EQ(claims.size(), 3u);
+  std::set<std::string> tokens;
+  for (const auto& [id, k] : claims) {
+    ASSERT_TRUE(k["token"].is_string());
+    EXPECT_EQ(k["token"].get<std::string>().size(), 32u);
+    EXPECT_EQ(k["token"].get<std::string>().find_first_not_of("0123456789abcdef"), std::string::npos);
+    tokens.insert(k["token"]);
+  }
+  EXPECT_EQ(tokens.size(), 3u);
+  const json one = claims[1]["token"];
+  const std::string run3 = "/api/queue/runs/3";
+  EXPECT_EQ(r.post(run3 + "/heartbeat", {{"token", one}, {"lease_s", 60}}).status, 409);
+  EXPECT_EQ(r.put(run3 + "/h5?token=" + one.get<std::string>(), "wrong worker").status, 409);
+  const auto forged = r.post(run3 + "/complete", {{"token", one}, {"result", {{"dynamic_strength_MPa", 1.0}}}, {"h5", false}});
+  EXPECT_EQ(forged.status, 409);
+  EXPECT_EQ(forged.body.find(one.get<std::string>()), std::string::npos) << "the refused token is not echoed";
+  EXPECT_EQ(r.post(run3 + "/fail", {{"token", one}, {"error", "x"}, {"exit_status", 1}}).status, 409);
+  EXPECT_EQ(r.post(run3 + "/release", {{"token", one}}).status, 409);
+  json info = *store.reports().run_info(3);
+  EXPECT_EQ(info["state"], "running");
+  EXPECT_EQ(info["attempts"], 1);
+  EXPECT_TRUE(info["result"].is_null());
+  EXPECT_TRUE(fs::is_empty(store.files().tmp_dir()));
+  // The holders: run 3's own token completes it, run 1's token still holds run 1.
+  EXPECT_EQ(r.put(run3 + "/h5?token=" + claims[3]["token"].get<std::string>(), "holder").status, 200);
+  EXPECT_EQ(r.post(run3 + "/complete", {{"token", claims[3]["token"]}, {"result", {{"dynamic_strength_MPa", 30.0}}}, {"h5", true}})
+                .status,
+            200);
+  info = *store.reports().run_info(3);
+  EXPECT_EQ(info["state"], "done");
+  EXPECT_EQ(info["result"]["dynamic_strength_MPa"], 30.0);
+  EXPECT_EQ(slurp(store.files().h5_path(info["hash"])), "holder");
+  EXPECT_EQ(r.post("/api/queue/runs/1/heartbeat", {{"token", one}, {"lease_s", 60}}).status, 200);
+}
+
+// A completed result is checked field by field against the result schema before anything is stored:
+// 422 naming each field, its value and what was expected; the run stays held and its holder can
+// still complete it properly (test_runner_worker.cpp: a worker whose solver writes such a result
+// records a failed attempt).
+TEST(RemoteWorkers, AResultOutsideTheSchemaIsRefusedAndStoresNothing) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({json::object()})), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  const json c = json::parse(r.post("/api/queue/claim", {{"owner", "t"}, {"lease_s", 60}}).body)["claim"];
+  const std::string run = "/api/queue/runs/" + std::to_string(c["run_id"].get<int64_t>());
+  ASSERT_EQ(r.put(run + "/h5?token=" + c["token"].get<std::string>(), "bytes").status, 200);
+  const json bad = {{"dynamic_strength_MPa", "NaN"}, {"strain_rate_2_per_s", "fast"}, {"equilibrium_ok", "yes"},
+                    {"peak_stress_MPa", -5.0}, {"wall_s", nullptr}, {"energy_error", 0.01}};
+  const auto refused = r.post(run + "/complete", {{"token", c["token"]}, {"result", bad}, {"h5", true}});
+  ASSERT_EQ(refused.status, 422) << refused.body;
+  std::map<std::string, std::string> errors;
+  const json body = json::parse(refused.body);
+  for (const auto& e : body["errors"]) errors[e["path"]] = e["message"];
+  EXPECT_EQ(errors.size(), 5u) << refused.body;
+  EXPECT_EQ(errors["/result/dynamic_strength_MPa"], "expected a finite number of MPa >= 0, got string \"NaN\"");
+  EXPECT_EQ(errors["/result/strain_rate_2_per_s"], "expected a finite number of 1/s, got string \"fast\"");
+  EXPECT_EQ(errors["/result/equilibrium_ok"], "expected true or false, got string \"yes\"");
+  EXPECT_EQ(errors["/result/peak_stress_MPa"], "expected a finite number of MPa >= 0, got number -5.0");
+  EXPECT_EQ(errors["/result/wall_s"], "expected a finite number of s >= 0, got null");
+  json info = *store.reports().run_info(c["run_id"]);
+  EXPECT_EQ(info["state"], "running");
+  EXPECT_TRUE(info["result"].is_null());
+  EXPECT_TRUE(fs::is_empty(store.files().root() / "runs"));
+  EXPECT_EQ(r.post(run + "/complete", {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 12.5}}}, {"h5", true}}).status, 200);
+  info = *store.reports().run_info(c["run_id"]);
+  EXPECT_EQ(info["state"], "done");
+  EXPECT_EQ(info["result"]["peak_stress_MPa"], 12.5);
+  EXPECT_EQ(slurp(store.files().h5_path(info["hash"])), "bytes");
 }

@@ -167,3 +167,47 @@ TEST(StudyPlan, DeepNestingIsRefusedNotACrash) {
   EXPECT_LT(at_limit.errors[0].message.size(), 120u) << "the bad value is shown by its type and a prefix";
   EXPECT_EQ(plan_study_text(nested(65), ops).errors[0].message, "refused: nested deeper than 64 levels");
 }
+
+// Every error of a submission at once: an unknown top-level key or a bad setting does not hide the
+// scene errors of the base, the rows and the axes.
+TEST(Study, AnUnknownTopLevelKeyHidesNoOtherError) {
+  const json spec = {{"bogus", 1},
+                     {"max_attempts", 0},
+                     {"base", {{"type", "fake"}, {"contact", {{"beta_n", -1}}}}},
+                     {"rows", {{{"wave.preset", "wave1"}}, {{"wave.preset", "wave9"}}}},
+                     {"axes", {{{"path", "specimen.seed"}, {"values", {1, "two"}}}}}};
+  const StudyParse p = plan_study(spec, shpb::testing::fake_scene_ops());
+  EXPECT_FALSE(p.plan);
+  EXPECT_EQ(paths(p), (std::vector<std::string>{"/bogus", "/max_attempts", "/base/contact/beta_n", "/axes/0/values/1",
+                                                 "/rows/1/wave.preset"}));
+}
+
+// The base as written is checked even when every row overrides the bad value; what the base leaves to
+// the rows (here the type) is not an error of the base.
+TEST(Study, TheBaseIsValidatedAsWrittenEvenWhenEveryRowOverridesIt) {
+  const auto ops = shpb::testing::fake_scene_ops();
+  const json spec = {{"base", {{"type", "fake"}, {"contact", {{"beta_n", -5}}}}},
+                     {"rows", {{{"contact.beta_n", 0}}, {{"contact.beta_n", 10}}}}};
+  const StudyParse p = plan_study(spec, ops);
+  EXPECT_FALSE(p.plan);
+  ASSERT_EQ(p.errors.size(), 1u) << ::testing::PrintToString(paths(p));
+  EXPECT_EQ(p.errors[0].path, "/base/contact/beta_n");
+  EXPECT_EQ(p.errors[0].message, "expected a number >= 0, got -5");
+  const json rows_give_the_type = {{"base", {{"contact", {{"beta_n", 1}}}}},
+                                   {"rows", {{{"type", "fake"}}, {{"type", "fake_static"}}}}};
+  const StudyParse ok = plan_study(rows_give_the_type, ops);
+  EXPECT_TRUE(ok.plan) << ::testing::PrintToString(paths(ok));
+}
+
+// A study nested 10^5 deep names the path it was under, not "/".
+TEST(StudyPlan, DeepNestingNamesThePathItWasUnder) {
+  const auto ops = shpb::testing::fake_scene_ops();
+  const StudyParse deep = plan_study_text(R"({"base": {"type": "fake"}, "rows": [{"contact.beta_n": )" +
+                                              std::string(100000, '[') + std::string(100000, ']') + "}]}",
+                                          ops);
+  ASSERT_EQ(deep.errors.size(), 1u);
+  std::string expected = "/rows/0/contact.beta_n";
+  for (int i = 0; i < 62; ++i) expected += "/0";
+  EXPECT_EQ(deep.errors[0].path, expected);
+  EXPECT_EQ(deep.errors[0].message, "refused: nested deeper than 64 levels");
+}

@@ -100,11 +100,12 @@ TEST(Reliability, ManyConcurrentClaimersGiveEachAttemptExactlyOneHolder) {
   for (pid_t w : workers) EXPECT_EQ(wait_exit(w, 30), 0);
   Store store(e.data(), fake_result_schema());
   EXPECT_EQ(store.reports().count_runs({"done"}), 61);
-  std::set<std::pair<int64_t, int64_t>> holders;
+  std::set<std::pair<int64_t, std::string>> holders;
   std::set<int64_t> pids;
   for (const auto& l : lines_of(e.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0, attempt = 0, pid = 0;
+    int64_t run = 0, attempt = 0, pid = 0;
+    std::string token;
     in >> run >> token >> attempt >> pid;
     EXPECT_TRUE(holders.insert({run, token}).second) << "two holders of run " << run << " token " << token;
     EXPECT_EQ(attempt, 1);
@@ -138,7 +139,7 @@ TEST(Reliability, PausedWorkerCannotOverwriteTheNewerResult) {
   EXPECT_EQ(after["state"], "done");
   EXPECT_EQ(after["result"]["lease_token"], newer["result"]["lease_token"]);
   EXPECT_EQ(after["result"]["attempt"], 2);
-  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])), "token " + std::to_string(after["result"]["lease_token"].get<int64_t>()) + "\n");
+  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])), "token " + after["result"]["lease_token"].get<std::string>() + "\n");
   EXPECT_NE(slurp(e.err()).find("result refused"), std::string::npos);
 }
 

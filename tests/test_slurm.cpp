@@ -137,10 +137,11 @@ TEST(Slurm, ArrayTasksDoEveryRunExactlyOnce) {
   if (!drained) sh("scancel " + job);
   ASSERT_TRUE(done) << sh("squeue; cat " + (r.dir.path / "slurm").string() + "/*.out");
   EXPECT_TRUE(drained);
-  std::set<std::pair<int64_t, int64_t>> held;
+  std::set<std::pair<int64_t, std::string>> held;
   for (const auto& l : lines_of(r.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0;
+    int64_t run = 0;
+    std::string token;
     in >> run >> token;
     EXPECT_TRUE(held.insert({run, token}).second) << "two holders of run " << run << " token " << token;
   }
@@ -183,10 +184,11 @@ TEST(Slurm, ACancelledTasksRunIsFinishedByAnother) {
   ASSERT_TRUE(done) << sh("squeue; cat " + (r.dir.path / "slurm").string() + "/*.out");
   EXPECT_TRUE(drained);
   // Two executions of run 2 by two processes under two tokens; the stored result is the second's.
-  std::vector<std::pair<int64_t, int64_t>> run2;  // (token, pid)
+  std::vector<std::pair<std::string, int64_t>> run2;  // (token, pid)
   for (const auto& l : lines_of(r.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0, attempt = 0, pid = 0;
+    int64_t run = 0, attempt = 0, pid = 0;
+    std::string token;
     in >> run >> token >> attempt >> pid;
     if (run == 2) run2.push_back({token, pid});
   }

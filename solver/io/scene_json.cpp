@@ -3,6 +3,8 @@
 
 #include "solver/records/record_scene.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -166,23 +168,22 @@ std::optional<std::string> wave_path(const std::string& file, const FileAccess& 
   std::filesystem::path p(file);
   if (p.is_relative() && !files.base_dir.empty()) p = std::filesystem::path(files.base_dir) / p;
   if (files.root.empty()) return p.string();
-  // Inside the root once every symlink is followed: the realpath of the file against the root's.
+  // Inside the root once every symlink is followed: the realpath of the file against the root's. A
+  // client of the server learns nothing about files outside it: a missing, unreadable or outside path
+  // gets one and the same answer.
   std::error_code ec;
   const std::filesystem::path root = std::filesystem::canonical(files.root, ec);
   if (ec) {
     why = "the input folder (--input-dir) cannot be resolved";
     return std::nullopt;
   }
+  why = "expected the name of a readable file inside the input folder (--input-dir)";
   const std::filesystem::path real = std::filesystem::canonical(p, ec);
-  if (ec) {
-    why = "no such file in the input folder (--input-dir)";
-    return std::nullopt;
-  }
+  if (ec) return std::nullopt;
   const std::string r = root.string(), f = real.string();
-  if (f.size() <= r.size() || f.compare(0, r.size(), r) != 0 || (r != "/" && f[r.size()] != '/')) {
-    why = "resolves outside the input folder (--input-dir): expected a file inside it";
-    return std::nullopt;
-  }
+  if (f.size() <= r.size() || f.compare(0, r.size(), r) != 0 || (r != "/" && f[r.size()] != '/')) return std::nullopt;
+  if (!std::filesystem::is_regular_file(real, ec) || ::access(f.c_str(), R_OK) != 0) return std::nullopt;
+  why.clear();
   return f;
 }
 
@@ -529,6 +530,15 @@ std::vector<InputError> inline_wave_file(json& scene, const FileAccess& files) {
   std::vector<InputError> errors;
   if (!scene.is_object() || !scene.contains("wave") || !scene["wave"].is_object()) return errors;
   json& wave = scene["wave"];
+  if (wave.contains("record") && wave["record"].is_string()) {
+    // A record is read where the scene runs, so it is not inlined; its path is checked under `files`
+    // now, before anything reads it, and kept as the path that was allowed.
+    std::string why;
+    const auto path = wave_path(wave["record"].get<std::string>(), files, why);
+    if (!path) errors.push_back({"/wave/record", why});
+    else wave["record"] = *path;
+    return errors;
+  }
   if (wave.value("shape", json()) != "csv" || wave.contains("samples") || !wave.contains("file") ||
       !wave["file"].is_string())
     return errors;  // parse_scene reports anything malformed

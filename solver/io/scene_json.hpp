@@ -22,7 +22,9 @@ struct FileAccess {
 Scene parse_scene(const nlohmann::json& j, std::vector<InputError>& errors, const FileAccess& files = {});
 
 // A wave given by "file" (and no "samples") gets the file's rows as "samples", read under `files`;
-// the file name stays as a label. Errors name /wave/file. Nothing else is changed.
+// the file name stays as a label. Errors name /wave/file. A wave given by "record" has its path checked
+// under `files` before anything reads it (errors at /wave/record) and replaced by the path allowed.
+// Nothing else is changed.
 std::vector<InputError> inline_wave_file(nlohmann::json& scene, const FileAccess& files);
 nlohmann::json scene_to_json(const Scene& scene);
 

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <thread>
 
 namespace shpb::testing {
@@ -50,8 +51,25 @@ std::vector<runner::PathError> validate(const json& s) {
     if (s["specimen"].contains("seed") && !s["specimen"]["seed"].is_number_integer())
       e.push_back({"/specimen/seed", "expected an integer"});
   }
-  if (s.contains("fake")) check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5"}, e);
+  if (s.contains("fake"))
+    check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file", "file_text"}, e);
   return e;
+}
+
+// "fake": {"file": F} is read under the policy into "file_text" (as a wave CSV is inlined), so the
+// run's hash covers the file's content.
+std::vector<runner::PathError> admit(json& s, const runner::InputPolicy& policy) {
+  if (!s.is_object() || !s.contains("fake") || !s["fake"].is_object() || !s["fake"].contains("file")) return {};
+  if (!s["fake"]["file"].is_string()) return {{"/fake/file", "expected a file name"}};
+  if (!policy.files_allowed) return {{"/fake/file", "file paths are not accepted here: " + policy.refusal}};
+  std::filesystem::path p = s["fake"]["file"].get<std::string>();
+  if (p.is_relative() && !policy.base_dir.empty()) p = std::filesystem::path(policy.base_dir) / p;
+  std::ifstream in(p);
+  if (!in) return {{"/fake/file", "cannot read the file"}};
+  std::stringstream text;
+  text << in.rdbuf();
+  s["fake"]["file_text"] = text.str();
+  return {};
 }
 
 json resolve(const json& s) {
@@ -151,6 +169,7 @@ runner::SceneOps fake_scene_ops() {
   ops.compute = compute;
   ops.labels = labels;
   ops.results = fake_result_schema();
+  ops.admit = admit;
   return ops;
 }
 

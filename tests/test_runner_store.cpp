@@ -168,3 +168,36 @@ TEST(Store, CompletionReadsTheKeysTheSchemaNames) {
   ASSERT_TRUE(rows[0].static_strength_MPa);
   EXPECT_EQ(*rows[0].static_strength_MPa, 7.5);
 }
+
+// Two studies sharing their remaining runs get the same time left, whenever each was submitted: the
+// estimate is the remaining runs times the mean duration of the done ones, over the runs computing
+// at once. (By the study's age, the second study counted the runs done before it existed as its
+// own progress: 0 s left against 67 s for the same two runs.)
+TEST(Store, TheTimeLeftOfStudiesSharingTheirRunsIsTheSame) {
+  TempDir dir;
+  Store store(dir.path, shpb::testing::fake_result_schema());
+  const json study = {{"base", {{"type", "fake"}}}, {"axes", {{{"path", "contact.beta_n"}, {"values", {0, 1, 2, 3}}}}}};
+  const SubmitResult a = store.catalog().submit(plan_of(study));  // 4 dynamic runs and 1 static reference
+  for (int i = 0; i < 3; ++i) {
+    const auto c = store.queue().claim("w", 60);
+    ASSERT_TRUE(c);
+    ASSERT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 10.0}, {"dynamic_strength_MPa", 20.0}}, ""));
+  }
+  {
+    Db db(dir.path / "shpb.sqlite");
+    db.exec("UPDATE run SET started_at = finished_at - 10 WHERE state = 'done'");  // 10 s each
+    db.prepare("UPDATE study SET created_at = created_at - 100 WHERE id = ?").bind(1, a.study_id).run();
+  }
+  const SubmitResult b = store.catalog().submit(plan_of(study));  // the same runs, a new study
+  ASSERT_NE(b.study_id, a.study_id);
+  const json sa = *store.catalog().status(a.study_id), sb = *store.catalog().status(b.study_id);
+  EXPECT_EQ(sa["counts"]["queued"], 2);
+  EXPECT_NEAR(sa["eta_s"].get<double>(), 20.0, 1e-6);  // 2 runs x 10 s, nothing computing: one at a time
+  EXPECT_NEAR(sb["eta_s"].get<double>(), 20.0, 1e-6);
+  // Two runs computing at once halve it; with none done the time left is unknown.
+  const auto c1 = store.queue().claim("w1", 60), c2 = store.queue().claim("w2", 60);
+  ASSERT_TRUE(c1 && c2);
+  EXPECT_NEAR((*store.catalog().status(b.study_id))["eta_s"].get<double>(), 10.0, 1e-6);
+  const SubmitResult fresh = store.catalog().submit(plan_of(json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 7}}}}}}));
+  EXPECT_TRUE((*store.catalog().status(fresh.study_id))["eta_s"].is_null());
+}

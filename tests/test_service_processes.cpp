@@ -18,6 +18,12 @@ namespace {
 
 using Env = FakeEnv;
 
+// The JSON answer of the last command (out.txt gathers every command's stdout).
+json last_answer(const Env& e) {
+  const auto lines = lines_of(e.out());
+  return lines.empty() ? json() : json::parse(lines.back());
+}
+
 }  // namespace
 
 TEST(Reliability, KilledWorkerRunIsRequeuedAfterLeaseExpiryAndFinishesOnce) {
@@ -233,7 +239,7 @@ TEST(Cli, ErrorsExitNonZeroWithAOneLineReason) {
   EXPECT_NE(slurp(e.err()).find("unknown flag --bogus"), std::string::npos);
   EXPECT_EQ(e.run({"study", "status", "42"}), 1);
   EXPECT_NE(slurp(e.err()).find("no study with id 42"), std::string::npos);
-  EXPECT_EQ(e.run({"study", "submit", e.study({{"base", {{"type", "nope"}}}}).string()}), 1);
+  EXPECT_EQ(e.run({"study", "submit", e.study({{"base", {{"type", "nope"}}}}).string()}), 2);  // an input error
   EXPECT_NE(slurp(e.err()).find("/base/type: "), std::string::npos);
   EXPECT_NE(slurp(e.err()).find("nothing stored"), std::string::npos);
   EXPECT_EQ(e.run({"study", "export", "1", "--format", "xls"}), 2);
@@ -253,4 +259,46 @@ TEST(Cli, AHostileStudyNameRunsNoCommandWhenItsFigureIsDrawn) {
   EXPECT_TRUE(fs::exists(e.data() / "exports" / "study-1.svg")) << slurp(e.err());
   EXPECT_FALSE(fs::exists(marker));
   EXPECT_NE(slurp(e.data() / "exports" / "study-1.svg").find("system(\"touch"), std::string::npos);  // shown as text
+}
+
+// A resubmitted study whose file changed is not a duplicate: the duplicate check compares what would
+// run (the runs' hashes cover the file's content), so the new content runs and is what is read back.
+TEST(Cli, AResubmittedStudyWhoseFileChangedIsNotADuplicate) {
+  Env e;
+  write_text(e.dir.path / "wave.csv", "0,0\n10,200\n");
+  const json study = {{"name", "csv"}, {"base", {{"type", "fake"}, {"fake", {{"file", "wave.csv"}}}}}};
+  const fs::path file = e.study(study);
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  EXPECT_EQ(last_answer(e), (json{{"id", 1}, {"runs", 2}, {"new_runs", 2}, {"requeued", 0}}));
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0);  // unchanged: the same study
+  EXPECT_EQ(last_answer(e)["duplicate_of"], 1);
+  write_text(e.dir.path / "wave.csv", "0,0\n10,600\n");
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  const json again = last_answer(e);
+  EXPECT_FALSE(again.contains("duplicate_of")) << again;
+  EXPECT_EQ(again["id"], 2);
+  EXPECT_EQ(again["new_runs"], 1);  // the dynamic run; its static reference reads no file
+  Store store(e.data(), fake_result_schema());
+  const auto scene_of = [&](int64_t study_id) {
+    for (const auto& row : store.reports().table_rows(study_id)) return (*store.reports().run_info(row.run_id))["scene"];
+    return json();
+  };
+  EXPECT_EQ(scene_of(1)["fake"]["file_text"], "0,0\n10,200\n");
+  EXPECT_EQ(scene_of(2)["fake"]["file_text"], "0,0\n10,600\n");
+  // Text that differs in spacing and key order only, for the same content: still a duplicate of 2.
+  write_text(file, "{ \"base\": {\"fake\": {\"file\": \"wave.csv\"}, \"type\": \"fake\"},\n \"name\": \"csv\" }");
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  EXPECT_EQ(last_answer(e)["duplicate_of"], 2);
+}
+
+// A study nested 10^5 deep is an input error: exit 2, naming the path it was under.
+TEST(Cli, ADeeplyNestedStudyExits2NamingItsPath) {
+  Env e;
+  write_text(e.dir.path / "deep.json", R"({"base": {"type": "fake"}, "max_attempts": )" + std::string(100000, '[') +
+                                           std::string(100000, ']') + "}");
+  EXPECT_EQ(e.run({"study", "submit", (e.dir.path / "deep.json").string()}), 2);
+  const std::string err = slurp(e.err());
+  EXPECT_NE(err.find("  /max_attempts/0/0/0/"), std::string::npos) << err;
+  EXPECT_NE(err.find(": refused: nested deeper than 64 levels\n"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
 }

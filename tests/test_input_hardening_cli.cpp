@@ -162,9 +162,43 @@ TEST(ServeInputs, InputDirAcceptsItsFilesOnly) {
     const json body = json::parse(r.body);
     EXPECT_EQ(body["errors"][0]["path"], "/base/wave/file") << escape;
     const std::string m = body["errors"][0]["message"];
-    EXPECT_NE(m.find("outside the input folder"), std::string::npos) << escape << ": " << m;
+    EXPECT_EQ(m, "expected the name of a readable file inside the input folder (--input-dir)") << escape;
     EXPECT_EQ(m.find("DB_PASSWORD"), std::string::npos) << m;
   }
+}
+
+// A lab record named by a posted study is held to the rule of a wave file: inside --input-dir or
+// refused before anything is read, with one answer whether the file is missing, elsewhere or reached
+// by a link out (so the server says nothing about which files exist), and none of its bytes.
+TEST(ServeInputs, ARecordPathIsConfinedLikeAWaveFile) {
+  TempDir dir;
+  fs::create_directories(dir.path / "in");
+  write(dir.path / "secret.json", "{\"DB_PASSWORD\": 1}\n");
+  fs::create_symlink(dir.path / "secret.json", dir.path / "in" / "link.json");
+  const auto record_study = [](const std::string& file) {
+    return json{{"base", {{"type", "shpb_brazilian"}, {"specimen", {{"resolution_scale", 6}}}, {"wave", {{"record", file}}}}}};
+  };
+  shpb::api::ServeFlags flags;
+  flags.input_dir = (dir.path / "in").string();
+  for (const std::string& file : {std::string("/etc/passwd"), std::string("/etc/no-such-file"), std::string("../secret.json"),
+                                  std::string("link.json"), std::string("missing.json")}) {
+    const auto r = submit(dir.path / "data", flags, record_study(file));
+    EXPECT_EQ(r.status, 400) << file;
+    const json body = json::parse(r.body);
+    ASSERT_EQ(body["errors"].size(), 1u) << r.body;
+    EXPECT_EQ(body["errors"][0]["path"], "/base/wave/record") << file;
+    EXPECT_EQ(body["errors"][0]["message"], "expected the name of a readable file inside the input folder (--input-dir)")
+        << file;
+    EXPECT_EQ(r.body.find("root:"), std::string::npos) << r.body;
+    EXPECT_EQ(r.body.find("DB_PASSWORD"), std::string::npos) << r.body;
+  }
+  shpb::api::ServeFlags no_dir;  // no --input-dir: no file at all
+  const auto r = submit(dir.path / "data", no_dir, record_study("/etc/passwd"));
+  EXPECT_EQ(r.status, 400);
+  EXPECT_EQ(json::parse(r.body)["errors"][0]["path"], "/base/wave/record");
+  EXPECT_NE(r.body.find("file paths are not accepted here"), std::string::npos) << r.body;
+  shpb::runner::Store store(dir.path / "data", shpb::api::solver_scene_ops().results);
+  EXPECT_EQ(store.catalog().list().size(), 0u) << "nothing stored";
 }
 
 TEST(ServeInputs, OutOfRangeNumberAndDuplicateKeyAre400NamingTheKey) {

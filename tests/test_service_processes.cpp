@@ -4,6 +4,7 @@
 
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "runner/store.hpp"
 #include "runner/store_schema.hpp"
@@ -48,6 +49,35 @@ TEST(Reliability, KilledWorkerRunIsRequeuedAfterLeaseExpiryAndFinishesOnce) {
   EXPECT_EQ(e.executions()[2], 2);  // the killed attempt (whose child died with its worker) and the one that finished
   EXPECT_EQ(store.reports().count_runs({"running", "queued"}), 0);
   EXPECT_TRUE(fs::exists(store.files().h5_path(info["hash"])));
+}
+
+// SIGTERM to the worker and its child at once (what Slurm's scancel, time limit and preemption do to
+// every process of a task): the run is handed back uncounted, however the two signals interleave,
+// and the next worker's attempt is attempt 1. Twice, so that a counted attempt would show as 2.
+TEST(Reliability, SigtermToTheWorkerAndItsChildTogetherHandsTheRunBackUncounted) {
+  Env e;
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study({{{"sleep_s", 30.0}}})).string()}), 0);
+  Store store(e.data(), fake_result_schema());
+  for (int round = 1; round <= 2; ++round) {
+    const pid_t w = e.worker("30");
+    ASSERT_TRUE(wait_until([&] { return e.executions()[2] == round; }, 20));  // run 2's child is computing
+    pid_t child = 0;
+    for (const auto& l : lines_of(e.log())) {
+      std::istringstream in(l);
+      int64_t run = 0, attempt = 0;
+      std::string token;
+      in >> run >> token >> attempt >> child;
+      EXPECT_EQ(attempt, 1) << l;
+    }
+    ASSERT_GT(child, 0);
+    kill(child, SIGTERM);  // the child first, as when the task's signal reaches it before the worker's
+    kill(w, SIGTERM);
+    EXPECT_EQ(wait_exit(w, 15), 0) << slurp(e.err());
+    const json info = *store.reports().run_info(2);
+    EXPECT_EQ(info["state"], "queued") << round;
+    EXPECT_EQ(info["attempts"], 0) << round;
+    EXPECT_EQ(slurp(e.err()).find("killed by signal"), std::string::npos) << slurp(e.err());
+  }
 }
 
 TEST(Reliability, KilledCoordinatorLeavesTheStudyFullyStoredOrAbsent) {

@@ -19,7 +19,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr double kMaxLease_s = 3600;
+constexpr double kMaxLease_s = runner::kMaxLease_s;
 constexpr std::size_t kMaxOwner = 200, kMaxError = 8000;
 
 HttpResponse ok_response(const json& j = {{"ok", true}}) {

@@ -97,6 +97,10 @@ std::string worker_owner() {
 int http_worker(const WorkerFlags& f, const runner::WorkerOptions& o, std::ostream& err, const runner::SceneOps& ops) {
   std::string why;
   if (!runner::parse_server_url(f.server, why)) throw UsageError("--server: " + why);
+  if (o.lease_s > runner::kMaxLease_s)
+    throw UsageError("--lease: " + std::to_string(std::lround(o.lease_s)) + " s is longer than the " +
+                     std::to_string(std::lround(runner::kMaxLease_s)) + " s a server grants: expected at most " +
+                     std::to_string(std::lround(runner::kMaxLease_s)));
   runner::HttpQueueOptions q;
   q.token = read_token(f.token_file);
   runner::HttpQueue queue(f.server, q, err);
@@ -399,7 +403,13 @@ std::string retry_refusal(const runner::RetryResult& r, int64_t study, std::opti
 
 std::string read_token(const std::string& token_file) {
   if (!token_file.empty()) {
-    std::string t = read_file(token_file);
+    // An input error (exit 2), like every other flag naming a file that is not there.
+    std::string t;
+    try {
+      t = solver::read_input_file(token_file, 1 << 16);  // a FIFO or /dev/zero is refused, not read
+    } catch (const solver::InputFileError& e) {
+      throw UsageError(std::string("token file: ") + e.what());
+    }
     while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
     if (t.empty()) throw UsageError("token file " + token_file + " is empty");
     return t;

@@ -25,6 +25,10 @@
 
 namespace shpb::runner {
 
+// The longest lease a queue grants (the HTTP queue refuses longer ones; `shpb slurm` and
+// `shpb worker --server` check it before they start).
+constexpr double kMaxLease_s = 3600;
+
 struct Claim {
   int64_t run_id = 0;
   std::string token;  // the lease token: 32 random hex digits (128 bits), new at every claim, valid on this run only

@@ -34,7 +34,10 @@ struct Remote {
   std::string url() const { return "http://127.0.0.1:" + std::to_string(port); }
   std::vector<std::string> env() const { return {"SHPB_FAKE_LOG=" + log().string()}; }
 
-  Remote() { write_text(token_file(), token + "\n"); }
+  Remote() {
+    write_text(token_file(), token + "\n");
+    fs::permissions(token_file(), fs::perms::owner_read | fs::perms::owner_write);  // `shpb slurm` refuses others'
+  }
   ~Remote() {
     for (pid_t w : workers_)
       if (w > 0) kill_and_reap(w);

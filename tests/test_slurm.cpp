@@ -5,6 +5,7 @@
 // skip, saying why.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <set>
 #include <sstream>
@@ -67,6 +68,7 @@ bool job_gone(const std::string& job) { return sh("squeue -h -j " + job + " 2>/d
 TEST(Slurm, DryRunPrintsTheScriptWithEveryWordQuoted) {
   TempDir d;
   write_text(d.path / "tok", "SECRET-TOKEN-42\n");
+  fs::permissions(d.path / "tok", fs::perms::owner_read | fs::perms::owner_write);
   Cli c;
   ASSERT_EQ(c.run({"slurm", "7", "--workers", "3", "--partition", "debug", "--time", "1-02:30", "--cpus-per-task", "2",
                    "--server", "http://login1:8080", "--token-file", (d.path / "tok").string(), "--worker-data",
@@ -98,6 +100,11 @@ TEST(Slurm, BadFlagsAreRefusedNamingTheFlagAndTheValue) {
       {{"--workers", "0"}, "--workers"},
       {{"--dir", "/tmp/a b"}, "--dir: '/tmp/a b' has characters an #SBATCH line cannot carry"},
       {{"--token-file", "/nonexistent/tok"}, "--token-file: cannot read '/nonexistent/tok'"},
+      {{"--token-file", "/tmp"}, "--token-file: '/tmp' is not a regular file"},
+      {{"--time", "10\n#SBATCH --mem=1"}, "--time: '10\\n#SBATCH --mem=1' is not a Slurm time"},
+      {{"--partition", "a\tb"}, "--partition: 'a\\tb' is not a partition name"},
+      {{"--mem", "4 GB"}, "--mem: '4 GB' is not a Slurm memory size"},
+      {{"--lease", "7200"}, "--lease: 7200 s is longer than the 3600 s a server grants"},
   };
   for (const auto& [flags, message] : cases) {
     Cli c;
@@ -105,6 +112,8 @@ TEST(Slurm, BadFlagsAreRefusedNamingTheFlagAndTheValue) {
     args.insert(args.end(), flags.begin(), flags.end());
     EXPECT_EQ(c.run(args), 2) << message;
     EXPECT_NE(c.err.str().find(message), std::string::npos) << c.err.str();
+    const std::string err = c.err.str();
+    EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1) << "one line: " << err;
     EXPECT_TRUE(c.out.str().empty());
   }
   Cli c;
@@ -197,4 +206,82 @@ TEST(Slurm, ACancelledTasksRunIsFinishedByAnother) {
   EXPECT_NE(run2[0].second, run2[1].second);
   EXPECT_EQ((*store.reports().run_info(2))["result"]["lease_token"], run2[1].first);
   EXPECT_EQ(store.reports().count_runs({"done"}), 3);
+}
+
+// A token file every user can read is refused (its token lets them drive the server); one its group
+// can read is submitted with a warning; the script never holds the token.
+TEST(Slurm, ATokenFileOthersCanReadIsRefused) {
+  TempDir d;
+  write_text(d.path / "tok", "SECRET\n");
+  const auto run_with = [&](fs::perms mode, Cli& c) {
+    fs::permissions(d.path / "tok", mode);
+    return c.run({"slurm", "1", "--workers", "1", "--server", "http://h:1", "--token-file", (d.path / "tok").string(),
+                  "--dry-run"});
+  };
+  using P = fs::perms;
+  Cli world;
+  EXPECT_EQ(run_with(P::owner_read | P::owner_write | P::group_read | P::others_read, world), 2);
+  EXPECT_NE(world.err.str().find("can be read by every user (mode 0644)"), std::string::npos) << world.err.str();
+  EXPECT_TRUE(world.out.str().empty());
+  Cli group;
+  EXPECT_EQ(run_with(P::owner_read | P::owner_write | P::group_read, group), 0) << group.err.str();
+  EXPECT_NE(group.err.str().find("warning: --token-file '" + (d.path / "tok").string() + "' can be read by its group (mode 0640)"),
+            std::string::npos)
+      << group.err.str();
+  Cli own;
+  EXPECT_EQ(run_with(P::owner_read | P::owner_write, own), 0);
+  EXPECT_TRUE(own.err.str().empty()) << own.err.str();
+  EXPECT_EQ(own.out.str().find("SECRET"), std::string::npos);
+}
+
+// --worker-data: $NAME and ${NAME} expand on the node (single-quoted on the command line, as users
+// write them), an unset one stops the task naming it, nothing else is evaluated; by default each user
+// and job gets a folder of its own.
+TEST(Slurm, WorkerDataExpandsItsVariablesOnTheNode) {
+  TempDir d;
+  const fs::path marker = d.path / "injected";
+  const auto data_word = [&](const std::vector<std::string>& flags, const std::string& env, int* rc = nullptr) {
+    Cli c;
+    std::vector<std::string> args = {"slurm", "1", "--workers", "1", "--server", "http://h:1", "--dry-run"};
+    args.insert(args.end(), flags.begin(), flags.end());
+    EXPECT_EQ(c.run(args), 0) << c.err.str();
+    const std::string s = c.out.str();
+    write_text(d.path / "words.sh", "printf '%s\\n' " + s.substr(s.find("\nexec ") + 6));
+    const std::string words = sh("env -i " + env + " bash " + d.path.string() + "/words.sh 2>&1", rc);
+    const auto at = words.find("--data\n");
+    return at == std::string::npos ? words : words.substr(at + 7, words.find('\n', at + 7) - at - 7);
+  };
+  EXPECT_EQ(data_word({"--worker-data", "/scratch/$USER/shpb-${SLURM_JOB_ID}_x"}, "USER=alice SLURM_JOB_ID=77"),
+            "/scratch/alice/shpb-77_x");
+  EXPECT_EQ(data_word({"--worker-data", "$TMPDIR/it's $ here"}, "TMPDIR=/local/job5"), "/local/job5/it's $ here");
+  EXPECT_EQ(data_word({"--worker-data", "/s/$(touch " + marker.string() + ")`id`*"}, ""),
+            "/s/$(touch " + marker.string() + ")`id`*");
+  EXPECT_FALSE(fs::exists(marker));
+  int rc = 0;
+  const std::string unset = data_word({"--worker-data", "/scratch/$USER/shpb"}, "", &rc);
+  EXPECT_NE(rc, 0);
+  EXPECT_NE(unset.find("USER: USER is not set on this node (shpb slurm --worker-data)"), std::string::npos) << unset;
+  const std::string user = sh("id -un");
+  EXPECT_EQ(data_word({}, "TMPDIR=/local SLURM_ARRAY_JOB_ID=41 SLURM_JOB_ID=42"),
+            "/local/shpb-worker-" + user.substr(0, user.size() - 1) + "-41");
+  EXPECT_EQ(data_word({}, "SLURM_JOB_ID=42"), "/tmp/shpb-worker-" + user.substr(0, user.size() - 1) + "-42");
+}
+
+// A study with nothing queued or running submits no array, and says so.
+TEST(Slurm, AStudyWithNoUnfinishedRunSubmitsNothing) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({json::object()})), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  ASSERT_EQ(r.post("/api/studies/1/cancel", json::object()).status, 200);
+  Cli c;
+  EXPECT_EQ(c.run({"slurm", "1", "--workers", "2", "--server", r.url(), "--token-file", r.token_file().string(), "--dir",
+                   (r.dir.path / "jobs").string()}),
+            0)
+      << c.err.str();
+  EXPECT_NE(c.err.str().find("study 1 has no queued or running runs"), std::string::npos) << c.err.str();
+  EXPECT_NE(c.err.str().find("nothing submitted"), std::string::npos) << c.err.str();
+  const json out = json::parse(c.out.str());
+  EXPECT_TRUE(out["job_id"].is_null());
+  EXPECT_EQ(out["unfinished_runs"], 0);
+  EXPECT_FALSE(fs::exists(r.dir.path / "jobs"));
 }

@@ -48,12 +48,13 @@ struct Cli {
 };
 
 // `shpb_fake slurm ...` against r's server; the job id it printed ("" on failure).
-std::string submit_array(Remote& r, int workers, const std::string& lease) {
+std::string submit_array(Remote& r, int workers, const std::string& lease, const std::vector<std::string>& extra = {}) {
   const fs::path out = r.dir.path / "slurm.out", err = r.dir.path / "slurm.err";
-  const pid_t p = spawn_fake({"slurm", "1", "--workers", std::to_string(workers), "--server", r.url(), "--token-file",
-                              r.token_file().string(), "--dir", (r.dir.path / "slurm").string(), "--worker-data",
-                              (r.dir.path / "node-scratch").string(), "--lease", lease},
-                             out, err, r.env());
+  std::vector<std::string> args = {"slurm", "1", "--workers", std::to_string(workers), "--server", r.url(), "--token-file",
+                                   r.token_file().string(), "--dir", (r.dir.path / "slurm").string(), "--worker-data",
+                                   (r.dir.path / "node-scratch").string(), "--lease", lease};
+  args.insert(args.end(), extra.begin(), extra.end());
+  const pid_t p = spawn_fake(args, out, err, r.env());
   if (wait_exit(p, 60) != 0) {
     ADD_FAILURE() << "shpb slurm failed: " << slurp(err);
     return "";
@@ -62,6 +63,26 @@ std::string submit_array(Remote& r, int workers, const std::string& lease) {
 }
 
 bool job_gone(const std::string& job) { return sh("squeue -h -j " + job + " 2>/dev/null").empty(); }
+
+// The owner string ("HOST pid N slurm JOB_TASK") of the task holding `run`, once its child computes.
+std::string holder_of(Remote& r, int64_t run, const std::string& job) {
+  std::string owner;
+  wait_until([&] {
+    const auto s = r.get("/api/studies/1");
+    if (s.status != 200) return false;
+    const json held = json::parse(s.body)["held"];
+    for (const auto& h : held)
+      if (h["run_id"] == run && h["owner"].get<std::string>().find(" slurm " + job + "_") != std::string::npos &&
+          r.executions()[run] >= 1) {
+        owner = h["owner"];
+        return true;
+      }
+    return false;
+  }, 120);
+  return owner;
+}
+
+std::string task_logs(Remote& r) { return sh("cat " + (r.dir.path / "slurm").string() + "/*.out"); }
 
 }  // namespace
 
@@ -169,19 +190,8 @@ TEST(Slurm, ACancelledTasksRunIsFinishedByAnother) {
   const std::string job = submit_array(r, 2, "3");
   ASSERT_FALSE(job.empty());
   // Who holds run 2, by `study status`: "HOST pid N slurm JOB_TASK".
-  std::string owner;
-  ASSERT_TRUE(wait_until([&] {
-    const auto s = r.get("/api/studies/1");
-    if (s.status != 200) return false;
-    const json held = json::parse(s.body)["held"];
-    for (const auto& h : held)
-      if (h["run_id"] == 2 && h["owner"].get<std::string>().find(" slurm " + job + "_") != std::string::npos &&
-          r.executions()[2] == 1) {
-        owner = h["owner"];
-        return true;
-      }
-    return false;
-  }, 120)) << sh("squeue");
+  const std::string owner = holder_of(r, 2, job);
+  ASSERT_FALSE(owner.empty()) << sh("squeue");
   const std::string task = owner.substr(owner.find(" slurm ") + 7);
   int rc = 0;
   sh("scancel " + task, &rc);
@@ -192,7 +202,8 @@ TEST(Slurm, ACancelledTasksRunIsFinishedByAnother) {
   if (!drained) sh("scancel " + job);
   ASSERT_TRUE(done) << sh("squeue; cat " + (r.dir.path / "slurm").string() + "/*.out");
   EXPECT_TRUE(drained);
-  // Two executions of run 2 by two processes under two tokens; the stored result is the second's.
+  // Two executions of run 2 by two processes under two tokens; the stored result is the second's. The
+  // cancelled task handed its run back uncounted: both executions were attempt 1, and so is the result.
   std::vector<std::pair<std::string, int64_t>> run2;  // (token, pid)
   for (const auto& l : lines_of(r.log())) {
     std::istringstream in(l);
@@ -200,11 +211,16 @@ TEST(Slurm, ACancelledTasksRunIsFinishedByAnother) {
     std::string token;
     in >> run >> token >> attempt >> pid;
     if (run == 2) run2.push_back({token, pid});
+    EXPECT_EQ(attempt, 1) << l;
   }
   ASSERT_EQ(run2.size(), 2u);
   EXPECT_NE(run2[0].first, run2[1].first);
   EXPECT_NE(run2[0].second, run2[1].second);
-  EXPECT_EQ((*store.reports().run_info(2))["result"]["lease_token"], run2[1].first);
+  const json info = *store.reports().run_info(2);
+  EXPECT_EQ(info["result"]["lease_token"], run2[1].first);
+  EXPECT_EQ(info["attempts"], 1);
+  EXPECT_EQ(info["result"]["attempt"], 1);
+  EXPECT_EQ(task_logs(r).find("failed"), std::string::npos) << task_logs(r);
   EXPECT_EQ(store.reports().count_runs({"done"}), 3);
 }
 
@@ -284,4 +300,30 @@ TEST(Slurm, AStudyWithNoUnfinishedRunSubmitsNothing) {
   EXPECT_TRUE(out["job_id"].is_null());
   EXPECT_EQ(out["unfinished_runs"], 0);
   EXPECT_FALSE(fs::exists(r.dir.path / "jobs"));
+}
+
+// A task killed at its time limit (Slurm: SIGTERM to every process of the task, then SIGKILL) hands
+// its run back uncounted, like a scancel: queued again with no attempt spent. About 75 s: Slurm's
+// shortest limit is a minute, checked every 30 s.
+TEST(Slurm, ATaskAtItsTimeLimitHandsItsRunBackUncounted) {
+  if (const std::string why = slurm_missing(); !why.empty()) GTEST_SKIP() << why;
+  Remote r;
+  json study = fake_study({{{"sleep_s", 600.0}}});  // run 2 outlives the task's time limit
+  study["timeout_s"] = 900;
+  ASSERT_EQ(r.submit(study), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  const std::string job = submit_array(r, 1, "5", {"--time", "1"});
+  ASSERT_FALSE(job.empty());
+  ASSERT_FALSE(holder_of(r, 2, job).empty()) << sh("squeue");
+  const bool ended = wait_until([&] { return job_gone(job); }, 180);
+  if (!ended) sh("scancel " + job);
+  ASSERT_TRUE(ended) << sh("squeue");
+  const std::string logs = task_logs(r);
+  EXPECT_NE(logs.find("DUE TO TIME LIMIT"), std::string::npos) << logs;
+  EXPECT_EQ(logs.find("failed"), std::string::npos) << logs;
+  Store store(r.data(), fake_result_schema());
+  const json info = *store.reports().run_info(2);
+  EXPECT_EQ(info["state"], "queued") << info.dump();
+  EXPECT_EQ(info["attempts"], 0) << info.dump();
+  EXPECT_EQ(r.executions()[2], 1);
 }

@@ -8,7 +8,13 @@
 // The child is the blast wall: abort, segfault, exception, a non-finite number in the result or a hang
 // end the child only. The child dies with the worker (PR_SET_PDEATHSIG), so a kill -9 of the worker
 // leaves no orphan computing. The child never touches the queue.
-// SIGTERM/SIGINT: the worker kills its child, gives the claim back (not counted) and exits 0.
+// SIGTERM/SIGINT: the worker kills its child, gives the claim back (not counted) and exits 0. The
+// child ignores SIGTERM, SIGINT and SIGHUP (Slurm's scancel, time limit and preemption signal every
+// process of a task at once, a terminal's Ctrl-C the whole group), and a child that still died of one
+// of those while the worker is being stopped (within 2 s of its death) is handed back too, never
+// counted as a failed attempt.
+// A result that check_result (runner/result_schema.hpp) refuses is a failed attempt naming the field,
+// as is a ResultRefused from the queue's complete.
 // A queue that stays unavailable while an outcome is recorded (QueueUnavailable from complete, fail or
 // release) costs that attempt only: the worker logs it and goes on; the lease expires and the run is
 // requeued. A claim that finds the queue unavailable is tried again with a growing pause (poll_s

@@ -3,7 +3,7 @@
 //
 // Routes (JSON everywhere; every error body is {"errors": [{"path", "message"}]}):
 //   POST /api/studies                 201 {"id", "runs", "new_runs", "requeued"}; 400 with the study's errors;
-//                                     200 with "duplicate_of": ID when an identical study (same JSON, not
+//                                     200 with "duplicate_of": ID when an identical study (the same runs, not
 //                                     cancelled) is stored: that one is answered (?resubmit=1: a new row)
 //   GET  /api/studies                 200 [status...]; ?name=, state=, limit= as `study list` (400 if bad)
 //   GET  /api/studies/{id}            200 status (state counts, progress); 404

@@ -194,7 +194,7 @@ void declare_data(CLI::App& app, StudyFlags& f) {
 }  // namespace
 
 void declare_resubmit(CLI::App& app, StudyFlags& f) {
-  app.add_flag("--new", f.resubmit, "store a new study even when an identical one (same JSON) is stored");
+  app.add_flag("--new", f.resubmit, "store a new study even when an identical one (the same runs, name and settings) is stored");
 }
 
 void declare_study_submit(CLI::App& app, StudyFlags& f) {
@@ -202,9 +202,10 @@ void declare_study_submit(CLI::App& app, StudyFlags& f) {
   add_limits(app, f.limits);
   declare_resubmit(app, f);
   declare_data(app, f);
-  app.footer("Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when an identical\n"
-             "study (not cancelled) was stored before and is answered instead (--new stores another); an\n"
-             "invalid study is listed error by error and nothing is stored.");
+  app.footer("Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when a study\n"
+             "(not cancelled) that runs exactly the same runs (file contents included) was stored before and is\n"
+             "answered instead (--new stores another); an invalid study is listed error by error, nothing is\n"
+             "stored and the exit code is 2.");
 }
 
 void declare_study_run(CLI::App& app, StudyFlags& f) {

@@ -23,7 +23,7 @@ using namespace shpb::solver;
 
 namespace {
 
-constexpr double kCs = 3180.0;  // c_s of the specimen (m/s), DESIGN.md 2.1
+constexpr double kCs = 3180.0;  // c_s of the specimen (m/s), docs/model.md
 
 SpecimenSpec small_spec(std::uint64_t seed = 7) {
   SpecimenSpec s = paper_specimen();
@@ -563,7 +563,7 @@ TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
 // past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
 // again; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
 // trajectory tests above (small specimens) do not reach them; the 8x bench's energy error is equal
-// to the last digit with and without (tests/bench/results.md, session 12).
+// to the last digit with and without (docs/performance.md).
 TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
   constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
   Particles p;

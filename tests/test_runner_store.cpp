@@ -201,3 +201,21 @@ TEST(Store, TheTimeLeftOfStudiesSharingTheirRunsIsTheSame) {
   const SubmitResult fresh = store.catalog().submit(plan_of(json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 7}}}}}}));
   EXPECT_TRUE((*store.catalog().status(fresh.study_id))["eta_s"].is_null());
 }
+
+// A version-1 store (lease tokens were claim counters) is migrated on open: its runs are claimed with
+// random tokens from then on.
+TEST(Store, AVersionOneStoreIsMigratedToRandomLeaseTokens) {
+  TempDir dir;
+  { Store store(dir.path, shpb::testing::fake_result_schema()); store.catalog().submit(plan_of(two_seed_study())); }
+  {
+    Db db(dir.path / "shpb.sqlite");
+    db.exec("ALTER TABLE run DROP COLUMN lease_key; PRAGMA user_version=1");
+  }
+  Store store(dir.path, shpb::testing::fake_result_schema());
+  const auto c = store.queue().claim("w", 30);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE(looks_like_lease_token(c->token)) << c->token;
+  EXPECT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 1.0}}, ""));
+  Db db(dir.path / "shpb.sqlite");
+  EXPECT_EQ(db.user_version(), kSchemaVersion);
+}

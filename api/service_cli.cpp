@@ -1,7 +1,7 @@
 // api/service_cli: see service_cli.hpp. File helpers and the body of `study run`, then the declare_*
-// functions (each command's flags), then the other bodies. Exit codes: 0 success, 1 failure (bad
-// study, failed runs, I/O), 2 usage error, 3 a worker stopped by its store or disk; every failure
-// ends with a one-line reason on stderr.
+// functions (each command's flags), then the other bodies. Exit codes: 0 success, 1 failure (failed
+// runs, I/O), 2 usage or input error (a bad flag, an invalid study file), 3 a worker stopped by its
+// store or disk; every failure ends with a one-line reason on stderr.
 #include "api/service_cli.hpp"
 
 #include <unistd.h>
@@ -97,6 +97,10 @@ std::string worker_owner() {
 int http_worker(const WorkerFlags& f, const runner::WorkerOptions& o, std::ostream& err, const runner::SceneOps& ops) {
   std::string why;
   if (!runner::parse_server_url(f.server, why)) throw UsageError("--server: " + why);
+  if (o.lease_s > runner::kMaxLease_s)
+    throw UsageError("--lease: " + std::to_string(std::lround(o.lease_s)) + " s is longer than the " +
+                     std::to_string(std::lround(runner::kMaxLease_s)) + " s a server grants: expected at most " +
+                     std::to_string(std::lround(runner::kMaxLease_s)));
   runner::HttpQueueOptions q;
   q.token = read_token(f.token_file);
   runner::HttpQueue queue(f.server, q, err);
@@ -108,7 +112,7 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
   const int workers = flags.workers;
   const double lease = flags.lease_s;
   auto plan = load_study(flags.file, ops, err, "shpb study run", flags.limits);
-  if (!plan) return 1;
+  if (!plan) return 2;
   const fs::path data = runner::resolve_data_dir(flags.data);
   runner::Store store(data, ops.results);
   // Always a study of its own (the record of this run and of its exports); its runs are shared with
@@ -130,7 +134,9 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
     const int64_t total = status["total"], done = c["done"], failed = c["failed"], cancelled = c["cancelled"];
     const int64_t finished = done + failed + cancelled;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    const double eta = finished > 0 ? elapsed / static_cast<double>(finished) * static_cast<double>(total - finished) : NAN;
+    // The store's estimate: from the runs' durations, so runs shared with an earlier study, done
+    // before this one started, do not make the rest look fast.
+    const double eta = status["eta_s"].is_number() ? status["eta_s"].get<double>() : NAN;
     out << "\r\033[K[study " << sub.study_id << "] " << finished << "/" << total << " runs, " << failed << " failed, "
         << c["running"].get<int64_t>() << " running, elapsed " << format_duration(elapsed) << ", ETA "
         << (finished == total ? std::string("0m00s") : format_duration(eta)) << std::flush;
@@ -188,7 +194,7 @@ void declare_data(CLI::App& app, StudyFlags& f) {
 }  // namespace
 
 void declare_resubmit(CLI::App& app, StudyFlags& f) {
-  app.add_flag("--new", f.resubmit, "store a new study even when an identical one (same JSON) is stored");
+  app.add_flag("--new", f.resubmit, "store a new study even when an identical one (the same runs, name and settings) is stored");
 }
 
 void declare_study_submit(CLI::App& app, StudyFlags& f) {
@@ -196,9 +202,10 @@ void declare_study_submit(CLI::App& app, StudyFlags& f) {
   add_limits(app, f.limits);
   declare_resubmit(app, f);
   declare_data(app, f);
-  app.footer("Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when an identical\n"
-             "study (not cancelled) was stored before and is answered instead (--new stores another); an\n"
-             "invalid study is listed error by error and nothing is stored.");
+  app.footer("Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when a study\n"
+             "(not cancelled) that runs exactly the same runs (file contents included) was stored before and is\n"
+             "answered instead (--new stores another); an invalid study is listed error by error, nothing is\n"
+             "stored and the exit code is 2.");
 }
 
 void declare_study_run(CLI::App& app, StudyFlags& f) {
@@ -322,7 +329,7 @@ int study_command_body(const std::string& sub, const StudyFlags& f, std::ostream
     }
     if (sub == "submit") {
     auto plan = load_study(f.file, ops, err, "shpb study submit", f.limits);
-      if (!plan) return 1;
+      if (!plan) return 2;
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     const auto r = store.catalog().submit(*plan, /*reuse_identical=*/!f.resubmit);
     json answer = {{"id", r.study_id}, {"runs", r.runs}, {"new_runs", r.new_runs}, {"requeued", r.requeued}};
@@ -397,7 +404,13 @@ std::string retry_refusal(const runner::RetryResult& r, int64_t study, std::opti
 
 std::string read_token(const std::string& token_file) {
   if (!token_file.empty()) {
-    std::string t = read_file(token_file);
+    // An input error (exit 2), like every other flag naming a file that is not there.
+    std::string t;
+    try {
+      t = solver::read_input_file(token_file, 1 << 16);  // a FIFO or /dev/zero is refused, not read
+    } catch (const solver::InputFileError& e) {
+      throw UsageError(std::string("token file: ") + e.what());
+    }
     while (!t.empty() && (t.back() == '\n' || t.back() == '\r' || t.back() == ' ')) t.pop_back();
     if (t.empty()) throw UsageError("token file " + token_file + " is empty");
     return t;

@@ -4,6 +4,7 @@
 
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "runner/store.hpp"
 #include "runner/store_schema.hpp"
@@ -17,6 +18,12 @@ using shpb::runner::Store;
 namespace {
 
 using Env = FakeEnv;
+
+// The JSON answer of the last command (out.txt gathers every command's stdout).
+json last_answer(const Env& e) {
+  const auto lines = lines_of(e.out());
+  return lines.empty() ? json() : json::parse(lines.back());
+}
 
 }  // namespace
 
@@ -42,6 +49,35 @@ TEST(Reliability, KilledWorkerRunIsRequeuedAfterLeaseExpiryAndFinishesOnce) {
   EXPECT_EQ(e.executions()[2], 2);  // the killed attempt (whose child died with its worker) and the one that finished
   EXPECT_EQ(store.reports().count_runs({"running", "queued"}), 0);
   EXPECT_TRUE(fs::exists(store.files().h5_path(info["hash"])));
+}
+
+// SIGTERM to the worker and its child at once (what Slurm's scancel, time limit and preemption do to
+// every process of a task): the run is handed back uncounted, however the two signals interleave,
+// and the next worker's attempt is attempt 1. Twice, so that a counted attempt would show as 2.
+TEST(Reliability, SigtermToTheWorkerAndItsChildTogetherHandsTheRunBackUncounted) {
+  Env e;
+  ASSERT_EQ(e.run({"study", "submit", e.study(fake_study({{{"sleep_s", 30.0}}})).string()}), 0);
+  Store store(e.data(), fake_result_schema());
+  for (int round = 1; round <= 2; ++round) {
+    const pid_t w = e.worker("30");
+    ASSERT_TRUE(wait_until([&] { return e.executions()[2] == round; }, 20));  // run 2's child is computing
+    pid_t child = 0;
+    for (const auto& l : lines_of(e.log())) {
+      std::istringstream in(l);
+      int64_t run = 0, attempt = 0;
+      std::string token;
+      in >> run >> token >> attempt >> child;
+      EXPECT_EQ(attempt, 1) << l;
+    }
+    ASSERT_GT(child, 0);
+    kill(child, SIGTERM);  // the child first, as when the task's signal reaches it before the worker's
+    kill(w, SIGTERM);
+    EXPECT_EQ(wait_exit(w, 15), 0) << slurp(e.err());
+    const json info = *store.reports().run_info(2);
+    EXPECT_EQ(info["state"], "queued") << round;
+    EXPECT_EQ(info["attempts"], 0) << round;
+    EXPECT_EQ(slurp(e.err()).find("killed by signal"), std::string::npos) << slurp(e.err());
+  }
 }
 
 TEST(Reliability, KilledCoordinatorLeavesTheStudyFullyStoredOrAbsent) {
@@ -100,11 +136,12 @@ TEST(Reliability, ManyConcurrentClaimersGiveEachAttemptExactlyOneHolder) {
   for (pid_t w : workers) EXPECT_EQ(wait_exit(w, 30), 0);
   Store store(e.data(), fake_result_schema());
   EXPECT_EQ(store.reports().count_runs({"done"}), 61);
-  std::set<std::pair<int64_t, int64_t>> holders;
+  std::set<std::pair<int64_t, std::string>> holders;
   std::set<int64_t> pids;
   for (const auto& l : lines_of(e.log())) {
     std::istringstream in(l);
-    int64_t run = 0, token = 0, attempt = 0, pid = 0;
+    int64_t run = 0, attempt = 0, pid = 0;
+    std::string token;
     in >> run >> token >> attempt >> pid;
     EXPECT_TRUE(holders.insert({run, token}).second) << "two holders of run " << run << " token " << token;
     EXPECT_EQ(attempt, 1);
@@ -138,7 +175,7 @@ TEST(Reliability, PausedWorkerCannotOverwriteTheNewerResult) {
   EXPECT_EQ(after["state"], "done");
   EXPECT_EQ(after["result"]["lease_token"], newer["result"]["lease_token"]);
   EXPECT_EQ(after["result"]["attempt"], 2);
-  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])), "token " + std::to_string(after["result"]["lease_token"].get<int64_t>()) + "\n");
+  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])), "token " + after["result"]["lease_token"].get<std::string>() + "\n");
   EXPECT_NE(slurp(e.err()).find("result refused"), std::string::npos);
 }
 
@@ -232,7 +269,7 @@ TEST(Cli, ErrorsExitNonZeroWithAOneLineReason) {
   EXPECT_NE(slurp(e.err()).find("unknown flag --bogus"), std::string::npos);
   EXPECT_EQ(e.run({"study", "status", "42"}), 1);
   EXPECT_NE(slurp(e.err()).find("no study with id 42"), std::string::npos);
-  EXPECT_EQ(e.run({"study", "submit", e.study({{"base", {{"type", "nope"}}}}).string()}), 1);
+  EXPECT_EQ(e.run({"study", "submit", e.study({{"base", {{"type", "nope"}}}}).string()}), 2);  // an input error
   EXPECT_NE(slurp(e.err()).find("/base/type: "), std::string::npos);
   EXPECT_NE(slurp(e.err()).find("nothing stored"), std::string::npos);
   EXPECT_EQ(e.run({"study", "export", "1", "--format", "xls"}), 2);
@@ -252,4 +289,46 @@ TEST(Cli, AHostileStudyNameRunsNoCommandWhenItsFigureIsDrawn) {
   EXPECT_TRUE(fs::exists(e.data() / "exports" / "study-1.svg")) << slurp(e.err());
   EXPECT_FALSE(fs::exists(marker));
   EXPECT_NE(slurp(e.data() / "exports" / "study-1.svg").find("system(\"touch"), std::string::npos);  // shown as text
+}
+
+// A resubmitted study whose file changed is not a duplicate: the duplicate check compares what would
+// run (the runs' hashes cover the file's content), so the new content runs and is what is read back.
+TEST(Cli, AResubmittedStudyWhoseFileChangedIsNotADuplicate) {
+  Env e;
+  write_text(e.dir.path / "wave.csv", "0,0\n10,200\n");
+  const json study = {{"name", "csv"}, {"base", {{"type", "fake"}, {"fake", {{"file", "wave.csv"}}}}}};
+  const fs::path file = e.study(study);
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  EXPECT_EQ(last_answer(e), (json{{"id", 1}, {"runs", 2}, {"new_runs", 2}, {"requeued", 0}}));
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0);  // unchanged: the same study
+  EXPECT_EQ(last_answer(e)["duplicate_of"], 1);
+  write_text(e.dir.path / "wave.csv", "0,0\n10,600\n");
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  const json again = last_answer(e);
+  EXPECT_FALSE(again.contains("duplicate_of")) << again;
+  EXPECT_EQ(again["id"], 2);
+  EXPECT_EQ(again["new_runs"], 1);  // the dynamic run; its static reference reads no file
+  Store store(e.data(), fake_result_schema());
+  const auto scene_of = [&](int64_t study_id) {
+    for (const auto& row : store.reports().table_rows(study_id)) return (*store.reports().run_info(row.run_id))["scene"];
+    return json();
+  };
+  EXPECT_EQ(scene_of(1)["fake"]["file_text"], "0,0\n10,200\n");
+  EXPECT_EQ(scene_of(2)["fake"]["file_text"], "0,0\n10,600\n");
+  // Text that differs in spacing and key order only, for the same content: still a duplicate of 2.
+  write_text(file, "{ \"base\": {\"fake\": {\"file\": \"wave.csv\"}, \"type\": \"fake\"},\n \"name\": \"csv\" }");
+  ASSERT_EQ(e.run({"study", "submit", file.string()}), 0) << slurp(e.err());
+  EXPECT_EQ(last_answer(e)["duplicate_of"], 2);
+}
+
+// A study nested 10^5 deep is an input error: exit 2, naming the path it was under.
+TEST(Cli, ADeeplyNestedStudyExits2NamingItsPath) {
+  Env e;
+  write_text(e.dir.path / "deep.json", R"({"base": {"type": "fake"}, "max_attempts": )" + std::string(100000, '[') +
+                                           std::string(100000, ']') + "}");
+  EXPECT_EQ(e.run({"study", "submit", (e.dir.path / "deep.json").string()}), 2);
+  const std::string err = slurp(e.err());
+  EXPECT_NE(err.find("  /max_attempts/0/0/0/"), std::string::npos) << err;
+  EXPECT_NE(err.find(": refused: nested deeper than 64 levels\n"), std::string::npos) << err;
+  EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
 }

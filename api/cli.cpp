@@ -11,6 +11,7 @@
 #include "api/cli_slurm.hpp"
 #include "api/service_cli.hpp"
 #include "runner/table_writer.hpp"
+#include "solver/run_scene.hpp"
 
 namespace shpb::api {
 
@@ -61,8 +62,12 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
   shpb.footer(  // after the subcommands, which would inherit it
       "Exit codes: 0 success, 1 a failed run, 2 a usage or input error (one line on stderr,\n"
       "\"shpb COMMAND: REASON\"). The data folder of the study service is --data DIR, else $SHPB_DATA,\n"
-      "else ./data.");
+      "else ./data. shpb --version prints the solver version (part of every run's identity).");
 
+  if (args.size() == 1 && args[0] == "--version") {
+    out << "shpb " << solver::kSolverVersion << "\n";
+    return 0;
+  }
   const Args words = args.size() == 1 && args[0] == "help" ? Args{"--help"} : args;
   if (const auto code = parse_command_line(shpb, words, out, err)) return *code;
   try {

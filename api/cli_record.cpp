@@ -21,11 +21,13 @@ namespace rec = shpb::solver::records;
 struct ImportFlags {
   std::string record, describe, out;
   bool dispersion = false;
+  double resolution_scale = 0.0;  // 0: the description's (else 1)
 };
 struct AnalyseFlags {
   std::string dir;
-  std::string definitions = "model";
+  std::string definitions;  // "": the record's (chosen at import), else model | isrm
   std::string stress, strain_rate, loading_rate;
+  double rise_from = 0.0, rise_to = 0.0;  // 0: the record's
 };
 
 void declare_import(CLI::App& app, ImportFlags& f) {
@@ -38,22 +40,34 @@ void declare_import(CLI::App& app, ImportFlags& f) {
       ->type_name("DIR");
   app.add_flag("--dispersion-correction", f.dispersion,
                "shift the waves to the faces with the Pochhammer-Chree phase velocity (also /analysis/dispersion_correction)");
-  app.footer("Removes each channel's baseline offset, finds the incident front, averages gauge pairs, separates\n"
-             "incident and reflected waves (time window, or the two-gauge method with two incident stations) and\n"
-             "writes the incident pulse as a wave CSV plus the three waves at the faces. Prints record.json.");
+  add_number(app, "--resolution-scale", f.resolution_scale, NumberKind::positive,
+             "the written scene.json's /specimen/resolution_scale (also /specimen/resolution_scale; default 1)");
+  app.footer("Takes each channel's baseline offset and noise from the quiet pre-trigger, finds the incident pulse's\n"
+             "toe, front (back-extrapolated rise) and end (its own fall), averages gauge pairs, separates incident\n"
+             "and reflected waves (time window, or the two-gauge method with two incident stations) and writes the\n"
+             "incident pulse as a wave CSV plus the three waves at the faces. Prints record.json (times and margins\n"
+             "under \"detection\").");
 }
 
 int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
   try {
     rec::RecordDescription d = rec::load_description(f.describe);
     if (f.dispersion) d.dispersion_correction = true;
+    if (f.resolution_scale > 0) {
+      if (f.resolution_scale > 100) throw rec::RecordError("--resolution-scale: " + std::to_string(f.resolution_scale) +
+                                                           ": expected > 0 and <= 100");
+      d.specimen.resolution_scale = f.resolution_scale;
+    }
     const rec::RecordTable table = rec::read_record_file(f.record, d);
     const rec::ImportedRecord r = rec::import_record(table, d);
     const json summary = rec::write_import(r, d, f.out, std::filesystem::path(f.record).filename().string());
     out << summary.dump(2) << "\n";
     for (const std::string& w : r.warnings) err << "shpb record import: warning: " << w << "\n";
+    if (!d.bars.poisson_given)
+      err << "shpb record import: note: the bars' Poisson's ratio is the default 0.3 (no /bars/poisson; it sets the "
+             "dispersion correction)\n";
     return 0;
-  } catch (const rec::RecordError& e) {
+  } catch (const std::invalid_argument& e) {  // RecordError, InputFileError: the input's fault
     err << "shpb record import: " << e.what() << "\n";
     return 2;
   }
@@ -61,17 +75,22 @@ int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
 
 void declare_analyse(CLI::App& app, AnalyseFlags& f) {
   app.add_option("DIR", f.dir, "a folder written by shpb record import (or its record.json)")->required();
-  app.add_option("--definitions", f.definitions, "model (the project's analysis) or isrm (Zhou et al. 2012)")
-      ->check(one_of({"model", "isrm"}))
-      ->default_str("model");
+  app.add_option("--definitions", f.definitions,
+                 "model (the project's analysis) or isrm (Zhou et al. 2012); default: the record's (/analysis/definitions)")
+      ->check(one_of({"model", "isrm"}));
   app.add_option("--stress", f.stress, "back (1-wave, F_b), front (2-wave, F_a) or mean (3-wave)")
       ->check(one_of({"back", "front", "mean"}));
   app.add_option("--strain-rate", f.strain_rate, "reflected (1-wave, 2 c eps_R / L_s) or three_wave (compression)")
       ->check(one_of({"reflected", "three_wave"}));
   app.add_option("--loading-rate", f.loading_rate, "rise (strength / rise time) or linear_fit (30-70 % slope)")
       ->check(one_of({"rise", "linear_fit"}));
-  app.footer("Runs the project's SHPB analysis on the measured waves: strength, the three strain rates, loading\n"
-             "rate, equilibrium (and strain at failure in compression), each definition named in the output.");
+  add_number(app, "--rate-rise-from", f.rise_from, NumberKind::positive,
+             "the rise strain rate from this fraction of the peak stress (default the record's, 0.5)");
+  add_number(app, "--rate-rise-to", f.rise_to, NumberKind::positive,
+             "... to this fraction of it (1: the peak; default the record's, 1)");
+  app.footer("Runs the project's SHPB analysis on the measured waves of the loading pulse: strength, the three\n"
+             "strain rates, the rise strain rate (mean over a stated part of the rise), loading rate, equilibrium\n"
+             "(and strain at failure in compression), each definition named in the output.");
 }
 
 int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
@@ -79,12 +98,21 @@ int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
     std::filesystem::path file(f.dir);
     if (std::filesystem::is_directory(file)) file /= "record.json";
     const rec::StoredRecord r = rec::load_stored_record(file);
-    rec::AnalysisOptions o = f.definitions == "isrm" ? rec::isrm_options() : rec::AnalysisOptions{};
+    rec::AnalysisOptions o = r.options;  // the definitions chosen at import
+    if (!f.definitions.empty()) {
+      const double window = o.window_end_s, from = o.rise_from, to = o.rise_to;
+      o = f.definitions == "isrm" ? rec::isrm_options() : rec::AnalysisOptions{};
+      o.window_end_s = window;
+      o.rise_from = from;
+      o.rise_to = to;
+    }
+    if (f.rise_from > 0) o.rise_from = f.rise_from;
+    if (f.rise_to > 0) o.rise_to = f.rise_to;
     if (!f.stress.empty()) o.stress = f.stress;
     if (!f.strain_rate.empty()) o.strain_rate = f.strain_rate;
     if (!f.loading_rate.empty()) o.loading_rate = f.loading_rate;
     json j = rec::analyse_waves(r.faces, r.bars, r.specimen, o).fields;
-    j["definitions_set"] = f.definitions;
+    j["definitions_set"] = o.definitions;
     j["record"] = r.summary.value("record", "");
     out << j.dump(2) << "\n";
     return 0;

@@ -163,7 +163,7 @@ json run_scene(const json& scene, const RunOptions& options) {
   const Packing packing = scene_packing(s, options.packing_cache, stats, cached);
   World world = scene_world(s, packing);
   world.params.threads = options.threads;
-  measure_packing(world, s.specimen, stats);
+  measure_packing(packing, world, s.specimen, stats);
   RunRecord rec = run_kind(s, std::move(world));
   rec.packing = stats;
 

@@ -4,12 +4,14 @@
 // by the imported pulse compares with it; bad records name their line and column; the new scene
 // checks refuse what they should.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <random>
 #include <sstream>
@@ -176,17 +178,25 @@ TEST(LabRecord, ImportAndAnalyseRecoverTheSimulationsNumbers) {
   EXPECT_NEAR(r.channels[1].baseline, -0.03, 1e-4);
   EXPECT_NEAR(r.channels[0].baseline_strain, 0.05 * g, 1e-7);
   // Front: the wave2 trapezoid reaches the gauge (1830 - 930) mm / c after t = 0, i.e. -150 us + 181 us;
-  // the 2 % crossing of a 100 us rise lies 2 us later.
+  // the back-extrapolation of its straight rise gives that time.
   const double c = std::sqrt(200e9 / 8100.0);
-  EXPECT_NEAR(r.front_s, 0.900 / c - 150e-6 + 2e-6, 1.0e-6);
+  EXPECT_NEAR(r.front_s, 0.900 / c - 150e-6, 1.0e-6);
   EXPECT_NEAR(r.pulse_duration_s, 220e-6, 6e-6);
   write_import(r, d, dir / "out", "test1.txt");
   for (const char* f : {"incident_wave.csv", "measured_waves.csv", "record.json", "scene.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
   const StoredRecord stored = load_stored_record(dir / "out" / "record.json");
-  const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen);
+  const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen, stored.options);
   expect_recovers(a, sim);
   EXPECT_NEAR(a.equilibrium.measure, sim.field("equilibrium_error"), 0.02);
+  // The analysis sees the loading pulse only: the 2-wave stress's peak lies in it, at a positive rate.
+  AnalysisOptions front = stored.options;
+  front.stress = "front";
+  const WaveAnalysis af = analyse_waves(stored.faces, stored.bars, stored.specimen, front);
+  EXPECT_LE(af.peak_time_s, stored.options.window_end_s);
+  EXPECT_NEAR(stored.options.window_end_s, stored.lead_s + r.pulse_duration_s + 10e-6, 1e-9);
+  EXPECT_GT(af.strain_rate[0], 0.0);
+  EXPECT_NEAR(af.strength_Pa, a.strength_Pa, 0.2 * a.strength_Pa);
   // The imported pulse is the wave2 trapezoid (298 MPa) within the noise.
   const Measured pulse = load_wave_csv((dir / "out" / "incident_wave.csv").string());
   double top = 0;
@@ -207,12 +217,19 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
   const Simulated sim = simulate(coarse_compression());
   const auto dir = temp_dir("driven");
   std::ofstream(dir / "test1.txt") << make_record(sim, 2e-4);
-  const RecordDescription d = parse_description(description(), "descr");
+  // The description states the specimen's density, the scene's resolution scale and the ISRM
+  // definitions; the written scene.json runs as written, and the comparison uses the ISRM's.
+  json dj = description();
+  dj["specimen"]["density_kg_m3"] = 2700;
+  dj["specimen"]["resolution_scale"] = 4.0;
+  dj["analysis"] = {{"definitions", "isrm"}};
+  const RecordDescription d = parse_description(dj, "descr");
   write_import(import_record(read_record_file(dir / "test1.txt", d), d), d, dir / "out", "test1.txt");
   std::ifstream in(dir / "out" / "scene.json");
   json scene = json::parse(in);
   EXPECT_EQ(scene["wave"]["record"], std::filesystem::absolute(dir / "out" / "record.json").lexically_normal().string());
-  scene["specimen"]["resolution_scale"] = 4.0;
+  EXPECT_EQ(scene["specimen"]["density_kg_m3"], 2700.0);
+  EXPECT_EQ(scene["specimen"]["resolution_scale"], 4.0);
   RunOptions options;
   options.out_dir = dir / "run";
   const json result = run_scene(scene, options);
@@ -222,6 +239,14 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
   EXPECT_TRUE(std::filesystem::exists(dir / "run" / "record_comparison.svg"));
   const double ms = cmp["dynamic_strength_MPa"]["measured"], ss = cmp["dynamic_strength_MPa"]["simulated"];
   EXPECT_NEAR(ss, ms, 0.05 * ms);
+  EXPECT_EQ(cmp["options"]["definitions"], "isrm");
+  EXPECT_EQ(cmp["options"]["stress"], "mean");
+  EXPECT_NE(cmp["definitions"]["stress"].get<std::string>().find("3-wave"), std::string::npos);
+  EXPECT_NEAR(cmp["strain_rate_rise_per_s"]["simulated"].get<double>(), cmp["strain_rate_rise_per_s"]["measured"].get<double>(),
+              0.1 * cmp["strain_rate_rise_per_s"]["measured"].get<double>());
+  // The comparison's clock is named: the run's time of its t = 0 is L_i / c.
+  EXPECT_NEAR(cmp["run_clock_offset_us"].get<double>(), 1830.0 / std::sqrt(200e9 / 8100.0) * 1e3, 1e-6);
+  EXPECT_EQ(result["particles"], 866);
   EXPECT_LT(cmp["reflected"]["rms_relative"].get<double>(), 0.1);
   EXPECT_LT(cmp["transmitted"]["rms_relative"].get<double>(), 0.15);
   EXPECT_NEAR(cmp["transmitted"]["simulated"]["peak_time_us"].get<double>(),
@@ -412,6 +437,10 @@ TEST(LabRecord, CommandLine) {
   EXPECT_EQ(packed["particles"], ran["particles"]);
   EXPECT_EQ(packed["bonds"], ran["bonds"]);
   EXPECT_EQ(packed["particles"].get<int>(), 866);
+  // One porosity for one packing: the nominal cylinder's, whichever way the run turns the specimen.
+  EXPECT_NEAR(packed["porosity"].get<double>(), ran["packing"]["porosity"].get<double>(), 1e-12);
+  EXPECT_GT(packed["porosity"].get<double>(), 0.05);
+  EXPECT_LT(packed["porosity"].get<double>(), 0.2);
   const auto [code, text] = cli({"record", "import", (dir / "test1.txt").string(), "--describe",
                                  (dir / "descr.json").string(), "--out", (dir / "out").string()});
   ASSERT_EQ(code, 0);
@@ -422,6 +451,17 @@ TEST(LabRecord, CommandLine) {
   EXPECT_EQ(a["options"]["stress"], "mean");
   EXPECT_NE(a["definitions"]["strain_rate_1"].get<std::string>().find("3-wave"), std::string::npos);
   EXPECT_GT(a["dynamic_strength_MPa"].get<double>(), 0.0);
+  EXPECT_EQ(json::parse(text)["bar_poisson_source"], "/bars/poisson");
+  // Without /bars/poisson the 0.3 default is stated, in record.json and on stderr.
+  json no_nu = description();
+  no_nu["bars"].erase("poisson");
+  std::ofstream(dir / "descr_nu.json") << no_nu.dump();
+  std::string note;
+  const auto [code_nu, text_nu] = cli({"record", "import", (dir / "test1.txt").string(), "--describe",
+                                       (dir / "descr_nu.json").string(), "--out", (dir / "nu").string()}, &note);
+  ASSERT_EQ(code_nu, 0);
+  EXPECT_EQ(json::parse(text_nu)["bar_poisson_source"], "default 0.3 (no /bars/poisson)");
+  EXPECT_NE(note.find("the bars' Poisson's ratio is the default 0.3"), std::string::npos) << note;
   std::ofstream(dir / "bad.txt") << "h1\nh2\nh3\n0,0;0,1;0,2;0,3;0,4\n1,0e-6;0,1;x;0,3;0,4\n";
   std::string err;
   EXPECT_EQ(cli({"record", "import", (dir / "bad.txt").string(), "--describe", (dir / "descr.json").string(), "--out",
@@ -455,8 +495,318 @@ TEST(LabRecord, BrazilianRecordRecoversTheSimulationsNumbers) {
   const auto dir = temp_dir("brazilian");
   write_import(r, d, dir, "bd.txt");
   const StoredRecord stored = load_stored_record(dir / "record.json");
-  const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen);
+  const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen, stored.options);
   expect_recovers(a, sim, 0.02);
   EXPECT_EQ(a.fields["definitions"]["strain_rate_3"], "(1 + 3 nu) slope / E_s (Eq. 11)");
+  std::filesystem::remove_all(dir);
+}
+
+// --- shaped pulses and the checks of a wrong setup ---
+
+namespace {
+
+// A shaped pulse (a pulse shaper's slow toe): a quadratic toe to 15 % of `amplitude` over `toe`
+// (a fraction of the rise), then a straight main rise to the peak at `rise`, a plateau and a fall.
+double shaped(double t, double amplitude, double rise, double toe_fraction, double plateau, double fall) {
+  const double toe = toe_fraction * rise;
+  if (t <= 0 || t >= rise + plateau + fall) return 0.0;
+  if (t < toe) return amplitude * 0.15 * (t / toe) * (t / toe);
+  if (t < rise) return amplitude * (0.15 + 0.85 * (t - toe) / (rise - toe));
+  if (t < rise + plateau) return amplitude;
+  return amplitude * (rise + plateau + fall - t) / fall;
+}
+
+// The face-time zero of the shaped pulse's main rise back-extrapolated to zero.
+double shaped_front(double rise, double toe_fraction) {
+  const double toe = toe_fraction * rise;
+  return toe - 0.15 * (rise - toe) / 0.85;
+}
+
+// A titanium bar set as the lab's (50 mm bars, gauges 1.25 m and 1.00 m, 1.25 MHz, ';'-separated
+// volts with a decimal comma and a diametral pair per station, +-10 % bending): the station strains
+// from the face waves I, R, T (tension > 0; T's free-end reflection included), offsets and noise.
+struct TitaniumRig {
+  double E = 110e9, rho = 4430, dt = 0.8e-6, t_face = 600e-6, duration = 1600e-6;
+  double gi = 1.25, gt = 1.00, Li = 3.0, Lt = 2.5;
+  double strain_per_volt = 1e-3;  // 1 V = 1000 microstrain
+  double noise = 0.0;             // strain, each gauge
+  double c() const { return std::sqrt(E / rho); }
+  std::string record(const std::function<double(double)>& I, const std::function<double(double)>& R,
+                     const std::function<double(double)>& T, double gain_error = 1.0) const {
+    std::mt19937 rng(11);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    std::ostringstream o;
+    o << "Titan SHPB; Versuch 7\nt;I1;I2;T1;T2\n";
+    const double back_t = 2.0 * (Lt - gt) / c();
+    char buf[256];
+    for (double t = 0; t < duration; t += dt) {
+      const double tf = t - t_face;
+      const double ei = I(tf + gi / c()) + R(tf - gi / c());
+      const double et = T(tf - gt / c()) - T(tf - gt / c() - back_t);  // the free end returns it as tension
+      const double v[4] = {(1.1 * ei + noise * n01(rng)) / strain_per_volt * gain_error + 0.05,
+                           (0.9 * ei + noise * n01(rng)) / strain_per_volt * gain_error - 0.03,
+                           (1.1 * et + noise * n01(rng)) / strain_per_volt * gain_error + 0.02,
+                           (0.9 * et + noise * n01(rng)) / strain_per_volt * gain_error + 0.01};
+      std::snprintf(buf, sizeof buf, "%.4f;%.7f;%.7f;%.7f;%.7f\n", t * 1e6, v[0], v[1], v[2], v[3]);
+      std::string row(buf);
+      std::replace(row.begin(), row.end(), '.', ',');
+      o << row;
+    }
+    return o.str();
+  }
+  json description() const {
+    return {{"format", {{"header_lines", 2}, {"separator", ";"}, {"decimal", ","},
+                        {"columns", {"t", "I1", "I2", "T1", "T2"}}, {"time_unit", "us"}}},
+            {"channels", {{"unit", "V"}, {"gain", {{"strain_per_volt", strain_per_volt}}}}},
+            {"bars", {{"modulus_GPa", E / 1e9}, {"density_kg_m3", rho}, {"diameter_mm", 50}, {"poisson", 0.34},
+                      {"incident_length_mm", Li * 1e3}, {"transmission_length_mm", Lt * 1e3}}},
+            {"gauges", {{"incident", {{{"distance_mm", gi * 1e3}, {"columns", {"I1", "I2"}}}}},
+                        {"transmission", {{{"distance_mm", gt * 1e3}, {"columns", {"T1", "T2"}}}}}}},
+            {"specimen", {{"type", "compression"}, {"diameter_mm", 41}, {"length_mm", 40}, {"modulus_GPa", 14}}}};
+  }
+};
+
+ImportedRecord import_text(const std::string& text, const json& description) {
+  const RecordDescription d = parse_description(description, "descr.json");
+  return import_record(read_record_text(text, d, "rec.txt"), d);
+}
+
+}  // namespace
+
+// Shaped pulses (a toe of 20 % and 40 % of a 150 us rise, 400 us long, 1 % noise) on the titanium
+// set: the baseline and noise come from the pre-trigger only, the front is the main rise's
+// back-extrapolation wherever the toe lies, the end is the pulse's own fall (about 100 us before the
+// reflected toe arrives), the transmitted pulse's end is found before its free-end reflection, and
+// the times and margins are reported.
+TEST(LabRecordShaped, ToeDoesNotMoveTheFrontOrTheBaseline) {
+  TitaniumRig rig;
+  rig.noise = 10e-6;  // 1 % of the 1000 microstrain peak
+  const double c = rig.c(), rise = 150e-6, plateau = 150e-6, fall = 100e-6;
+  for (const double toe : {0.2, 0.4}) {
+    const auto I = [&](double t) { return -1000e-6 * shaped(t, 1.0, rise, toe, plateau, fall); };
+    const auto R = [&](double t) { return -0.6 * I(t); };
+    const auto T = [&](double t) { return 0.4 * I(t); };
+    const ImportedRecord r = import_text(rig.record(I, R, T), rig.description());
+    const double at_gauge = rig.t_face - rig.gi / c;  // the pulse's t = 0 at the incident gauge
+    EXPECT_EQ(r.separation, "time_window") << "toe " << toe;
+    EXPECT_NEAR(r.front_s, at_gauge + shaped_front(rise, toe), 1.5e-6) << "toe " << toe;
+    // The end: the fall through max(2 % of the peak, 5 noise), 3.5 % here.
+    const double level = std::max(0.02, 5 * r.noise_microstrain / 1000.0);
+    EXPECT_NEAR(r.end_s, at_gauge + 400e-6 - level * fall, 1.5e-6) << "toe " << toe;
+    EXPECT_GT(r.toe_start_s, at_gauge);
+    EXPECT_LT(r.toe_start_s, at_gauge + 0.5 * toe * rise) << "toe " << toe;
+    EXPECT_NEAR(r.reflected_arrival_s - r.end_s, 2 * rig.gi / c - 400e-6 + (r.toe_start_s - at_gauge) + level * fall, 1.5e-6);
+    EXPECT_GT(r.reflected_arrival_s - r.end_s, 90e-6);
+    EXPECT_NEAR(r.pulse_duration_s, 400e-6 - (r.toe_start_s - at_gauge) - level * fall, 1.5e-6);
+    // Offsets 0.05 and -0.03 V exactly, the noise of the pair mean 10 / sqrt(2) microstrain within 10 %.
+    EXPECT_NEAR(r.channels[0].baseline, 0.05, 0.002);
+    EXPECT_NEAR(r.channels[1].baseline, -0.03, 0.002);
+    EXPECT_NEAR(r.noise_microstrain, 10.0 / std::sqrt(2.0), 0.1 * 10.0 / std::sqrt(2.0)) << "toe " << toe;
+    EXPECT_LT(r.baseline_end_s, at_gauge);
+    // The transmitted pulse ends (400 us) before its free end's reflection returns (602 us after).
+    const double tr_start = rig.t_face + rig.gt / c;
+    const double tr_level = std::max(0.02, 5 * r.noise_microstrain / 400.0);
+    EXPECT_NEAR(r.transmitted_end_s, tr_start + 400e-6 - tr_level * fall, 2e-6);
+    EXPECT_NEAR(r.transmitted_reflection_s - r.transmitted_start_s, 2 * (rig.Lt - rig.gt) / c, 1e-9);
+    // The faces see I and R back, toe included, within the noise.
+    double worst = 0;
+    for (double t = -50e-6; t < 450e-6; t += 1e-6) {
+      worst = std::max(worst, std::abs(value_at(r.faces.incident, t + rig.t_face) - I(t)));
+      worst = std::max(worst, std::abs(value_at(r.faces.reflected, t + rig.t_face) - R(t)));
+    }
+    EXPECT_LT(worst, 50e-6);  // 5 noise standard deviations of the pair mean
+  }
+}
+
+// The refusal of an overlapping pulse counts the transmitted pulse without the free end's
+// reflection (575 us, not the 1,100 us to the record's end) and suggests the gauge position from it.
+TEST(LabRecordShaped, OverlapRefusalCountsThePulseOnly) {
+  TitaniumRig rig;
+  const auto trapezoid = [](double t, double rise, double plateau, double fall, double amplitude) {
+    if (t < 0 || t > rise + plateau + fall) return 0.0;
+    if (t < rise) return amplitude * t / rise;
+    if (t < rise + plateau) return amplitude;
+    return amplitude * (rise + plateau + fall - t) / fall;
+  };
+  rig.duration = 2200e-6;
+  const auto I = [&](double t) { return trapezoid(t, 80e-6, 415e-6, 80e-6, -800e-6); };
+  const auto R = [&](double t) { return -0.6 * I(t); };
+  const auto T = [&](double t) { return 0.4 * I(t); };
+  const std::string e = error_of([&] { import_text(rig.record(I, R, T), rig.description()); });
+  // c T / 2 = 4983 m/s x 575 us / 2 = 1.43 m.
+  EXPECT_NE(e.find("the transmitted pulse lasts 57"), std::string::npos) << e;
+  EXPECT_NE(e.find("gauge at least 14"), std::string::npos) << e;
+}
+
+// Checks of a wrong setup, each an error naming its key (the CLI exits 2 with it).
+TEST(LabRecordShaped, StationsAtOneDistance) {
+  TitaniumRig rig;
+  json dj = rig.description();
+  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}}, {{"distance_mm", 1250}, {"columns", {"I2"}}}};
+  const std::string e = error_of([&] { parse_description(dj, "descr.json"); });
+  EXPECT_NE(e.find("descr.json: /gauges/incident/1/distance_mm: 1250 mm: the two incident stations lie at one distance"),
+            std::string::npos) << e;
+  EXPECT_NE(e.find("one station with two columns"), std::string::npos) << e;
+}
+
+// A diametral pair declared as two stations at made-up distances: the record shows no delay between
+// them, where 500 mm would give 100 us; refused before the separation invents a 1,500 us pulse.
+TEST(LabRecordShaped, MadeUpStationSeparation) {
+  TitaniumRig rig;
+  rig.duration = 2200e-6;
+  const auto I = [&](double t) { return -800e-6 * shaped(t, 1.0, 100e-6, 0.3, 375e-6, 100e-6); };
+  const auto R = [&](double t) { return -0.6 * I(t); };
+  const auto T = [&](double t) { return 0.4 * I(t); };
+  json dj = rig.description();
+  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}}, {{"distance_mm", 750}, {"columns", {"I2"}}}};
+  const std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
+  EXPECT_NE(e.find("/gauges/incident/1/distance_mm: the incident wave passes station 1 "), std::string::npos) << e;
+  EXPECT_NE(e.find("give -100.3"), std::string::npos) << e;  // (750 - 1250) mm / c
+  EXPECT_NE(e.find("one station with"), std::string::npos) << e;
+}
+
+// A gain 100x too large: 9.6 % strain in a titanium bar, refused naming the gain; with a stated
+// yield the limit is yield / E.
+TEST(LabRecordShaped, BarStrainAboveTheLimit) {
+  TitaniumRig rig;
+  const auto I = [&](double t) { return -960e-6 * shaped(t, 1.0, 150e-6, 0.3, 150e-6, 100e-6); };
+  const auto R = [&](double t) { return -0.6 * I(t); };
+  const auto T = [&](double t) { return 0.4 * I(t); };
+  json dj = rig.description();
+  dj["channels"]["gain"]["strain_per_volt"] = 0.1;  // the record was written at 1e-3 per volt
+  std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
+  EXPECT_NE(e.find("the incident bar's strain reaches 9.6 % (96000 microstrain)"), std::string::npos) << e;
+  EXPECT_NE(e.find("/channels/gain"), std::string::npos) << e;
+  dj = rig.description();
+  dj["bars"]["yield_MPa"] = 50;  // 50 MPa / 110 GPa = 0.045 %: the 960 microstrain pulse is above it
+  e = error_of([&] { import_text(rig.record(I, R, T), dj); });
+  EXPECT_NE(e.find("above 0.0454545 % (/bars/yield_MPa 50 MPa"), std::string::npos) << e;
+  dj = rig.description();
+  dj["analysis"]["max_bar_strain"] = 0.02;
+  dj["channels"]["gain"]["strain_per_volt"] = 0.01;  // 0.96 % < 2 %: accepted
+  EXPECT_EQ(error_of([&] { import_text(rig.record(I, R, T), dj); }), "");
+}
+
+// Channels that read compression as positive, declared as tension-positive: the incident pulse of a
+// compression test comes out tensile; refused naming /channels/compression_positive.
+TEST(LabRecordShaped, TensileIncidentPulse) {
+  TitaniumRig rig;
+  const auto I = [&](double t) { return 800e-6 * shaped(t, 1.0, 150e-6, 0.3, 150e-6, 100e-6); };  // compression > 0
+  const auto R = [&](double t) { return -0.6 * I(t); };
+  const auto T = [&](double t) { return 0.4 * I(t); };
+  json dj = rig.description();
+  const std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
+  EXPECT_NE(e.find("the incident pulse is tensile"), std::string::npos) << e;
+  EXPECT_NE(e.find("compression test"), std::string::npos) << e;
+  EXPECT_NE(e.find("/channels/compression_positive true"), std::string::npos) << e;
+  dj["channels"]["compression_positive"] = true;
+  EXPECT_EQ(error_of([&] { import_text(rig.record(I, R, T), dj); }), "");
+}
+
+// The rise strain rate (the mean strain rate from 50 % of the peak stress to the peak) against its
+// closed form: eps_R = a t gives the 1-wave rate 2 c a t / L_s, whose mean over [t_50, t_p] is
+// 2 c a (t_50 + t_p) / 2 / L_s; the stress rises linearly to its peak at t_p, so t_50 = t_p / 2.
+TEST(LabRecordShaped, RiseStrainRateClosedForm) {
+  BarsSpec bars;
+  bars.modulus_Pa = 110e9;
+  bars.density_kg_m3 = 4430;
+  bars.diameter_m = 0.05;
+  SpecimenSpecRecord sp;
+  sp.diameter_m = 0.041;
+  sp.length_m = 0.040;
+  sp.modulus_Pa = 14e9;
+  const double dt = 0.8e-6, tp = 200e-6, a = 1.0;  // eps_R = a t (1/s)
+  Signal inc{0, dt, {}}, refl{0, dt, {}}, trans{0, dt, {}};
+  for (double t = 0; t < 600e-6; t += dt) {
+    const double ramp = t < tp ? t / tp : std::max(0.0, 1.0 - (t - tp) / 100e-6);
+    trans.values.push_back(-400e-6 * ramp);
+    refl.values.push_back(t < tp ? a * t * 1e-3 : 0.0);
+    inc.values.push_back(-400e-6 * ramp - refl.values.back());
+  }
+  const double c = bars.wave_speed();
+  const auto expected = [&](double from, double to) { return 2 * c * a * 1e-3 * 0.5 * (from + to) * tp / sp.length_m; };
+  AnalysisOptions o;
+  const WaveAnalysis w = analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o);
+  EXPECT_NEAR(w.rise_strain_rate, expected(0.5, 1.0), 0.002 * expected(0.5, 1.0));
+  EXPECT_NEAR(w.rise_window_s.first, 0.5 * tp, dt);
+  EXPECT_EQ(w.fields["definitions"]["strain_rate_rise"],
+            "1-wave: 2 c eps_R / L_s, mean from 50 % of the peak stress (on the rise) to the peak");
+  o.rise_from = 0.3;
+  o.rise_to = 0.9;
+  const WaveAnalysis w2 = analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o);
+  EXPECT_NEAR(w2.rise_strain_rate, expected(0.3, 0.9), 0.002 * expected(0.3, 0.9));
+  EXPECT_NE(w2.fields["definitions"]["strain_rate_rise"].get<std::string>().find("from 30 % of the peak stress (on the rise) to 90 %"),
+            std::string::npos);
+  o.rise_from = 0.9;
+  o.rise_to = 0.5;
+  EXPECT_NE(error_of([&] { analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o); }).find("expected 0 < from < to <= 1"),
+            std::string::npos);
+}
+
+// The description through the bounded reader: a FIFO, /dev/zero and a number beyond a double are
+// input errors (exit 2) that name the file or the key, at once.
+TEST(LabRecordShaped, DescriptionReadsAreBounded) {
+  const auto dir = temp_dir("bounded");
+  const auto cli = [](const std::vector<std::string>& args, std::string* err_text = nullptr) {
+    std::ostringstream out, err;
+    const int code = shpb::api::run_cli(args, out, err, shpb::testing::fake_scene_ops());
+    if (err_text) *err_text = err.str();
+    return std::pair{code, out.str()};
+  };
+  TitaniumRig rig;
+  std::ofstream(dir / "rec.txt") << "header\n";
+  std::string dj = rig.description().dump();
+  const auto at = dj.find("\"modulus_GPa\":110");
+  ASSERT_NE(at, std::string::npos);
+  dj.replace(at, 17, "\"modulus_GPa\":1e999");
+  std::ofstream(dir / "overflow.json") << dj;
+  std::string err;
+  EXPECT_EQ(cli({"record", "import", (dir / "rec.txt").string(), "--describe", (dir / "overflow.json").string(), "--out",
+                 (dir / "out").string()}, &err).first, 2);
+  EXPECT_EQ(err, "shpb record import: overflow.json: /bars/modulus_GPa: a number beyond the range of a double "
+                 "(expected a finite number)\n");
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  EXPECT_EQ(cli({"record", "import", (dir / "rec.txt").string(), "--describe", (dir / "fifo").string(), "--out",
+                 (dir / "out").string()}, &err).first, 2);
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  EXPECT_EQ(cli({"record", "import", "/dev/zero", "--describe", (dir / "overflow.json").string(), "--out",
+                 (dir / "out").string()}, &err).first, 2);
+  std::ofstream(dir / "descr.json") << rig.description().dump();
+  EXPECT_EQ(cli({"record", "import", "/dev/zero", "--describe", (dir / "descr.json").string(), "--out",
+                 (dir / "out").string()}, &err).first, 2);
+  EXPECT_NE(err.find("/dev/zero: not a regular file"), std::string::npos) << err;
+  EXPECT_EQ(cli({"record", "import", (dir / "fifo").string(), "--describe", (dir / "descr.json").string(), "--out",
+                 (dir / "out").string()}, &err).first, 2);
+  EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  // shpb --version prints the solver's version.
+  const auto [code, text] = cli({"--version"});
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(text, std::string("shpb ") + kSolverVersion + "\n");
+  std::filesystem::remove_all(dir);
+}
+
+// A simulation driven by a shaped pulse (a toe over 30 % of a 100 us rise), its gauges written as a
+// lab file (volts, offsets, noise, decimal comma, a diametral pair), imported and analysed: the
+// simulation's own strength, rates and loading rate within 1 %, the front at the main rise's
+// back-extrapolation.
+TEST(LabRecordShaped, ShapedPulseRecoversTheSimulationsNumbers) {
+  json scene = coarse_compression();
+  json samples = json::array();
+  for (int t = 0; t <= 221; ++t) samples.push_back({t, 298.0 * shaped(t * 1e-6, 1.0, 100e-6, 0.3, 60e-6, 60e-6)});
+  scene["wave"] = {{"shape", "csv"}, {"samples", samples}};
+  const Simulated sim = simulate(scene);
+  const RecordDescription d = parse_description(description(), "descr");
+  const ImportedRecord r = import_record(read_record_text(make_record(sim, 2e-4), d, "shaped.txt"), d);
+  EXPECT_EQ(r.separation, "time_window");
+  const double c = std::sqrt(200e9 / 8100.0);
+  EXPECT_NEAR(r.front_s, 0.900 / c - 150e-6 + shaped_front(100e-6, 0.3), 1.5e-6);
+  EXPECT_LT(r.toe_start_s, r.front_s - 5e-6);
+  const auto dir = temp_dir("shaped");
+  const json summary = write_import(r, d, dir, "shaped.txt");
+  EXPECT_GT(summary["detection"]["margin_to_reflected_us"].get<double>(), 100.0);
+  const StoredRecord stored = load_stored_record(dir / "record.json");
+  const WaveAnalysis a = analyse_waves(stored.faces, stored.bars, stored.specimen, stored.options);
+  expect_recovers(a, sim);
   std::filesystem::remove_all(dir);
 }

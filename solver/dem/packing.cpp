@@ -245,6 +245,14 @@ void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats&
   stats.porosity = lattice_porosity(world.particles, spec);
 }
 
+void measure_packing(const Packing& packing, const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+  measure_packing(world, spec, stats);
+  Particles p;
+  p.x = packing.x;
+  p.radius = packing.radius;
+  stats.porosity = lattice_porosity(p, spec);
+}
+
 void save_packing_text(const Packing& packing, const std::string& path) {
   std::ofstream out(path);
   if (!out) throw std::runtime_error("cannot write packing file " + path);

@@ -55,7 +55,11 @@ constexpr double kTable2Kn = 10.4e6;
 World bonded_world(const Packing& packing, const SpecimenSpec& spec, const WorldParams& params);
 
 // Statistics of a bonded world: porosity inside the specimen cylinder, coordination, bond count.
+// The world's particles must lie in the packing's frame (cylinder axis z, centred at the origin).
 void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats);
+// The same, the porosity from the packing itself: for a world whose specimen was turned onto the
+// bars' axis (scene_world), where the lattice of the nominal cylinder would miss it.
+void measure_packing(const Packing& packing, const World& world, const SpecimenSpec& spec, PackingStats& stats);
 
 // Plain-text export "x y z r" per line (m), readable by other DEM codes; and its loader.
 void save_packing_text(const Packing& packing, const std::string& path);

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -48,6 +49,7 @@ constexpr std::size_t kMaxRecordBytes = 256u << 20;  // 256 MiB
 constexpr std::size_t kMaxRecordRows = 4'000'000;
 constexpr std::size_t kMaxColumns = 64;
 constexpr std::size_t kMaxLineBytes = 4096;
+constexpr std::size_t kMaxDescriptionBytes = 1u << 20;  // 1 MiB
 
 // One gauge station: its distance from the specimen face and its columns (one gauge, or a
 // diametral pair whose mean cancels bending).
@@ -59,7 +61,9 @@ struct GaugeStation {
 
 struct BarsSpec {
   double modulus_Pa = 0, density_kg_m3 = 0, diameter_m = 0, poisson = 0.3;
+  bool poisson_given = false;  // false: the 0.3 default (stated in the import's output)
   double incident_length_m = 0, transmission_length_m = 0;
+  double yield_Pa = 0;  // the bars' yield stress (0: not given)
   double wave_speed() const;
   double area() const;
 };
@@ -68,6 +72,24 @@ struct SpecimenSpecRecord {
   std::string type = "compression";  // "compression" (shpb_compression) or "brazilian"
   double diameter_m = 0, length_m = 0;  // length: the cylinder's length or the disk's thickness
   double modulus_Pa = 0, poisson = 0.2;   // E_s and nu of the strain rates
+  double density_kg_m3 = 0;               // written to scene.json when given (0: the scene's default)
+  double resolution_scale = 1.0;          // written to scene.json (the scene's /specimen/resolution_scale)
+};
+
+// The analysis definitions a record is analysed with (record_analysis.hpp names each in its output).
+// `shpb record import` stores them in record.json from the description's /analysis block;
+// `shpb record analyse` and a record-driven run's record_comparison use them.
+struct AnalysisOptions {
+  std::string definitions = "model";      // the set the others start from: model | isrm
+  std::string stress = "back";            // back | front | mean
+  std::string strain_rate = "reflected";  // reflected | three_wave
+  std::string loading_rate = "";          // rise | linear_fit; "" = the kind's default
+  double equilibrium_tolerance = 0.15;
+  // The rise strain rate: the mean strain rate from rise_from x the peak stress (on the rise) to
+  // rise_to x the peak (1: the peak itself).
+  double rise_from = 0.5, rise_to = 1.0;
+  // The analysis sees the waves up to this time only (face clock; the end of the loading pulse).
+  double window_end_s = std::numeric_limits<double>::infinity();
 };
 
 struct RecordDescription {
@@ -83,8 +105,12 @@ struct RecordDescription {
   BarsSpec bars;
   SpecimenSpecRecord specimen;
   bool dispersion_correction = false;
-  double front_fraction = 0.02;   // the front: the first crossing of this fraction of the incident peak
+  double front_fraction = 0.02;   // the pulse's end: where it falls below this fraction of its peak
+  double max_bar_strain = 0.0;    // a stated limit of the bar strain (0: the yield's, else 1 %)
+  AnalysisOptions analysis;       // the definitions record.json carries
 };
+
+constexpr double kDefaultMaxBarStrain = 0.01;  // without /bars/yield_MPa or /analysis/max_bar_strain
 
 // Reads a description (JSON). Errors name the key by JSON pointer: "DESCR: /bars/modulus_GPa: ...".
 RecordDescription parse_description(const nlohmann::json& j, const std::string& name);
@@ -112,9 +138,22 @@ struct ImportedRecord {
   Signal transmission_gauge;  // the first transmission station, pair mean, strain
   Signal incident_part, reflected_part;  // at the first incident station
   FaceStrains faces;          // shifted to the faces (time: record time)
-  double front_s = 0;         // incident front at the first incident station (record time)
+  // Times at the first incident station (record time). The toe starts where the pulse leaves the
+  // pre-trigger's noise; the front is the back-extrapolation of the main rise (40-80 % of the peak)
+  // to zero, so a shaped pulse's slow toe does not move it; the end is where the pulse itself falls
+  // below front_fraction of its peak.
+  double toe_start_s = 0;
+  double front_s = 0;
+  double end_s = 0;
+  double reflected_arrival_s = 0;  // toe start + 2 L_g / c: the reflected wave's toe at the gauge
   double pulse_start_s = 0;   // record time of the pulse file's t = 0 at that station
-  double pulse_duration_s = 0;  // front to the end of the incident pulse
+  double pulse_duration_s = 0;  // toe start to the end of the incident pulse
+  double baseline_end_s = 0;    // the baseline and noise come from the samples before this
+  double noise_microstrain = 0;  // the incident station's noise (pair mean) over the pre-trigger
+  // The transmission station: the transmitted pulse's toe, its end (NaN: it had not ended when the
+  // free end's reflection returned) and that return.
+  double transmitted_start_s = 0, transmitted_end_s = 0, transmitted_reflection_s = 0;
+  double peak_bar_strain = 0;  // the largest |strain| of the stations (after the baselines)
   double split_s = 0;         // time-window split (NaN with the two-gauge separation)
   std::string separation;     // "time_window" or "two_gauge"
   Signal pulse_stress;        // the incident pulse, Pa compression > 0, t0 = 0
@@ -139,6 +178,7 @@ struct StoredRecord {
   double incident_gauge_m = 0, transmission_gauge_m = 0;
   SpecimenSpecRecord specimen;
   double pulse_duration_s = 0, lead_s = 0;
+  AnalysisOptions options;  // the definitions chosen at import (window_end_s: the loading window's end)
   std::filesystem::path incident_wave_file;
   // FNV-1a over the bytes of record.json, the incident pulse and the measured waves: a run driven by
   // the record is identified by what it reads, not by where it lies.

@@ -52,17 +52,59 @@ std::pair<double, double> extreme(const Signal& s, double ta, double tb) {
 
 }  // namespace
 
-AnalysisOptions isrm_options() { return AnalysisOptions{"mean", "three_wave", "linear_fit", 0.15}; }
+AnalysisOptions isrm_options() {
+  AnalysisOptions o;
+  o.definitions = "isrm";
+  o.stress = "mean";
+  o.strain_rate = "three_wave";
+  o.loading_rate = "linear_fit";
+  return o;
+}
 
-WaveAnalysis analyse_waves(const FaceStrains& f, const BarsSpec& bars, const SpecimenSpecRecord& sp,
+namespace {
+
+// s up to time `end` (the samples after it dropped).
+Signal up_to(const Signal& s, double end) {
+  if (!(end < s.end_time())) return s;
+  Signal out = s;
+  const double k = std::floor((end - s.t0_s) / s.dt_s);
+  out.values.resize(static_cast<std::size_t>(std::max(1.0, k + 1)));
+  return out;
+}
+
+// The mean of `rate` over [ta, tb] (trapezoids on rate's own step; exact for a linear rate).
+double mean_over(const Signal& rate, double ta, double tb) {
+  if (!(tb > ta)) return value_at(rate, ta);
+  const auto steps = static_cast<std::size_t>(std::max(2.0, std::ceil((tb - ta) / rate.dt_s)));
+  const double h = (tb - ta) / static_cast<double>(steps);
+  double sum = 0.0;
+  for (std::size_t i = 0; i < steps; ++i) sum += 0.5 * h * (value_at(rate, ta + double(i) * h) + value_at(rate, ta + double(i + 1) * h));
+  return sum / (tb - ta);
+}
+
+std::string percent(double f) {
+  std::ostringstream o;
+  o << f * 100 << " %";
+  return o.str();
+}
+
+}  // namespace
+
+WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const SpecimenSpecRecord& sp,
                            const AnalysisOptions& o) {
   for (const auto& [value, allowed] : {std::pair{o.stress, std::vector<std::string>{"back", "front", "mean"}},
                                        std::pair{o.strain_rate, std::vector<std::string>{"reflected", "three_wave"}},
                                        std::pair{o.loading_rate, std::vector<std::string>{"", "rise", "linear_fit"}}})
     if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
       throw std::invalid_argument("analysis: unknown option '" + escaped_prefix(value) + "'");
+  if (!(o.rise_from > 0.0 && o.rise_from < o.rise_to && o.rise_to <= 1.0))
+    throw std::invalid_argument("analysis: the rise rate's fractions " + std::to_string(o.rise_from) + " to " +
+                                std::to_string(o.rise_to) + ": expected 0 < from < to <= 1");
   WaveAnalysis w;
   const BarSection section{bars.modulus_Pa, bars.area()};
+  // The loading window only: after the pulse come unloading and the bars' end reflections.
+  const FaceStrains f{up_to(faces.incident, o.window_end_s), up_to(faces.reflected, o.window_end_s),
+                      up_to(faces.transmitted, o.window_end_s)};
   const FaceForces forces = face_forces(f, section, section);
   w.equilibrium = dynamic_equilibrium(forces.force_a_N, forces.force_b_N, o.equilibrium_tolerance);
   const Signal load = o.stress == "back" ? forces.force_b_N
@@ -74,6 +116,14 @@ WaveAnalysis analyse_waves(const FaceStrains& f, const BarsSpec& bars, const Spe
   const double c = bars.wave_speed();
   json& j = w.fields;
   std::string loading = o.loading_rate;
+  // The rise rate's window: from rise_from x the peak stress on the rise to rise_to x the peak.
+  const auto rise_window = [&](const Signal& stress, double peak_time) {
+    const double ta = rise_start_time(stress, o.rise_from);
+    const double tb = o.rise_to >= 1.0 ? peak_time : rise_start_time(stress, o.rise_to);
+    return std::pair{ta, tb};
+  };
+  const std::string rise_part = "from " + percent(o.rise_from) + " of the peak stress (on the rise) to " +
+                                (o.rise_to >= 1.0 ? std::string("the peak") : percent(o.rise_to) + " of the peak");
   if (sp.type == "brazilian") {
     if (loading.empty()) loading = "linear_fit";
     const BrazilianResult r = analyse_brazilian(load, BrazilianSpecimen{sp.diameter_m, sp.length_m, sp.modulus_Pa, sp.poisson});
@@ -86,10 +136,14 @@ WaveAnalysis analyse_waves(const FaceStrains& f, const BarsSpec& bars, const Spe
     w.strain_rate[1] = r.strain_rate_2_per_s;
     w.strain_rate[2] = r.strain_rate_3_per_s;
     j["tau_prime_us"] = r.tau_prime_s * 1e6;
+    const auto [ta, tb] = rise_window(r.tensile_stress_Pa, r.peak_time_s);
+    w.rise_strain_rate = tb > ta ? (value_at(r.tensile_stress_Pa, tb) - value_at(r.tensile_stress_Pa, ta)) / (tb - ta) / sp.modulus_Pa : 0.0;
+    w.rise_window_s = {ta, tb};
     j["definitions"] = {{"stress", std::string(stress_name) + "; sigma_t = 2 P / (pi D t) (Eq. 4)"},
                         {"strain_rate_1", "sigma_max / tau' / E_s (Eqs. 6-7)"},
                         {"strain_rate_2", "slope of sigma_t over 30-70 % of the peak / E_s"},
-                        {"strain_rate_3", "(1 + 3 nu) slope / E_s (Eq. 11)"}};
+                        {"strain_rate_3", "(1 + 3 nu) slope / E_s (Eq. 11)"},
+                        {"strain_rate_rise", "(sigma_t(t_b) - sigma_t(t_a)) / (t_b - t_a) / E_s, " + rise_part}};
   } else {
     // The 3-wave rate c (eps_R - eps_I + eps_T) / L_s is analyse_compression's 2 c x / L_s of
     // x = (eps_R - eps_I + eps_T) / 2.
@@ -108,6 +162,9 @@ WaveAnalysis analyse_waves(const FaceStrains& f, const BarsSpec& bars, const Spe
     w.strain_rate[0] = r.strain_rate_at_peak_1_per_s;
     w.strain_rate[1] = r.mean_strain_rate_1_per_s;
     w.strain_rate[2] = w.loading_rate_Pa_s / sp.modulus_Pa;
+    const auto [ta, tb] = rise_window(r.stress_Pa, r.peak_time_s);
+    w.rise_strain_rate = mean_over(r.strain_rate_1_per_s, ta, tb);
+    w.rise_window_s = {ta, tb};
     // Strain at failure: trapezoid integral of the rate from the start of loading to the peak.
     double strain = 0.0;
     const double h = r.strain_rate_1_per_s.dt_s;
@@ -121,11 +178,16 @@ WaveAnalysis analyse_waves(const FaceStrains& f, const BarsSpec& bars, const Spe
                         {"strain_rate_1", rate_name + " at the stress peak"},
                         {"strain_rate_2", rate_name + ", mean over the loading phase (2 % of the peak to the peak)"},
                         {"strain_rate_3", "loading rate / E_s"},
+                        {"strain_rate_rise", rate_name + ", mean " + rise_part},
                         {"strain_at_failure", "integral of the strain rate (" + rate_name + ") from the start of loading to the peak"}};
   }
   j["definitions"]["loading_rate"] = loading == "rise" ? "strength / rise time (2 % of the peak to the peak)"
                                                        : "least-squares slope of the stress over 30-70 % of the peak";
-  j["options"] = {{"stress", o.stress}, {"strain_rate", o.strain_rate}, {"loading_rate", loading}};
+  j["options"] = {{"definitions", o.definitions}, {"stress", o.stress}, {"strain_rate", o.strain_rate},
+                  {"loading_rate", loading}, {"rate_rise_from", o.rise_from}, {"rate_rise_to", o.rise_to}};
+  j["strain_rate_rise_per_s"] = w.rise_strain_rate;
+  j["rise_window_us"] = {w.rise_window_s.first * 1e6, w.rise_window_s.second * 1e6};
+  if (std::isfinite(o.window_end_s)) j["analysis_window_end_us"] = o.window_end_s * 1e6;
   j["dynamic_strength_MPa"] = w.strength_Pa / 1e6;
   j["strain_rate_1_per_s"] = w.strain_rate[0];
   j["strain_rate_2_per_s"] = w.strain_rate[1];
@@ -234,7 +296,10 @@ void write_svg(const std::filesystem::path& file, const std::vector<Panel>& pane
 json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path& record_json,
                          const std::filesystem::path& figure) {
   const StoredRecord rec = load_stored_record(record_json);
-  const WaveAnalysis meas = analyse_waves(rec.faces, rec.bars, rec.specimen);
+  // Both sides in the definitions chosen at import (record.json "analysis"), on the same window.
+  const WaveAnalysis meas = analyse_waves(rec.faces, rec.bars, rec.specimen, rec.options);
+  const WaveAnalysis simulated =
+      analyse_waves(FaceStrains{sim.incident, sim.reflected, sim.transmitted}, rec.bars, rec.specimen, rec.options);
   // The comparison window: the pulse's t = 0 at face a to the end of the pulse there.
   const double ta = 0.0;
   const double tb = std::min(rec.lead_s + rec.pulse_duration_s, rec.faces.reflected.end_time());
@@ -243,19 +308,33 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
                              " us, before the comparison window (" + std::to_string(tb * 1e6) + " us)");
   json j;
   j["record"] = record_json.string();
+  j["clock"] = "times from the pulse's t = 0 at face a; the run's clock (result.json peak_time_us) is this plus "
+               "run_clock_offset_us";
+  j["run_clock_offset_us"] = sim.run_clock_offset_s * 1e6;
   j["window_us"] = {ta * 1e6, tb * 1e6};
   j["reflected"] = wave_comparison(sim.reflected, rec.faces.reflected, ta, tb, 1e6, "microstrain");
   j["transmitted"] = wave_comparison(sim.transmitted, rec.faces.transmitted, ta, tb, 1e6, "microstrain");
-  j["specimen_stress"] = wave_comparison(sim.stress, meas.stress_Pa, ta, tb, 1e-6, "MPa");
-  j["dynamic_strength_MPa"] = {{"simulated", sim.strength_Pa / 1e6}, {"measured", meas.strength_Pa / 1e6}};
+  j["specimen_stress"] = wave_comparison(simulated.stress_Pa, meas.stress_Pa, ta, tb, 1e-6, "MPa");
+  j["definitions"] = meas.fields["definitions"];
+  j["options"] = meas.fields["options"];
+  j["dynamic_strength_MPa"] = {{"simulated", simulated.strength_Pa / 1e6}, {"measured", meas.strength_Pa / 1e6}};
   for (int k = 0; k < 3; ++k)
-    j["strain_rate_" + std::to_string(k + 1) + "_per_s"] = {{"simulated", sim.strain_rate[k]}, {"measured", meas.strain_rate[k]}};
+    j["strain_rate_" + std::to_string(k + 1) + "_per_s"] = {{"simulated", simulated.strain_rate[k]},
+                                                            {"measured", meas.strain_rate[k]}};
+  j["strain_rate_rise_per_s"] = {{"simulated", simulated.rise_strain_rate}, {"measured", meas.rise_strain_rate}};
+  j["loading_rate_GPa_per_s"] = {{"simulated", simulated.loading_rate_Pa_s / 1e9}, {"measured", meas.loading_rate_Pa_s / 1e9}};
+  j["peak_time_us"] = {{"simulated", simulated.peak_time_s * 1e6}, {"measured", meas.peak_time_s * 1e6}};
+  // The run's own analysis (the model's definitions, result.json), for reference.
+  j["run_result"] = {{"dynamic_strength_MPa", sim.strength_Pa / 1e6},
+                     {"strain_rate_1_per_s", sim.strain_rate[0]},
+                     {"strain_rate_2_per_s", sim.strain_rate[1]},
+                     {"strain_rate_3_per_s", sim.strain_rate[2]}};
   j["measured_analysis"] = meas.fields;
   if (!figure.empty()) {
     write_svg(figure,
               {Panel{"bar waves at the faces", "microstrain", {{&sim.reflected, &rec.faces.reflected}, {&sim.transmitted, &rec.faces.transmitted}},
                      {"reflected", "transmitted"}, 1e6},
-               Panel{"specimen stress", "MPa", {{&sim.stress, &meas.stress_Pa}}, {"stress"}, 1e-6}},
+               Panel{"specimen stress", "MPa", {{&simulated.stress_Pa, &meas.stress_Pa}}, {"stress"}, 1e-6}},
               ta, tb);
     j["figure"] = figure.filename().string();
   }

@@ -28,12 +28,6 @@
 
 namespace shpb::solver::records {
 
-struct AnalysisOptions {
-  std::string stress = "back";            // back | front | mean
-  std::string strain_rate = "reflected";  // reflected | three_wave
-  std::string loading_rate = "";          // rise | linear_fit; "" = the kind's default
-  double equilibrium_tolerance = 0.15;
-};
 // The ISRM suggested method's choices (Zhou et al. 2012): 3-wave stress, 3-wave strain rate, the
 // loading rate from the pre-peak linear portion.
 AnalysisOptions isrm_options();
@@ -43,6 +37,8 @@ struct WaveAnalysis {
   double strength_Pa = 0, peak_time_s = 0, start_time_s = 0;
   double strain_rate[3] = {0, 0, 0};
   double loading_rate_Pa_s = 0;
+  double rise_strain_rate = 0;  // the mean strain rate over options.rise_from .. rise_to of the rise
+  std::pair<double, double> rise_window_s{0, 0};
   double strain_at_failure = std::numeric_limits<double>::quiet_NaN();
   Equilibrium equilibrium;
   nlohmann::json fields;  // the numbers and the named definitions, as `shpb record analyse` prints
@@ -56,10 +52,11 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
 // The comparison of a run driven by the record `record_json` with it: reflected and transmitted
 // strains and specimen stress over the comparison window (the pulse's t = 0 at face a to its end),
 // simulated against measured (RMS difference, peak and time of peak of each), and strength and
-// strain rates both ways. `simulated` are the run's face strains and stress, on the run's clock
+// strain rates both ways, both analysed in the definitions record.json names (chosen at import). `simulated` are the run's face strains and stress, on the run's clock
 // shifted so that t = 0 is the pulse's t = 0 at face a. Writes `figure` (SVG) when not empty.
 struct SimulatedWaves {
-  Signal reflected, transmitted, stress;
+  Signal incident, reflected, transmitted, stress;
+  double run_clock_offset_s = 0;  // the run's time of this clock's t = 0
   double strength_Pa = 0, strain_rate[3] = {0, 0, 0};
   double particle_window_end_s = 0;  // on the same clock
 };

@@ -10,6 +10,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "solver/input_file.hpp"
+
 namespace shpb::solver::records {
 
 using nlohmann::json;
@@ -199,11 +201,13 @@ RecordDescription parse_description(const json& j, const std::string& name) {
          " stations: expected one, or two for the two-gauge separation");
 
   r.keys("/bars", {"modulus_GPa", "density_kg_m3", "diameter_mm", "poisson", "incident_length_mm",
-                   "transmission_length_mm"});
+                   "transmission_length_mm", "yield_MPa"});
   d.bars.modulus_Pa = r.number("/bars/modulus_GPa", 0.0, 1e4, true) * 1e9;
   d.bars.density_kg_m3 = r.number("/bars/density_kg_m3", 0.0, 1e5, true);
   d.bars.diameter_m = r.number("/bars/diameter_mm", 0.0, 1e4, true) * 1e-3;
   d.bars.poisson = r.number("/bars/poisson", -1e-12, 0.5, false, 0.3);
+  d.bars.poisson_given = r.at("/bars/poisson", false) != nullptr;
+  d.bars.yield_Pa = r.number("/bars/yield_MPa", 0.0, 1e5, false, 0.0) * 1e6;
   d.bars.incident_length_m = r.number("/bars/incident_length_mm", 0.0, 1e5, true) * 1e-3;
   d.bars.transmission_length_m = r.number("/bars/transmission_length_mm", 0.0, 1e5, true) * 1e-3;
   for (const auto* stations : {&d.incident, &d.transmission}) {
@@ -214,29 +218,117 @@ RecordDescription parse_description(const json& j, const std::string& name) {
         fail(name + ": /gauges/" + (inc ? "incident/" : "transmission/") + std::to_string(k) + "/distance_mm: " +
              num((*stations)[k].distance_m * 1e3) + " mm lies outside the bar (length " + num(length * 1e3) + " mm)");
   }
-  r.keys("/specimen", {"type", "diameter_mm", "length_mm", "modulus_GPa", "poisson"});
+  if (d.incident.size() == 2 && std::abs(d.incident[0].distance_m - d.incident[1].distance_m) < 1e-3)
+    fail(name + ": /gauges/incident/1/distance_mm: " + num(d.incident[1].distance_m * 1e3) +
+         " mm: the two incident stations lie at one distance (/gauges/incident/0/distance_mm " +
+         num(d.incident[0].distance_m * 1e3) + " mm): a diametral pair at one position is one station with two "
+         "columns (\"columns\": [A, B]); two stations for the two-gauge separation lie at least 1 mm apart");
+  r.keys("/specimen", {"type", "diameter_mm", "length_mm", "modulus_GPa", "poisson", "density_kg_m3", "resolution_scale"});
   d.specimen.type = r.string("/specimen/type", {"compression", "brazilian"}, true);
   d.specimen.diameter_m = r.number("/specimen/diameter_mm", 0.0, 1e4, true) * 1e-3;
   d.specimen.length_m = r.number("/specimen/length_mm", 0.0, 1e4, true) * 1e-3;
   d.specimen.modulus_Pa = r.number("/specimen/modulus_GPa", 0.0, 1e4, true) * 1e9;
   d.specimen.poisson = r.number("/specimen/poisson", -1e-12, 0.5, false, 0.2);
-  r.keys("/analysis", {"dispersion_correction", "front_fraction"});
+  d.specimen.density_kg_m3 = r.number("/specimen/density_kg_m3", 0.0, 1e5, false, 0.0);
+  d.specimen.resolution_scale = r.number("/specimen/resolution_scale", 0.0, 100.0, false, 1.0);
+  r.keys("/analysis", {"dispersion_correction", "front_fraction", "max_bar_strain", "definitions", "stress", "strain_rate",
+                       "loading_rate", "rate_rise_from", "rate_rise_to"});
   d.dispersion_correction = r.boolean("/analysis/dispersion_correction", false);
   d.front_fraction = r.number("/analysis/front_fraction", 0.0, 0.5, false, 0.02);
+  d.max_bar_strain = r.number("/analysis/max_bar_strain", 0.0, 0.2, false, 0.0);
+  AnalysisOptions& o = d.analysis;
+  o.definitions = r.string("/analysis/definitions", {"model", "isrm"}, false, "model");
+  if (o.definitions == "isrm") {  // the ISRM suggested method's (record_analysis.hpp isrm_options)
+    o.stress = "mean";
+    o.strain_rate = "three_wave";
+    o.loading_rate = "linear_fit";
+  }
+  o.stress = r.string("/analysis/stress", {"back", "front", "mean"}, false, o.stress);
+  o.strain_rate = r.string("/analysis/strain_rate", {"reflected", "three_wave"}, false, o.strain_rate);
+  o.loading_rate = r.string("/analysis/loading_rate", {"rise", "linear_fit"}, false, o.loading_rate);
+  o.rise_from = r.number("/analysis/rate_rise_from", 0.0, 1.0, false, 0.5);
+  o.rise_to = r.number("/analysis/rate_rise_to", 0.0, 1.0, false, 1.0);
+  if (!(o.rise_from < o.rise_to))
+    fail(name + ": /analysis/rate_rise_to: " + num(o.rise_to) + ": expected above /analysis/rate_rise_from (" +
+         num(o.rise_from) + ")");
   return d;
 }
 
+namespace {
+
+// The JSON pointer of the value a parse failed at (a number that overflows a double, "1e999", is
+// a parse error of the JSON library that names no key): a SAX pass that keeps the path.
+class PathTracker : public json::json_sax_t {
+ public:
+  std::string pointer() const {
+    std::string p;
+    for (const Frame& f : stack_) p += "/" + (f.array ? std::to_string(f.index) : escape(f.key));
+    return p.empty() ? "/" : p;
+  }
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t) override {
+    stack_.push_back({false, 0, ""});
+    return true;
+  }
+  bool key(string_t& k) override {
+    stack_.back().key = k;
+    return true;
+  }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override {
+    stack_.push_back({true, 0, ""});
+    return true;
+  }
+  bool end_array() override { return close(); }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override { return false; }
+
+ private:
+  struct Frame {
+    bool array;
+    std::size_t index;
+    std::string key;
+  };
+  static std::string escape(const std::string& k) {
+    std::string out;
+    for (char ch : k) out += ch == '~' ? "~0" : ch == '/' ? "~1" : std::string(1, ch);
+    return escaped_prefix(out);
+  }
+  bool value() {
+    if (!stack_.empty() && stack_.back().array) ++stack_.back().index;
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    return value();
+  }
+  std::vector<Frame> stack_;
+};
+
+}  // namespace
+
 RecordDescription load_description(const std::filesystem::path& file) {
-  std::ifstream in(file);
-  if (!in) fail(file.string() + ": cannot open the description");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (text.str().size() > (1u << 20)) fail(file.string() + ": description larger than 1 MiB");
+  std::string text;
+  try {
+    text = read_input_file(file.string(), kMaxDescriptionBytes);  // regular files under 1 MiB only
+  } catch (const InputFileError& e) {
+    fail(std::string(e.what()) + " (expected the record's description, JSON)");
+  }
   json j;
   try {
-    j = json::parse(text.str());
-  } catch (const json::parse_error& e) {
-    fail(file.string() + ": invalid JSON: " + e.what());
+    j = json::parse(text);
+  } catch (const json::exception& e) {
+    PathTracker where;
+    json::sax_parse(text, &where);
+    const bool overflow = e.id == 406;
+    fail(file.filename().string() + ": " + where.pointer() + ": " +
+         (overflow ? std::string("a number beyond the range of a double (expected a finite number)")
+                   : "invalid JSON (" + std::string(e.what()).substr(0, 160) + ")"));
   }
   return parse_description(j, file.filename().string());
 }
@@ -362,15 +454,12 @@ RecordTable read_record_text(const std::string& text, const RecordDescription& d
 }
 
 RecordTable read_record_file(const std::filesystem::path& file, const RecordDescription& d) {
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(file, ec);
-  if (ec) fail(file.string() + ": cannot read the record");
-  if (size > kMaxRecordBytes) fail(file.string() + ": " + std::to_string(size >> 20) + " MiB: expected at most " +
-                                   std::to_string(kMaxRecordBytes >> 20) + " MiB");
-  std::ifstream in(file, std::ios::binary);
-  if (!in) fail(file.string() + ": cannot open the record");
-  std::string text(size, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(size));
+  std::string text;
+  try {
+    text = read_input_file(file.string(), kMaxRecordBytes);  // a FIFO, a device or /dev/zero: refused
+  } catch (const InputFileError& e) {
+    fail(std::string(e.what()) + " (expected the gauge record, text)");
+  }
   return read_record_text(text, d, file.filename().string());
 }
 

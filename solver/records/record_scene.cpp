@@ -97,6 +97,8 @@ nlohmann::json record_comparison(const RunRecord& rec, const std::filesystem::pa
   // The run's clock from the pulse's t = 0 at face a: the front reaches face a at L / c.
   const double arrival = b.incident.length_m / std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3);
   SimulatedWaves sim;
+  sim.incident = dataset_signal(rec, "/waves/incident", "strain", arrival);
+  sim.run_clock_offset_s = arrival;
   sim.reflected = dataset_signal(rec, "/waves/reflected", "strain", arrival);
   sim.transmitted = dataset_signal(rec, "/waves/transmitted", "strain", arrival);
   sim.stress = dataset_signal(rec, "/specimen", "stress", arrival);

@@ -797,7 +797,21 @@ TEST(LabRecordShaped, ShapedPulseRecoversTheSimulationsNumbers) {
   scene["wave"] = {{"shape", "csv"}, {"samples", samples}};
   const Simulated sim = simulate(scene);
   const RecordDescription d = parse_description(description(), "descr");
-  const ImportedRecord r = import_record(read_record_text(make_record(sim, 2e-4), d, "shaped.txt"), d);
+  const std::string text = make_record(sim, 2e-4);
+  // With SHPB_RECORD_EXAMPLE_DIR set, the record, its description and the simulation's numbers are
+  // kept there as shaped.txt, descr.json, shaped_simulation.json (docs/lab-records.md works through them).
+  if (const char* keep = std::getenv("SHPB_RECORD_EXAMPLE_DIR")) {
+    const std::filesystem::path k(keep);
+    std::filesystem::create_directories(k);
+    std::ofstream(k / "shaped.txt") << text;
+    std::ofstream(k / "descr.json") << description().dump(2) << "\n";
+    json fields;
+    for (const char* f : {"dynamic_strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s",
+                          "loading_rate_GPa_per_s", "equilibrium_error"})
+      fields[f] = sim.field(f);
+    std::ofstream(k / "shaped_simulation.json") << fields.dump(2) << "\n";
+  }
+  const ImportedRecord r = import_record(read_record_text(text, d, "shaped.txt"), d);
   EXPECT_EQ(r.separation, "time_window");
   const double c = std::sqrt(200e9 / 8100.0);
   EXPECT_NEAR(r.front_s, 0.900 / c - 150e-6 + shaped_front(100e-6, 0.3), 1.5e-6);

@@ -41,7 +41,8 @@ void declare_import(CLI::App& app, ImportFlags& f) {
   app.add_flag("--dispersion-correction", f.dispersion,
                "shift the waves to the faces with the Pochhammer-Chree phase velocity (also /analysis/dispersion_correction)");
   add_number(app, "--resolution-scale", f.resolution_scale, NumberKind::positive,
-             "the written scene.json's /specimen/resolution_scale (also /specimen/resolution_scale; default 1)");
+             "the written scene.json's /specimen/resolution_scale (also /specimen/resolution_scale; default 1, or the least "
+             "that keeps the run within its particle limit)");
   app.footer("Takes each channel's baseline offset and noise from the quiet pre-trigger, finds the incident pulse's\n"
              "toe, front (back-extrapolated rise) and end (its own fall), averages gauge pairs, separates incident\n"
              "and reflected waves (time window, or the two-gauge method with two incident stations) and writes the\n"
@@ -57,6 +58,7 @@ int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
       if (f.resolution_scale > 100) throw rec::RecordError("--resolution-scale: " + std::to_string(f.resolution_scale) +
                                                            ": expected > 0 and <= 100");
       d.specimen.resolution_scale = f.resolution_scale;
+      d.specimen.resolution_scale_given = true;
     }
     const rec::RecordTable table = rec::read_record_file(f.record, d);
     const rec::ImportedRecord r = rec::import_record(table, d);

@@ -824,3 +824,40 @@ TEST(LabRecordShaped, ShapedPulseRecoversTheSimulationsNumbers) {
   expect_recovers(a, sim);
   std::filesystem::remove_all(dir);
 }
+
+// The import's scene.json runs as written: the lab's 41 x 40 mm specimen would need 1.84e6 particles
+// at the paper's resolution (the run limit is 5e5), so the scene takes the least resolution scale
+// within the limit (1.58) and says so; a stated scale and density are written as given.
+TEST(LabRecordShaped, ImportedSceneRunsAsWritten) {
+  TitaniumRig rig;
+  const auto I = [&](double t) { return -800e-6 * shaped(t, 1.0, 150e-6, 0.3, 150e-6, 100e-6); };
+  const auto R = [&](double t) { return -0.6 * I(t); };
+  const auto T = [&](double t) { return 0.4 * I(t); };
+  const auto dir = temp_dir("as_written");
+  const std::string text = rig.record(I, R, T);
+  json dj = rig.description();
+  const RecordDescription d = parse_description(dj, "descr.json");
+  const ImportedRecord r = import_record(read_record_text(text, d, "rec.txt"), d);
+  EXPECT_NEAR(r.scene_resolution_scale, 1.58, 1e-12);
+  bool said = false;
+  for (const std::string& w : r.warnings) said |= w.find("its /specimen/resolution_scale is 1.58") != std::string::npos;
+  EXPECT_TRUE(said);
+  write_import(r, d, dir, "rec.txt");
+  const json scene = json::parse(std::ifstream(dir / "scene.json"));
+  EXPECT_TRUE(validate_scene(scene).empty());
+  std::vector<InputError> errors;
+  const Scene parsed = parse_scene(scene, errors);
+  EXPECT_TRUE(errors.empty());
+  const CostEstimate cost = estimate_cost(parsed);
+  EXPECT_TRUE(check_cost(cost, CostLimits{}).empty());
+  EXPECT_NEAR(cost.particles, r.scene_particles, 1e-6 * r.scene_particles);
+  dj["specimen"]["resolution_scale"] = 3.0;
+  dj["specimen"]["density_kg_m3"] = 2650;
+  const RecordDescription d3 = parse_description(dj, "descr.json");
+  write_import(import_record(read_record_text(text, d3, "rec.txt"), d3), d3, dir, "rec.txt");
+  const json scene3 = json::parse(std::ifstream(dir / "scene.json"));
+  EXPECT_EQ(scene3["specimen"]["resolution_scale"], 3.0);
+  EXPECT_EQ(scene3["specimen"]["density_kg_m3"], 2650.0);
+  EXPECT_TRUE(validate_scene(scene3).empty());
+  std::filesystem::remove_all(dir);
+}

@@ -7,12 +7,15 @@
 #include <fstream>
 #include <iomanip>
 #include <limits>
+#include <numbers>
 #include <sstream>
 
+#include "solver/dem/packing.hpp"
 #include "solver/fnv1a.hpp"
 #include "solver/input_file.hpp"
 #include "solver/records/dispersion.hpp"
 #include "solver/records/two_gauge.hpp"
+#include "solver/scenes/scene.hpp"
 
 namespace shpb::solver::records {
 
@@ -338,6 +341,28 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   if (!d.bars.poisson_given && d.dispersion_correction)
     r.warnings.push_back("the dispersion correction uses the bars' Poisson's ratio 0.3 (the default: no /bars/poisson)");
 
+  // The resolution scale of scene.json: as given, else 1 if a run of the specimen fits the default
+  // particle limit, else the least scale that fits (radii x scale: particles / scale^3).
+  {
+    const SpecimenSpec paper = paper_specimen();
+    const double r0 = paper.radius_min, r1 = paper.radius_max;
+    const double mean_r3 = (r1 * r1 * r1 * r1 - r0 * r0 * r0 * r0) / (4.0 * (r1 - r0));
+    const double at_one = 0.25 * std::numbers::pi * d.specimen.diameter_m * d.specimen.diameter_m * d.specimen.length_m /
+                          (4.0 / 3.0 * std::numbers::pi * mean_r3);
+    const double particle_limit = CostLimits{}.particles;
+    double scale = d.specimen.resolution_scale;
+    if (!d.specimen.resolution_scale_given && at_one > particle_limit) {
+      scale = std::ceil(100.0 * std::cbrt(at_one / (0.95 * particle_limit))) / 100.0;
+      r.warnings.push_back("scene.json: the " + num(d.specimen.diameter_m * 1e3) + " x " + num(d.specimen.length_m * 1e3) +
+                           " mm specimen would need about " + num(at_one) + " particles at the paper's resolution, above "
+                           "the run limit " + num(particle_limit) + ": its /specimen/resolution_scale is " + num(scale) +
+                           " (about " + num(at_one / (scale * scale * scale)) + " particles; set /specimen/resolution_scale "
+                           "or --resolution-scale for another)");
+    }
+    r.scene_resolution_scale = scale;
+    r.scene_particles = at_one / (scale * scale * scale);
+  }
+
   const GaugeLayout layout{gi.distance_m, gt.distance_m, c, c};
   if (d.dispersion_correction) {
     const DispersionModel model{c, d.bars.poisson, 0.5 * d.bars.diameter_m};
@@ -447,6 +472,8 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
       {"incident_peak_microstrain", -peak_value(scaled(r.incident_part, -1.0)) * 1e6},
       {"separation", r.separation},
       {"dispersion_correction", d.dispersion_correction},
+      {"scene_resolution_scale", r.scene_resolution_scale},
+      {"scene_particles_estimate", r.scene_particles},
       {"analysis", {{"definitions", o.definitions}, {"stress", o.stress}, {"strain_rate", o.strain_rate},
                     {"loading_rate", o.loading_rate}, {"rate_rise_from", o.rise_from}, {"rate_rise_to", o.rise_to}}},
       {"incident_wave_file", "incident_wave.csv"},
@@ -461,7 +488,7 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
   json bars_block = bars;
   json specimen = {{"diameter_mm", d.specimen.diameter_m * 1e3},
                    {"thickness_mm", d.specimen.length_m * 1e3},
-                   {"resolution_scale", d.specimen.resolution_scale}};
+                   {"resolution_scale", r.scene_resolution_scale}};
   if (d.specimen.density_kg_m3 > 0) specimen["density_kg_m3"] = d.specimen.density_kg_m3;
   json scene = {{"type", d.specimen.type == "compression" ? "shpb_compression" : "shpb_brazilian"},
                 {"specimen", specimen},

@@ -74,6 +74,7 @@ struct SpecimenSpecRecord {
   double modulus_Pa = 0, poisson = 0.2;   // E_s and nu of the strain rates
   double density_kg_m3 = 0;               // written to scene.json when given (0: the scene's default)
   double resolution_scale = 1.0;          // written to scene.json (the scene's /specimen/resolution_scale)
+  bool resolution_scale_given = false;    // false: 1, or the least that keeps the run within its particle limit
 };
 
 // The analysis definitions a record is analysed with (record_analysis.hpp names each in its output).
@@ -154,6 +155,8 @@ struct ImportedRecord {
   // free end's reflection returned) and that return.
   double transmitted_start_s = 0, transmitted_end_s = 0, transmitted_reflection_s = 0;
   double peak_bar_strain = 0;  // the largest |strain| of the stations (after the baselines)
+  double scene_resolution_scale = 1.0;  // scene.json's (SpecimenSpecRecord::resolution_scale)
+  double scene_particles = 0;           // the particles a run of scene.json needs (scene.hpp estimate)
   double split_s = 0;         // time-window split (NaN with the two-gauge separation)
   std::string separation;     // "time_window" or "two_gauge"
   Signal pulse_stress;        // the incident pulse, Pa compression > 0, t0 = 0

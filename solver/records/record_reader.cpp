@@ -231,6 +231,7 @@ RecordDescription parse_description(const json& j, const std::string& name) {
   d.specimen.poisson = r.number("/specimen/poisson", -1e-12, 0.5, false, 0.2);
   d.specimen.density_kg_m3 = r.number("/specimen/density_kg_m3", 0.0, 1e5, false, 0.0);
   d.specimen.resolution_scale = r.number("/specimen/resolution_scale", 0.0, 100.0, false, 1.0);
+  d.specimen.resolution_scale_given = r.at("/specimen/resolution_scale", false) != nullptr;
   r.keys("/analysis", {"dispersion_correction", "front_fraction", "max_bar_strain", "definitions", "stress", "strain_rate",
                        "loading_rate", "rate_rise_from", "rate_rise_to"});
   d.dispersion_correction = r.boolean("/analysis/dispersion_correction", false);

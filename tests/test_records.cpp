@@ -246,6 +246,11 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
               0.1 * cmp["strain_rate_rise_per_s"]["measured"].get<double>());
   // The comparison's clock is named: the run's time of its t = 0 is L_i / c.
   EXPECT_NEAR(cmp["run_clock_offset_us"].get<double>(), 1830.0 / std::sqrt(200e9 / 8100.0) * 1e3, 1e-6);
+  EXPECT_NEAR(cmp["run_result"]["peak_time_us"].get<double>(),
+              result["peak_time_us"].get<double>() - cmp["run_clock_offset_us"].get<double>(), 1e-9);
+  // The run's own (1-wave) peak on the comparison's clock lies in the comparison window, near the
+  // measured 1-wave peak.
+  EXPECT_NEAR(cmp["run_result"]["peak_time_us"].get<double>(), cmp["measured_analysis"]["peak_time_us"].get<double>(), 15.0);
   EXPECT_EQ(result["particles"], 866);
   EXPECT_LT(cmp["reflected"]["rms_relative"].get<double>(), 0.1);
   EXPECT_LT(cmp["transmitted"]["rms_relative"].get<double>(), 0.15);

@@ -308,8 +308,8 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
                              " us, before the comparison window (" + std::to_string(tb * 1e6) + " us)");
   json j;
   j["record"] = record_json.string();
-  j["clock"] = "times from the pulse's t = 0 at face a; the run's clock (result.json peak_time_us) is this plus "
-               "run_clock_offset_us";
+  j["clock"] = "times from the pulse's t = 0 at face a (run_result's peak_time_us too); result.json's own times "
+               "are on the run's clock, this plus run_clock_offset_us";
   j["run_clock_offset_us"] = sim.run_clock_offset_s * 1e6;
   j["window_us"] = {ta * 1e6, tb * 1e6};
   j["reflected"] = wave_comparison(sim.reflected, rec.faces.reflected, ta, tb, 1e6, "microstrain");
@@ -328,7 +328,8 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
   j["run_result"] = {{"dynamic_strength_MPa", sim.strength_Pa / 1e6},
                      {"strain_rate_1_per_s", sim.strain_rate[0]},
                      {"strain_rate_2_per_s", sim.strain_rate[1]},
-                     {"strain_rate_3_per_s", sim.strain_rate[2]}};
+                     {"strain_rate_3_per_s", sim.strain_rate[2]},
+                     {"peak_time_us", sim.peak_time_s * 1e6}};
   j["measured_analysis"] = meas.fields;
   if (!figure.empty()) {
     write_svg(figure,

@@ -58,6 +58,7 @@ struct SimulatedWaves {
   Signal incident, reflected, transmitted, stress;
   double run_clock_offset_s = 0;  // the run's time of this clock's t = 0
   double strength_Pa = 0, strain_rate[3] = {0, 0, 0};
+  double peak_time_s = 0;            // the run's own peak time (result.json's), on the same clock
   double particle_window_end_s = 0;  // on the same clock
 };
 nlohmann::json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path& record_json,

@@ -104,6 +104,7 @@ nlohmann::json record_comparison(const RunRecord& rec, const std::filesystem::pa
   sim.stress = dataset_signal(rec, "/specimen", "stress", arrival);
   sim.strength_Pa = field(rec, "dynamic_strength_MPa") * 1e6;
   for (int k = 0; k < 3; ++k) sim.strain_rate[k] = field(rec, "strain_rate_" + std::to_string(k + 1) + "_per_s");
+  sim.peak_time_s = field(rec, "peak_time_us") * 1e-6 - arrival;
   sim.particle_window_end_s = field(rec, "particle_window_us") * 1e-6 - b.wake_lead_s;
   if (!out_dir.empty()) std::filesystem::create_directories(out_dir);
   return compare_with_record(sim, file, out_dir.empty() ? std::filesystem::path() : out_dir / "record_comparison.svg");

@@ -172,11 +172,16 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   const std::size_t n5 = std::max<std::size_t>(20, n / 20);
   StationSignal rough = station_strain(t, gi, d.compression_positive, n5, "incident");
   const double b0 = median_of(std::vector<double>(rough.strain.begin(), rough.strain.begin() + static_cast<long>(n5)));
+  // Sizes held over three samples (the least of each three in a row): a one-sample spike is no pulse.
+  const auto held = [&](std::size_t i) {
+    const std::size_t a = i > 0 ? i - 1 : i, b = i + 1 < n ? i + 1 : i;
+    return std::min({std::abs(rough.strain[a] - b0), std::abs(rough.strain[i] - b0), std::abs(rough.strain[b] - b0)});
+  };
   double big = 0.0;
-  for (double v : rough.strain) big = std::max(big, std::abs(v - b0));
+  for (std::size_t i = 0; i < n; ++i) big = std::max(big, held(i));
   if (!(big > 0.0)) fail("record: the incident channel is flat: no pulse");
   std::size_t i50 = 0;
-  while (i50 < n && std::abs(rough.strain[i50] - b0) < 0.5 * big) ++i50;
+  while (i50 < n && held(i50) < 0.5 * big) ++i50;
   const double sign = rough.strain[i50] - b0 < 0 ? -1.0 : 1.0;  // the first large excursion's sign
   // 2. The toe's start: the walk back from half the pulse's size to where the signal is within the
   // pre-trigger's noise (a mean over 2 us, against 4 robust standard deviations of that mean).
@@ -212,15 +217,23 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   const std::string limit_name = d.max_bar_strain > 0 ? "/analysis/max_bar_strain"
                                  : d.bars.yield_Pa > 0 ? "/bars/yield_MPa " + num(d.bars.yield_Pa / 1e6) + " MPa / /bars/modulus_GPa"
                                                        : "the default for bars without /bars/yield_MPa";
+  // The strain held over three samples (the least |strain| of each three in a row), so that a
+  // single-sample spike is not taken for a pulse.
   for (const auto* st : {&inc, &tr}) {
     std::size_t at = 0;
-    for (std::size_t i = 0; i < n; ++i)
-      if (std::abs(st->strain[i]) > std::abs(st->strain[at])) at = i;
-    r.peak_bar_strain = std::max(r.peak_bar_strain, std::abs(st->strain[at]));
-    if (std::abs(st->strain[at]) > limit)
-      fail("record: the " + st->info.front().bar + " bar's strain reaches " + num(std::abs(st->strain[at]) * 100) + " % (" +
-           num(std::abs(st->strain[at]) * 1e6) + " microstrain) at " + us(t.time_s[at]) + ", above " + num(limit * 100) +
-           " % (" + limit_name + "): an elastic bar cannot carry it; check " + pointer_of_gain(d) +
+    double worst = 0.0;
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      const double kept = std::min({std::abs(st->strain[i - 1]), std::abs(st->strain[i]), std::abs(st->strain[i + 1])});
+      if (kept > worst) {
+        worst = kept;
+        at = i;
+      }
+    }
+    r.peak_bar_strain = std::max(r.peak_bar_strain, worst);
+    if (worst > limit)
+      fail("record: the " + st->info.front().bar + " bar's strain reaches " + num(worst * 100) + " % (" + num(worst * 1e6) +
+           " microstrain) at " + us(t.time_s[at]) + ", above " + num(limit * 100) + " % (" + limit_name +
+           "): an elastic bar cannot carry it; check " + pointer_of_gain(d) +
            ", or state the bars' limit in /bars/yield_MPa or /analysis/max_bar_strain");
   }
 

@@ -456,6 +456,17 @@ TEST(LabRecord, CommandLine) {
   EXPECT_EQ(a["options"]["stress"], "mean");
   EXPECT_NE(a["definitions"]["strain_rate_1"].get<std::string>().find("3-wave"), std::string::npos);
   EXPECT_GT(a["dynamic_strength_MPa"].get<double>(), 0.0);
+  // The rise rate's fractions as options, named in the output; a window that is no window exits 2.
+  const auto [code4, text4] = cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.3", "--rate-rise-to", "0.9"});
+  ASSERT_EQ(code4, 0);
+  const json a4 = json::parse(text4);
+  EXPECT_EQ(a4["options"]["rate_rise_from"], 0.3);
+  EXPECT_NE(a4["definitions"]["strain_rate_rise"].get<std::string>().find("from 30 % of the peak stress (on the rise) to 90 %"),
+            std::string::npos);
+  EXPECT_GT(a4["strain_rate_rise_per_s"].get<double>(), 0.0);
+  std::string bad_window;
+  EXPECT_EQ(cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.9", "--rate-rise-to", "0.5"}, &bad_window).first, 2);
+  EXPECT_NE(bad_window.find("shpb record analyse: analysis: the rise rate's fractions"), std::string::npos) << bad_window;
   EXPECT_EQ(json::parse(text)["bar_poisson_source"], "/bars/poisson");
   // Without /bars/poisson the 0.3 default is stated, in record.json and on stderr.
   json no_nu = description();

@@ -98,8 +98,9 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
     if (std::find(allowed.begin(), allowed.end(), value) == allowed.end())
       throw std::invalid_argument("analysis: unknown option '" + escaped_prefix(value) + "'");
   if (!(o.rise_from > 0.0 && o.rise_from < o.rise_to && o.rise_to <= 1.0))
-    throw std::invalid_argument("analysis: the rise rate's fractions " + std::to_string(o.rise_from) + " to " +
-                                std::to_string(o.rise_to) + ": expected 0 < from < to <= 1");
+    throw std::invalid_argument("analysis: the rise rate's fractions " + detail::num(o.rise_from) + " to " +
+                                detail::num(o.rise_to) + " (--rate-rise-from, --rate-rise-to or /analysis/rate_rise_*): "
+                                "expected 0 < from < to <= 1");
   WaveAnalysis w;
   const BarSection section{bars.modulus_Pa, bars.area()};
   // The loading window only: after the pulse come unloading and the bars' end reflections.

@@ -676,8 +676,10 @@ TEST(LabRecordShaped, MadeUpStationSeparation) {
   json dj = rig.description();
   dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}}, {{"distance_mm", 750}, {"columns", {"I2"}}}};
   const std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
-  EXPECT_NE(e.find("/gauges/incident/1/distance_mm: the incident wave passes station 1 "), std::string::npos) << e;
-  EXPECT_NE(e.find("give -100.3"), std::string::npos) << e;  // (750 - 1250) mm / c
+  EXPECT_NE(e.find("/gauges/incident/1/distance_mm: the incident wave reaches station 1 (750 mm) 0 us after station 0 "
+                   "(1250 mm) by the record (its half-rise), where the declared distances give 100.34 us: the record "
+                   "puts the stations 0 mm apart"),
+            std::string::npos) << e;  // (1250 - 750) mm / c = 100.34 us
   EXPECT_NE(e.find("one station with"), std::string::npos) << e;
 }
 

@@ -301,13 +301,15 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
       if (second.strain[i] < second.strain[ip2]) ip2 = i;
     const double half1 = rise_time(r.incident_gauge, ip, 0.5 * std::abs(peak), -1.0);
     const double half2 = rise_time(s2, ip2, 0.5 * std::abs(second.strain[ip2]), -1.0);
-    const double measured = half1 - half2, declared = (g2.distance_m - gi.distance_m) / c;
+    // Station 1's lag behind station 0, by the record and by the declared distances.
+    const double measured = half2 - half1, declared = (gi.distance_m - g2.distance_m) / c;
+    const auto rounded = [](double v, double step) { return num(std::round(v / step) * step + 0.0); };
     if (std::abs(measured - declared) > std::max({5e-6, 0.1 * std::abs(declared), 3 * dt}))
-      fail("record: /gauges/incident/1/distance_mm: the incident wave passes station 1 " + us(measured) +
-           " before station 0, where the declared distances (" + num(g2.distance_m * 1e3) + " mm and " +
-           num(gi.distance_m * 1e3) + " mm) give " + us(declared) + ": the record puts the stations " +
-           num(std::abs(measured) * c * 1e3) + " mm apart (two gauges at one position are one station with "
-           "two columns, /gauges/incident/0/columns)");
+      fail("record: /gauges/incident/1/distance_mm: the incident wave reaches station 1 (" + num(g2.distance_m * 1e3) +
+           " mm) " + rounded(measured * 1e6, 0.01) + " us after station 0 (" + num(gi.distance_m * 1e3) +
+           " mm) by the record (its half-rise), where the declared distances give " + rounded(declared * 1e6, 0.01) +
+           " us: the record puts the stations " + rounded(std::abs(measured) * c * 1e3, 0.1) +
+           " mm apart (two gauges at one position are one station with two columns, /gauges/incident/0/columns)");
     const TwoGaugeWaves w = separate_two_gauges(r.incident_gauge, s2, gi.distance_m, g2.distance_m, c);
     r.incident_part = w.toward_specimen;
     r.reflected_part = w.away_from_specimen;

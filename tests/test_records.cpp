@@ -695,13 +695,20 @@ TEST(LabRecordShaped, BarStrainAboveTheLimit) {
   std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
   EXPECT_NE(e.find("the incident bar's strain reaches 9.6 % (96000 microstrain)"), std::string::npos) << e;
   EXPECT_NE(e.find("/channels/gain"), std::string::npos) << e;
-  // A single-sample spike of 20 % strain (a glitch) after the pulses is not a pulse.
+  // Single-sample spikes of 20 % strain (glitches) after the pulses and on the incident plateau are
+  // not pulses, peaks or ends: the same import as without them.
   dj = rig.description();
+  const ImportedRecord clean = import_text(rig.record(I, R, T), dj);
   std::string spiked = rig.record(I, R, T);
-  const auto row = spiked.find("\n1500,0000;");  // the sample at 1500 us
-  ASSERT_NE(row, std::string::npos);
-  spiked.replace(spiked.find(';', row + 1) + 1, 9, "200,00000");
-  EXPECT_EQ(error_of([&] { import_text(spiked, dj); }), "");
+  for (const char* at : {"\n1500,0000;", "\n560,0000;"}) {  // after the pulses; on the incident plateau
+    const auto row = spiked.find(at);
+    ASSERT_NE(row, std::string::npos) << at;
+    spiked.replace(spiked.find(';', row + 1) + 1, 9, "200,00000");
+  }
+  const ImportedRecord glitched = import_text(spiked, dj);
+  EXPECT_NEAR(glitched.front_s, clean.front_s, 1e-9);
+  EXPECT_NEAR(glitched.end_s, clean.end_s, 1e-9);
+  EXPECT_NEAR(glitched.pulse_duration_s, clean.pulse_duration_s, 1e-9);
   dj["bars"]["yield_MPa"] = 50;  // 50 MPa / 110 GPa = 0.045 %: the 960 microstrain pulse is above it
   e = error_of([&] { import_text(rig.record(I, R, T), dj); });
   EXPECT_NE(e.find("above 0.0454545 % (/bars/yield_MPa 50 MPa"), std::string::npos) << e;

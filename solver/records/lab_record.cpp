@@ -102,11 +102,12 @@ std::size_t walk_back(const std::vector<double>& s, std::size_t from, double bas
   return k;
 }
 
-// The first sample at or after `from` where sign * s falls to `level` or below, interpolated; NaN if
-// it does not before `to`.
+// The first sample after `from` where sign * s falls to `level` or below and stays there for the
+// next two samples (a one-sample spike is no fall), interpolated; NaN if it does not before `to`.
 double fall_time(const Signal& s, std::size_t from, std::size_t to, double level, double sign) {
   for (std::size_t i = from + 1; i < to && i < s.size(); ++i)
-    if (sign * s.values[i] <= level) {
+    if (sign * s.values[i] <= level && (i + 1 >= s.size() || sign * s.values[i + 1] <= level) &&
+        (i + 2 >= s.size() || sign * s.values[i + 2] <= level)) {
       const double a0 = sign * s.values[i - 1], a1 = sign * s.values[i];
       return s.time(i - 1) + (a0 > a1 ? (a0 - level) / (a0 - a1) : 0.0) * s.dt_s;
     }
@@ -240,9 +241,19 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   // 5. The incident peak within the time the incident wave has the gauge to itself.
   const auto window = static_cast<std::size_t>(travel / dt);
   const std::size_t last = std::min(n - 1, toe + window);
+  // (The sample whose |strain| is held longest at the top: the largest least-of-three, then the
+  // largest of those three, so that a one-sample spike is not the peak.)
   std::size_t ip = toe;
-  for (std::size_t i = toe; i <= last; ++i)
-    if (std::abs(inc.strain[i]) > std::abs(inc.strain[ip])) ip = i;
+  double top = -1.0;
+  for (std::size_t i = std::max<std::size_t>(toe, 1); i <= last && i + 1 < n; ++i) {
+    const double kept = std::min({std::abs(inc.strain[i - 1]), std::abs(inc.strain[i]), std::abs(inc.strain[i + 1])});
+    if (kept > top) {
+      top = kept;
+      ip = i;
+    }
+  }
+  for (std::size_t i : {ip - 1, ip + 1})
+    if (i < n && std::abs(inc.strain[i]) > std::abs(inc.strain[ip])) ip = i;
   const double peak = inc.strain[ip];
   if (peak > 0.0)
     fail(std::string("record: the incident pulse is tensile (peak ") + num(peak * 1e6) + " microstrain at " +

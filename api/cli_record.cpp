@@ -72,6 +72,9 @@ int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
   } catch (const std::invalid_argument& e) {  // RecordError, InputFileError: the input's fault
     err << "shpb record import: " << e.what() << "\n";
     return 2;
+  } catch (const std::filesystem::filesystem_error& e) {  // --out names a file, or a folder it may not write
+    err << "shpb record import: --out '" << rec::escaped_prefix(f.out) << "': " << e.code().message() << "\n";
+    return 2;
   }
 }
 

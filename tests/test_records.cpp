@@ -810,6 +810,16 @@ TEST(LabRecordShaped, DescriptionReadsAreBounded) {
                  (dir / "out").string()}, &err).first, 2);
   EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
+  // --out naming a file is an input error too.
+  std::ofstream(dir / "a_file") << "x";
+  {
+    TitaniumRig ti;
+    const auto I = [&](double t) { return -800e-6 * shaped(t, 1.0, 150e-6, 0.3, 150e-6, 100e-6); };
+    std::ofstream(dir / "ti.txt") << ti.record(I, [&](double t) { return -0.6 * I(t); }, [&](double t) { return 0.4 * I(t); });
+  }
+  EXPECT_EQ(cli({"record", "import", (dir / "ti.txt").string(), "--describe", (dir / "descr.json").string(), "--out",
+                 (dir / "a_file").string()}, &err).first, 2);
+  EXPECT_NE(err.find("shpb record import: --out '"), std::string::npos) << err;
   // shpb --version prints the solver's version.
   const auto [code, text] = cli({"--version"});
   EXPECT_EQ(code, 0);

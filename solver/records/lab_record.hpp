@@ -2,8 +2,10 @@
 //
 // Owns: the record description (columns, units and gain, bars, gauge stations, specimen; JSON), the
 // reader of the text record (header lines, a time column and gauge channels separated by ',', ';' or
-// tabs, decimal point or decimal comma), volts -> strain, the baseline offset of each channel, the
-// incident front, the pair average of a station's gauges, the separation of incident and reflected
+// tabs, decimal point or decimal comma; through the bounded reader), volts -> strain, the incident
+// pulse's toe, front and end (shaped pulses: see ImportedRecord), the baseline offset and noise of
+// each channel from the quiet pre-trigger, the checks of the setup (stations, separations, bar
+// strains, polarity), the pair average of a station's gauges, the separation of incident and reflected
 // waves (time window, or the two-gauge method where the incident bar has two stations), the shift to
 // the faces (optionally dispersion-corrected) and the files `shpb record import` writes.
 //

@@ -14,6 +14,11 @@
 //    linear portion"; the Brazilian default, method 2).
 //  - strain at failure (compression): the integral of the chosen strain rate from the start of the
 //    loading phase to the stress peak.
+//  - the rise strain rate (rise_from, rise_to; 0.5 and 1 by default): the mean of the chosen strain
+//    rate from rise_from x the peak stress on the rise to rise_to x the peak (1: the peak), the rate
+//    many labs publish; Brazilian: the stress's rise over that window / its duration / E_s.
+//  - window_end_s: the waves after it are not analysed (the end of the loading pulse for a record:
+//    unloading and end reflections give no peak).
 // Defaults are the model's own analysis, so a simulation and its record give the same numbers.
 //
 // Units: SI inside; the JSON fields carry units in their names (as result.json).

@@ -1,10 +1,10 @@
 // `shpb convergence`: one scene at several resolutions (particle size scale, time-step factor), as
-// error against run time (DESIGN.md 2.5). A particle size scale s multiplies the scene's
+// error against run time (docs/results.md). A particle size scale s multiplies the scene's
 // specimen.resolution_scale (radii x s; kn, ks x s; nb, sb x s^2; beta' x 1/s: the macroscopic
 // properties stay those of the base scene, see scene.hpp). Errors are relative to the finest level
 // (smallest s, then smallest dt factor) of the same rate law. SHPB scenes of the paper's bond run
-// once per rate velocity (--rate-velocities, default both: filtered and instantaneous, README "The
-// rate velocity"). Its flags: declare_convergence (api/cli.hpp).
+// once per rate velocity (--rate-velocities, default both: filtered and instantaneous,
+// docs/model.md "The rate velocity"). Its flags: declare_convergence (api/cli.hpp).
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -20,6 +20,7 @@
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
 #include "runner/gnuplot_quote.hpp"
+#include "solver/io/result_keys.hpp"
 #include "runner/bounded_json.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/io/scene_json.hpp"
@@ -129,7 +130,7 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
       row["dt_s"] = r["dt_s"];
       row["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       row["energy_error"] = r["energy_error"];
-      row["strength_MPa"] = shpb ? r["dynamic_strength_MPa"] : r["peak_stress_MPa"];
+      row["strength_MPa"] = shpb ? r[solver::result_keys::kDynamicStrength] : r[solver::result_keys::kPeakStress];
       if (shpb) {
         for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
           row[q] = r[q];

@@ -15,8 +15,8 @@ add_library(shpb_solver STATIC
   bars/shpb_coupling.cpp
   scenes/scene.cpp
   scenes/scene_kinds.cpp
-  scenes/platen_test.cpp
-  scenes/bar_test.cpp
+  scenes/platen_rig.cpp
+  scenes/bar_rig.cpp
   scenes/kinds/static_ucs.cpp
   scenes/kinds/static_brazilian.cpp
   scenes/kinds/shpb_brazilian.cpp
@@ -24,6 +24,7 @@ add_library(shpb_solver STATIC
   io/scene_json.cpp
   scenes/scene_run.cpp
   io/run_output.cpp
+  io/packing_file.cpp
   run_scene.cpp
   calibrate.cpp
   bars/bar.cpp

@@ -1,4 +1,4 @@
-// Specimen genesis (DESIGN.md 2.2): fill a cylinder (or disk: the same shape, thickness = length)
+// Specimen genesis (docs/model.md): fill a cylinder (or disk: the same shape, thickness = length)
 // with spheres of uniform random radius, compact them isotropically and frictionlessly under the
 // genesis pressure by radius expansion, then bond every pair in contact and store its overlap as
 // delta0, so the bonded specimen starts free of force.
@@ -61,11 +61,6 @@ void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats&
 // bars' axis (scene_world), where the lattice of the nominal cylinder would miss it.
 void measure_packing(const Packing& packing, const World& world, const SpecimenSpec& spec, PackingStats& stats);
 
-// Plain-text export "x y z r" per line (m), readable by other DEM codes; and its loader.
-void save_packing_text(const Packing& packing, const std::string& path);
-Packing load_packing_text(const std::string& path);
-// HDF5: /packing/x (N x 3, m), /packing/radius (N, m), attributes with the spec and seed.
-void save_packing_h5(const Packing& packing, const SpecimenSpec& spec, const std::string& path);
-Packing load_packing_h5(const std::string& path);
+// Its files (plain text and HDF5): solver/io/packing_file.hpp.
 
 }  // namespace shpb::solver

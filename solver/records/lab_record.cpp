@@ -16,6 +16,7 @@
 #include "solver/records/dispersion.hpp"
 #include "solver/records/two_gauge.hpp"
 #include "solver/scenes/scene.hpp"
+#include "solver/scenes/kind_names.hpp"
 
 namespace shpb::solver::records {
 
@@ -516,7 +517,7 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
                    {"thickness_mm", d.specimen.length_m * 1e3},
                    {"resolution_scale", r.scene_resolution_scale}};
   if (d.specimen.density_kg_m3 > 0) specimen["density_kg_m3"] = d.specimen.density_kg_m3;
-  json scene = {{"type", d.specimen.type == "compression" ? "shpb_compression" : "shpb_brazilian"},
+  json scene = {{"type", d.specimen.type == "compression" ? kind_names::kShpbCompression : kind_names::kShpbBrazilian},
                 {"specimen", specimen},
                 {"contact", {{"rock_modulus_GPa", d.specimen.modulus_Pa / 1e9}, {"rock_poisson", d.specimen.poisson}}},
                 {"wave", {{"record", std::filesystem::absolute(dir / "record.json").lexically_normal().string()}}},

@@ -6,6 +6,9 @@
 
 #include "solver/records/lab_record.hpp"
 #include "solver/records/record_analysis.hpp"
+#include "solver/scenes/kind_names.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::solver::records {
 
@@ -85,7 +88,7 @@ void check_scene_against_record(const Scene& s, std::vector<InputError>& errors)
   check("/bars/transmission_gauge_mm", b.transmission_gauge_m, r.transmission_gauge_m, 1e-3, "mm");
   check("/specimen/diameter_mm", s.specimen.diameter, r.specimen.diameter_m, 1e-3, "mm");
   check("/specimen/thickness_mm", s.specimen.thickness, r.specimen.length_m, 1e-3, "mm");
-  const bool compression = std::string(s.kind->name) == "shpb_compression";
+  const bool compression = std::string(s.kind->name) == kind_names::kShpbCompression;
   if (compression != (r.specimen.type == "compression"))
     errors.push_back({"/type", std::string(s.kind->name) + " does not match the record's " + r.specimen.type + " test (" + file + ")"});
 }
@@ -97,12 +100,12 @@ nlohmann::json record_comparison(const RunRecord& rec, const std::filesystem::pa
   // The run's clock from the pulse's t = 0 at face a: the front reaches face a at L / c.
   const double arrival = b.incident.length_m / std::sqrt(b.incident.modulus_Pa / b.incident.density_kg_m3);
   SimulatedWaves sim;
-  sim.incident = dataset_signal(rec, "/waves/incident", "strain", arrival);
+  sim.incident = dataset_signal(rec, run_layout::kWavesIncident, run_layout::kStrain, arrival);
   sim.run_clock_offset_s = arrival;
-  sim.reflected = dataset_signal(rec, "/waves/reflected", "strain", arrival);
-  sim.transmitted = dataset_signal(rec, "/waves/transmitted", "strain", arrival);
-  sim.stress = dataset_signal(rec, "/specimen", "stress", arrival);
-  sim.strength_Pa = field(rec, "dynamic_strength_MPa") * 1e6;
+  sim.reflected = dataset_signal(rec, run_layout::kWavesReflected, run_layout::kStrain, arrival);
+  sim.transmitted = dataset_signal(rec, run_layout::kWavesTransmitted, run_layout::kStrain, arrival);
+  sim.stress = dataset_signal(rec, run_layout::kSpecimen, run_layout::kStress, arrival);
+  sim.strength_Pa = field(rec, result_keys::kDynamicStrength) * 1e6;
   for (int k = 0; k < 3; ++k) sim.strain_rate[k] = field(rec, "strain_rate_" + std::to_string(k + 1) + "_per_s");
   sim.peak_time_s = field(rec, "peak_time_us") * 1e-6 - arrival;
   sim.particle_window_end_s = field(rec, "particle_window_us") * 1e-6 - b.wake_lead_s;

@@ -1,15 +1,82 @@
-// The split Hopkinson bar rig and the results every SHPB kind shares (bar_test.hpp).
-#include "solver/scenes/bar_test.hpp"
+// The split Hopkinson bar rig and the results every SHPB kind shares (bar_rig.hpp).
+#include "solver/scenes/bar_rig.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <sstream>
 
 #include "solver/bars/shpb_coupling.hpp"
+#include "solver/dem/timestep.hpp"
+#include "solver/io/result_keys.hpp"
+#include "solver/io/run_layout.hpp"
 
 namespace shpb::solver {
 
 namespace {
+
+using StageClock = std::chrono::steady_clock;
+
+// The SHPB step: the world's particles and the split bars as one explicit step. The bars are a stage
+// with inputs and outputs (bars/shpb_coupling.hpp); this is where its output enters the world: the
+// particle window (World::particles_awake), the work of the incident stress and the faces' slip in
+// the ledger, and the bars' energies in the ledger's kinetic and elastic terms.
+class ShpbStep {
+ public:
+  ShpbStep(World& world, SplitBars& bars) : world_(world), bars_(bars) {}
+
+  // World::start with the bars' forces at t and their energies in the ledger's initial energy.
+  void start() {
+    world_.start();
+    world_.particles_awake = bar_forces().particles_awake;  // the ledger starts after: nothing booked
+    world_.energy.kinetic += bars_.kinetic_energy();
+    world_.energy.elastic += bars_.elastic_energy(world_.particles);
+    world_.energy.initial = world_.energy.kinetic + world_.energy.elastic;
+  }
+
+  // The bars' drift, the world's first half, the bar stage (bar elements, the incident stress, face
+  // contacts) after the particles' own forces, the world's second half, the bars' last kick.
+  void step() {
+    const double dt = world_.params.dt;
+    auto t0 = StageClock::now();
+    bars_.kick_drift(dt);
+    world_.profile.integrate += since(t0);
+    world_.begin_step();
+    world_.particle_forces();
+    t0 = StageClock::now();
+    const BarStageOutput out = bar_forces();
+    world_.energy.coupled_input += out.input_work;
+    world_.particles_awake = out.particles_awake;
+    if (world_.particles_awake) {
+      world_.energy.friction += out.face_friction[0];
+      world_.energy.friction += out.face_friction[1];
+    }
+    world_.profile.coupled += since(t0);
+    world_.end_step();
+    t0 = StageClock::now();
+    bars_.kick(dt);
+    world_.profile.integrate += since(t0);
+  }
+
+  // World::refresh_energy with the bars' energies.
+  void refresh_energy() {
+    world_.refresh_energy();
+    world_.energy.kinetic += bars_.kinetic_energy();
+    world_.energy.elastic += bars_.elastic_energy(world_.particles);
+  }
+
+ private:
+  static double since(StageClock::time_point t0) {
+    return std::chrono::duration<double>(StageClock::now() - t0).count();
+  }
+  BarStageOutput bar_forces() {
+    const World& w = world_;
+    return bars_.compute_forces(BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear},
+                                world_.particles);
+  }
+  World& world_;
+  SplitBars& bars_;
+};
 
 std::string num(double v) {
   std::ostringstream o;
@@ -25,7 +92,7 @@ std::vector<double> times(const Signal& s) {
 
 void add_signal(RunRecord& rec, const std::string& group, const Signal& s, const std::string& name,
                 const std::string& units) {
-  add_dataset(rec, group + "/time", times(s), "s");
+  add_dataset(rec, group + "/" + run_layout::kTime, times(s), "s");
   add_dataset(rec, group + "/" + name, s.values, units);
 }
 
@@ -99,13 +166,14 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   if (s.shpb.wave_name.rfind("record:", 0) == 0) def.stop_drop = 0.0;
   def.face_kn = s.contact.kn;
   def.face_ks = s.contact.ks;
-  world.bars = std::make_unique<SplitBars>(def, lo, hi);
-  world.start();
-  rec.dt = choose_time_step(world, s.solver.dt_safety, s.solver.dt);
+  SplitBars bars(def, lo, hi);
+  ShpbStep shpb(world, bars);
+  shpb.start();
+  rec.dt = choose_time_step(world, s.solver.dt_safety, s.solver.dt, CoupledLimit{bars.critical_dt(), "bar_cfl"});
   world.params.dt = rec.dt.chosen_s;
   // Gauges sampled every ~0.05 us: far finer than any feature of the waves.
-  world.bars->set_sampling(std::max(1, static_cast<int>(std::lround(0.05e-6 / world.params.dt))));
-  const SplitBars& b = *world.bars;
+  bars.set_sampling(std::max(1, static_cast<int>(std::lround(0.05e-6 / world.params.dt))));
+  const SplitBars& b = bars;
   const double c = std::sqrt(def.incident.modulus_Pa / def.incident.density_kg_m3);
   run.bar_wave_speed = c;
   // The bars run on until the last wave to leave the faces has reached its gauge; the window may
@@ -115,9 +183,9 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   bool was_awake = world.particles_awake;
   bool energy_taken = false;
   while (world.time < b.window_end() + gauge_travel) {
-    world.step();
+    shpb.step();
     if (was_awake && !world.particles_awake && !energy_taken) {
-      world.refresh_energy();  // the ledger closes over the particle window
+      shpb.refresh_energy();  // the ledger closes over the particle window
       rec.energy_error = world.energy.relative_error();
       energy_taken = true;
     }
@@ -128,14 +196,14 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
     }
   }
   if (!energy_taken) {
-    world.refresh_energy();
+    shpb.refresh_energy();
     rec.energy_error = world.energy.relative_error();
   }
 
   run.particle_window_s = b.window_end() - (b.arrival_time() - def.wake_lead_s);
   run.window_ended_by_failure = b.failed_early();
 
-  // Analysis (DESIGN.md 2.4): split the incident gauge, shift to the faces, forces, equilibrium.
+  // Analysis (docs/model.md): split the incident gauge, shift to the faces, forces, equilibrium.
   run.gauges = b.gauges();
   const double gdt = run.gauges.dt_s;
   const double g0 = run.gauges.t0_s;
@@ -180,13 +248,13 @@ void validate_bar_scene(const Scene& s, std::vector<InputError>& errors) {
 
 void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) {
   rec.strength = d.strength;
-  add_field(rec, "dynamic_strength_MPa", d.strength / 1e6);
-  add_field(rec, "strain_rate_1_per_s", d.strain_rate[0]);
-  add_field(rec, "strain_rate_2_per_s", d.strain_rate[1]);
-  add_field(rec, "strain_rate_3_per_s", d.strain_rate[2]);
-  add_field(rec, "loading_rate_GPa_per_s", d.loading_rate / 1e9);
-  add_field(rec, "equilibrium_error", run.equilibrium.measure);
-  add_field(rec, "equilibrium_ok", run.equilibrium.pass);
+  add_field(rec, result_keys::kDynamicStrength, d.strength / 1e6);
+  add_field(rec, result_keys::kStrainRate1, d.strain_rate[0]);
+  add_field(rec, result_keys::kStrainRate2, d.strain_rate[1]);
+  add_field(rec, result_keys::kStrainRate3, d.strain_rate[2]);
+  add_field(rec, result_keys::kLoadingRate, d.loading_rate / 1e9);
+  add_field(rec, result_keys::kEquilibriumError, run.equilibrium.measure);
+  add_field(rec, result_keys::kEquilibriumOk, run.equilibrium.pass);
   add_field(rec, "particle_window_us", run.particle_window_s * 1e6);
   add_field(rec, "particle_window_end", std::string(run.window_ended_by_failure ? "load_drop" : "tail"));
   // End reflections inside the pulse (after its peak, else the scene was refused): named, not hidden.
@@ -202,17 +270,18 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   const GaugeRecord& g = run.gauges;
   std::vector<double> gt(g.incident.size());
   for (std::size_t i = 0; i < gt.size(); ++i) gt[i] = g.t0_s + static_cast<double>(i) * g.dt_s;
-  add_dataset(rec, "/gauges/time", gt, "s");
-  add_dataset(rec, "/gauges/incident_strain", g.incident, "1 (tension > 0)");
-  add_dataset(rec, "/gauges/transmission_strain", g.transmission, "1 (tension > 0)");
-  add_dataset(rec, "/gauges/face_a_force", g.face_a_N, "N (compression > 0, read at the face)");
-  add_dataset(rec, "/gauges/face_b_force", g.face_b_N, "N (compression > 0, read at the face)");
-  add_signal(rec, "/waves/incident", run.face_strains.incident, "strain", "1 (tension > 0)");
-  add_signal(rec, "/waves/reflected", run.face_strains.reflected, "strain", "1 (tension > 0)");
-  add_signal(rec, "/waves/transmitted", run.face_strains.transmitted, "strain", "1 (tension > 0)");
-  add_signal(rec, "/faces/a", run.face_forces.force_a_N, "force", "N (compression > 0)");
-  add_signal(rec, "/faces/b", run.face_forces.force_b_N, "force", "N (compression > 0)");
-  add_signal(rec, "/specimen", *d.stress, "stress", "Pa");
+  namespace L = run_layout;
+  add_dataset(rec, L::kGaugesTime, gt, "s");
+  add_dataset(rec, L::kGaugesIncidentStrain, g.incident, "1 (tension > 0)");
+  add_dataset(rec, L::kGaugesTransmissionStrain, g.transmission, "1 (tension > 0)");
+  add_dataset(rec, L::kGaugesFaceAForce, g.face_a_N, "N (compression > 0, read at the face)");
+  add_dataset(rec, L::kGaugesFaceBForce, g.face_b_N, "N (compression > 0, read at the face)");
+  add_signal(rec, L::kWavesIncident, run.face_strains.incident, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kWavesReflected, run.face_strains.reflected, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kWavesTransmitted, run.face_strains.transmitted, L::kStrain, "1 (tension > 0)");
+  add_signal(rec, L::kFaceA, run.face_forces.force_a_N, L::kForce, "N (compression > 0)");
+  add_signal(rec, L::kFaceB, run.face_forces.force_b_N, L::kForce, "N (compression > 0)");
+  add_signal(rec, L::kSpecimen, *d.stress, L::kStress, "Pa");
 }
 
 }  // namespace shpb::solver

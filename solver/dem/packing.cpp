@@ -243,4 +243,12 @@ void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats&
   stats.porosity = lattice_porosity(world.particles, spec);
 }
 
+void measure_packing(const Packing& packing, const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+  measure_packing(world, spec, stats);
+  Particles p;
+  p.x = packing.x;
+  p.radius = packing.radius;
+  stats.porosity = lattice_porosity(p, spec);
+}
+
 }  // namespace shpb::solver

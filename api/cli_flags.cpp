@@ -123,8 +123,8 @@ CLI::Option* add_limits(CLI::App& app, std::map<std::string, double>& target) {
   };
   return app.add_option_function<std::string>(
                 "--limits", [&target, read](const std::string& text) { read(text, target); },
-                "raise the cost limits of a run: particles, bar_elements, steps, memory_bytes (README \"Input "
-                "limits and trust\")")
+                "raise the cost limits of a run: particles, bar_elements, steps, memory_bytes (docs/scenes.md, "
+                "\"Input limits and trust\")")
       ->type_name("NAME=N,...")
       ->check(CLI::Validator(
           [read](std::string& text) {

@@ -13,7 +13,7 @@
 #include "runner/store.hpp"
 #include "runner/study.hpp"
 #include "runner/table_writer.hpp"
-#include "solver/scenes/bar_test.hpp"
+#include "solver/scenes/bar_rig.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
 
@@ -171,7 +171,7 @@ TEST(Fit, TwoTargetsGoThroughNlopt) {
   EXPECT_EQ(r.points.back().purpose, "jacobian");
 }
 
-// The bound rule of an SHPB run (solver/scenes/bar_test.hpp): measured at resolution scale 3 (the
+// The bound rule of an SHPB run (solver/scenes/bar_rig.hpp): measured at resolution scale 3 (the
 // quick study, seed 1) the stress peaks 13-69 us before the incident pulse stops rising wherever the
 // specimen breaks at its own strength, and 14-33 us after it where the pulse sets the peak.
 TEST(DifBound, PeakAfterThePulseStopsRisingOrAtTheWindowEndIsALowerBound) {

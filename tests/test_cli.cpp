@@ -74,7 +74,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
       {{"pack", "-p", "paper"}, "shpb pack: unknown flag -p (expected one of: --help, --preset, --out)\n"},
       {{"calibrate", "--jsn", "s.json"},
        "shpb calibrate: unknown flag --jsn (expected one of: --help, --json, --packing-cache, --out, --target, --moduli, "
-       "--tolerance, --max-iterations, --jobs)\n"},
+       "--strain, --tolerance, --max-iterations, --jobs)\n"},
   };
   for (const auto& [args, line] : cases) {
     const Outcome r = run_shpb(args);

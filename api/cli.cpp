@@ -41,12 +41,11 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
 
   add_command(shpb, "pack", "generate a bonded specimen and print its statistics as JSON", declare_pack,
               plain(cmd_pack), chosen);
-  add_command(shpb, "run", "run one scene: writes DIR/result.json and DIR/run.h5", declare_run, plain(cmd_run),
-              chosen);
+  add_command(shpb, "run", "run one scene: writes DIR/result.json and DIR/run.h5", declare_run, plain(cmd_run), chosen);
   add_command(shpb, "calibrate", "static UCS and Brazilian tests of one packing beside Table 4", declare_calibrate,
               plain(cmd_calibrate), chosen);
-  add_command(shpb, "convergence", "one scene at several resolutions: error against run time",
-              declare_convergence, plain(cmd_convergence), chosen);
+  add_command(shpb, "convergence", "one scene at several resolutions: error against run time", declare_convergence,
+              plain(cmd_convergence), chosen);
   add_command(shpb, "bench", "time the contact and bond force loop", declare_bench, plain(cmd_bench), chosen);
   add_command(shpb, "figures", "the figures of a run (from run.h5) or of a study (DIF against strain rate)",
               declare_figures, service(cmd_figures), chosen);
@@ -55,10 +54,10 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
   add_command(*study, "run", "submit, run with local workers, print the DIF table, write the exports",
               declare_study_run, study_sub("run"), chosen);
   add_command(*study, "status", "state counts and progress as JSON", declare_study_id, study_sub("status"), chosen);
-  add_command(*study, "export", "the DIF table (" + runner::table_writer_names(false, ", ") + ") or its figure (svg)", declare_study_export,
-              study_sub("export"), chosen);
-  add_command(*study, "cancel", "cancel the queued and running runs of a study", declare_study_id,
-              study_sub("cancel"), chosen);
+  add_command(*study, "export", "the DIF table (" + runner::table_writer_names(false, ", ") + ") or its figure (svg)",
+              declare_study_export, study_sub("export"), chosen);
+  add_command(*study, "cancel", "cancel the queued and running runs of a study", declare_study_id, study_sub("cancel"),
+              chosen);
   add_command(*study, "list", "studies as JSON (filters: --name, --state, --limit)", declare_study_list,
               study_sub("list"), chosen);
   add_command(*study, "retry", "queue the failed runs of a study again", declare_study_retry, study_sub("retry"),
@@ -70,7 +69,7 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
               service(worker_command), chosen);
   add_command(shpb, "slurm", "submit a Slurm job array of workers for a study of shpb serve", declare_slurm,
               service(slurm_command), chosen);
-  add_record_commands(shpb, out, err, chosen);  // record import, record analyse (api/cli_record.cpp)
+  add_record_commands(shpb, out, err, chosen);   // record import, record analyse (api/cli_record.cpp)
   add_fit_command(shpb, out, err, ops, chosen);  // fit (api/cli_fit.cpp)
 
   shpb.footer(  // after the subcommands, which would inherit it

@@ -53,9 +53,9 @@ int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err);
 
 struct RunFlags {
   std::string scene;
-  std::string out;            // --out DIR (required)
+  std::string out;                                                        // --out DIR (required)
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
-  std::string packing_cache;  // "" = no cache
+  std::string packing_cache;                                              // "" = no cache
   int threads = 1;
   std::map<std::string, double> limits;  // --limits: raised cost limits by name
 };
@@ -66,11 +66,11 @@ struct CalibrateFlags {
   std::string scene;
   bool json = false;
   std::string packing_cache;
-  std::string out;  // "" = no files
-  std::string target;     // --target E_GPa=27.3,nu=0.18,... ("" = measure only)
+  std::string out;                 // "" = no files
+  std::string target;              // --target E_GPa=27.3,nu=0.18,... ("" = measure only)
   std::string moduli = "elastic";  // which E and nu --target calibrates: tangent50|elastic|secant50
-  std::string strain = "gauge";      // from which strain: gauge (mid-height) | platen
-  std::string tolerance;  // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
+  std::string strain = "gauge";    // from which strain: gauge (mid-height) | platen
+  std::string tolerance;           // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
   int max_iterations = 10;
   int jobs = 1;  // 2: the Brazilian test in a child `shpb run` beside the UCS
 };
@@ -81,10 +81,10 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
 
 struct ConvergenceFlags {
   std::string scene;
-  std::vector<double> scales{2.0, 1.5, 1.0};  // particle size scales s
-  std::vector<double> dt_factors{1.0};        // time-step factors, each <= 1
+  std::vector<double> scales{2.0, 1.5, 1.0};                              // particle size scales s
+  std::vector<double> dt_factors{1.0};                                    // time-step factors, each <= 1
   std::vector<std::string> rate_velocities{"filtered", "instantaneous"};  // contact.rate_velocity of each series
-  std::string out = "convergence";            // folder of the table and figure
+  std::string out = "convergence";                                        // folder of the table and figure
   std::string packing_cache;
   bool json = false;
   std::vector<int> seeds;  // specimen.seed of each run of a level (empty: the scene's own); means +- s.e.

@@ -69,19 +69,22 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
   add_integer(app, "--particles", o.particles, 100, 100'000'000,
               "about N particles: the paper's radii scaled by cbrt(N_paper/N) (default: the paper's specimen)");
   add_integer(app, "--steps", o.steps, 1, 1'000'000'000, "steps timed")->default_str("2000");
-  add_number(app, "--genesis-pressure-GPa", [&o](double gpa) { o.genesis_pressure = 1e9 * gpa; },
-             NumberKind::positive, "genesis pressure (Table 2: 4.28)")
+  add_number(
+      app, "--genesis-pressure-GPa", [&o](double gpa) { o.genesis_pressure = 1e9 * gpa; }, NumberKind::positive,
+      "genesis pressure (Table 2: 4.28)")
       ->default_str("4.28");
   add_integer(app, "--seed", o.seed, 0, INT64_MAX, "packing and velocity seed")->default_str("1");
   add_integer(app, "--tile", o.tile, 1, 8, "time K x K x K copies of the specimen side by side (K^3 the particles)")
       ->type_name("K")
       ->default_str("1");
-  add_integer(app, "--threads", o.threads, 1, 256, "threads for the bond kernel (OpenMP builds; the results do not change)")
+  add_integer(app, "--threads", o.threads, 1, 256,
+              "threads for the bond kernel (OpenMP builds; the results do not change)")
       ->default_str("1");
   app.add_flag("--json", o.json, "print the figures as JSON");
-  app.footer("Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm), shakes it\n"
-             "gently and times S steps single-threaded: ns per contact-step, particle-steps per second, memory.\n"
-             "--tile gives the size scaling with the same local structure, without a K^3-size genesis.");
+  app.footer(
+      "Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm), shakes it\n"
+      "gently and times S steps single-threaded: ns per contact-step, particle-steps per second, memory.\n"
+      "--tile gives the size scaling with the same local structure, without a K^3-size genesis.");
 }
 
 int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: nothing to report*/) {
@@ -111,7 +114,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
       for (std::int64_t b = 0; b < o.tile; ++b)
         for (std::int64_t c = 0; c < o.tile; ++c) {
           if (a == 0 && b == 0 && c == 0) continue;
-          const solver::Vec3 shift(static_cast<double>(a) * sx, static_cast<double>(b) * sx, static_cast<double>(c) * sz);
+          const solver::Vec3 shift(static_cast<double>(a) * sx, static_cast<double>(b) * sx,
+                                   static_cast<double>(c) * sz);
           for (std::size_t i = 0; i < n0; ++i) {
             packing.x.push_back(packing.x[i] + shift);
             packing.radius.push_back(packing.radius[i]);
@@ -177,10 +181,11 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
       {"neighbour_builds", world.neighbour_builds},
       {"broken_bonds", world.broken_tension + world.broken_shear},
       {"energy_relative_error", world.energy.relative_error()},
-      {"profile", {{"integrate", fraction(pr.integrate)},
-                   {"neighbours", fraction(pr.neighbours)},
-                   {"contacts", fraction(pr.contacts)},
-                   {"walls", fraction(pr.walls)}}},
+      {"profile",
+       {{"integrate", fraction(pr.integrate)},
+        {"neighbours", fraction(pr.neighbours)},
+        {"contacts", fraction(pr.contacts)},
+        {"walls", fraction(pr.walls)}}},
       {"seed", o.seed},
       {"threads", o.threads},
       {"tile", o.tile},
@@ -190,8 +195,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
     return 0;
   }
   out << std::setprecision(4);
-  out << "shpb bench: " << j["particles"] << " particles, " << j["contacts"] << " contacts ("
-      << j["bonds"] << " bonds), " << o.steps << " steps, dt " << est.chosen_s << " s (" << est.limited_by << ")\n";
+  out << "shpb bench: " << j["particles"] << " particles, " << j["contacts"] << " contacts (" << j["bonds"]
+      << " bonds), " << o.steps << " steps, dt " << est.chosen_s << " s (" << est.limited_by << ")\n";
   auto row = [&out](const char* name, double v, const char* unit_name) {
     out << "  " << std::left << std::setw(24) << name << std::right << std::setw(12) << v << "  " << unit_name << "\n";
   };

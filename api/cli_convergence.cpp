@@ -52,8 +52,8 @@ json with_rate_velocity(const json& scene, const std::string& rate_velocity) {
 
 using runner::gp_quote;
 
-const char* kQuantities[] = {"strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s",
-                             "strain_rate_3_per_s", "DIF"};
+const char* kQuantities[] = {"strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s",
+                             "DIF"};
 
 }  // namespace
 
@@ -73,14 +73,16 @@ void declare_convergence(CLI::App& app, ConvergenceFlags& f) {
   app.add_option("--out", f.out, "folder of the table and the figure")->type_name("DIR")->capture_default_str();
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   app.add_flag("--json", f.json, "print the rows as JSON instead of the Markdown table");
-  app.add_option("--seeds", f.seeds, "packing seeds run at every level: the quantities are seed means, with their "
-                                     "standard errors (QUANTITY_se) and the static reference per seed")
+  app.add_option("--seeds", f.seeds,
+                 "packing seeds run at every level: the quantities are seed means, with their "
+                 "standard errors (QUANTITY_se) and the static reference per seed")
       ->delimiter(',')
       ->check(CLI::Range(0, 1000000000))
       ->type_name("1,2,3");
-  app.footer("Runs the scene at each particle size scale and time-step factor and writes DIR/convergence.csv,\n"
-             "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities of\n"
-             "interest with their error relative to the finest level.");
+  app.footer(
+      "Runs the scene at each particle size scale and time-step factor and writes DIR/convergence.csv,\n"
+      "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities of\n"
+      "interest with their error relative to the finest level.");
 }
 
 int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostream& err) {
@@ -108,75 +110,81 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
   json rows = json::array();
   std::map<std::string, std::pair<double, double>> static_runs;  // static scene -> (strength MPa, wall s)
   for (const std::string& law : laws)
-  for (double s : scales)
-    for (double f : factors) {
-      const json level = scaled_scene(law.empty() ? base : with_rate_velocity(base, law), s, f);
-      std::vector<int> seeds = flags.seeds;
-      if (seeds.empty()) seeds.push_back(level["specimen"].value("seed", 1));
-      json row = {{"rate_velocity", law.empty() ? "-" : law}, {"scale", s}, {"dt_factor", f}, {"seeds", static_cast<int>(seeds.size())}};
-      std::map<std::string, std::vector<double>> per_seed;  // quantity -> value per seed
-      double wall = 0, static_wall = 0;
-      if (shpb) row["lower_bounds"] = 0;  // seeds whose DIF is only a lower bound (dif_is_lower_bound)
-      for (int seed : seeds) {
-      json scene = level;
-      scene["specimen"]["seed"] = seed;
-      solver::RunOptions options;
-      options.packing_cache = cache;
-      const auto t0 = std::chrono::steady_clock::now();
-      double static_MPa = std::nan("");
-      if (shpb) {
-        // The DIF denominator: the static test of the same packing at the scene's own step (the
-        // quasi-static strength does not depend on it), run once per scale and seed and shared by the laws.
-        json ref_base = scaled_scene(base, s, 1.0);
-        ref_base["specimen"]["seed"] = seed;
-        const json ref_scene = solver::static_reference_scene(ref_base);
-        const std::string key = ref_scene.dump();
-        if (!static_runs.count(key)) {
-          const json ref = solver::run_scene(ref_scene, options);
-          static_runs[key] = {ref["peak_stress_MPa"].get<double>(), ref["wall_s"].get<double>()};
-          static_wall += ref["wall_s"].get<double>();
+    for (double s : scales)
+      for (double f : factors) {
+        const json level = scaled_scene(law.empty() ? base : with_rate_velocity(base, law), s, f);
+        std::vector<int> seeds = flags.seeds;
+        if (seeds.empty()) seeds.push_back(level["specimen"].value("seed", 1));
+        json row = {{"rate_velocity", law.empty() ? "-" : law},
+                    {"scale", s},
+                    {"dt_factor", f},
+                    {"seeds", static_cast<int>(seeds.size())}};
+        std::map<std::string, std::vector<double>> per_seed;  // quantity -> value per seed
+        double wall = 0, static_wall = 0;
+        if (shpb) row["lower_bounds"] = 0;  // seeds whose DIF is only a lower bound (dif_is_lower_bound)
+        for (int seed : seeds) {
+          json scene = level;
+          scene["specimen"]["seed"] = seed;
+          solver::RunOptions options;
+          options.packing_cache = cache;
+          const auto t0 = std::chrono::steady_clock::now();
+          double static_MPa = std::nan("");
+          if (shpb) {
+            // The DIF denominator: the static test of the same packing at the scene's own step (the
+            // quasi-static strength does not depend on it), run once per scale and seed and shared by the laws.
+            json ref_base = scaled_scene(base, s, 1.0);
+            ref_base["specimen"]["seed"] = seed;
+            const json ref_scene = solver::static_reference_scene(ref_base);
+            const std::string key = ref_scene.dump();
+            if (!static_runs.count(key)) {
+              const json ref = solver::run_scene(ref_scene, options);
+              static_runs[key] = {ref["peak_stress_MPa"].get<double>(), ref["wall_s"].get<double>()};
+              static_wall += ref["wall_s"].get<double>();
+            }
+            static_MPa = static_runs[key].first;
+          }
+          options.static_strength_MPa = static_MPa;
+          const json r = solver::run_scene(scene, options);
+          row["particles"] = r["particles"];
+          row["steps"] = r["steps"];
+          row["dt_s"] = r["dt_s"];
+          wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          per_seed["energy_error"].push_back(r["energy_error"].get<double>());
+          per_seed["strength_MPa"].push_back(
+              (shpb ? r[solver::result_keys::kDynamicStrength] : r[solver::result_keys::kPeakStress]).get<double>());
+          if (shpb) {
+            for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
+              if (r.contains(q) && r[q].is_number()) per_seed[q].push_back(r[q].get<double>());
+            if (r.value("dif_is_lower_bound", false)) row["lower_bounds"] = row["lower_bounds"].get<int>() + 1;
+          }
         }
-        static_MPa = static_runs[key].first;
-      }
-      options.static_strength_MPa = static_MPa;
-      const json r = solver::run_scene(scene, options);
-      row["particles"] = r["particles"];
-      row["steps"] = r["steps"];
-      row["dt_s"] = r["dt_s"];
-      wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      per_seed["energy_error"].push_back(r["energy_error"].get<double>());
-      per_seed["strength_MPa"].push_back(
-          (shpb ? r[solver::result_keys::kDynamicStrength] : r[solver::result_keys::kPeakStress]).get<double>());
-      if (shpb) {
-        for (const char* q : {"strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF"})
-          if (r.contains(q) && r[q].is_number()) per_seed[q].push_back(r[q].get<double>());
-        if (r.value("dif_is_lower_bound", false)) row["lower_bounds"] = row["lower_bounds"].get<int>() + 1;
-      }
-      }
-      row["wall_s"] = wall;
-      if (static_wall > 0) row["static_wall_s"] = static_wall;
-      // Seed means, and with several seeds their standard errors (sample sd / sqrt(n)).
-      for (const auto& [q, v] : per_seed) {
-        double m = 0;
-        for (double x : v) m += x;
-        m /= static_cast<double>(v.size());
-        row[q] = m;
-        if (v.size() > 1) {
-          double ss = 0;
-          for (double x : v) ss += (x - m) * (x - m);
-          row[q + "_se"] = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
+        row["wall_s"] = wall;
+        if (static_wall > 0) row["static_wall_s"] = static_wall;
+        // Seed means, and with several seeds their standard errors (sample sd / sqrt(n)).
+        for (const auto& [q, v] : per_seed) {
+          double m = 0;
+          for (double x : v) m += x;
+          m /= static_cast<double>(v.size());
+          row[q] = m;
+          if (v.size() > 1) {
+            double ss = 0;
+            for (double x : v) ss += (x - m) * (x - m);
+            row[q + "_se"] = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
+          }
+          if (seeds.size() > 1) row[q + "_seeds"] = v;
         }
-        if (seeds.size() > 1) row[q + "_seeds"] = v;
+        rows.push_back(row);
+        err << "convergence: " << row["rate_velocity"].get<std::string>() << " scale " << s << " dt factor " << f
+            << ": " << row["particles"] << " particles, " << std::fixed << std::setprecision(1)
+            << row["wall_s"].get<double>() << " s\n";
       }
-      rows.push_back(row);
-      err << "convergence: " << row["rate_velocity"].get<std::string>() << " scale " << s << " dt factor " << f << ": " << row["particles"] << " particles, "
-          << std::fixed << std::setprecision(1) << row["wall_s"].get<double>() << " s\n";
-    }
   // Reference: the finest level (smallest scale, then smallest dt factor) of the same law.
   for (const std::string& law : laws) {
     const std::string name = law.empty() ? "-" : law;
     std::size_t ref = rows.size();
-    const auto key = [&](std::size_t i) { return std::make_pair(rows[i]["scale"].get<double>(), rows[i]["dt_factor"].get<double>()); };
+    const auto key = [&](std::size_t i) {
+      return std::make_pair(rows[i]["scale"].get<double>(), rows[i]["dt_factor"].get<double>());
+    };
     for (std::size_t k = 0; k < rows.size(); ++k)
       if (rows[k]["rate_velocity"] == name && (ref == rows.size() || key(k) < key(ref))) ref = k;
     for (auto& row : rows)
@@ -189,11 +197,13 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
   }
 
   // Table files.
-  std::vector<std::string> cols = {"rate_velocity", "scale", "dt_factor", "particles", "steps", "wall_s", "energy_error", "strength_MPa", "strength_MPa_error"};
+  std::vector<std::string> cols = {"rate_velocity", "scale",        "dt_factor",    "particles",         "steps",
+                                   "wall_s",        "energy_error", "strength_MPa", "strength_MPa_error"};
   const bool seeded = flags.seeds.size() > 1;
   if (seeded) cols.insert(cols.begin() + 3, "seeds"), cols.push_back("strength_MPa_se");
   if (shpb)
-    for (const char* q : {"strain_rate_1_per_s", "strain_rate_1_per_s_error", "strain_rate_2_per_s", "strain_rate_3_per_s", "DIF", "DIF_error"})
+    for (const char* q : {"strain_rate_1_per_s", "strain_rate_1_per_s_error", "strain_rate_2_per_s",
+                          "strain_rate_3_per_s", "DIF", "DIF_error"})
       cols.push_back(q);
   if (shpb && seeded) cols.push_back("DIF_se");
   if (shpb) cols.push_back("lower_bounds");
@@ -234,7 +244,8 @@ int cmd_convergence(const ConvergenceFlags& flags, std::ostream& out, std::ostre
           d << row["wall_s"].get<double>() << " " << row["strength_MPa_error"].get<double>() << " "
             << row["particles"].get<long>() << "\n";
       gp << (l ? ", " : " ") << gp_quote(dat) << " using 1:2 with linespoints pt 7 title "
-         << gp_quote(base["type"].get<std::string>() + (laws[l].empty() ? "" : ", " + laws[l])) << ", '' using 1:2:3 with labels offset 1,1 notitle";
+         << gp_quote(base["type"].get<std::string>() + (laws[l].empty() ? "" : ", " + laws[l]))
+         << ", '' using 1:2:3 with labels offset 1,1 notitle";
     }
     gp << "\n";
     gp.close();

@@ -34,9 +34,10 @@ void declare_figures(CLI::App& app, FiguresFlags& f) {
   add_number(app, "--fcm-MPa", f.fcm_MPa, NumberKind::positive, "study: f_cm of the CEB-FIP 1990 curve")
       ->default_str("125");
   app.add_flag("--runs", f.runs, "study: also the figures of every done run, in OUT/run-ID/");
-  app.footer("Run figures (from run.h5 alone): gauges (Fig. 12), faces (waves at the faces, F_a, F_b, the\n"
-             "equilibrium window), stress (Fig. 14: tau', the fitted slope, the peak), cracks_face (Fig. 16) and,\n"
-             "in compression, cracks_side; stress_strain for static scenes. Study: dif_rateN.");
+  app.footer(
+      "Run figures (from run.h5 alone): gauges (Fig. 12), faces (waves at the faces, F_a, F_b, the\n"
+      "equilibrium window), stress (Fig. 14: tau', the fitted slope, the peak), cracks_face (Fig. 16) and,\n"
+      "in compression, cracks_side; stress_strain for static scenes. Study: dif_rateN.");
 }
 
 namespace {
@@ -53,7 +54,8 @@ json write_run(const figs::RunData& run, figs::Format format, const fs::path& di
 }  // namespace
 
 int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, const runner::SceneOps& ops) {
-  if (f.run.empty() == (f.study == 0)) throw UsageError("give either RUN (a run folder, run.h5 or run id) or --study ID");
+  if (f.run.empty() == (f.study == 0))
+    throw UsageError("give either RUN (a run folder, run.h5 or run id) or --study ID");
   figs::Format format;
   try {
     format = figs::parse_format(f.format);
@@ -70,7 +72,8 @@ int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, con
       const auto info = store.reports().run_info(*id);
       if (!info) throw UsageError("RUN: no run with id " + f.run + " in " + store.files().root().string());
       if (!(*info)["h5_path"].is_string() || !fs::exists((*info)["h5_path"].get<std::string>()))
-        throw std::runtime_error("run " + f.run + " has no run.h5 (state: " + (*info)["state"].get<std::string>() + ")");
+        throw std::runtime_error("run " + f.run + " has no run.h5 (state: " + (*info)["state"].get<std::string>() +
+                                 ")");
       h5 = (*info)["h5_path"].get<std::string>();
       if (dir.empty()) dir = "figures-run-" + f.run;
     }
@@ -90,7 +93,9 @@ int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, con
     const runner::Table table{f.study, (*status)["name"].get<std::string>(), store.reports().table_rows(f.study)};
     figs::DifFigureOptions o;
     o.rate_method = f.rate;
-    o.paper = f.paper == "on" ? figs::PaperOverlay::on : f.paper == "off" ? figs::PaperOverlay::off : figs::PaperOverlay::automatic;
+    o.paper = f.paper == "on"    ? figs::PaperOverlay::on
+              : f.paper == "off" ? figs::PaperOverlay::off
+                                 : figs::PaperOverlay::automatic;
     o.literature = f.literature;
     o.fcm_MPa = f.fcm_MPa;
     const fs::path file = dir / ("dif_rate" + std::to_string(f.rate) + "." + figs::format_name(format));
@@ -99,8 +104,10 @@ int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, con
     fs::create_directories(dir, ec);
     if (ec) throw std::runtime_error("cannot create " + dir.string() + ": " + ec.message());
     if (!figs::write_file_whole(file, bytes))
-      throw std::runtime_error("cannot write " + file.string() + (fs::is_directory(file, ec) ? " (a folder is in its place)" : ""));
-    list.push_back({{"name", file.stem().string()}, {"file", file.string()},
+      throw std::runtime_error("cannot write " + file.string() +
+                               (fs::is_directory(file, ec) ? " (a folder is in its place)" : ""));
+    list.push_back({{"name", file.stem().string()},
+                    {"file", file.string()},
                     {"caption", "DIF against strain rate (method " + std::to_string(f.rate) + ")"}});
     if (f.runs)
       for (const auto& r : table.rows) {

@@ -17,16 +17,16 @@ class App;
 namespace shpb::api {
 
 struct FiguresFlags {
-  std::string run;            // RUN_DIR | RUN.h5 | RUN_ID
-  std::int64_t study = 0;     // --study ID (instead of RUN)
+  std::string run;             // RUN_DIR | RUN.h5 | RUN_ID
+  std::int64_t study = 0;      // --study ID (instead of RUN)
   std::string format = "svg";  // svg, pdf, png
-  std::string out;            // "" = RUN_DIR/figures, ./figures-run-ID or ./figures-study-ID
-  std::string data;           // --data DIR (run ids and studies)
-  int rate = 2;               // study: strain rate method of the x axis
+  std::string out;             // "" = RUN_DIR/figures, ./figures-run-ID or ./figures-study-ID
+  std::string data;            // --data DIR (run ids and studies)
+  int rate = 2;                // study: strain rate method of the x axis
   std::string paper = "auto";  // study: the Table 7 overlay: auto, on, off
-  bool literature = false;    // study: CEB-FIP 1990 and fib MC2010 tension curves
-  double fcm_MPa = 125.0;     // study: f_cm of the CEB-FIP curve
-  bool runs = false;          // study: also every done run's figures, in OUT/run-ID/
+  bool literature = false;     // study: CEB-FIP 1990 and fib MC2010 tension curves
+  double fcm_MPa = 125.0;      // study: f_cm of the CEB-FIP curve
+  bool runs = false;           // study: also every done run's figures, in OUT/run-ID/
 };
 void declare_figures(CLI::App& app, FiguresFlags& f);
 int cmd_figures(const FiguresFlags& f, std::ostream& out, std::ostream& err, const runner::SceneOps& ops);

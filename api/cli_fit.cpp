@@ -40,7 +40,8 @@ struct FitFlags {
 };
 
 void declare_fit(CLI::App& app, FitFlags& f) {
-  app.add_option("FILE", f.file, "fit file (JSON): base scene, parameters, targets, seeds (runner/fit.hpp)")->required();
+  app.add_option("FILE", f.file, "fit file (JSON): base scene, parameters, targets, seeds (runner/fit.hpp)")
+      ->required();
   add_integer(app, "--workers", f.workers, 0, 256,
               "local worker processes; 0: wait for the workers that serve the data folder (shpb worker, serve, slurm)")
       ->default_str("2");
@@ -52,14 +53,16 @@ void declare_fit(CLI::App& app, FitFlags& f) {
   add_number(app, "--correct-at-scale", f.correct_at_scale, NumberKind::positive,
              "after the fit, one secant correction step at this specimen.resolution_scale (one parameter)")
       ->type_name("S");
-  app.add_option("--out", f.out, "folder of fit.json, fit.md, fit-points.{csv,md}, fit.svg, block.json (default DATA/fits/NAME)")
+  app.add_option("--out", f.out,
+                 "folder of fit.json, fit.md, fit-points.{csv,md}, fit.svg, block.json (default DATA/fits/NAME)")
       ->type_name("DIR");
   app.add_option("--data", f.data, "data folder; default $SHPB_DATA, else ./data")->type_name("DIR");
   app.add_flag("--json", f.json, "print fit.json instead of the summary");
-  app.footer("Fits the parameters (default contact.beta_n with contact.beta_s tied) so that the seed means of\n"
-             "the targets' DIF or strength match, one study per iteration (candidates x targets x seeds), and\n"
-             "reports the answer with its interval (the seed spread propagated), the residual of every target,\n"
-             "and the prediction of held-out targets. Running it again resumes from the stored runs.");
+  app.footer(
+      "Fits the parameters (default contact.beta_n with contact.beta_s tied) so that the seed means of\n"
+      "the targets' DIF or strength match, one study per iteration (candidates x targets x seeds), and\n"
+      "reports the answer with its interval (the seed spread propagated), the residual of every target,\n"
+      "and the prediction of held-out targets. Running it again resumes from the stored runs.");
 }
 
 std::string read_text(const std::string& path) {
@@ -121,7 +124,8 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
     for (const auto& e : plan.errors) errors.push_back({"(a target's scene) " + e.path, e.message});
     if (options.correct_at_scale) {
       const auto p2 = runner::plan_study(
-          rf::iteration_study(spec, "check", {x}, all, {{"specimen.resolution_scale", *options.correct_at_scale}}), ops);
+          rf::iteration_study(spec, "check", {x}, all, {{"specimen.resolution_scale", *options.correct_at_scale}}),
+          ops);
       for (const auto& e : p2.errors) errors.push_back({"(--correct-at-scale) " + e.path, e.message});
     }
   }
@@ -147,16 +151,20 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
       throw std::runtime_error("an iteration's study does not plan:" + why);
     }
     const runner::SubmitResult sub = store.catalog().submit(*p.plan, /*reuse_identical=*/true);
-    err << "shpb fit: study " << sub.study_id << " (" << study["name"].get<std::string>() << "): " << sub.runs << " runs, "
-        << sub.new_runs << " new" << (sub.duplicate_of ? ", stored before" : "") << "\n";
+    err << "shpb fit: study " << sub.study_id << " (" << study["name"].get<std::string>() << "): " << sub.runs
+        << " runs, " << sub.new_runs << " new" << (sub.duplicate_of ? ", stored before" : "") << "\n";
     const auto finished = [&] { return store.catalog().status(sub.study_id)->at("finished").get<bool>(); };
     if (f.workers > 0) {
-      runner::ProcessSpawner spawner("/proc/self/exe", {"worker", "--data", fs::absolute(data).string(), "--lease",
-                                                         std::to_string(f.lease_s), "--exit-when-idle", "--parent",
-                                                         std::to_string(getpid())});
-      const runner::PoolReport report = runner::run_pool(spawner, f.workers, [&] { return !finished(); }, [] {});
-      if (report.queue_failed) throw std::runtime_error("the workers stopped: the data folder " + data.string() + " cannot be used");
-      if (!finished()) throw std::runtime_error("workers keep failing to start or dying; study " + std::to_string(sub.study_id) + " is unfinished");
+      runner::ProcessSpawner spawner(
+          "/proc/self/exe", {"worker", "--data", fs::absolute(data).string(), "--lease", std::to_string(f.lease_s),
+                             "--exit-when-idle", "--parent", std::to_string(getpid())});
+      const runner::PoolReport report = runner::run_pool(
+          spawner, f.workers, [&] { return !finished(); }, [] {});
+      if (report.queue_failed)
+        throw std::runtime_error("the workers stopped: the data folder " + data.string() + " cannot be used");
+      if (!finished())
+        throw std::runtime_error("workers keep failing to start or dying; study " + std::to_string(sub.study_id) +
+                                 " is unfinished");
     } else {
       // Other workers compute it: wait for the study's state, reporting every 30 s.
       double last = 0;
@@ -179,7 +187,8 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
     for (size_t k = 0; k < m.targets.size(); ++k) {
       const rf::Target& t = s.targets[m.targets[k]];
       err << " " << t.label << " " << t.quantity << " " << pm(m.stats[k].mean, m.stats[k].se) << " (target " << t.value
-          << ", " << std::showpos << std::lround(100 * (m.stats[k].mean - t.value) / t.value) << std::noshowpos << " %)";
+          << ", " << std::showpos << std::lround(100 * (m.stats[k].mean - t.value) / t.value) << std::noshowpos
+          << " %)";
     }
     err << "\n";
   };
@@ -198,23 +207,26 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
   write_text(out_dir / "fit-points.csv", rf::points_csv(spec, r));
   write_text(out_dir / "fit-points.md", rf::points_markdown(spec, r));
   const std::string summary = rf::summary_markdown(spec, r) + "\n" + std::to_string(computed) +
-                              " runs computed by this call (the rest were stored), " + std::to_string(std::lround(elapsed())) +
-                              " s\n";
+                              " runs computed by this call (the rest were stored), " +
+                              std::to_string(std::lround(elapsed())) + " s\n";
   write_text(out_dir / "fit.md", summary);
   write_text(out_dir / "block.json", r.block.dump(2) + "\n");
   std::string why;
   if (!rf::write_figure(spec, r, out_dir.string(), why)) err << "shpb fit: no figure: " << why << "\n";
   if (f.json) out << report.dump(2) << "\n";
   else out << summary;
-  err << "shpb fit: results in " << out_dir.string() << "/{fit.json,fit.md,fit-points.csv,fit-points.md,fit.svg,block.json}\n";
+  err << "shpb fit: results in " << out_dir.string()
+      << "/{fit.json,fit.md,fit-points.csv,fit-points.md,fit.svg,block.json}\n";
   return r.converged ? 0 : 1;
 }
 
 }  // namespace
 
-void add_fit_command(CLI::App& root, std::ostream& out, std::ostream& err, const runner::SceneOps& ops, Chosen& chosen) {
-  add_command(root, "fit", "fit rate parameters (beta', tau) to DIF or strength targets through the study queue",
-              declare_fit, [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
+void add_fit_command(CLI::App& root, std::ostream& out, std::ostream& err, const runner::SceneOps& ops,
+                     Chosen& chosen) {
+  add_command(
+      root, "fit", "fit rate parameters (beta', tau) to DIF or strength targets through the study queue", declare_fit,
+      [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
 }
 
 }  // namespace shpb::api

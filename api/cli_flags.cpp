@@ -75,24 +75,29 @@ std::optional<std::int64_t> parse_integer(const std::string& text, std::int64_t 
 
 CLI::Option* add_number(CLI::App& app, const std::string& name, double& target, NumberKind kind,
                         const std::string& help) {
-  return add_number(app, name, [&target](double v) { target = v; }, kind, help);
+  return add_number(
+      app, name, [&target](double v) { target = v; }, kind, help);
 }
 
 CLI::Option* add_number(CLI::App& app, const std::string& name, std::function<void(double)> set, NumberKind kind,
                         const std::string& help) {
   const auto ok = [kind](double v) {
     switch (kind) {
-      case NumberKind::any: return true;
-      case NumberKind::positive: return v > 0.0;
-      case NumberKind::seconds: return v > 0.0 && v < 1e7;
+      case NumberKind::any:
+        return true;
+      case NumberKind::positive:
+        return v > 0.0;
+      case NumberKind::seconds:
+        return v > 0.0 && v < 1e7;
     }
     return false;
   };
   const char* expected = kind == NumberKind::any        ? "a number"
                          : kind == NumberKind::positive ? "a positive number"
                                                         : "a positive number of seconds (below 1e7)";
-  return app.add_option_function<std::string>(
-                name, [set](const std::string& text) { set(*parse_number(text)); }, help)
+  return app
+      .add_option_function<std::string>(
+          name, [set](const std::string& text) { set(*parse_number(text)); }, help)
       ->type_name(kind == NumberKind::seconds ? "SECONDS" : "NUMBER")
       ->check(CLI::Validator(
           [ok, expected](std::string& text) {
@@ -113,7 +118,8 @@ CLI::Option* add_limits(CLI::App& app, std::map<std::string, double>& target) {
     while (std::getline(in, item, ',')) {
       const auto eq = item.find('=');
       const std::string key = item.substr(0, eq);
-      if (eq == std::string::npos || std::find(kCostLimitNames.begin(), kCostLimitNames.end(), key) == kCostLimitNames.end())
+      if (eq == std::string::npos ||
+          std::find(kCostLimitNames.begin(), kCostLimitNames.end(), key) == kCostLimitNames.end())
         return "'" + item.substr(0, 40) + "': expected NAME=N with NAME one of " + names;
       const auto v = parse_number(item.substr(eq + 1));
       if (!v || !(*v > 0.0)) return "'" + item.substr(0, 40) + "': N is not a positive number";
@@ -121,10 +127,11 @@ CLI::Option* add_limits(CLI::App& app, std::map<std::string, double>& target) {
     }
     return values.empty() ? "'" + text + "' is an empty list" : std::string();
   };
-  return app.add_option_function<std::string>(
-                "--limits", [&target, read](const std::string& text) { read(text, target); },
-                "raise the cost limits of a run: particles, bar_elements, steps, memory_bytes (docs/scenes.md, "
-                "\"Input limits and trust\")")
+  return app
+      .add_option_function<std::string>(
+          "--limits", [&target, read](const std::string& text) { read(text, target); },
+          "raise the cost limits of a run: particles, bar_elements, steps, memory_bytes (docs/scenes.md, "
+          "\"Input limits and trust\")")
       ->type_name("NAME=N,...")
       ->check(CLI::Validator(
           [read](std::string& text) {
@@ -152,12 +159,14 @@ CLI::Option* add_number_list(CLI::App& app, const std::string& name, std::vector
     }
     return values.empty() ? "'" + text + "' is an empty list" : std::string();
   };
-  return app.add_option_function<std::string>(
-                name, [&target, read](const std::string& text) {
-                  target.clear();
-                  read(text, target);
-                },
-                help)
+  return app
+      .add_option_function<std::string>(
+          name,
+          [&target, read](const std::string& text) {
+            target.clear();
+            read(text, target);
+          },
+          help)
       ->type_name("LIST")
       ->check(CLI::Validator(
           [read](std::string& text) {

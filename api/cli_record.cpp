@@ -38,16 +38,19 @@ void declare_import(CLI::App& app, ImportFlags& f) {
   app.add_option("--out", f.out, "folder for incident_wave.csv, measured_waves.csv, record.json, scene.json")
       ->required()
       ->type_name("DIR");
-  app.add_flag("--dispersion-correction", f.dispersion,
-               "shift the waves to the faces with the Pochhammer-Chree phase velocity (also /analysis/dispersion_correction)");
-  add_number(app, "--resolution-scale", f.resolution_scale, NumberKind::positive,
-             "the written scene.json's /specimen/resolution_scale (also /specimen/resolution_scale; default 1, or the least "
-             "that keeps the run within its particle limit)");
-  app.footer("Takes each channel's baseline offset and noise from the quiet pre-trigger, finds the incident pulse's\n"
-             "toe, front (back-extrapolated rise) and end (its own fall), averages gauge pairs, separates incident\n"
-             "and reflected waves (time window, or the two-gauge method with two incident stations) and writes the\n"
-             "incident pulse as a wave CSV plus the three waves at the faces. Prints record.json (times and margins\n"
-             "under \"detection\").");
+  app.add_flag(
+      "--dispersion-correction", f.dispersion,
+      "shift the waves to the faces with the Pochhammer-Chree phase velocity (also /analysis/dispersion_correction)");
+  add_number(
+      app, "--resolution-scale", f.resolution_scale, NumberKind::positive,
+      "the written scene.json's /specimen/resolution_scale (also /specimen/resolution_scale; default 1, or the least "
+      "that keeps the run within its particle limit)");
+  app.footer(
+      "Takes each channel's baseline offset and noise from the quiet pre-trigger, finds the incident pulse's\n"
+      "toe, front (back-extrapolated rise) and end (its own fall), averages gauge pairs, separates incident\n"
+      "and reflected waves (time window, or the two-gauge method with two incident stations) and writes the\n"
+      "incident pulse as a wave CSV plus the three waves at the faces. Prints record.json (times and margins\n"
+      "under \"detection\").");
 }
 
 int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
@@ -55,8 +58,9 @@ int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
     rec::RecordDescription d = rec::load_description(f.describe);
     if (f.dispersion) d.dispersion_correction = true;
     if (f.resolution_scale > 0) {
-      if (f.resolution_scale > 100) throw rec::RecordError("--resolution-scale: " + std::to_string(f.resolution_scale) +
-                                                           ": expected > 0 and <= 100");
+      if (f.resolution_scale > 100)
+        throw rec::RecordError("--resolution-scale: " + std::to_string(f.resolution_scale) +
+                               ": expected > 0 and <= 100");
       d.specimen.resolution_scale = f.resolution_scale;
       d.specimen.resolution_scale_given = true;
     }
@@ -80,8 +84,9 @@ int cmd_import(const ImportFlags& f, std::ostream& out, std::ostream& err) {
 
 void declare_analyse(CLI::App& app, AnalyseFlags& f) {
   app.add_option("DIR", f.dir, "a folder written by shpb record import (or its record.json)")->required();
-  app.add_option("--definitions", f.definitions,
-                 "model (the project's analysis) or isrm (Zhou et al. 2012); default: the record's (/analysis/definitions)")
+  app.add_option(
+         "--definitions", f.definitions,
+         "model (the project's analysis) or isrm (Zhou et al. 2012); default: the record's (/analysis/definitions)")
       ->check(one_of({"model", "isrm"}));
   app.add_option("--stress", f.stress, "back (1-wave, F_b), front (2-wave, F_a) or mean (3-wave)")
       ->check(one_of({"back", "front", "mean"}));
@@ -93,9 +98,10 @@ void declare_analyse(CLI::App& app, AnalyseFlags& f) {
              "the rise strain rate from this fraction of the peak stress (default the record's, 0.5)");
   add_number(app, "--rate-rise-to", f.rise_to, NumberKind::positive,
              "... to this fraction of it (1: the peak; default the record's, 1)");
-  app.footer("Runs the project's SHPB analysis on the measured waves of the loading pulse: strength, the three\n"
-             "strain rates, the rise strain rate (mean over a stated part of the rise), loading rate, equilibrium\n"
-             "(and strain at failure in compression), each definition named in the output.");
+  app.footer(
+      "Runs the project's SHPB analysis on the measured waves of the loading pulse: strength, the three\n"
+      "strain rates, the rise strain rate (mean over a stated part of the rise), loading rate, equilibrium\n"
+      "(and strain at failure in compression), each definition named in the output.");
 }
 
 int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
@@ -131,10 +137,12 @@ int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
 
 void add_record_commands(CLI::App& root, std::ostream& out, std::ostream& err, Chosen& chosen) {
   CLI::App* group = add_group(root, "record", "lab records: import a gauge record, analyse its waves");
-  add_command(*group, "import", "a lab gauge record -> the incident pulse (wave CSV) and the waves at the faces",
-              declare_import, [&out, &err](const ImportFlags& f) { return cmd_import(f, out, err); }, chosen);
-  add_command(*group, "analyse", "the SHPB analysis of an imported record's waves, lab definitions as options",
-              declare_analyse, [&out, &err](const AnalyseFlags& f) { return cmd_analyse(f, out, err); }, chosen);
+  add_command(
+      *group, "import", "a lab gauge record -> the incident pulse (wave CSV) and the waves at the faces",
+      declare_import, [&out, &err](const ImportFlags& f) { return cmd_import(f, out, err); }, chosen);
+  add_command(
+      *group, "analyse", "the SHPB analysis of an imported record's waves, lab definitions as options", declare_analyse,
+      [&out, &err](const AnalyseFlags& f) { return cmd_analyse(f, out, err); }, chosen);
 }
 
 }  // namespace shpb::api

@@ -54,7 +54,8 @@ std::string shown(const std::string& v) {
 void check_sbatch_path(const std::string& flag, const std::string& value) {
   static const std::regex ok(R"(^[A-Za-z0-9_./+,@=:-]+$)");
   if (!std::regex_match(value, ok))
-    throw UsageError(flag + ": " + shown(value) + " has characters an #SBATCH line cannot carry (expected letters, digits and _ . / + , @ = : -)");
+    throw UsageError(flag + ": " + shown(value) +
+                     " has characters an #SBATCH line cannot carry (expected letters, digits and _ . / + , @ = : -)");
 }
 
 // --worker-data as one shell word: literal text single-quoted, each $NAME or ${NAME} expanded on the
@@ -86,7 +87,7 @@ std::string expanding_word(const std::string& s) {
 // The token file the tasks will read: readable, a regular file, not readable by every user (the token
 // lets its holder submit and complete runs). A file its group can read is only warned about.
 void check_token_file(const std::string& file, std::ostream& err) {
-  struct stat st{};
+  struct stat st {};
   if (::stat(file.c_str(), &st) != 0 || !std::ifstream(file))
     throw UsageError("--token-file: cannot read " + shown(file));
   if (!S_ISREG(st.st_mode)) throw UsageError("--token-file: " + shown(file) + " is not a regular file");
@@ -105,7 +106,9 @@ std::string server_url(const SlurmFlags& f) {
   if (url.empty())
     if (const char* env = std::getenv("SHPB_SERVER"); env && *env) url = env;
   if (url.empty())
-    throw UsageError("--server URL is needed (or $SHPB_SERVER): the address at which the compute nodes reach shpb serve, e.g. http://login1:8080");
+    throw UsageError(
+        "--server URL is needed (or $SHPB_SERVER): the address at which the compute nodes reach shpb serve, e.g. "
+        "http://login1:8080");
   std::string why;
   if (!runner::parse_server_url(url, why)) throw UsageError("--server: " + why);
   return url;
@@ -116,14 +119,18 @@ std::string server_url(const SlurmFlags& f) {
 std::string slurm_script(const SlurmFlags& f, const std::string& exe) {
   static const std::regex partition(R"(^[A-Za-z0-9_.-]+(,[A-Za-z0-9_.-]+)*$)");
   // Slurm's time formats: M, M:S, H:M:S, D-H, D-H:M, D-H:M:S, or UNLIMITED.
-  static const std::regex time(R"(^([0-9]+|[0-9]+:[0-9]{1,2}|[0-9]+:[0-9]{1,2}:[0-9]{1,2}|[0-9]+-[0-9]{1,2}(:[0-9]{1,2}){0,2}|UNLIMITED|unlimited|infinite|INFINITE)$)");
+  static const std::regex time(
+      R"(^([0-9]+|[0-9]+:[0-9]{1,2}|[0-9]+:[0-9]{1,2}:[0-9]{1,2}|[0-9]+-[0-9]{1,2}(:[0-9]{1,2}){0,2}|UNLIMITED|unlimited|infinite|INFINITE)$)");
   static const std::regex mem(R"(^[0-9]{1,12}[KMGT]?$)");
   if (!f.partition.empty() && !std::regex_match(f.partition, partition))
-    throw UsageError("--partition: " + shown(f.partition) + " is not a partition name (expected letters, digits, _ . -, comma-separated)");
+    throw UsageError("--partition: " + shown(f.partition) +
+                     " is not a partition name (expected letters, digits, _ . -, comma-separated)");
   if (!f.time.empty() && !std::regex_match(f.time, time))
-    throw UsageError("--time: " + shown(f.time) + " is not a Slurm time (expected MINUTES, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS)");
+    throw UsageError("--time: " + shown(f.time) +
+                     " is not a Slurm time (expected MINUTES, MM:SS, HH:MM:SS, D-HH, D-HH:MM or D-HH:MM:SS)");
   if (!f.mem.empty() && !std::regex_match(f.mem, mem))
-    throw UsageError("--mem: " + shown(f.mem) + " is not a Slurm memory size (expected MEGABYTES or a number with K, M, G or T)");
+    throw UsageError("--mem: " + shown(f.mem) +
+                     " is not a Slurm memory size (expected MEGABYTES or a number with K, M, G or T)");
   if (f.lease_s > runner::kMaxLease_s) {
     std::ostringstream why;
     why << "--lease: " << f.lease_s << " s is longer than the " << runner::kMaxLease_s
@@ -159,9 +166,11 @@ std::string slurm_script(const SlurmFlags& f, const std::string& exe) {
   for (const auto& w : words) s << " " << shell_quote(w);
   // The scratch folder: the user's, with its variables expanded on the node, or one per user and job.
   s << " '--data' "
-    << (f.worker_data.empty() ? std::string("\"${TMPDIR:-/tmp}/shpb-worker-$(id -un)-${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}\"")
-                              : expanding_word(f.worker_data));
-  for (const std::string& w : std::vector<std::string>{"--lease", lease.str(), "--exit-when-idle"}) s << " " << shell_quote(w);
+    << (f.worker_data.empty()
+            ? std::string("\"${TMPDIR:-/tmp}/shpb-worker-$(id -un)-${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}\"")
+            : expanding_word(f.worker_data));
+  for (const std::string& w : std::vector<std::string>{"--lease", lease.str(), "--exit-when-idle"})
+    s << " " << shell_quote(w);
   s << "\n";
   return s.str();
 }
@@ -174,7 +183,8 @@ void declare_slurm(CLI::App& app, SlurmFlags& f) {
   app.add_option("--mem", f.mem, "memory of each task (MB, or with K, M, G, T: 4G)")->type_name("M");
   add_integer(app, "--cpus-per-task", f.cpus_per_task, 1, 1024, "CPUs of each task")->default_str("1");
   app.add_option("--server", f.server, "URL of shpb serve as the nodes reach it (else $SHPB_SERVER)")->type_name("URL");
-  app.add_option("--token-file", f.token_file, "bearer token file the tasks read (shared file system)")->type_name("FILE");
+  app.add_option("--token-file", f.token_file, "bearer token file the tasks read (shared file system)")
+      ->type_name("FILE");
   app.add_option("--worker-data", f.worker_data,
                  "each task's scratch and packing cache on its node; $USER, $TMPDIR, $SLURM_JOB_ID ... expand there "
                  "(single-quote them)")
@@ -185,9 +195,10 @@ void declare_slurm(CLI::App& app, SlurmFlags& f) {
       ->capture_default_str();
   add_number(app, "--lease", f.lease_s, NumberKind::seconds, "lease of each claim (at most 3600)")->default_str("30");
   app.add_flag("--dry-run", f.dry_run, "print the script; check nothing on the server, submit nothing");
-  app.footer("Writes DIR/shpb-study-ID.sbatch and submits it (sbatch --parsable); prints\n"
-             "{\"job_id\", \"array\", \"script\", \"server\", \"unfinished_runs\"}. shpb study status shows which\n"
-             "host and Slurm task holds each running run.");
+  app.footer(
+      "Writes DIR/shpb-study-ID.sbatch and submits it (sbatch --parsable); prints\n"
+      "{\"job_id\", \"array\", \"script\", \"server\", \"unfinished_runs\"}. shpb study status shows which\n"
+      "host and Slurm task holds each running run.");
 }
 
 int slurm_command(const SlurmFlags& f, std::ostream& out, std::ostream& err, const runner::SceneOps& /*ops*/) {
@@ -212,8 +223,8 @@ int slurm_command(const SlurmFlags& f, std::ostream& out, std::ostream& err, con
     return 1;
   }
   if (res->status != 200) {
-    err << "shpb slurm: " << url << " answers HTTP " << res->status << " for study " << f.study << ": " << res->body.substr(0, 300)
-        << "; nothing submitted\n";
+    err << "shpb slurm: " << url << " answers HTTP " << res->status << " for study " << f.study << ": "
+        << res->body.substr(0, 300) << "; nothing submitted\n";
     return 1;
   }
   const json status = json::parse(res->body);
@@ -221,7 +232,8 @@ int slurm_command(const SlurmFlags& f, std::ostream& out, std::ostream& err, con
   if (unfinished == 0) {
     err << "shpb slurm: study " << f.study << " has no queued or running runs (" << status["counts"].dump()
         << "); nothing submitted (shpb study retry " << f.study << " queues its failed runs again)\n";
-    out << json{{"job_id", nullptr}, {"array", nullptr}, {"script", nullptr}, {"server", url}, {"unfinished_runs", 0}}.dump()
+    out << json{{"job_id", nullptr}, {"array", nullptr}, {"script", nullptr}, {"server", url}, {"unfinished_runs", 0}}
+               .dump()
         << "\n";
     return 0;
   }
@@ -250,8 +262,12 @@ int slurm_command(const SlurmFlags& f, std::ostream& out, std::ostream& err, con
     return 1;
   }
   const std::string job = text.substr(0, text.find(';'));  // "JOB" or "JOB;CLUSTER"
-  out << json{{"job_id", job}, {"array", "0-" + std::to_string(f.workers - 1)}, {"script", file.string()},
-              {"server", url}, {"unfinished_runs", unfinished}}.dump()
+  out << json{{"job_id", job},
+              {"array", "0-" + std::to_string(f.workers - 1)},
+              {"script", file.string()},
+              {"server", url},
+              {"unfinished_runs", unfinished}}
+             .dump()
       << "\n";
   return 0;
 }

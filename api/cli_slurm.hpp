@@ -35,17 +35,17 @@ class App;
 namespace shpb::api {
 
 struct SlurmFlags {
-  std::int64_t study = 0;                     // STUDY_ID
-  int workers = 2;                            // --workers N: array tasks
-  std::string partition;                      // --partition P ("" = the cluster's default)
-  std::string time;                           // --time T ("" = the partition's default)
-  std::string mem;                            // --mem M ("" = the partition's default), Slurm's MB or K/M/G/T
-  int cpus_per_task = 1;                      // --cpus-per-task C
-  std::string server;                         // --server URL ("" = $SHPB_SERVER)
-  std::string token_file;                     // --token-file F (made absolute)
-  std::string worker_data;  // --worker-data DIR: each node's scratch and packing cache ("" = per user and job)
-  std::string dir = "slurm";                  // --dir DIR: the script and the task logs
-  double lease_s = 30;                        // --lease S
+  std::int64_t study = 0;     // STUDY_ID
+  int workers = 2;            // --workers N: array tasks
+  std::string partition;      // --partition P ("" = the cluster's default)
+  std::string time;           // --time T ("" = the partition's default)
+  std::string mem;            // --mem M ("" = the partition's default), Slurm's MB or K/M/G/T
+  int cpus_per_task = 1;      // --cpus-per-task C
+  std::string server;         // --server URL ("" = $SHPB_SERVER)
+  std::string token_file;     // --token-file F (made absolute)
+  std::string worker_data;    // --worker-data DIR: each node's scratch and packing cache ("" = per user and job)
+  std::string dir = "slurm";  // --dir DIR: the script and the task logs
+  double lease_s = 30;        // --lease S
   bool dry_run = false;
 };
 void declare_slurm(CLI::App& app, SlurmFlags& f);

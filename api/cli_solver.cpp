@@ -45,7 +45,8 @@ constexpr std::size_t kMaxSceneFileBytes = 16 * 1024 * 1024;
 
 nlohmann::json read_json_file(const std::string& path) {
   std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw UsageError("'" + path + "' is a folder, expected a scene JSON file");
+  if (std::filesystem::is_directory(path, ec))
+    throw UsageError("'" + path + "' is a folder, expected a scene JSON file");
   if (!std::filesystem::exists(path, ec)) throw UsageError("cannot read scene file '" + path + "'");
   std::string text;
   try {
@@ -107,8 +108,9 @@ void declare_pack(CLI::App& app, PackFlags& f) {
       ->check(one_of({"paper"}));
   app.add_option("--out", f.out, "save the packing: HDF5 (/packing/x, /packing/radius) or 'x y z r' text (m)")
       ->type_name("FILE.h5|FILE.txt");
-  app.footer("Generates the scene's bonded specimen and prints particles, bonds, porosity, coordination,\n"
-             "seed, wall_s and the genesis details as JSON.");
+  app.footer(
+      "Generates the scene's bonded specimen and prints particles, bonds, porosity, coordination,\n"
+      "seed, wall_s and the genesis details as JSON.");
 }
 
 int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err) {
@@ -144,11 +146,16 @@ int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err) {
     solver::measure_packing(world, spec, stats);
     if (out_file.ends_with(".h5")) solver::save_packing_h5(packing, spec, out_file);
     else if (!out_file.empty()) solver::save_packing_text(packing, out_file);
-    const json j = {{"particles", stats.particles},     {"bonds", stats.bonds},
-                    {"porosity", stats.porosity},       {"coordination", stats.coordination},
-                    {"seed", stats.seed},               {"wall_s", stats.wall_s},
-                    {"radius_scale", stats.radius_scale}, {"genesis_pressure_reached_GPa", stats.pressure / 1e9},
-                    {"genesis_steps", stats.steps},     {"genesis_passes", stats.passes}};
+    const json j = {{"particles", stats.particles},
+                    {"bonds", stats.bonds},
+                    {"porosity", stats.porosity},
+                    {"coordination", stats.coordination},
+                    {"seed", stats.seed},
+                    {"wall_s", stats.wall_s},
+                    {"radius_scale", stats.radius_scale},
+                    {"genesis_pressure_reached_GPa", stats.pressure / 1e9},
+                    {"genesis_steps", stats.steps},
+                    {"genesis_passes", stats.passes}};
     out << j.dump(2) << "\n";
     return 0;
   });
@@ -166,10 +173,12 @@ void declare_run(CLI::App& app, RunFlags& f) {
   add_limits(app, f.limits);
   std::string kinds;
   for (const solver::SceneKind* k : solver::scene_kinds())
-    kinds += "\n  " + std::string(k->name) + std::string(18 - std::min<std::size_t>(17, std::string(k->name).size()), ' ') +
-             k->summary;
-  app.footer("Runs one scene, writes DIR/result.json and DIR/run.h5 and prints result.json (without the scene).\n"
-             "Scene kinds (\"type\", solver/scenes/kinds/):" + kinds);
+    kinds += "\n  " + std::string(k->name) +
+             std::string(18 - std::min<std::size_t>(17, std::string(k->name).size()), ' ') + k->summary;
+  app.footer(
+      "Runs one scene, writes DIR/result.json and DIR/run.h5 and prints result.json (without the scene).\n"
+      "Scene kinds (\"type\", solver/scenes/kinds/):" +
+      kinds);
 }
 
 int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
@@ -204,7 +213,8 @@ solver::Properties parse_properties(const std::string& flag, const std::string& 
   for (const char* k : solver::kPropertyNames) keys += (keys.empty() ? "" : ", ") + std::string(k);
   while (std::getline(list, entry, ',')) {
     const auto eq = entry.find('=');
-    if (eq == std::string::npos) throw UsageError(flag + ": '" + entry + "': expected KEY=VALUE with KEY one of " + keys);
+    if (eq == std::string::npos)
+      throw UsageError(flag + ": '" + entry + "': expected KEY=VALUE with KEY one of " + keys);
     const std::string key = entry.substr(0, eq), value = entry.substr(eq + 1);
     const auto it = std::find(solver::kPropertyNames.begin(), solver::kPropertyNames.end(), key);
     if (it == solver::kPropertyNames.end())
@@ -252,8 +262,9 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   app.add_option("--out", f.out, "write the two runs to DIR/ucs and DIR/brazilian (the last point's, with --target)")
       ->type_name("DIR");
-  app.add_option("--target", f.target,
-                 "search kn, ks/kn, nb, sb for these properties (any subset), e.g. E_GPa=27.3,nu=0.18,UCS_MPa=125,TS_MPa=10.7")
+  app.add_option(
+         "--target", f.target,
+         "search kn, ks/kn, nb, sb for these properties (any subset), e.g. E_GPa=27.3,nu=0.18,UCS_MPa=125,TS_MPa=10.7")
       ->type_name("KEY=VALUE,...");
   app.add_option("--moduli", f.moduli,
                  "which E and nu are reported first and calibrated: elastic (the linear part before the first bond "
@@ -276,20 +287,22 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
               "1: the two static tests one after the other; 2: the Brazilian test in a child process beside the UCS "
               "(same numbers, about half the wall time on two cores)")
       ->default_str("1");
-  app.footer("Runs the static UCS and Brazilian tests of the scene's packing and prints E, nu, UCS and TS\n"
-             "beside the paper's Table 4 (E and nu as tangent50, elastic and secant50). With --target it\n"
-             "starts from the model's measured scalings (studies/calibration/scalings.csv), ties the genesis\n"
-             "pressure to kn, searches kn, ks/kn, nb, sb (bounded Broyden), prints every point it measured\n"
-             "and its errors, the best point in every measure, and ends with the scene's 'specimen' and\n"
-             "'contact' blocks as JSON (every key the run needs); exit 0 within tolerance, 1 not, 2 for a\n"
-             "bad flag or a target outside the bonded model's reach, 3 when the search meets a bound.");
+  app.footer(
+      "Runs the static UCS and Brazilian tests of the scene's packing and prints E, nu, UCS and TS\n"
+      "beside the paper's Table 4 (E and nu as tangent50, elastic and secant50). With --target it\n"
+      "starts from the model's measured scalings (studies/calibration/scalings.csv), ties the genesis\n"
+      "pressure to kn, searches kn, ks/kn, nb, sb (bounded Broyden), prints every point it measured\n"
+      "and its errors, the best point in every measure, and ends with the scene's 'specimen' and\n"
+      "'contact' blocks as JSON (every key the run needs); exit 0 within tolerance, 1 not, 2 for a\n"
+      "bad flag or a target outside the bonded model's reach, 3 when the search meets a bound.");
 }
 
 namespace {
 
 solver::Moduli moduli_of(const std::string& name) {
-  return name == "secant50" ? solver::Moduli::secant50 : name == "tangent50" ? solver::Moduli::tangent50
-                                                                             : solver::Moduli::elastic;
+  return name == "secant50"    ? solver::Moduli::secant50
+         : name == "tangent50" ? solver::Moduli::tangent50
+                               : solver::Moduli::elastic;
 }
 
 // --jobs 2: the Brazilian test runs as a child `shpb run` while this process runs the UCS. Both are
@@ -310,7 +323,8 @@ class ChildRun {
     posix_spawn_file_actions_addopen(&actions, 2, (dir_ / "stderr.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     const int rc = posix_spawn(&pid_, "/proc/self/exe", &actions, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
-    if (rc != 0) throw std::runtime_error("cannot start the Brazilian test as a child process: " + std::string(std::strerror(rc)));
+    if (rc != 0)
+      throw std::runtime_error("cannot start the Brazilian test as a child process: " + std::string(std::strerror(rc)));
   }
   ChildRun(const ChildRun&) = delete;
   ChildRun& operator=(const ChildRun&) = delete;
@@ -322,8 +336,7 @@ class ChildRun {
   }
   json result() {
     int status = 0;
-    while (waitpid(pid_, &status, 0) < 0 && errno == EINTR) {
-    }
+    while (waitpid(pid_, &status, 0) < 0 && errno == EINTR) {}
     pid_ = -1;
     if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
       std::ifstream in(dir_ / "stderr.txt");
@@ -354,7 +367,8 @@ solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int
   std::string scratch;
   if (dir.empty()) {
     std::string name = (std::filesystem::temp_directory_path() / "shpb-calibrate-XXXXXX").string();
-    if (!mkdtemp(name.data())) throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
+    if (!mkdtemp(name.data()))
+      throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
     scratch = name;
     dir = std::filesystem::path(name) / ("point-" + std::to_string(point));
   }
@@ -399,7 +413,9 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
       if (!std::isnan(o.targets[k])) out << " " << solver::kPropertyNames[k] << "=" << o.targets[k];
     out << "; start from the scalings table, one packing (genesis at the start's kn, pressure in GPa); kn, ks in "
            "MN/m, nb, sb in N at the scene's resolution scale\n";
-    o.on_step = [&](const solver::CalibrationStep& s) { out << step_line(index++, s, o.targets) << "\n" << std::flush; };
+    o.on_step = [&](const solver::CalibrationStep& s) {
+      out << step_line(index++, s, o.targets) << "\n" << std::flush;
+    };
   }
   solver::CalibrationResult r;
   try {
@@ -418,21 +434,28 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
         m[solver::kPropertyNames[k]] = s.measured[k];
         e[solver::kPropertyNames[k]] = std::isnan(s.errors[k]) ? json() : json(s.errors[k]);
       }
-      steps.push_back({{"kn_MN_per_m", s.point.kn_MN_per_m}, {"ks_MN_per_m", s.point.ks_MN_per_m},
-                       {"nb_N", s.point.nb_N}, {"sb_N", s.point.sb_N},
-                       {"genesis_pressure_GPa", s.point.genesis_pressure_GPa}, {"measured", m}, {"errors", e},
+      steps.push_back({{"kn_MN_per_m", s.point.kn_MN_per_m},
+                       {"ks_MN_per_m", s.point.ks_MN_per_m},
+                       {"nb_N", s.point.nb_N},
+                       {"sb_N", s.point.sb_N},
+                       {"genesis_pressure_GPa", s.point.genesis_pressure_GPa},
+                       {"measured", m},
+                       {"errors", e},
                        {"distance", s.distance}});
     }
-    json j = {{"converged", r.converged}, {"best", r.best}, {"points", r.steps.size()},
-              {"distance", best.distance}, {"moduli", f.moduli}, {"strain", f.strain}, {"steps", steps},
-              {"best_measures", r.best_tests}, {"block", r.block}, {"wall_s", wall}};
+    json j = {
+        {"converged", r.converged}, {"best", r.best},     {"points", r.steps.size()}, {"distance", best.distance},
+        {"moduli", f.moduli},       {"strain", f.strain}, {"steps", steps},           {"best_measures", r.best_tests},
+        {"block", r.block},         {"wall_s", wall}};
     if (!r.unreachable.empty()) j["unreachable"] = r.unreachable;
     out << j.dump(2) << "\n";
   } else {
     out << (r.converged ? "within tolerance" : "NOT within tolerance") << " at point " << r.best << " of "
         << r.steps.size() << " (distance " << fixed(best.distance, 2) << " tolerances), " << fixed(wall, 1) << " s\n";
     const json& m = r.best_tests;
-    auto show = [&](const char* key) { return m.contains(key) && m.at(key).is_number() ? fixed(m.at(key).get<double>(), 3) : std::string("-"); };
+    auto show = [&](const char* key) {
+      return m.contains(key) && m.at(key).is_number() ? fixed(m.at(key).get<double>(), 3) : std::string("-");
+    };
     out << "point " << r.best << " in every measure (E GPa / nu): gauge tangent50 " << show("E_gauge_GPa") << " / "
         << show("nu_gauge") << ", elastic " << show("E_elastic_gauge_GPa") << " / " << show("nu_elastic_gauge")
         << ", secant50 " << show("E_secant50_gauge_GPa") << " / " << show("nu_secant50_gauge") << "; platen tangent50 "
@@ -463,21 +486,28 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
     const json& r_ucs = t.ucs;
     const json& r_bz = t.brazilian;
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    json j = {{"E_GPa", r_ucs.at("E_GPa")},       {"nu", r_ucs.at("nu")},
-              {"UCS_MPa", r_ucs.at("peak_stress_MPa")}, {"TS_MPa", r_bz.at("peak_stress_MPa")},
-              {"E_elastic_GPa", r_ucs.at("E_elastic_GPa")}, {"nu_elastic", r_ucs.at("nu_elastic")},
+    json j = {{"E_GPa", r_ucs.at("E_GPa")},
+              {"nu", r_ucs.at("nu")},
+              {"UCS_MPa", r_ucs.at("peak_stress_MPa")},
+              {"TS_MPa", r_bz.at("peak_stress_MPa")},
+              {"E_elastic_GPa", r_ucs.at("E_elastic_GPa")},
+              {"nu_elastic", r_ucs.at("nu_elastic")},
               {"elastic_window_MPa", r_ucs.at("elastic_window_MPa")},
-              {"E_secant50_GPa", r_ucs.at("E_secant50_GPa")}, {"nu_secant50", r_ucs.at("nu_secant50")},
-              {"E_gauge_GPa", r_ucs.value("E_gauge_GPa", json())}, {"nu_gauge", r_ucs.value("nu_gauge", json())},
+              {"E_secant50_GPa", r_ucs.at("E_secant50_GPa")},
+              {"nu_secant50", r_ucs.at("nu_secant50")},
+              {"E_gauge_GPa", r_ucs.value("E_gauge_GPa", json())},
+              {"nu_gauge", r_ucs.value("nu_gauge", json())},
               {"E_elastic_gauge_GPa", r_ucs.value("E_elastic_gauge_GPa", json())},
               {"nu_elastic_gauge", r_ucs.value("nu_elastic_gauge", json())},
               {"E_secant50_gauge_GPa", r_ucs.value("E_secant50_gauge_GPa", json())},
               {"nu_secant50_gauge", r_ucs.value("nu_secant50_gauge", json())},
               {"platen_to_gauge_strain", r_ucs.value("platen_to_gauge_strain", json())},
-              {"particles", r_ucs.at("particles")}, {"porosity", r_ucs.at("packing").at("porosity")},
+              {"particles", r_ucs.at("particles")},
+              {"porosity", r_ucs.at("packing").at("porosity")},
               {"coordination", r_ucs.at("packing").at("coordination")},
               {"energy_error_ucs", r_ucs.at("energy_error")},
-              {"energy_error_brazilian", r_bz.at("energy_error")}, {"wall_s", wall},
+              {"energy_error_brazilian", r_bz.at("energy_error")},
+              {"wall_s", wall},
               {"paper_table4", kPaperTable4}};
     if (r_ucs.contains("elastic_note")) j["elastic_note"] = r_ucs.at("elastic_note");
     if (f.json) {
@@ -485,7 +515,9 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
       return 0;
     }
     // The row E and nu are the --moduli ones; the other two definitions follow the table.
-    const std::string suffix = std::string(f.moduli == "elastic" ? "_elastic" : f.moduli == "secant50" ? "_secant50" : "") +
+    const std::string suffix = std::string(f.moduli == "elastic"    ? "_elastic"
+                                           : f.moduli == "secant50" ? "_secant50"
+                                                                    : "") +
                                (f.strain == "gauge" ? "_gauge" : "");
     const auto number = [&](const std::string& key) {
       return j.at(key).is_null() ? std::numeric_limits<double>::quiet_NaN() : j.at(key).get<double>();
@@ -495,20 +527,21 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
     const char* labels[] = {"E (GPa)    ", "nu         ", "UCS (MPa)  ", "TS (MPa)   "};
     for (std::size_t k = 0; k < 4; ++k) {
       const double model = number(keys[k]), paper = j.at("paper_table4").at(solver::kPropertyNames[k]).get<double>();
-      out << labels[k] << "  " << std::setw(9) << model << "  " << std::setw(12) << paper << "   "
-          << std::setw(7) << model / paper << "\n";
+      out << labels[k] << "  " << std::setw(9) << model << "  " << std::setw(12) << paper << "   " << std::setw(7)
+          << model / paper << "\n";
     }
     out << "platen E, nu (GPa, 1): tangent50 " << number("E_GPa") << ", " << number("nu") << "; elastic "
-        << number("E_elastic_GPa") << ", " << number("nu_elastic") << " (" << r_ucs.at("elastic_window_MPa")[0].get<double>()
-        << "-" << r_ucs.at("elastic_window_MPa")[1].get<double>() << " MPa, before the first break); secant50 "
-        << number("E_secant50_GPa") << ", " << number("nu_secant50") << "\n";
+        << number("E_elastic_GPa") << ", " << number("nu_elastic") << " ("
+        << r_ucs.at("elastic_window_MPa")[0].get<double>() << "-" << r_ucs.at("elastic_window_MPa")[1].get<double>()
+        << " MPa, before the first break); secant50 " << number("E_secant50_GPa") << ", " << number("nu_secant50")
+        << "\n";
     out << "gauge E, nu (GPa, 1): tangent50 " << number("E_gauge_GPa") << ", " << number("nu_gauge") << "; elastic "
         << number("E_elastic_gauge_GPa") << ", " << number("nu_elastic_gauge") << "; secant50 "
         << number("E_secant50_gauge_GPa") << ", " << number("nu_secant50_gauge") << "; platen/gauge strain at 50 % "
         << number("platen_to_gauge_strain") << "\n";
     if (j.contains("elastic_note")) out << "elastic window: " << j.at("elastic_note").get<std::string>() << "\n";
-    out << "particles " << j.at("particles") << ", coordination " << j.at("coordination").get<double>()
-        << ", wall " << wall << " s\n";
+    out << "particles " << j.at("particles") << ", coordination " << j.at("coordination").get<double>() << ", wall "
+        << wall << " s\n";
     return 0;
   });
 }

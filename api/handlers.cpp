@@ -23,7 +23,8 @@ HttpResponse error_response(int status, const std::string& path, const std::stri
   r.status = status;
   // replace: a message quoting a client's bytes (a path, a header) need not be UTF-8.
   r.body = json{{"errors", json::array({json{{"path", path}, {"message", message}}})}}.dump(
-               -1, ' ', false, json::error_handler_t::replace) + "\n";
+               -1, ' ', false, json::error_handler_t::replace) +
+           "\n";
   return r;
 }
 
@@ -31,8 +32,9 @@ HttpResponse internal_error(const std::string& what, int status) {
   static std::atomic<unsigned long> next{1};
   const unsigned long id = next++;
   std::cerr << "shpb serve: internal error " << id << ": " << what << std::endl;
-  return error_response(status, "", std::string(status == 503 ? "server busy, try again" : "internal error") +
-                                        " (id " + std::to_string(id) + " in the server's log)");
+  return error_response(status, "",
+                        std::string(status == 503 ? "server busy, try again" : "internal error") + " (id " +
+                            std::to_string(id) + " in the server's log)");
 }
 
 bool constant_time_equal(const std::string& a, const std::string& b) {
@@ -127,8 +129,9 @@ std::optional<HttpResponse> screen_request(const ServiceContext& ctx, const Http
                      std::find(ctx.allowed_hosts.begin(), ctx.allowed_hosts.end(), *name) != ctx.allowed_hosts.end() ||
                      (ctx.any_ip_host && ip_literal(*name));
   if (!known)
-    return error_response(421, "Host", "this server does not answer for host " + quoted(*name) +
-                                           " (shpb serve --allow-host NAME adds a name)");
+    return error_response(
+        421, "Host",
+        "this server does not answer for host " + quoted(*name) + " (shpb serve --allow-host NAME adds a name)");
   if (!req.origin.empty()) {
     // Same origin: the Origin's authority is the Host the request was sent to (http or https, the
     // latter behind a TLS proxy); or its name was allowed by --allow-host (a proxy that rewrites Host).
@@ -137,13 +140,14 @@ std::optional<HttpResponse> screen_request(const ServiceContext& ctx, const Http
     for (const char* scheme : {"http://", "https://"})
       if (o.rfind(scheme, 0) == 0) authority = o.substr(std::string(scheme).size());
     const auto origin_name = host_name(authority);
-    const bool same = !authority.empty() && authority.find('/') == std::string::npos &&
-                      (authority == lower(req.host) ||
-                       (origin_name && std::find(ctx.allowed_hosts.begin(), ctx.allowed_hosts.end(), *origin_name) !=
-                                           ctx.allowed_hosts.end()));
+    const bool same =
+        !authority.empty() && authority.find('/') == std::string::npos &&
+        (authority == lower(req.host) || (origin_name && std::find(ctx.allowed_hosts.begin(), ctx.allowed_hosts.end(),
+                                                                   *origin_name) != ctx.allowed_hosts.end()));
     if (!same)
-      return error_response(403, "Origin", "requests from origin " + quoted(req.origin) +
-                                               " are refused (only the server's own pages may call the API)");
+      return error_response(
+          403, "Origin",
+          "requests from origin " + quoted(req.origin) + " are refused (only the server's own pages may call the API)");
   }
   if (req.method == "POST" && (has_body || !req.content_type.empty())) {
     const std::string type = lower(req.content_type.substr(0, req.content_type.find(';')));
@@ -161,7 +165,8 @@ bool authorized(const ServiceContext& ctx, const std::string& authorization) {
   return ctx.token.empty() || constant_time_equal(authorization, "Bearer " + ctx.token);
 }
 
-HttpResponse handle_submit(ServiceContext& ctx, const std::string& body, const std::map<std::string, std::string>& query) {
+HttpResponse handle_submit(ServiceContext& ctx, const std::string& body,
+                           const std::map<std::string, std::string>& query) {
   bool resubmit = false;  // an identical study (not cancelled) is answered instead of stored again
   for (const auto& [key, value] : query) {
     if (key != "resubmit") return error_response(400, key, "unknown query parameter (expected resubmit)");
@@ -193,8 +198,8 @@ HttpResponse handle_list(ServiceContext& ctx, const std::map<std::string, std::s
       filter.name = value;
     } else if (key == "state") {
       if (value != "active" && value != "finished" && value != "failed" && value != "cancelled")
-        return error_response(400, "state", "expected active, finished, failed or cancelled, got '" +
-                                                value.substr(0, 40) + "'");
+        return error_response(400, "state",
+                              "expected active, finished, failed or cancelled, got '" + value.substr(0, 40) + "'");
       filter.state = value;
     } else if (key == "limit") {
       char* end = nullptr;
@@ -225,8 +230,9 @@ HttpResponse handle_table(ServiceContext& ctx, const std::string& id, const std:
   const std::string name = query.count("format") ? query.at("format") : "json";
   const runner::TableWriter* writer = runner::find_table_writer(name);
   if (!writer || writer->is_figure())
-    return error_response(400, "format", "unknown format '" + name + "' (expected " +
-                                             runner::table_writer_names(/*with_figures=*/false) + ")");
+    return error_response(
+        400, "format",
+        "unknown format '" + name + "' (expected " + runner::table_writer_names(/*with_figures=*/false) + ")");
   bool summary = false;
   if (query.count("summary")) {
     const std::string& s = query.at("summary");
@@ -262,7 +268,8 @@ HttpResponse handle_run_h5(ServiceContext& ctx, const std::string& id) {
   if (!info) return error_response(404, "id", "no run with id '" + id + "'");
   const json& h5 = (*info)["h5_path"];
   if (!h5.is_string() || !std::filesystem::exists(h5.get<std::string>()))
-    return error_response(404, "h5", "run " + id + " has no HDF5 file (state: " + (*info)["state"].get<std::string>() + ")");
+    return error_response(404, "h5",
+                          "run " + id + " has no HDF5 file (state: " + (*info)["state"].get<std::string>() + ")");
   HttpResponse r;
   r.content_type = "application/x-hdf5";
   r.file = h5.get<std::string>();

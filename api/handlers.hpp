@@ -45,17 +45,17 @@ struct HttpRequest {
   std::string path;    // "/api/studies/3"
   std::map<std::string, std::string> query;
   std::string body;
-  std::string authorization;  // the Authorization header, "" when absent
-  std::string host{};         // the Host header ("name" or "name:port"), "" when absent
-  std::string origin{};       // the Origin header, "" when absent
-  std::string content_type{}; // the Content-Type header, "" when absent
+  std::string authorization;   // the Authorization header, "" when absent
+  std::string host{};          // the Host header ("name" or "name:port"), "" when absent
+  std::string origin{};        // the Origin header, "" when absent
+  std::string content_type{};  // the Content-Type header, "" when absent
 };
 
 struct HttpResponse {
   int status = 200;
   std::string content_type = "application/json";
   std::string body;
-  std::string file;  // when set, the body is this file's content (served by the transport)
+  std::string file;                            // when set, the body is this file's content (served by the transport)
   std::map<std::string, std::string> headers;  // extra headers (the web page's Content-Security-Policy)
   // When set, dispatch() answers with what it returns, called after the store lock is released: work that
   // reads no store but its own arguments (a figure's file reads and gnuplot) holds up no other request.
@@ -65,8 +65,8 @@ struct HttpResponse {
 struct ServiceContext {
   runner::Store& store;
   runner::SceneOps ops;
-  std::string token;                   // "" = no authentication (loopback only)
-  std::size_t max_body = 1 << 20;      // bytes
+  std::string token;                              // "" = no authentication (loopback only)
+  std::size_t max_body = 1 << 20;                 // bytes
   std::size_t max_upload = std::size_t(1) << 30;  // bytes of one HDF5 upload (api/queue_handlers.hpp)
   // The lock that serializes the one Store between the server's threads (none without sockets). dispatch()
   // holds it for each route but health (no store) and a submission's parse, validation and expansion

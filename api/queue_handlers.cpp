@@ -89,8 +89,8 @@ class Body {
     if (v && v->is_string()) {
       const std::string s = v->get<std::string>();
       if (s.size() <= max_chars) return s;
-      add("/" + key, "expected a string of at most " + std::to_string(max_chars) + " bytes, got " +
-                         std::to_string(s.size()));
+      add("/" + key,
+          "expected a string of at most " + std::to_string(max_chars) + " bytes, got " + std::to_string(s.size()));
       return "";
     }
     if (v) add("/" + key, "expected a string, got " + shorten(v->dump()));
@@ -121,7 +121,8 @@ class Body {
   static std::string shorten(const std::string& s) { return s.size() > 60 ? s.substr(0, 60) + "..." : s; }
   // A refused token is never echoed (it may be a real token of another run): its type and length only.
   static std::string type_of(const json& v) {
-    return v.is_string() ? "a string of " + std::to_string(v.get<std::string>().size()) + " characters" : std::string(v.type_name());
+    return v.is_string() ? "a string of " + std::to_string(v.get<std::string>().size()) + " characters"
+                         : std::string(v.type_name());
   }
   const json* field(const std::string& key) {
     if (!j_.is_object()) return nullptr;
@@ -141,10 +142,10 @@ HttpResponse no_run(const std::string& id) { return error_response(404, "id", "n
 HttpResponse stale(ServiceContext& ctx, int64_t run_id) {
   const auto info = ctx.store.reports().run_info(run_id);
   const std::string state = info ? (*info)["state"].get<std::string>() : "absent";
-  return error_response(409, "/token",
-                        "the lease token is not the current lease of run " + std::to_string(run_id) +
-                            " (run state: " + state +
-                            "; the lease expired and was given to another worker, or the run finished or was cancelled)");
+  return error_response(
+      409, "/token",
+      "the lease token is not the current lease of run " + std::to_string(run_id) + " (run state: " + state +
+          "; the lease expired and was given to another worker, or the run finished or was cancelled)");
 }
 
 // The claim a request speaks for, or the response that refuses it.
@@ -192,14 +193,15 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
   const std::optional<runner::Claim> c = ctx.store.queue().claim(owner, lease);
   if (!c) return ok_response({{"claim", nullptr}, {"unfinished", ctx.store.queue().has_unfinished()}});
   remove_stale_uploads(ctx.store.files(), c->run_id, c->token);
-  const json claim = {{"run_id", c->run_id},
-                      {"token", c->token},
-                      {"attempt", c->attempt},
-                      {"hash", c->hash},
-                      {"scene", c->scene},
-                      {"timeout_s", c->timeout_s},
-                      {"lease_s", c->lease_s},
-                      {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()}};
+  const json claim = {
+      {"run_id", c->run_id},
+      {"token", c->token},
+      {"attempt", c->attempt},
+      {"hash", c->hash},
+      {"scene", c->scene},
+      {"timeout_s", c->timeout_s},
+      {"lease_s", c->lease_s},
+      {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()}};
   return ok_response({{"claim", claim}, {"unfinished", true}});
 }
 
@@ -278,14 +280,15 @@ std::optional<HttpResponse> queue_upload_begin(ServiceContext& ctx, const QueueU
   const std::string given = up.query.count("token") ? up.query.at("token") : std::string();
   const auto token = runner::looks_like_lease_token(given) ? std::optional<std::string>(given) : std::nullopt;
   if (!token)
-    return error_response(400, "token", "expected ?token=T, the claim's lease token (32 hex digits), got " +
-                                            std::to_string(given.size()) + " characters");
+    return error_response(400, "token",
+                          "expected ?token=T, the claim's lease token (32 hex digits), got " +
+                              std::to_string(given.size()) + " characters");
   if (!up.content_length)
     return error_response(411, "Content-Length", "the HDF5 upload needs a Content-Length header (no chunked bodies)");
   if (*up.content_length > ctx.max_upload)
-    return error_response(413, "body", "HDF5 upload of " + std::to_string(*up.content_length) +
-                                           " bytes exceeds the limit of " + std::to_string(ctx.max_upload) +
-                                           " bytes (shpb serve --max-upload)");
+    return error_response(413, "body",
+                          "HDF5 upload of " + std::to_string(*up.content_length) + " bytes exceeds the limit of " +
+                              std::to_string(ctx.max_upload) + " bytes (shpb serve --max-upload)");
   try {
     const Held h = find_held(ctx, up.id, *token);
     if (!h.claim) return h.refusal;
@@ -303,8 +306,9 @@ HttpResponse queue_upload_end(ServiceContext& ctx, const QueueUpload& up, const 
   const std::uint64_t declared = up.content_length.value_or(0);
   if (!whole || received != declared) {
     remove_quietly(part);
-    return error_response(400, "body", "partial HDF5 upload: received " + std::to_string(received) + " of " +
-                                           std::to_string(declared) + " bytes; nothing stored");
+    return error_response(400, "body",
+                          "partial HDF5 upload: received " + std::to_string(received) + " of " +
+                              std::to_string(declared) + " bytes; nothing stored");
   }
   const std::string token = up.query.at("token");  // checked by queue_upload_begin
   try {

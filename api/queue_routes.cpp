@@ -60,10 +60,12 @@ void add_queue_routes(httplib::Server& svr, ServiceContext& ctx, std::mutex& mu)
         n = ~0ull;
       }
       if (n <= ctx.max_body) return httplib::Server::HandlerResponse::Unhandled;
-      refusal = error_response(413, "body", "request body of " + v + " bytes exceeds the limit of " +
-                                                std::to_string(ctx.max_body) + " bytes");
+      refusal = error_response(
+          413, "body",
+          "request body of " + v + " bytes exceeds the limit of " + std::to_string(ctx.max_body) + " bytes");
     } else if (req.get_header_value("Transfer-Encoding").find("chunked") != std::string::npos) {
-      refusal = error_response(411, "Content-Length", "send a Content-Length header (chunked request bodies are refused)");
+      refusal =
+          error_response(411, "Content-Length", "send a Content-Length header (chunked request bodies are refused)");
     } else if (req.method == "POST" || req.method == "PUT" || req.method == "PATCH") {
       // No body declared (curl -X POST without data): httplib would refuse it (400); it is an empty body.
       send(res, dispatch(ctx, transport_request(req)));
@@ -76,45 +78,44 @@ void add_queue_routes(httplib::Server& svr, ServiceContext& ctx, std::mutex& mu)
     return httplib::Server::HandlerResponse::Handled;
   });
 
-  svr.Put(route_regex(streamed_upload_route().pattern), [&ctx, &mu](const httplib::Request& req, httplib::Response& res,
-                                    const httplib::ContentReader& read_body) {
-    QueueUpload up;
-    up.id = req.matches[1];
-    for (const auto& [k, v] : req.params) up.query[k] = v;
-    up.authorization = req.get_header_value("Authorization");
-    if (req.has_header("Content-Length")) {
-      try {
-        up.content_length = std::stoull(req.get_header_value("Content-Length"));
-      } catch (const std::exception&) {
-      }
-    }
-    std::filesystem::path part;
-    {
-      std::lock_guard<std::mutex> lock(mu);
-      if (const auto refusal = queue_upload_begin(ctx, up, part)) {
-        res.set_header("Connection", "close");
-        send(res, *refusal);
-        return;
-      }
-    }
-    std::ofstream out(part, std::ios::binary);
-    std::uint64_t received = 0;
-    const bool whole = read_body([&](const char* data, size_t n) {
-      received += n;
-      if (received > *up.content_length) return false;
-      out.write(data, static_cast<std::streamsize>(n));
-      return static_cast<bool>(out);
-    });
-    out.close();
-    if (whole && out.fail()) {  // the server's disk, not the upload: 5xx, so the worker tries again
-      std::error_code ec;
-      std::filesystem::remove(part, ec);
-      send(res, internal_error("cannot write the upload to " + part.parent_path().string() + " (disk full?)"));
-      return;
-    }
-    std::lock_guard<std::mutex> lock(mu);
-    send(res, queue_upload_end(ctx, up, part, received, whole));
-  });
+  svr.Put(route_regex(streamed_upload_route().pattern),
+          [&ctx, &mu](const httplib::Request& req, httplib::Response& res, const httplib::ContentReader& read_body) {
+            QueueUpload up;
+            up.id = req.matches[1];
+            for (const auto& [k, v] : req.params) up.query[k] = v;
+            up.authorization = req.get_header_value("Authorization");
+            if (req.has_header("Content-Length")) {
+              try {
+                up.content_length = std::stoull(req.get_header_value("Content-Length"));
+              } catch (const std::exception&) {}
+            }
+            std::filesystem::path part;
+            {
+              std::lock_guard<std::mutex> lock(mu);
+              if (const auto refusal = queue_upload_begin(ctx, up, part)) {
+                res.set_header("Connection", "close");
+                send(res, *refusal);
+                return;
+              }
+            }
+            std::ofstream out(part, std::ios::binary);
+            std::uint64_t received = 0;
+            const bool whole = read_body([&](const char* data, size_t n) {
+              received += n;
+              if (received > *up.content_length) return false;
+              out.write(data, static_cast<std::streamsize>(n));
+              return static_cast<bool>(out);
+            });
+            out.close();
+            if (whole && out.fail()) {  // the server's disk, not the upload: 5xx, so the worker tries again
+              std::error_code ec;
+              std::filesystem::remove(part, ec);
+              send(res, internal_error("cannot write the upload to " + part.parent_path().string() + " (disk full?)"));
+              return;
+            }
+            std::lock_guard<std::mutex> lock(mu);
+            send(res, queue_upload_end(ctx, up, part, received, whole));
+          });
 }
 
 }  // namespace shpb::api

@@ -31,78 +31,92 @@ HttpResponse not_served_here(ServiceContext&, const HttpRequest& req, const Rout
 
 const std::vector<Route> kRoutes = {
     // The web page (api/web_handlers.hpp).
-    {"GET", "/", [](ServiceContext&, const HttpRequest&, const RouteParams&) {
+    {"GET", "/",
+     [](ServiceContext&, const HttpRequest&, const RouteParams&) {
        return web_page("index.html", "text/html; charset=utf-8");
-     }, RouteLock::none, RouteAuth::open},
-    {"GET", "/index.html", [](ServiceContext&, const HttpRequest&, const RouteParams&) {
+     },
+     RouteLock::none, RouteAuth::open},
+    {"GET", "/index.html",
+     [](ServiceContext&, const HttpRequest&, const RouteParams&) {
        return web_page("index.html", "text/html; charset=utf-8");
-     }, RouteLock::none, RouteAuth::open},
-    {"GET", "/web/app.js", [](ServiceContext&, const HttpRequest&, const RouteParams&) {
+     },
+     RouteLock::none, RouteAuth::open},
+    {"GET", "/web/app.js",
+     [](ServiceContext&, const HttpRequest&, const RouteParams&) {
        return web_page("app.js", "text/javascript; charset=utf-8");
-     }, RouteLock::none, RouteAuth::open},
-    {"GET", "/web/style.css", [](ServiceContext&, const HttpRequest&, const RouteParams&) {
+     },
+     RouteLock::none, RouteAuth::open},
+    {"GET", "/web/style.css",
+     [](ServiceContext&, const HttpRequest&, const RouteParams&) {
        return web_page("style.css", "text/css; charset=utf-8");
-     }, RouteLock::none, RouteAuth::open},
+     },
+     RouteLock::none, RouteAuth::open},
     // Health reads no store and the submission takes the lock for its insert only: neither waits
     // behind another request's store work (api/handlers.hpp).
-    {"GET", "/api/health", [](ServiceContext& ctx, const HttpRequest&, const RouteParams&) {
-       return handle_health(ctx);
-     }, RouteLock::none},
-    {"POST", "/api/studies", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) {
+    {"GET", "/api/health",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams&) { return handle_health(ctx); }, RouteLock::none},
+    {"POST", "/api/studies",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) {
        return handle_submit(ctx, req.body, req.query);
-     }, RouteLock::none},
-    {"GET", "/api/studies", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) {
-       return handle_list(ctx, req.query);
-     }},
-    {"GET", "/api/studies/{id}", [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) {
-       return handle_study(ctx, p[0]);
-     }},
-    {"GET", "/api/studies/{id}/table", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+     },
+     RouteLock::none},
+    {"GET", "/api/studies",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) { return handle_list(ctx, req.query); }},
+    {"GET", "/api/studies/{id}",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) { return handle_study(ctx, p[0]); }},
+    {"GET", "/api/studies/{id}/table",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_table(ctx, p[0], req.query);
      }},
-    {"POST", "/api/studies/{id}/cancel", [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) {
-       return handle_cancel(ctx, p[0]);
-     }},
+    {"POST", "/api/studies/{id}/cancel",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) { return handle_cancel(ctx, p[0]); }},
     // api/study_actions.hpp
-    {"POST", "/api/studies/{id}/retry", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"POST", "/api/studies/{id}/retry",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_study_retry(ctx, p[0], req.body);
      }},
-    {"GET", "/api/studies/{id}/export", [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) {
-       return handle_study_exports(ctx, p[0]);
-     }},
-    {"GET", "/api/studies/{id}/export/{format}", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"GET", "/api/studies/{id}/export",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) { return handle_study_exports(ctx, p[0]); }},
+    {"GET", "/api/studies/{id}/export/{format}",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_study_export(ctx, p[0], p[1], req.query);
      }},
     // api/web_handlers.hpp
-    {"GET", "/api/studies/{id}/figure", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"GET", "/api/studies/{id}/figure",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_study_figure(ctx, p[0], req.query);
      }},
-    {"GET", "/api/runs/{id}", [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) {
-       return handle_run(ctx, p[0]);
-     }},
-    {"GET", "/api/runs/{id}/h5", [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) {
-       return handle_run_h5(ctx, p[0]);
-     }},
-    {"GET", "/api/runs/{id}/figures", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"GET", "/api/runs/{id}",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) { return handle_run(ctx, p[0]); }},
+    {"GET", "/api/runs/{id}/h5",
+     [](ServiceContext& ctx, const HttpRequest&, const RouteParams& p) { return handle_run_h5(ctx, p[0]); }},
+    {"GET", "/api/runs/{id}/figures",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_run_figures(ctx, p[0], req.query);
      }},
-    {"GET", "/api/runs/{id}/figures/{name}", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"GET", "/api/runs/{id}/figures/{name}",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return handle_run_figure(ctx, p[0], p[1], req.query);
      }},
     // The run queue of remote workers (api/queue_handlers.hpp).
-    {"POST", "/api/queue/claim", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) {
+    {"POST", "/api/queue/claim",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams&) {
        return queue_call([&] { return handle_queue_claim(ctx, req.body); });
      }},
-    {"POST", "/api/queue/runs/{id}/heartbeat", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"POST", "/api/queue/runs/{id}/heartbeat",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return queue_call([&] { return handle_queue_heartbeat(ctx, p[0], req.body); });
      }},
-    {"POST", "/api/queue/runs/{id}/complete", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"POST", "/api/queue/runs/{id}/complete",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return queue_call([&] { return handle_queue_complete(ctx, p[0], req.body); });
      }},
-    {"POST", "/api/queue/runs/{id}/fail", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"POST", "/api/queue/runs/{id}/fail",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return queue_call([&] { return handle_queue_fail(ctx, p[0], req.body); });
      }},
-    {"POST", "/api/queue/runs/{id}/release", [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
+    {"POST", "/api/queue/runs/{id}/release",
+     [](ServiceContext& ctx, const HttpRequest& req, const RouteParams& p) {
        return queue_call([&] { return handle_queue_release(ctx, p[0], req.body); });
      }},
     {"PUT", "/api/queue/runs/{id}/h5", nullptr},
@@ -120,8 +134,8 @@ struct RouteStoreLock {
 };
 
 HttpResponse wrong_method(const HttpRequest& req) {
-  return error_response(405, "method", req.method + " is not allowed on " + req.path + " (use " +
-                                           allowed_methods(req.path) + ")");
+  return error_response(405, "method",
+                        req.method + " is not allowed on " + req.path + " (use " + allowed_methods(req.path) + ")");
 }
 
 HttpResponse route(ServiceContext& ctx, const HttpRequest& req) {
@@ -142,8 +156,9 @@ HttpResponse route(ServiceContext& ctx, const HttpRequest& req) {
   if (!authorized(ctx, req.authorization))
     return error_response(401, "Authorization", "missing or wrong bearer token (send 'Authorization: Bearer TOKEN')");
   if (req.body.size() > ctx.max_body)
-    return error_response(413, "body", "request body of " + std::to_string(req.body.size()) + " bytes exceeds the limit of " +
-                                           std::to_string(ctx.max_body) + " bytes");
+    return error_response(413, "body",
+                          "request body of " + std::to_string(req.body.size()) + " bytes exceeds the limit of " +
+                              std::to_string(ctx.max_body) + " bytes");
   if (!known) return error_response(404, "path", "no route " + req.path);
   if (!found) return wrong_method(req);
   const RouteHandler handler = found->handler ? found->handler : not_served_here;

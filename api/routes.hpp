@@ -16,8 +16,8 @@ namespace shpb::api {
 
 // What dispatch() holds around a route's handler.
 enum class RouteLock {
-  store,    // ctx.store_lock for the whole handler
-  none,     // nothing: the handler reads no store (health) or takes the lock itself for its insert
+  store,  // ctx.store_lock for the whole handler
+  none,   // nothing: the handler reads no store (health) or takes the lock itself for its insert
 };
 
 // Who may call a route.

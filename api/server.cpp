@@ -135,16 +135,16 @@ int run_server(const ServeOptions& o, const runner::SceneOps& ops, std::ostream&
       std::rethrow_exception(ep);
     } catch (const std::exception& e) {
       what = e.what();
-    } catch (...) {
-    }
+    } catch (...) {}
     send(res, internal_error(what));
   });
   // httplib answers oversized bodies (413) and unparsable requests itself: give them JSON bodies too.
   svr.set_error_handler([&](const httplib::Request&, httplib::Response& res) {
     if (!res.body.empty()) return;
-    const HttpResponse e = res.status == 413
-                               ? error_response(413, "body", "request body exceeds the limit of " + std::to_string(o.max_body) + " bytes")
-                               : error_response(res.status, "", "HTTP error " + std::to_string(res.status));
+    const HttpResponse e =
+        res.status == 413
+            ? error_response(413, "body", "request body exceeds the limit of " + std::to_string(o.max_body) + " bytes")
+            : error_response(res.status, "", "HTTP error " + std::to_string(res.status));
     res.set_content(e.body, e.content_type.c_str());
   });
 
@@ -155,8 +155,13 @@ int run_server(const ServeOptions& o, const runner::SceneOps& ops, std::ostream&
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
 
-  std::vector<std::string> wargs = {"worker", "--data", std::filesystem::absolute(data).string(), "--lease",
-                                    std::to_string(o.lease_s), "--parent", std::to_string(getpid())};
+  std::vector<std::string> wargs = {"worker",
+                                    "--data",
+                                    std::filesystem::absolute(data).string(),
+                                    "--lease",
+                                    std::to_string(o.lease_s),
+                                    "--parent",
+                                    std::to_string(getpid())};
   runner::ProcessSpawner spawner("/proc/self/exe", wargs);
   // Keeps o.workers workers alive while serving, restarting exited ones with backoff (runner/pool.hpp).
   runner::WorkerSupervisor supervisor(spawner, o.workers);

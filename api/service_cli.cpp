@@ -49,9 +49,8 @@ void write_file(const fs::path& path, const std::string& text) {
 constexpr std::size_t kMaxStudyFileBytes = 16 * 1024 * 1024;
 
 // Parses and validates a study file; prints its errors; nullopt when invalid.
-std::optional<runner::StudyPlan> load_study(const std::string& file, const runner::SceneOps& cli_ops,
-                                            std::ostream& err, const std::string& cmd,
-                                            const std::map<std::string, double>& limits) {
+std::optional<runner::StudyPlan> load_study(const std::string& file, const runner::SceneOps& cli_ops, std::ostream& err,
+                                            const std::string& cmd, const std::map<std::string, double>& limits) {
   if (fs::is_directory(file)) throw UsageError("'" + file + "' is a folder, expected a study JSON file");
   // The CLI reads local files, relative to the study file (docs/scenes.md).
   runner::SceneOps ops = cli_ops;
@@ -118,12 +117,12 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
   // Always a study of its own (the record of this run and of its exports); its runs are shared with
   // any identical study stored before, so nothing is computed twice.
   const runner::SubmitResult sub = store.catalog().submit(*plan);
-  err << "shpb study run: study " << sub.study_id << ": " << sub.runs << " runs (" << sub.new_runs
-      << " new), " << workers << " workers\n";
+  err << "shpb study run: study " << sub.study_id << ": " << sub.runs << " runs (" << sub.new_runs << " new), "
+      << workers << " workers\n";
 
-  runner::ProcessSpawner spawner("/proc/self/exe", {"worker", "--data", fs::absolute(data).string(), "--lease",
-                                                     std::to_string(lease), "--exit-when-idle", "--parent",
-                                                     std::to_string(getpid())});
+  runner::ProcessSpawner spawner("/proc/self/exe",
+                                 {"worker", "--data", fs::absolute(data).string(), "--lease", std::to_string(lease),
+                                  "--exit-when-idle", "--parent", std::to_string(getpid())});
   const bool tty = isatty(STDOUT_FILENO);
   const auto t0 = std::chrono::steady_clock::now();
   json status = *store.catalog().status(sub.study_id);
@@ -179,8 +178,8 @@ int study_run(const StudyFlags& flags, std::ostream& out, std::ostream& err, con
   err << "shpb study run: exports in " << (exports / stem).string() << ".{" << written << "}\n";
   const int64_t failed = status["counts"]["failed"], total = status["total"];
   if (failed > 0) {
-    err << "shpb study run: " << failed << " of " << total << " runs failed (see shpb study export "
-        << sub.study_id << " --format json for their errors)\n";
+    err << "shpb study run: " << failed << " of " << total << " runs failed (see shpb study export " << sub.study_id
+        << " --format json for their errors)\n";
     return 1;
   }
   return 0;
@@ -194,7 +193,8 @@ void declare_data(CLI::App& app, StudyFlags& f) {
 }  // namespace
 
 void declare_resubmit(CLI::App& app, StudyFlags& f) {
-  app.add_flag("--new", f.resubmit, "store a new study even when an identical one (the same runs, name and settings) is stored");
+  app.add_flag("--new", f.resubmit,
+               "store a new study even when an identical one (the same runs, name and settings) is stored");
 }
 
 void declare_study_submit(CLI::App& app, StudyFlags& f) {
@@ -202,10 +202,11 @@ void declare_study_submit(CLI::App& app, StudyFlags& f) {
   add_limits(app, f.limits);
   declare_resubmit(app, f);
   declare_data(app, f);
-  app.footer("Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when a study\n"
-             "(not cancelled) that runs exactly the same runs (file contents included) was stored before and is\n"
-             "answered instead (--new stores another); an invalid study is listed error by error, nothing is\n"
-             "stored and the exit code is 2.");
+  app.footer(
+      "Prints {\"id\", \"runs\", \"new_runs\", \"requeued\"}, plus \"duplicate_of\": ID when a study\n"
+      "(not cancelled) that runs exactly the same runs (file contents included) was stored before and is\n"
+      "answered instead (--new stores another); an invalid study is listed error by error, nothing is\n"
+      "stored and the exit code is 2.");
 }
 
 void declare_study_run(CLI::App& app, StudyFlags& f) {
@@ -217,8 +218,9 @@ void declare_study_run(CLI::App& app, StudyFlags& f) {
   app.add_option("--exports", f.exports, "folder of study-ID.{csv,md,tex,json,svg} (default DATA/exports)")
       ->type_name("DIR");
   declare_data(app, f);
-  app.footer("Submits the study, runs it with local workers showing progress on a terminal, prints the DIF\n"
-             "table and writes the exports.");
+  app.footer(
+      "Submits the study, runs it with local workers showing progress on a terminal, prints the DIF\n"
+      "table and writes the exports.");
 }
 
 void declare_study_id(CLI::App& app, StudyFlags& f) {
@@ -241,8 +243,9 @@ void declare_study_export(CLI::App& app, StudyFlags& f) {
 
 void declare_study_list(CLI::App& app, StudyFlags& f) {
   app.add_option("--name", f.name, "only studies whose name contains TEXT")->type_name("TEXT");
-  app.add_option("--state", f.state, "only active (unfinished, not cancelled), finished, failed (with failed runs) "
-                                     "or cancelled studies")
+  app.add_option("--state", f.state,
+                 "only active (unfinished, not cancelled), finished, failed (with failed runs) "
+                 "or cancelled studies")
       ->check(one_of({"active", "finished", "failed", "cancelled"}));
   add_integer(app, "--limit", f.limit, 1, INT64_MAX, "only the newest N matching studies")->type_name("N");
   declare_data(app, f);
@@ -253,8 +256,9 @@ void declare_study_retry(CLI::App& app, StudyFlags& f) {
   add_integer(app, "ID", f.id, 1, INT64_MAX, "study id")->required();
   add_integer(app, "--run", f.run, 1, INT64_MAX, "only this run (a failed run of the study)")->type_name("R");
   declare_data(app, f);
-  app.footer("Queues the study's failed runs again with fresh attempts; prints {\"id\", \"requeued\", \"runs\"}.\n"
-             "Workers (shpb worker, serve, study run) compute them.");
+  app.footer(
+      "Queues the study's failed runs again with fresh attempts; prints {\"id\", \"requeued\", \"runs\"}.\n"
+      "Workers (shpb worker, serve, study run) compute them.");
 }
 
 void declare_serve(CLI::App& app, ServeFlags& f) {
@@ -275,15 +279,17 @@ void declare_serve(CLI::App& app, ServeFlags& f) {
                  "also answer requests for Host NAME (a DNS name of this machine, a TLS proxy's name); repeatable")
       ->type_name("NAME");
   add_integer(app, "--http-threads", o.http_threads, 1, 4096, "connections served at once")->default_str("64");
-  add_number(app, "--http-timeout", [&o](double s) { o.read_timeout_s = o.write_timeout_s = s; }, NumberKind::seconds,
-             "drop a client that sends or reads nothing for S seconds")
+  add_number(
+      app, "--http-timeout", [&o](double s) { o.read_timeout_s = o.write_timeout_s = s; }, NumberKind::seconds,
+      "drop a client that sends or reads nothing for S seconds")
       ->default_str("5");
   app.add_option("--data", o.data_dir, "data folder; default $SHPB_DATA, else ./data")->type_name("DIR");
   app.add_option("--input-dir", f.input_dir, "the only folder whose files a submitted scene may name (a wave CSV)")
       ->type_name("DIR");
   add_limits(app, f.limits);
-  app.footer("HTTP API for studies (JSON) with local workers. Requests without \"Authorization: Bearer TOKEN\"\n"
-             "get 401 when a token is set.");
+  app.footer(
+      "HTTP API for studies (JSON) with local workers. Requests without \"Authorization: Bearer TOKEN\"\n"
+      "get 401 when a token is set.");
 }
 
 void declare_worker(CLI::App& app, WorkerFlags& f) {
@@ -298,11 +304,13 @@ void declare_worker(CLI::App& app, WorkerFlags& f) {
       ->type_name("PID");
   app.add_option("--server", f.server, "claim from `shpb serve` at URL over HTTP instead of the data folder")
       ->type_name("URL");
-  app.add_option("--token-file", f.token_file, "with --server: bearer token file (else $SHPB_TOKEN)")->type_name("FILE");
-  app.footer("Claims queued runs one at a time and runs each in a child process. SIGTERM gives the current\n"
-             "run back and exits. With --server, --data is local scratch (attempt folders, packing cache);\n"
-             "a server that is down or restarting is retried with backoff. Exit 3: the store or the disk\n"
-             "cannot be used (full, read-only, damaged; the reason is on stderr).");
+  app.add_option("--token-file", f.token_file, "with --server: bearer token file (else $SHPB_TOKEN)")
+      ->type_name("FILE");
+  app.footer(
+      "Claims queued runs one at a time and runs each in a child process. SIGTERM gives the current\n"
+      "run back and exits. With --server, --data is local scratch (attempt folders, packing cache);\n"
+      "a server that is down or restarting is retried with backoff. Exit 3: the store or the disk\n"
+      "cannot be used (full, read-only, damaged; the reason is on stderr).");
 }
 
 namespace {
@@ -324,20 +332,20 @@ int study_command(const std::string& sub, const StudyFlags& f, std::ostream& out
 namespace {
 int study_command_body(const std::string& sub, const StudyFlags& f, std::ostream& out, std::ostream& err,
                        const runner::SceneOps& ops) {
-    if (sub == "run") {
+  if (sub == "run") {
     return study_run(f, out, err, ops);
-    }
-    if (sub == "submit") {
+  }
+  if (sub == "submit") {
     auto plan = load_study(f.file, ops, err, "shpb study submit", f.limits);
-      if (!plan) return 2;
+    if (!plan) return 2;
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     const auto r = store.catalog().submit(*plan, /*reuse_identical=*/!f.resubmit);
     json answer = {{"id", r.study_id}, {"runs", r.runs}, {"new_runs", r.new_runs}, {"requeued", r.requeued}};
     if (r.duplicate_of) answer["duplicate_of"] = r.duplicate_of;
     out << answer.dump() << "\n";
-      return 0;
-    }
-    if (sub == "list") {
+    return 0;
+  }
+  if (sub == "list") {
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     out << store.catalog().list({f.name, f.state, f.limit}).dump(2) << "\n";
     return 0;
@@ -364,27 +372,28 @@ int study_command_body(const std::string& sub, const StudyFlags& f, std::ostream
     }
     runner::Store store(runner::resolve_data_dir(f.data), ops.results);
     if (!store.catalog().exists(id)) {
-        err << "shpb study " << sub << ": no study with id " << id << "\n";
-        return 1;
-      }
-      if (sub == "status") {
-        out << store.catalog().status(id)->dump(2) << "\n";
-        return 0;
-      }
-      if (sub == "cancel") {
-        out << json{{"id", id}, {"cancelled_runs", *store.catalog().cancel(id)}}.dump() << "\n";
-        return 0;
-      }
+      err << "shpb study " << sub << ": no study with id " << id << "\n";
+      return 1;
+    }
+    if (sub == "status") {
+      out << store.catalog().status(id)->dump(2) << "\n";
+      return 0;
+    }
+    if (sub == "cancel") {
+      out << json{{"id", id}, {"cancelled_runs", *store.catalog().cancel(id)}}.dump() << "\n";
+      return 0;
+    }
     runner::ExportOptions options;
     options.summary = f.summary;
     options.rate_method = f.rate;
     const std::string text =
         runner::render(*writer, {id, "study " + std::to_string(id), store.reports().table_rows(id)}, options);
     if (!f.out.empty()) write_file(f.out, text);
-      else out << text;
-      return 0;
-    }
-    throw UsageError("unknown study subcommand '" + sub + "' (expected submit, run, status, export, cancel, list, retry)");
+    else out << text;
+    return 0;
+  }
+  throw UsageError("unknown study subcommand '" + sub +
+                   "' (expected submit, run, status, export, cancel, list, retry)");
 }
 }  // namespace
 
@@ -392,12 +401,18 @@ std::string retry_refusal(const runner::RetryResult& r, int64_t study, std::opti
   using S = runner::RetryResult::Status;
   const std::string sid = std::to_string(study), rid = run ? std::to_string(*run) : "";
   switch (r.status) {
-    case S::ok: return "";
-    case S::no_study: return "no study with id " + sid;
-    case S::cancelled: return "study " + sid + " is cancelled (submit it again to queue its runs)";
-    case S::not_in_study: return "run " + rid + " is not a run of study " + sid;
-    case S::not_failed: return "run " + rid + " is " + r.state + ", not failed (only failed runs are retried)";
-    case S::nothing_failed: return "study " + sid + " has no failed runs";
+    case S::ok:
+      return "";
+    case S::no_study:
+      return "no study with id " + sid;
+    case S::cancelled:
+      return "study " + sid + " is cancelled (submit it again to queue its runs)";
+    case S::not_in_study:
+      return "run " + rid + " is not a run of study " + sid;
+    case S::not_failed:
+      return "run " + rid + " is " + r.state + ", not failed (only failed runs are retried)";
+    case S::nothing_failed:
+      return "study " + sid + " has no failed runs";
   }
   return "";
 }
@@ -425,8 +440,9 @@ runner::SceneOps served_scene_ops(const ServeFlags& f, const runner::SceneOps& o
   served.policy.limits = f.limits;
   if (f.input_dir.empty()) {
     served.policy.files_allowed = false;
-    served.policy.refusal = "give the samples inline (\"samples\": [[time_us, stress_MPa], ...]) or start "
-                            "shpb serve with --input-dir DIR";
+    served.policy.refusal =
+        "give the samples inline (\"samples\": [[time_us, stress_MPa], ...]) or start "
+        "shpb serve with --input-dir DIR";
   } else {
     std::error_code ec;
     if (!fs::is_directory(f.input_dir, ec)) throw UsageError("--input-dir '" + f.input_dir + "': not a folder");

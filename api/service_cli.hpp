@@ -26,22 +26,22 @@ namespace shpb::api {
 
 // The flags of every `shpb study` subcommand; each declares the ones it takes.
 struct StudyFlags {
-  std::string data;       // --data DIR ("" = $SHPB_DATA, else ./data), all
-  std::string file;       // FILE: submit, run
-  std::int64_t id = 0;    // ID: status, cancel, export
-  int workers = 2;        // run
-  double lease_s = 30.0;  // run
-  std::string exports;    // run ("" = DATA/exports)
-  std::string format;     // export: csv, md, tex, json or svg
-  std::string out;        // export ("" = stdout)
-  bool summary = false;   // export
-  int rate = 2;           // export: strain rate method of the svg figure
+  std::string data;                      // --data DIR ("" = $SHPB_DATA, else ./data), all
+  std::string file;                      // FILE: submit, run
+  std::int64_t id = 0;                   // ID: status, cancel, export
+  int workers = 2;                       // run
+  double lease_s = 30.0;                 // run
+  std::string exports;                   // run ("" = DATA/exports)
+  std::string format;                    // export: csv, md, tex, json or svg
+  std::string out;                       // export ("" = stdout)
+  bool summary = false;                  // export
+  int rate = 2;                          // export: strain rate method of the svg figure
   std::map<std::string, double> limits;  // submit, run: --limits, raised cost limits by name
-  bool resubmit = false;  // --new: submit (a new study row even when an identical study exists)
-  std::int64_t run = 0;   // --run R: retry (0 = every failed run of the study)
-  std::string name;       // --name SUBSTR: list
-  std::string state;      // --state active|finished|failed|cancelled: list
-  std::int64_t limit = 0; // --limit N: list (the newest N)
+  bool resubmit = false;                 // --new: submit (a new study row even when an identical study exists)
+  std::int64_t run = 0;                  // --run R: retry (0 = every failed run of the study)
+  std::string name;                      // --name SUBSTR: list
+  std::string state;                     // --state active|finished|failed|cancelled: list
+  std::int64_t limit = 0;                // --limit N: list (the newest N)
 };
 void declare_study_submit(CLI::App& app, StudyFlags& f);
 void declare_study_run(CLI::App& app, StudyFlags& f);
@@ -54,9 +54,9 @@ int study_command(const std::string& sub, const StudyFlags& f, std::ostream& out
                   const runner::SceneOps& ops);
 
 struct ServeFlags {
-  ServeOptions options;    // all but the token
-  std::string token_file;  // "" = $SHPB_TOKEN, else none
-  std::string input_dir;   // --input-dir: the only folder a submitted scene may name files in ("" = none)
+  ServeOptions options;                  // all but the token
+  std::string token_file;                // "" = $SHPB_TOKEN, else none
+  std::string input_dir;                 // --input-dir: the only folder a submitted scene may name files in ("" = none)
   std::map<std::string, double> limits;  // --limits: raised cost limits by name
 };
 void declare_serve(CLI::App& app, ServeFlags& f);
@@ -66,7 +66,7 @@ int serve_command(const ServeFlags& f, std::ostream& out, std::ostream& err, con
 runner::SceneOps served_scene_ops(const ServeFlags& f, const runner::SceneOps& ops);
 
 struct WorkerFlags {
-  std::string data;        // the embedded store's folder; with --server: local scratch (tmp/, packings/)
+  std::string data;  // the embedded store's folder; with --server: local scratch (tmp/, packings/)
   runner::WorkerOptions options;
   std::string server;      // --server URL: claim over HTTP from `shpb serve` (runner/http_queue.hpp)
   std::string token_file;  // with --server: the bearer token ("" = $SHPB_TOKEN, else none)

@@ -32,7 +32,9 @@ HttpResponse json_response(int status, const json& j) {
   return r;
 }
 
-HttpResponse no_study(const std::string& id) { return error_response(404, "id", "no study with id '" + shorten(id) + "'"); }
+HttpResponse no_study(const std::string& id) {
+  return error_response(404, "id", "no study with id '" + shorten(id) + "'");
+}
 
 }  // namespace
 
@@ -47,7 +49,8 @@ HttpResponse handle_study_retry(ServiceContext& ctx, const std::string& id, cons
     } catch (const std::exception& e) {
       return error_response(400, "", std::string("body is not JSON: ") + e.what());
     }
-    if (!j.is_object()) return error_response(400, "", "expected a JSON object ({} or {\"run\": R}), got " + shorten(j.dump()));
+    if (!j.is_object())
+      return error_response(400, "", "expected a JSON object ({} or {\"run\": R}), got " + shorten(j.dump()));
     for (const auto& [k, v] : j.items())
       if (k != "run") return error_response(400, "/" + k, "unknown key (expected run)");
     if (j.contains("run")) {
@@ -71,7 +74,8 @@ HttpResponse handle_study_exports(ServiceContext& ctx, const std::string& id) {
   if (!n || !ctx.store.catalog().exists(*n)) return no_study(id);
   json formats = json::array();
   for (const runner::TableWriter* w : runner::table_writers())
-    formats.push_back({{"format", w->name()}, {"content_type", w->content_type()},
+    formats.push_back({{"format", w->name()},
+                       {"content_type", w->content_type()},
                        {"url", "/api/studies/" + std::to_string(*n) + "/export/" + w->name()}});
   return json_response(200, {{"id", *n}, {"formats", formats}});
 }
@@ -82,8 +86,9 @@ HttpResponse handle_study_export(ServiceContext& ctx, const std::string& id, con
   if (!n || !ctx.store.catalog().exists(*n)) return no_study(id);
   const runner::TableWriter* writer = runner::find_table_writer(format);
   if (!writer)
-    return error_response(400, "format", "unknown format '" + shorten(format) + "' (expected " +
-                                             runner::table_writer_names(/*with_figures=*/true) + ")");
+    return error_response(400, "format",
+                          "unknown format '" + shorten(format) + "' (expected " +
+                              runner::table_writer_names(/*with_figures=*/true) + ")");
   runner::ExportOptions options;
   for (const auto& [key, value] : query) {
     if (key == "summary" && (value == "0" || value == "1" || value == "true" || value == "false")) {
@@ -91,15 +96,17 @@ HttpResponse handle_study_export(ServiceContext& ctx, const std::string& id, con
     } else if (key == "rate" && (value == "1" || value == "2" || value == "3")) {
       options.rate_method = value[0] - '0';
     } else if (key == "summary" || key == "rate") {
-      return error_response(400, key, (key == "summary" ? "expected 0, 1, true or false, got '"
-                                                        : "expected 1, 2 or 3, got '") + shorten(value) + "'");
+      return error_response(400, key,
+                            (key == "summary" ? "expected 0, 1, true or false, got '" : "expected 1, 2 or 3, got '") +
+                                shorten(value) + "'");
     } else {
       return error_response(400, key, "unknown query parameter (expected summary, rate)");
     }
   }
   HttpResponse r;
   if (writer->is_figure()) {  // the page's DIF figure, drawn after the store lock is released
-    auto table = std::make_shared<runner::Table>(runner::Table{*n, "study " + std::to_string(*n), ctx.store.reports().table_rows(*n)});
+    auto table = std::make_shared<runner::Table>(
+        runner::Table{*n, "study " + std::to_string(*n), ctx.store.reports().table_rows(*n)});
     r.unlocked = [table, options, n = *n, ext = writer->extension()] {
       runner::figures::DifFigureOptions o;
       o.rate_method = options.rate_method;

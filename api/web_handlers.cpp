@@ -41,7 +41,8 @@ HttpResponse svg(std::string body) {
   HttpResponse r;
   r.content_type = "image/svg+xml";
   r.body = std::move(body);
-  r.headers = {{"Content-Security-Policy", kSvgPolicy}, {"X-Content-Type-Options", "nosniff"}, {"Cache-Control", "no-cache"}};
+  r.headers = {
+      {"Content-Security-Policy", kSvgPolicy}, {"X-Content-Type-Options", "nosniff"}, {"Cache-Control", "no-cache"}};
   return r;
 }
 
@@ -93,7 +94,8 @@ HttpResponse study_figure(ServiceContext& ctx, const std::string& id, const std:
   }
   if (q.count("paper")) {
     const std::string& p = q.at("paper");
-    if (p != "auto" && p != "on" && p != "off") return error_response(400, "paper", "expected auto, on or off, got '" + p + "'");
+    if (p != "auto" && p != "on" && p != "off")
+      return error_response(400, "paper", "expected auto, on or off, got '" + p + "'");
     o.paper = p == "on" ? figs::PaperOverlay::on : p == "off" ? figs::PaperOverlay::off : figs::PaperOverlay::automatic;
   }
   if (q.count("literature")) {
@@ -102,9 +104,12 @@ HttpResponse study_figure(ServiceContext& ctx, const std::string& id, const std:
     o.literature = l == "1";
   }
   // The rows are read under the store lock; gnuplot runs after dispatch() has released it.
-  auto table = std::make_shared<runner::Table>(runner::Table{*n, (*status)["name"].get<std::string>(), ctx.store.reports().table_rows(*n)});
+  auto table = std::make_shared<runner::Table>(
+      runner::Table{*n, (*status)["name"].get<std::string>(), ctx.store.reports().table_rows(*n)});
   HttpResponse r;
-  r.unlocked = [table, o] { return figure_answer([&] { return figs::render_dif_figure(*table, o, figs::Format::svg); }, figs::Format::svg); };
+  r.unlocked = [table, o] {
+    return figure_answer([&] { return figs::render_dif_figure(*table, o, figs::Format::svg); }, figs::Format::svg);
+  };
   return r;
 }
 
@@ -115,7 +120,8 @@ std::variant<std::string, HttpResponse> run_h5(ServiceContext& ctx, const std::s
   if (!info) return error_response(404, "id", "no run with id '" + id + "'");
   const json& h5 = (*info)["h5_path"];
   if (!h5.is_string() || !std::filesystem::exists(h5.get<std::string>()))
-    return error_response(404, "h5", "run " + id + " has no run.h5 (state: " + (*info)["state"].get<std::string>() + ")");
+    return error_response(404, "h5",
+                          "run " + id + " has no run.h5 (state: " + (*info)["state"].get<std::string>() + ")");
   return h5.get<std::string>();
 }
 
@@ -134,7 +140,8 @@ std::variant<figs::RunData, HttpResponse> read_run_file(const std::string& path,
 constexpr size_t kSvgPointsAtMost = 3000;
 
 figs::Format page_format(const figs::RunFigure& f, const figs::RunData& run) {
-  return f.name.rfind("cracks", 0) == 0 && run.cracks.time.size() > kSvgPointsAtMost ? figs::Format::png : figs::Format::svg;
+  return f.name.rfind("cracks", 0) == 0 && run.cracks.time.size() > kSvgPointsAtMost ? figs::Format::png
+                                                                                     : figs::Format::svg;
 }
 
 HttpResponse run_figure_list(ServiceContext& ctx, const std::string& id) {
@@ -170,7 +177,8 @@ HttpResponse run_figure(ServiceContext& ctx, const std::string& id, const std::s
   figs::Format format = figs::Format::svg;
   if (q.count("format")) {
     const std::string& f = q.at("format");
-    if (f != "svg" && f != "png") return error_response(400, "format", "expected svg or png, got '" + f.substr(0, 40) + "'");
+    if (f != "svg" && f != "png")
+      return error_response(400, "format", "expected svg or png, got '" + f.substr(0, 40) + "'");
     format = figs::parse_format(f);
   }
   auto h5 = run_h5(ctx, id);
@@ -191,11 +199,13 @@ HttpResponse run_figure(ServiceContext& ctx, const std::string& id, const std::s
 
 HttpResponse web_page(const char* file, const char* content_type) { return page_file(file, content_type); }
 
-HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query) {
+HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id,
+                                 const std::map<std::string, std::string>& query) {
   return study_figure(ctx, id, query);
 }
 
-HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query) {
+HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id,
+                                const std::map<std::string, std::string>& query) {
   if (auto bad = bad_query(query, {})) return *bad;
   return run_figure_list(ctx, id);
 }

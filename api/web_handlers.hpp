@@ -33,8 +33,10 @@ namespace shpb::api {
 // One of the page's embedded files (api/web/) with the page's headers.
 HttpResponse web_page(const char* file, const char* content_type);
 
-HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query);
-HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id, const std::map<std::string, std::string>& query);
+HttpResponse handle_study_figure(ServiceContext& ctx, const std::string& id,
+                                 const std::map<std::string, std::string>& query);
+HttpResponse handle_run_figures(ServiceContext& ctx, const std::string& id,
+                                const std::map<std::string, std::string>& query);
 HttpResponse handle_run_figure(ServiceContext& ctx, const std::string& id, const std::string& name,
                                const std::map<std::string, std::string>& query);
 

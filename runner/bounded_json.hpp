@@ -25,7 +25,8 @@ constexpr int kMaxJsonDepth = 64;
 class JsonTooDeep : public std::runtime_error {
  public:
   explicit JsonTooDeep(std::string path = "")
-      : std::runtime_error("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"), path_(cut(std::move(path))) {}
+      : std::runtime_error("nested deeper than " + std::to_string(kMaxJsonDepth) + " levels"),
+        path_(cut(std::move(path))) {}
   const std::string& path() const { return path_; }
 
  private:
@@ -118,7 +119,8 @@ class BoundedSax {
     return true;
   }
   bool open(json&& container) {
-    if (stack_.size() > static_cast<std::size_t>(kMaxJsonDepth)) throw JsonTooDeep(pointer(true));  // the root is depth 0
+    if (stack_.size() > static_cast<std::size_t>(kMaxJsonDepth))
+      throw JsonTooDeep(pointer(true));  // the root is depth 0
     stack_.push_back(place(std::move(container)));
     keys_.emplace_back();
     return true;

@@ -49,7 +49,8 @@ int64_t StudyCatalog::find_identical(const StudyPlan& plan) {
     specs.push_back(same.text(1));
   }
   auto links = db_.prepare(
-      "SELECT sr.role, r.hash, COALESCE(s.hash, ''), COALESCE(sr.labels, '') FROM study_run sr JOIN run r ON r.id = sr.run_id "
+      "SELECT sr.role, r.hash, COALESCE(s.hash, ''), COALESCE(sr.labels, '') FROM study_run sr JOIN run r ON r.id = "
+      "sr.run_id "
       "LEFT JOIN run s ON s.id = sr.static_run_id WHERE sr.study_id=? ORDER BY sr.position");
   for (size_t i = 0; i < candidates.size(); ++i) {
     const json spec = json::parse(specs[i], nullptr, /*allow_exceptions=*/false);
@@ -99,7 +100,12 @@ SubmitResult StudyCatalog::submit(const StudyPlan& plan, bool reuse_identical) {
       "lease_expires=NULL WHERE id=? AND state='cancelled'");
   const auto upsert = [&](const std::string& hash, const char* kind, const json& scene) -> int64_t {
     insert.reset();
-    insert.bind(1, hash).bind(2, kind).bind(3, scene.dump()).bind(4, plan.max_attempts).bind(5, plan.timeout_s).bind(6, t);
+    insert.bind(1, hash)
+        .bind(2, kind)
+        .bind(3, scene.dump())
+        .bind(4, plan.max_attempts)
+        .bind(5, plan.timeout_s)
+        .bind(6, t);
     insert.run();
     if (db_.changes() == 1) {
       ++res.new_runs;
@@ -132,7 +138,13 @@ SubmitResult StudyCatalog::submit(const StudyPlan& plan, bool reuse_identical) {
   }
   for (size_t i = 0; i < static_ids.size(); ++i) {
     link.reset();
-    link.bind(1, res.study_id).bind(2, position++).bind(3, static_ids[i]).bind(4, "static").bind_null(5).bind_null(6).run();
+    link.bind(1, res.study_id)
+        .bind(2, position++)
+        .bind(3, static_ids[i])
+        .bind(4, "static")
+        .bind_null(5)
+        .bind_null(6)
+        .run();
   }
   auto count = db_.prepare("SELECT COUNT(DISTINCT run_id) FROM study_run WHERE study_id=?");
   count.bind(1, res.study_id);
@@ -212,13 +224,15 @@ std::optional<json> StudyCatalog::status(int64_t id) {
     total += c.int64(1);
   }
   auto roles = db_.prepare(
-      "SELECT SUM(role='run'), COUNT(DISTINCT CASE WHEN role='static' THEN run_id END) FROM study_run WHERE study_id=?");
+      "SELECT SUM(role='run'), COUNT(DISTINCT CASE WHEN role='static' THEN run_id END) FROM study_run WHERE "
+      "study_id=?");
   roles.bind(1, id).step();
   auto times = db_.prepare(
       "SELECT MAX(finished_at) FROM run WHERE state IN ('done', 'failed', 'cancelled') AND "
       "id IN (SELECT run_id FROM study_run WHERE study_id=?)");
   times.bind(1, id).step();
-  const int64_t finished = counts["done"].get<int64_t>() + counts["failed"].get<int64_t>() + counts["cancelled"].get<int64_t>();
+  const int64_t finished =
+      counts["done"].get<int64_t>() + counts["failed"].get<int64_t>() + counts["cancelled"].get<int64_t>();
   // Elapsed since submission (until the last run finished, once all have). The time left comes from
   // the runs, not from the study's age: a study sharing runs done before it was submitted would
   // otherwise count them as its own progress (see catalog.hpp).
@@ -232,7 +246,7 @@ std::optional<json> StudyCatalog::status(int64_t id) {
   auto computing = db_.prepare("SELECT COUNT(*) FROM run WHERE state='running'");
   computing.step();
   const int64_t remaining = counts["queued"].get<int64_t>() + counts["running"].get<int64_t>();
-  j["eta_s"] = remaining == 0   ? json(0.0)
+  j["eta_s"] = remaining == 0    ? json(0.0)
                : mean.is_null(0) ? json()
                                  : json(mean.real(0) * static_cast<double>(remaining) /
                                         static_cast<double>(std::max<int64_t>(1, computing.int64(0))));
@@ -250,7 +264,9 @@ std::optional<json> StudyCatalog::status(int64_t id) {
   h.bind(1, id);
   const double t = now_s();
   while (h.step())
-    held.push_back({{"run_id", h.int64(0)}, {"owner", h.text(1)}, {"attempt", h.int64(2)},
+    held.push_back({{"run_id", h.int64(0)},
+                    {"owner", h.text(1)},
+                    {"attempt", h.int64(2)},
                     {"lease_left_s", std::isfinite(h.real(3)) ? json(h.real(3) - t) : json()}});
   j["held"] = held;
   return j;

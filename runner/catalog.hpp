@@ -27,9 +27,9 @@ namespace shpb::runner {
 
 struct SubmitResult {
   int64_t study_id = 0;
-  int runs = 0;        // distinct runs linked (including static references)
-  int new_runs = 0;    // runs that did not exist before
-  int requeued = 0;    // existing cancelled runs queued again
+  int runs = 0;              // distinct runs linked (including static references)
+  int new_runs = 0;          // runs that did not exist before
+  int requeued = 0;          // existing cancelled runs queued again
   int64_t duplicate_of = 0;  // reuse_identical found this study (== study_id); 0: a new study
 };
 

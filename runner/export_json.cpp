@@ -35,7 +35,8 @@ class JsonWriter : public TableWriter {
     for (const auto& c : run_columns()) cols.push_back(c.key);
     json summary = json::array();
     for (const auto& s : summarize(table.rows)) {
-      json j = {{"wave", s.wave}, {"beta_n", s.beta_n}, {"beta_s", s.beta_s}, {"n", s.n}, {"n_lower_bound", s.n_lower_bound}};
+      json j = {
+          {"wave", s.wave}, {"beta_n", s.beta_n}, {"beta_s", s.beta_s}, {"n", s.n}, {"n_lower_bound", s.n_lower_bound}};
       for (const auto& c : run_columns())
         if (c.stat) {
           const Stat& st = s.*c.stat;

@@ -17,19 +17,40 @@ std::string tex_escape(const std::string& s) {
   std::string out;
   for (char c : s) {
     switch (c) {
-      case '\\': out += "\\textbackslash{}"; break;
-      case '~': out += "\\textasciitilde{}"; break;
-      case '^': out += "\\textasciicircum{}"; break;
-      case '<': out += "\\textless{}"; break;
-      case '>': out += "\\textgreater{}"; break;
-      case '|': out += "\\textbar{}"; break;
+      case '\\':
+        out += "\\textbackslash{}";
+        break;
+      case '~':
+        out += "\\textasciitilde{}";
+        break;
+      case '^':
+        out += "\\textasciicircum{}";
+        break;
+      case '<':
+        out += "\\textless{}";
+        break;
+      case '>':
+        out += "\\textgreater{}";
+        break;
+      case '|':
+        out += "\\textbar{}";
+        break;
       case '\r':
-      case '\n': out += ' '; break;
-      case '#': case '$': case '%': case '&': case '_': case '{': case '}':
+      case '\n':
+        out += ' ';
+        break;
+      case '#':
+      case '$':
+      case '%':
+      case '&':
+      case '_':
+      case '{':
+      case '}':
         out += '\\';
         out += c;
         break;
-      default: out += c;
+      default:
+        out += c;
     }
   }
   return out;
@@ -37,7 +58,8 @@ std::string tex_escape(const std::string& s) {
 
 std::string header(const GridColumn& g) {
   const Column& c = *g.column;
-  std::string h = (c.tex.empty() ? tex_escape(c.label) : c.tex) + (c.unit.empty() ? "" : " (" + tex_escape(c.unit) + ")");
+  std::string h =
+      (c.tex.empty() ? tex_escape(c.label) : c.tex) + (c.unit.empty() ? "" : " (" + tex_escape(c.unit) + ")");
   if (g.statistic == Statistic::mean) h += " mean";
   if (g.statistic == Statistic::std) h += " s.d.";
   return h;

@@ -45,7 +45,8 @@ std::optional<double> number(const json& v) {
 
 std::string plot(const Table& table, int rate_method) {
   // Group plottable runs (done, DIF known, positive rate) by (wave, beta'_n, beta'_s).
-  const Column& rate_column = column("strain_rate_" + std::to_string(rate_method == 1 || rate_method == 3 ? rate_method : 2) + "_per_s");
+  const Column& rate_column =
+      column("strain_rate_" + std::to_string(rate_method == 1 || rate_method == 3 ? rate_method : 2) + "_per_s");
   const Column& dif_column = column("DIF");
   std::vector<std::pair<std::string, std::vector<std::pair<double, double>>>> series;
   std::map<std::string, size_t> index;
@@ -108,8 +109,9 @@ std::string plot(const Table& table, int rate_method) {
     es << e.rdbuf();
     fs::remove_all(dir, ec);
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    throw std::runtime_error(code == 127 ? "gnuplot not found on PATH: the SVG figure needs it (apt install gnuplot-nox)"
-                                         : "gnuplot failed: " + es.str());
+    throw std::runtime_error(code == 127
+                                 ? "gnuplot not found on PATH: the SVG figure needs it (apt install gnuplot-nox)"
+                                 : "gnuplot failed: " + es.str());
   }
   fs::remove_all(dir, ec);
   return ss.str();

@@ -82,8 +82,9 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
     errors.push_back({"", "expected a JSON object (a fit file)"});
     return s;
   }
-  check_keys(j, "", {"name", "description", "base", "parameters", "tied", "targets", "seeds", "max_iterations",
-                     "rel_tol", "confidence", "max_attempts", "timeout_s"},
+  check_keys(j, "",
+             {"name", "description", "base", "parameters", "tied", "targets", "seeds", "max_iterations", "rel_tol",
+              "confidence", "max_attempts", "timeout_s"},
              errors);
   if (j.contains("name")) {
     if (!j["name"].is_string() || j["name"].get<std::string>().empty() || j["name"].get<std::string>().size() > 200)
@@ -112,11 +113,13 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
           if (!p.contains(k) || !finite_number(p[k])) errors.push_back({at + "/" + k, "expected a finite number"});
         if (p.contains("min") && finite_number(p["min"])) q.min = p["min"];
         if (p.contains("max") && finite_number(p["max"])) q.max = p["max"];
-        if (!(q.max > q.min)) errors.push_back({at + "/max", "expected max > min, got " + num(q.max) + " <= " + num(q.min)});
+        if (!(q.max > q.min))
+          errors.push_back({at + "/max", "expected max > min, got " + num(q.max) + " <= " + num(q.min)});
         if (p.contains("log")) {
           if (!p["log"].is_boolean()) errors.push_back({at + "/log", "expected true or false"});
           else q.log = p["log"];
-          if (q.log && !(q.min > 0)) errors.push_back({at + "/min", "a log parameter needs min > 0, got " + num(q.min)});
+          if (q.log && !(q.min > 0))
+            errors.push_back({at + "/min", "a log parameter needs min > 0, got " + num(q.min)});
         }
         if (p.contains("start")) {
           if (!p["start"].is_array() || p["start"].empty() || p["start"].size() > 8)
@@ -125,8 +128,9 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
             for (size_t k = 0; k < p["start"].size(); ++k) {
               const json& v = p["start"][k];
               if (!finite_number(v) || v.get<double>() < q.min || v.get<double>() > q.max)
-                errors.push_back({at + "/start/" + std::to_string(k),
-                                  "expected a number in [min, max] = [" + num(q.min) + ", " + num(q.max) + "], got " + v.dump()});
+                errors.push_back(
+                    {at + "/start/" + std::to_string(k),
+                     "expected a number in [min, max] = [" + num(q.min) + ", " + num(q.max) + "], got " + v.dump()});
               else q.start.push_back(v);
             }
         }
@@ -148,7 +152,8 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
   for (size_t i = 0; i < s.tied.size(); ++i)
     for (const auto& p : s.parameters)
       if (to_pointer(p.path) == to_pointer(s.tied[i]))
-        errors.push_back({"/tied/" + std::to_string(i), "'" + s.tied[i] + "' is a fitted parameter: it cannot also be tied"});
+        errors.push_back(
+            {"/tied/" + std::to_string(i), "'" + s.tied[i] + "' is a fitted parameter: it cannot also be tied"});
   if (!j.contains("targets") || !j["targets"].is_array() || j["targets"].empty() || j["targets"].size() > 100) {
     errors.push_back({"/targets", "expected an array of 1 to 100 targets"});
   } else {
@@ -161,10 +166,12 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
       }
       check_keys(t, at, {"label", "wave", "set", "dif", "strength_MPa", "sd", "hold_out"}, errors);
       Target q;
-      q.label = t.value("label", json("target " + std::to_string(i))).is_string() ? t.value("label", "target " + std::to_string(i))
-                                                                                 : "target " + std::to_string(i);
+      q.label = t.value("label", json("target " + std::to_string(i))).is_string()
+                    ? t.value("label", "target " + std::to_string(i))
+                    : "target " + std::to_string(i);
       if (t.contains("set")) {
-        if (!t["set"].is_object()) errors.push_back({at + "/set", "expected an object {\"wave.preset\": \"wave2\", ...}"});
+        if (!t["set"].is_object())
+          errors.push_back({at + "/set", "expected an object {\"wave.preset\": \"wave2\", ...}"});
         else q.set = t["set"];
       }
       if (t.contains("wave")) {
@@ -181,7 +188,8 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
         q.quantity = key;
       }
       if (t.contains("sd")) {
-        if (!finite_number(t["sd"]) || t["sd"].get<double>() < 0) errors.push_back({at + "/sd", "expected a number >= 0"});
+        if (!finite_number(t["sd"]) || t["sd"].get<double>() < 0)
+          errors.push_back({at + "/sd", "expected a number >= 0"});
         else q.sd = t["sd"];
       }
       if (t.contains("hold_out")) {
@@ -208,13 +216,15 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
   const auto integer = [&](const char* k, int lo, int hi, int& out) {
     if (!j.contains(k)) return;
     if (!j[k].is_number_integer() || j[k].get<int64_t>() < lo || j[k].get<int64_t>() > hi)
-      errors.push_back({std::string("/") + k, "expected an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got " + j[k].dump()});
+      errors.push_back({std::string("/") + k, "expected an integer in [" + std::to_string(lo) + ", " +
+                                                  std::to_string(hi) + "], got " + j[k].dump()});
     else out = j[k].get<int>();
   };
   const auto number = [&](const char* k, double lo, double hi, double& out) {
     if (!j.contains(k)) return;
     if (!finite_number(j[k]) || !(j[k].get<double>() > lo) || !(j[k].get<double>() < hi))
-      errors.push_back({std::string("/") + k, "expected a number in (" + num(lo) + ", " + num(hi) + "), got " + j[k].dump()});
+      errors.push_back(
+          {std::string("/") + k, "expected a number in (" + num(lo) + ", " + num(hi) + "), got " + j[k].dump()});
     else out = j[k];
   };
   integer("max_iterations", 1, 100, s.max_iterations);
@@ -276,7 +286,8 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     std::optional<double> v;
     if (target.quantity == "dif") v = dif_of(r);
     else if (r.state == "done") v = r.dynamic_strength_MPa;
-    if (r.state != "done" && failure.empty()) failure = "run " + std::to_string(r.run_id) + " is " + r.state + (r.error.empty() ? "" : ": " + r.error);
+    if (r.state != "done" && failure.empty())
+      failure = "run " + std::to_string(r.run_id) + " is " + r.state + (r.error.empty() ? "" : ": " + r.error);
     if (!v || !std::isfinite(*v)) continue;
     const json seed = r.labels.value("seed", json());
     values[idx].push_back({seed.is_number_integer() ? seed.get<int64_t>() : 0, *v});
@@ -353,7 +364,8 @@ class Fitter {
     for (auto& x : candidates)
       for (double& v : x) v = round4(v);
     ++iteration_;
-    const json study = iteration_study(spec_, purpose + " " + std::to_string(iteration_), candidates, targets, override);
+    const json study =
+        iteration_study(spec_, purpose + " " + std::to_string(iteration_), candidates, targets, override);
     const auto [id, rows] = evaluate_(study);
     ++r_.studies;
     auto stats = read_study(spec_, rows, candidates, targets);
@@ -395,7 +407,9 @@ class Fitter {
         if (round4(x) == p.x) return true;
       return false;
     };
-    const auto tol = [&](const P& p) { return std::max(spec_.rel_tol * std::abs(value), std::isfinite(p.se) ? p.se : 0.0); };
+    const auto tol = [&](const P& p) {
+      return std::max(spec_.rel_tol * std::abs(value), std::isfinite(p.se) ? p.se : 0.0);
+    };
     r_.stop_reason = "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached";
     while (true) {
       const P* best = &pts[0];
@@ -403,7 +417,8 @@ class Fitter {
         if (std::abs(p.f) < std::abs(best->f)) best = &p;
       if (std::abs(best->f) <= tol(*best)) {
         r_.converged = true;
-        r_.stop_reason = "the residual " + num(best->f, 3) + " is within max(rel_tol x target, s.e.) = " + num(tol(*best), 3);
+        r_.stop_reason =
+            "the residual " + num(best->f, 3) + " is within max(rel_tol x target, s.e.) = " + num(tol(*best), 3);
         break;
       }
       if (iteration_ >= spec_.max_iterations) break;
@@ -419,15 +434,16 @@ class Fitter {
         const double hw = student_or_one() * se / std::abs(slope);
         if (w < hw) {
           r_.converged = true;
-          r_.stop_reason = "the bracket [" + num(lo->x, 4) + ", " + num(hi->x, 4) + "] is narrower than the interval (+-" + num(hw, 3) + ")";
+          r_.stop_reason = "the bracket [" + num(lo->x, 4) + ", " + num(hi->x, 4) +
+                           "] is narrower than the interval (+-" + num(hw, 3) + ")";
           break;
         }
         next = std::clamp(lo->x - lo->f / slope, lo->x + 0.1 * w, hi->x - 0.1 * w);
       } else if (dir * pts.back().f < 0) {  // every point on the low side: larger x
         const P& b = pts.back();
         if (b.x >= par.max) {
-          r_.stop_reason = "not reachable: at the upper bound " + num(par.max) + " the seed mean is " + num(b.stat.mean, 4) +
-                           ", the target " + num(value, 4);
+          r_.stop_reason = "not reachable: at the upper bound " + num(par.max) + " the seed mean is " +
+                           num(b.stat.mean, 4) + ", the target " + num(value, 4);
           break;
         }
         const double span = b.x - par.min > 0 ? b.x - par.min : 0.05 * (par.max - par.min);
@@ -441,8 +457,8 @@ class Fitter {
       } else {  // every point on the high side: smaller x
         const P& a = pts.front();
         if (a.x <= par.min) {
-          r_.stop_reason = "not reachable: at the lower bound " + num(par.min) + " the seed mean is " + num(a.stat.mean, 4) +
-                           ", the target " + num(value, 4);
+          r_.stop_reason = "not reachable: at the lower bound " + num(par.min) + " the seed mean is " +
+                           num(a.stat.mean, 4) + ", the target " + num(value, 4);
           break;
         }
         const double span = a.x - par.min;
@@ -473,8 +489,8 @@ class Fitter {
     r_.slope = {slope};
     r_.t_quantile = student_or_one();
     r_.half_width = {r_.t_quantile * pts[k].se / std::abs(slope)};
-    r_.interval_method = "t(" + num(spec_.confidence, 3) + ", n-1 = " + std::to_string(pts[k].stat.n - 1) + ") = " +
-                         num(r_.t_quantile, 4) + " x s.e. of the seed mean" +
+    r_.interval_method = "t(" + num(spec_.confidence, 3) + ", n-1 = " + std::to_string(pts[k].stat.n - 1) +
+                         ") = " + num(r_.t_quantile, 4) + " x s.e. of the seed mean" +
                          (spec_.targets[t].sd > 0 ? " (with the target's sd)" : "") +
                          " / |slope of the seed mean between the neighbouring measured points|";
   }
@@ -522,7 +538,9 @@ class Fitter {
       return s;
     };
     nlopt::opt opt(np == 1 ? nlopt::LN_COBYLA : nlopt::LN_BOBYQA, static_cast<unsigned>(np));
-    if (np == 1) r_.method = "NLopt LN_COBYLA (bounded, derivative-free; BOBYQA needs 2 parameters) on sum((mean - target) / target)^2";
+    if (np == 1)
+      r_.method =
+          "NLopt LN_COBYLA (bounded, derivative-free; BOBYQA needs 2 parameters) on sum((mean - target) / target)^2";
     opt.set_lower_bounds(std::vector<double>(np, 0.0));
     opt.set_upper_bounds(std::vector<double>(np, 1.0));
     opt.set_initial_step(std::vector<double>(np, 0.15));
@@ -540,8 +558,9 @@ class Fitter {
       const nlopt::result res = opt.optimize(u, fmin);
       r_.converged = res == nlopt::FTOL_REACHED || res == nlopt::XTOL_REACHED || res == nlopt::SUCCESS ||
                      res == nlopt::STOPVAL_REACHED;
-      r_.stop_reason = res == nlopt::MAXEVAL_REACHED ? "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached"
-                                                     : "NLopt stopped: code " + std::to_string(static_cast<int>(res));
+      r_.stop_reason = res == nlopt::MAXEVAL_REACHED
+                           ? "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached"
+                           : "NLopt stopped: code " + std::to_string(static_cast<int>(res));
     } catch (const nlopt::forced_stop&) {
       r_.stop_reason = "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached";
     } catch (const nlopt::roundoff_limited&) {
@@ -581,8 +600,9 @@ class Fitter {
     r_.slope.clear();
     if (np == 1)
       for (size_t i = 0; i < nt; ++i) r_.slope.push_back(J(i, 0));
-    r_.interval_method = "t(" + num(spec_.confidence, 3) + ", n-1) = " + num(r_.t_quantile, 4) +
-                         " x sqrt(diag((J^T W J)^-1)), J by one forward step of 5 % of each range, W = 1 / s.e.^2 of the seed means";
+    r_.interval_method =
+        "t(" + num(spec_.confidence, 3) + ", n-1) = " + num(r_.t_quantile, 4) +
+        " x sqrt(diag((J^T W J)^-1)), J by one forward step of 5 % of each range, W = 1 / s.e.^2 of the seed means";
   }
 
   void finish() {
@@ -609,8 +629,9 @@ class Fitter {
       }
       const auto stats = measure("hold-out", c, held_);
       for (size_t i = 0; i < held_.size(); ++i) {
-        TargetResidual tr{held_[i], stats[0][i], stats[0][i].mean - spec_.targets[held_[i]].value,
-                          combined_se(stats[0][i], held_[i]), {}, {}};
+        TargetResidual tr{
+            held_[i], stats[0][i], stats[0][i].mean - spec_.targets[held_[i]].value, combined_se(stats[0][i], held_[i]),
+            {},       {}};
         if (ends) tr.predicted_low = stats[1][i].mean, tr.predicted_high = stats[2][i].mean;
         r_.held_out.push_back(tr);
       }
@@ -632,8 +653,8 @@ class Fitter {
       r_.corrected_scale = *correct_at_;
       r_.corrected_x = {round4(x1)};
       for (size_t i = 0; i < fitted_.size(); ++i)
-        r_.corrected.push_back({fitted_[i], s1[i], s1[i].mean - spec_.targets[fitted_[i]].value,
-                                combined_se(s1[i], fitted_[i]), {}, {}});
+        r_.corrected.push_back(
+            {fitted_[i], s1[i], s1[i].mean - spec_.targets[fitted_[i]].value, combined_se(s1[i], fitted_[i]), {}, {}});
     }
     // The block to paste: the parameters (and the tied paths) as a nested scene fragment; after a
     // correction step, the corrected values (for that resolution scale).
@@ -648,8 +669,13 @@ class Fitter {
 
 json stat_json(const PointStat& s) {
   const auto n = [](double v) { return std::isfinite(v) ? json(v) : json(); };
-  return {{"n", s.n}, {"mean", n(s.mean)}, {"sd", n(s.sd)}, {"se", n(s.se)}, {"n_lower_bound", s.n_lower_bound},
-          {"values", s.values}, {"strain_rate_2_per_s", n(s.strain_rate_2)}};
+  return {{"n", s.n},
+          {"mean", n(s.mean)},
+          {"sd", n(s.sd)},
+          {"se", n(s.se)},
+          {"n_lower_bound", s.n_lower_bound},
+          {"values", s.values},
+          {"strain_rate_2_per_s", n(s.strain_rate_2)}};
 }
 
 std::string x_text(const FitSpec& spec, const std::vector<double>& x) {
@@ -677,8 +703,13 @@ json result_json(const FitSpec& spec, const FitResult& r) {
     json a = json::array();
     for (const auto& t : v) {
       const Target& g = spec.targets[t.target];
-      json j = {{"target", t.target}, {"label", g.label}, {"quantity", g.quantity}, {"value", g.value},
-                {"at_answer", stat_json(t.stat)}, {"residual", n(t.residual)}, {"se", n(t.se)},
+      json j = {{"target", t.target},
+                {"label", g.label},
+                {"quantity", g.quantity},
+                {"value", g.value},
+                {"at_answer", stat_json(t.stat)},
+                {"residual", n(t.residual)},
+                {"se", n(t.se)},
                 {"relative_residual", n(t.residual / g.value)}};
       if (t.predicted_low) j["at_interval_ends"] = {n(*t.predicted_low), n(*t.predicted_high)};
       a.push_back(j);
@@ -693,8 +724,12 @@ json result_json(const FitSpec& spec, const FitResult& r) {
       s["target"] = m.targets[k];
       ts.push_back(s);
     }
-    points.push_back({{"iteration", m.iteration}, {"purpose", m.purpose}, {"study", m.study_id}, {"x", m.x},
-                      {"set", m.base_override}, {"targets", ts}});
+    points.push_back({{"iteration", m.iteration},
+                      {"purpose", m.purpose},
+                      {"study", m.study_id},
+                      {"x", m.x},
+                      {"set", m.base_override},
+                      {"targets", ts}});
   }
   json j = {{"name", spec.name},
             {"method", r.method},
@@ -713,7 +748,8 @@ json result_json(const FitSpec& spec, const FitResult& r) {
             {"studies", r.studies},
             {"points", points}};
   if (r.corrected_scale)
-    j["correction"] = {{"resolution_scale", *r.corrected_scale}, {"x", r.corrected_x}, {"fitted", residuals(r.corrected)}};
+    j["correction"] = {
+        {"resolution_scale", *r.corrected_scale}, {"x", r.corrected_x}, {"fitted", residuals(r.corrected)}};
   return j;
 }
 
@@ -733,9 +769,9 @@ std::string points_csv(const FitSpec& spec, const FitResult& r) {
       for (char c : ov) q += c == '"' ? std::string("\"\"") : std::string(1, c);
       std::string label;
       for (char c : t.label) label += c == '"' ? std::string("\"\"") : std::string(1, c);
-      o << ",\"" << q << "\"," << m.targets[k] << ",\"" << label << "\"," << t.quantity << "," << num(t.value) << "," << s.n
-        << "," << num(s.mean) << "," << num(s.sd) << "," << num(s.se) << "," << s.n_lower_bound << "," << num(s.mean - t.value)
-        << "\n";
+      o << ",\"" << q << "\"," << m.targets[k] << ",\"" << label << "\"," << t.quantity << "," << num(t.value) << ","
+        << s.n << "," << num(s.mean) << "," << num(s.sd) << "," << num(s.se) << "," << s.n_lower_bound << ","
+        << num(s.mean - t.value) << "\n";
     }
   return o.str();
 }
@@ -769,8 +805,8 @@ std::string points_markdown(const FitSpec& spec, const FitResult& r) {
       o << "| " << m.iteration << " | " << m.purpose << " |";
       for (double x : m.x) o << " " << num(x, 4) << " |";
       o << " " << (m.base_override.is_object() ? md(m.base_override.dump()) : "") << " | " << md(t.label) << " ("
-        << t.quantity << ") | " << num(t.value, 4) << " | " << pm(s.mean, s.se) << " | " << s.n << " | " << s.n_lower_bound
-        << " | " << num(s.mean - t.value, 3) << " |\n";
+        << t.quantity << ") | " << num(t.value, 4) << " | " << pm(s.mean, s.se) << " | " << s.n << " | "
+        << s.n_lower_bound << " | " << num(s.mean - t.value, 3) << " |\n";
     }
   return o.str();
 }
@@ -783,27 +819,35 @@ std::string summary_markdown(const FitSpec& spec, const FitResult& r) {
   o << "\n\n| parameter | fitted | interval (" << num(spec.confidence * 100, 3) << " %) |\n|---|---:|---|\n";
   for (size_t p = 0; p < r.x.size(); ++p)
     o << "| " << md(spec.parameters[p].path) << " | " << num(r.x[p], 4) << " | "
-      << (std::isfinite(r.half_width[p]) ? num(r.x[p] - r.half_width[p], 4) + " to " + num(r.x[p] + r.half_width[p], 4) : "none (one seed)")
+      << (std::isfinite(r.half_width[p]) ? num(r.x[p] - r.half_width[p], 4) + " to " + num(r.x[p] + r.half_width[p], 4)
+                                         : "none (one seed)")
       << " |\n";
-  o << "\ninterval: " << r.interval_method << "\n\n| target | quantity | value | at the fit: seed mean +- s.e. | strain rate (2), 1/s | residual | role |\n|---|---|---:|---:|---:|---:|---|\n";
+  o << "\ninterval: " << r.interval_method
+    << "\n\n| target | quantity | value | at the fit: seed mean +- s.e. | strain rate (2), 1/s | residual | role "
+       "|\n|---|---|---:|---:|---:|---:|---|\n";
   const auto row = [&](const TargetResidual& t, const std::string& role) {
     const Target& g = spec.targets[t.target];
     std::string pred = pm(t.stat.mean, t.stat.se);
-    if (t.predicted_low) pred += " (" + num(*t.predicted_low, 4) + " to " + num(*t.predicted_high, 4) + " over the interval)";
-    if (t.stat.n_lower_bound > 0) pred += " [" + std::to_string(t.stat.n_lower_bound) + " of " + std::to_string(t.stat.n) + " lower bounds]";
+    if (t.predicted_low)
+      pred += " (" + num(*t.predicted_low, 4) + " to " + num(*t.predicted_high, 4) + " over the interval)";
+    if (t.stat.n_lower_bound > 0)
+      pred += " [" + std::to_string(t.stat.n_lower_bound) + " of " + std::to_string(t.stat.n) + " lower bounds]";
     o << "| " << md(g.label) << " | " << g.quantity << " | " << num(g.value, 4) << " | " << pred << " | "
-      << num(t.stat.strain_rate_2, 3) << " | " << num(t.residual, 3) << " (" << num(100 * t.residual / g.value, 3) << " %) | " << role << " |\n";
+      << num(t.stat.strain_rate_2, 3) << " | " << num(t.residual, 3) << " (" << num(100 * t.residual / g.value, 3)
+      << " %) | " << role << " |\n";
   };
   for (const auto& t : r.fitted) row(t, "fitted");
   for (const auto& t : r.held_out) row(t, "held out (predicted)");
   for (const auto& t : r.fitted)
     if (t.stat.n_lower_bound > 0)
-      o << "\nwarning: at the answer " << t.stat.n_lower_bound << " of " << t.stat.n << " seeds of '" << md(spec.targets[t.target].label)
+      o << "\nwarning: at the answer " << t.stat.n_lower_bound << " of " << t.stat.n << " seeds of '"
+        << md(spec.targets[t.target].label)
         << "' are lower bounds (the pulse or the particle window set their peak): the fit matched the pulse there, "
            "not the rock; a stronger pulse or another target is needed\n";
   if (r.corrected_scale) {
-    o << "\ncorrected at resolution scale " << num(*r.corrected_scale) << " (one secant step with the slope above): "
-      << x_text(spec, r.corrected_x) << "\n\n| target | quantity | value | at the corrected value: seed mean +- s.e. | "
+    o << "\ncorrected at resolution scale " << num(*r.corrected_scale)
+      << " (one secant step with the slope above): " << x_text(spec, r.corrected_x)
+      << "\n\n| target | quantity | value | at the corrected value: seed mean +- s.e. | "
       << "strain rate (2), 1/s | residual | role |\n|---|---|---:|---:|---:|---:|---|\n";
     for (const auto& t : r.corrected) row(t, "after the correction step");
     o << "\nblock (for resolution scale " << num(*r.corrected_scale) << "):\n\n    " << r.block.dump() << "\n";
@@ -834,27 +878,34 @@ bool write_figure(const FitSpec& spec, const FitResult& r, const std::string& di
     std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
     for (const auto& [x, s] : pts) {
       const double v = spec.targets[order[k]].value;
-      dat << num(x, 10) << " " << num(s->mean / v, 10) << " " << num((std::isfinite(s->se) ? s->se : 0.0) / v, 10) << "\n";
+      dat << num(x, 10) << " " << num(s->mean / v, 10) << " " << num((std::isfinite(s->se) ? s->se : 0.0) / v, 10)
+          << "\n";
     }
     dat << "\n\n";
   }
   dat.close();
   const double x = r.x[0], hw = r.half_width[0];
   std::ofstream gp(d / "fit.gp");
-  gp << "set terminal svg size 800,600 dynamic font 'Helvetica,12'\nset output " << gp_quote((d / "fit.svg").string()) << "\n"
+  gp << "set terminal svg size 800,600 dynamic font 'Helvetica,12'\nset output " << gp_quote((d / "fit.svg").string())
+     << "\n"
      << "set grid\nset key below noenhanced\nset format x '%.3g'\n"
      << "set xlabel " << gp_quote(spec.parameters[0].path) << " noenhanced\n"
      << "set ylabel 'seed mean / target value (1 = matched)' noenhanced\n"
-     << "set title " << gp_quote("fit " + spec.name + ": " + spec.parameters[0].path + " = " + num(x, 4) +
-                                  (std::isfinite(hw) ? " +- " + num(hw, 3) : "")) << " noenhanced\n";
+     << "set title "
+     << gp_quote("fit " + spec.name + ": " + spec.parameters[0].path + " = " + num(x, 4) +
+                 (std::isfinite(hw) ? " +- " + num(hw, 3) : ""))
+     << " noenhanced\n";
   if (std::isfinite(hw))
     gp << "set object 1 rect from " << num(x - hw, 10) << ", graph 0 to " << num(x + hw, 10)
        << ", graph 1 fc rgb '#cce5ff' fs solid 0.5 noborder behind\n";
-  gp << "set arrow 1 from " << num(x, 10) << ", graph 0 to " << num(x, 10) << ", graph 1 nohead lw 2 lc rgb '#1f77b4'\n";
+  gp << "set arrow 1 from " << num(x, 10) << ", graph 0 to " << num(x, 10)
+     << ", graph 1 nohead lw 2 lc rgb '#1f77b4'\n";
   gp << "plot 1 with lines dt 2 lc rgb '#000000' title 'target'";
   for (size_t k = 0; k < order.size(); ++k)
-    gp << ", " << gp_quote((d / "fit-points.dat").string()) << " index " << k << " using 1:2:3 with yerrorlines pt 7 title "
-       << gp_quote(spec.targets[order[k]].label + (k < r.fitted.size() ? " (fitted" : " (held out") + ", seed mean +- s.e.)")
+    gp << ", " << gp_quote((d / "fit-points.dat").string()) << " index " << k
+       << " using 1:2:3 with yerrorlines pt 7 title "
+       << gp_quote(spec.targets[order[k]].label + (k < r.fitted.size() ? " (fitted" : " (held out") +
+                   ", seed mean +- s.e.)")
        << " noenhanced";
   gp << "\n";
   gp.close();

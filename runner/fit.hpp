@@ -85,9 +85,9 @@ FitSpec parse_fit_spec(const nlohmann::json& j, std::vector<PathError>& errors);
 
 // One candidate on one target: the seed statistics of the target's quantity.
 struct PointStat {
-  int n = 0;            // done runs with a value
+  int n = 0;  // done runs with a value
   double mean = NAN, sd = NAN, se = NAN;
-  int n_lower_bound = 0;  // runs whose value is only a lower bound (the pulse set the peak)
+  int n_lower_bound = 0;       // runs whose value is only a lower bound (the pulse set the peak)
   std::vector<double> values;  // per seed, in seed order
   double strain_rate_2 = NAN;  // seed mean of the strain rate by the paper's method (2), 1/s
 };
@@ -96,8 +96,8 @@ struct Measured {
   int iteration = 0;
   std::string purpose;  // "search", "jacobian", "hold-out", "correction"
   int64_t study_id = 0;
-  std::vector<double> x;     // parameter values
-  std::vector<size_t> targets;  // indices into FitSpec::targets
+  std::vector<double> x;         // parameter values
+  std::vector<size_t> targets;   // indices into FitSpec::targets
   std::vector<PointStat> stats;  // per target above
   nlohmann::json base_override;  // set on the base for this point (e.g. the resolution scale), or null
 };
@@ -112,8 +112,8 @@ struct TargetResidual {
 };
 
 struct FitOptions {
-  std::vector<size_t> hold_out;              // target indices not fitted (with the spec's own)
-  std::optional<double> correct_at_scale;    // one correction step at this specimen.resolution_scale
+  std::vector<size_t> hold_out;            // target indices not fitted (with the spec's own)
+  std::optional<double> correct_at_scale;  // one correction step at this specimen.resolution_scale
 };
 
 struct FitResult {
@@ -122,12 +122,12 @@ struct FitResult {
   std::string stop_reason;
   bool converged = false;
   std::vector<double> x, half_width;
-  std::vector<double> slope;    // one parameter: d(mean)/dx of each fitted target at the answer
+  std::vector<double> slope;  // one parameter: d(mean)/dx of each fitted target at the answer
   double t_quantile = NAN;
   std::vector<TargetResidual> fitted, held_out;
   std::vector<Measured> points;  // every candidate measured, in order
   int studies = 0;
-  nlohmann::json block;          // the fitted parameters as a scene fragment: {"contact": {...}}
+  nlohmann::json block;  // the fitted parameters as a scene fragment: {"contact": {...}}
   // correct_at_scale: the answer at that scale after one secant step (with the residuals there)
   std::optional<double> corrected_scale;
   std::vector<double> corrected_x;

@@ -19,7 +19,8 @@ using nlohmann::json;
 namespace fs = std::filesystem;
 
 std::optional<ServerUrl> parse_server_url(const std::string& url, std::string& why) {
-  static const std::regex re(R"(^(https?)://([A-Za-z0-9.-]+|\[[0-9A-Fa-f:.]+\])(:([0-9]{1,5}))?(/[A-Za-z0-9._~/-]*)?$)");
+  static const std::regex re(
+      R"(^(https?)://([A-Za-z0-9.-]+|\[[0-9A-Fa-f:.]+\])(:([0-9]{1,5}))?(/[A-Za-z0-9._~/-]*)?$)");
   std::smatch m;
   if (!std::regex_match(url, m, re)) {
     why = "'" + url + "' is not a server URL (expected http://HOST:PORT or https://HOST[:PORT][/PREFIX])";
@@ -113,8 +114,8 @@ void HttpQueue::backoff_sleep(const std::string& what, const std::string& why) {
   const double base = std::min(options_.backoff_max_s, options_.backoff_min_s * std::pow(2.0, std::min(failures_, 30)));
   const double delay = base * std::uniform_real_distribution<double>(0.8, 1.2)(rng);  // jitter: workers spread out
   ++failures_;
-  log_ << "shpb worker: " << what << ": server unavailable (" << why << "); retrying in " << std::round(delay * 100) / 100
-       << " s" << std::endl;
+  log_ << "shpb worker: " << what << ": server unavailable (" << why << "); retrying in "
+       << std::round(delay * 100) / 100 << " s" << std::endl;
   std::this_thread::sleep_for(std::chrono::duration<double>(delay));
 }
 
@@ -152,8 +153,9 @@ R checked(R r, const std::string& what, std::initializer_list<int> handled = {40
   for (int s : handled)
     if (r.status == s) return r;
   if (r.status == 401)
-    throw std::runtime_error(what + ": the server refused the token (HTTP 401; --token-file or $SHPB_TOKEN must hold "
-                                    "the token of shpb serve)");
+    throw std::runtime_error(what +
+                             ": the server refused the token (HTTP 401; --token-file or $SHPB_TOKEN must hold "
+                             "the token of shpb serve)");
   throw std::runtime_error(what + ": HTTP " + std::to_string(r.status) + ": " + server_message(r.body));
 }
 
@@ -180,7 +182,8 @@ std::optional<Claim> HttpQueue::claim(const std::string& owner, double lease_s) 
   c.scene = k.at("scene");
   c.timeout_s = k.at("timeout_s").get<double>();
   c.lease_s = k.at("lease_s").get<double>();
-  c.static_strength_MPa = k.at("static_strength_MPa").is_number() ? k["static_strength_MPa"].get<double>() : std::nan("");
+  c.static_strength_MPa =
+      k.at("static_strength_MPa").is_number() ? k["static_strength_MPa"].get<double>() : std::nan("");
   return c;
 }
 
@@ -224,7 +227,8 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
 bool HttpQueue::fail(const Claim& c, const std::string& error, std::optional<int> exit_status) {
   const std::string what = "fail of run " + std::to_string(c.run_id);
   const Reply r = with_retry(what, options_.record_retry_s, [&] {
-    return checked(post(run_path(c, "fail"), {{"token", c.token}, {"error", error.substr(0, 8000)},
+    return checked(post(run_path(c, "fail"), {{"token", c.token},
+                                              {"error", error.substr(0, 8000)},
                                               {"exit_status", exit_status ? json(*exit_status) : json()}}),
                    what);
   });
@@ -233,8 +237,9 @@ bool HttpQueue::fail(const Claim& c, const std::string& error, std::optional<int
 
 bool HttpQueue::release(const Claim& c) {
   const std::string what = "release of run " + std::to_string(c.run_id);
-  const Reply r = with_retry(what, std::min(10.0, options_.record_retry_s),
-                             [&] { return checked(post(run_path(c, "release"), {{"token", c.token}}), what); });
+  const Reply r = with_retry(what, std::min(10.0, options_.record_retry_s), [&] {
+    return checked(post(run_path(c, "release"), {{"token", c.token}}), what);
+  });
   return r.status == 200;
 }
 

@@ -37,12 +37,12 @@ class Client;
 namespace shpb::runner {
 
 struct HttpQueueOptions {
-  std::string token;             // bearer token ("" = none)
+  std::string token;  // bearer token ("" = none)
   double connect_timeout_s = 5;
-  double read_timeout_s = 60;    // per request (an upload of a large file streams within it)
+  double read_timeout_s = 60;  // per request (an upload of a large file streams within it)
   double backoff_min_s = 0.25;
   double backoff_max_s = 8;
-  double record_retry_s = 300;   // complete / fail keep trying this long
+  double record_retry_s = 300;  // complete / fail keep trying this long
 };
 
 // "http://host:port" or "https://host[:port][/prefix]" (a prefix for a reverse proxy's location).

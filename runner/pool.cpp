@@ -63,11 +63,17 @@ std::string describe_worker_exit(int status) {
 }
 
 nlohmann::json worker_health_json(const WorkerHealth& h) {
-  nlohmann::json j = {{"wanted", h.wanted}, {"alive", h.alive}, {"pids", h.pids}, {"restarts", h.restarts},
-                      {"exits_in_a_row", h.exits_in_a_row}, {"backoff_s", h.backoff_s}};
+  nlohmann::json j = {{"wanted", h.wanted},
+                      {"alive", h.alive},
+                      {"pids", h.pids},
+                      {"restarts", h.restarts},
+                      {"exits_in_a_row", h.exits_in_a_row},
+                      {"backoff_s", h.backoff_s}};
   j["next_start_in_s"] = h.next_start_in_s ? nlohmann::json(*h.next_start_in_s) : nlohmann::json();
-  j["last_exit"] = h.last_exit ? nlohmann::json{{"pid", h.last_exit->pid}, {"status", h.last_exit->status},
-                                                {"reason", h.last_exit->reason}, {"uptime_s", h.last_exit->uptime_s},
+  j["last_exit"] = h.last_exit ? nlohmann::json{{"pid", h.last_exit->pid},
+                                                {"status", h.last_exit->status},
+                                                {"reason", h.last_exit->reason},
+                                                {"uptime_s", h.last_exit->uptime_s},
                                                 {"ago_s", h.last_exit->ago_s}}
                                : nlohmann::json();
   return j;
@@ -96,7 +102,8 @@ void WorkerSupervisor::loop() {
         const int pid = spawner_.spawn();
         if (pid < 0) {  // counts like an exit: the pause grows
           ++exits_in_a_row_;
-          backoff_s_ = std::min(options_.backoff_max_s, options_.backoff_min_s * std::pow(2.0, std::min(exits_in_a_row_ - 1, 30)));
+          backoff_s_ = std::min(options_.backoff_max_s,
+                                options_.backoff_min_s * std::pow(2.0, std::min(exits_in_a_row_ - 1, 30)));
           next_start_ = now + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(backoff_s_));
           last_exit_ = WorkerHealth::Exit{0, -1, "could not start a worker process", 0, 0};
           last_exit_at_ = now;
@@ -114,7 +121,8 @@ void WorkerSupervisor::loop() {
       const double uptime = it == started_.end() ? 0 : std::chrono::duration<double>(t - it->second).count();
       if (it != started_.end()) started_.erase(it);
       exits_in_a_row_ = uptime >= options_.stable_s ? 1 : exits_in_a_row_ + 1;
-      backoff_s_ = std::min(options_.backoff_max_s, options_.backoff_min_s * std::pow(2.0, std::min(exits_in_a_row_ - 1, 30)));
+      backoff_s_ =
+          std::min(options_.backoff_max_s, options_.backoff_min_s * std::pow(2.0, std::min(exits_in_a_row_ - 1, 30)));
       next_start_ = t + std::chrono::duration_cast<clock::duration>(std::chrono::duration<double>(backoff_s_));
       last_exit_ = WorkerHealth::Exit{done->first, done->second, describe_worker_exit(done->second), uptime, 0};
       last_exit_at_ = t;

@@ -30,15 +30,15 @@ namespace shpb::runner {
 class WorkerSpawner {
  public:
   virtual ~WorkerSpawner() = default;
-  virtual int spawn() = 0;                                     // returns an id, or -1 on failure
+  virtual int spawn() = 0;                                                    // returns an id, or -1 on failure
   virtual std::optional<std::pair<int, int>> wait_any(double timeout_s) = 0;  // (id, exit code)
-  virtual void stop_all() = 0;                                 // SIGTERM to everything still alive
+  virtual void stop_all() = 0;                                                // SIGTERM to everything still alive
 };
 
 struct PoolReport {
   int spawned = 0;
   int exited_nonzero = 0;
-  bool gave_up = false;  // restart budget exhausted with work left
+  bool gave_up = false;       // restart budget exhausted with work left
   bool queue_failed = false;  // a worker stopped on permanent queue or disk trouble
 };
 
@@ -55,10 +55,10 @@ struct SupervisorOptions {
 struct WorkerHealth {
   int wanted = 0;
   int alive = 0;
-  std::vector<int> pids;       // the live workers
-  long restarts = 0;           // workers started to replace one that exited
-  int exits_in_a_row = 0;      // exits since a worker last stayed up stable_s
-  double backoff_s = 0;        // the pause before the next replacement
+  std::vector<int> pids;                  // the live workers
+  long restarts = 0;                      // workers started to replace one that exited
+  int exits_in_a_row = 0;                 // exits since a worker last stayed up stable_s
+  double backoff_s = 0;                   // the pause before the next replacement
   std::optional<double> next_start_in_s;  // while a replacement is waiting
   struct Exit {
     int pid = 0;

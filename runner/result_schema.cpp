@@ -56,7 +56,8 @@ std::string number_text(double x) {
 std::string expectation(const Slot& slot) {
   if (std::string(slot.unit) == "bool") return "true or false";
   if (std::string(slot.unit) == "text") return "a string of at most 1000 characters";
-  std::string e = std::string("a finite number") + (std::string(slot.unit) == "1" ? "" : std::string(" of ") + slot.unit);
+  std::string e =
+      std::string("a finite number") + (std::string(slot.unit) == "1" ? "" : std::string(" of ") + slot.unit);
   if (slot.min > -kInf && slot.max < kInf) e += " in [" + number_text(slot.min) + ", " + number_text(slot.max) + "]";
   else if (slot.min > -kInf) e += " >= " + number_text(slot.min);
   else if (slot.max < kInf) e += " <= " + number_text(slot.max);
@@ -102,7 +103,8 @@ std::vector<ResultProblem> check_result(const ResultSchema& s, const nlohmann::j
 
 std::string describe(const std::vector<ResultProblem>& problems) {
   std::string out;
-  for (const auto& p : problems) out += (out.empty() ? "" : "; ") + (p.key.empty() ? std::string("result") : p.key) + ": " + p.message;
+  for (const auto& p : problems)
+    out += (out.empty() ? "" : "; ") + (p.key.empty() ? std::string("result") : p.key) + ": " + p.message;
   return out;
 }
 

@@ -30,9 +30,9 @@ struct ResultField {
 };
 
 struct ResultSchema {
-  ResultField dynamic_strength;   // dynamic run: peak specimen stress, MPa
-  ResultField static_strength;    // static reference run: peak stress, MPa (the DIF denominator)
-  ResultField strain_rate_1;      // the paper's three strain-rate methods, 1/s
+  ResultField dynamic_strength;  // dynamic run: peak specimen stress, MPa
+  ResultField static_strength;   // static reference run: peak stress, MPa (the DIF denominator)
+  ResultField strain_rate_1;     // the paper's three strain-rate methods, 1/s
   ResultField strain_rate_2;
   ResultField strain_rate_3;
   ResultField loading_rate;       // GPa/s
@@ -41,8 +41,8 @@ struct ResultSchema {
   ResultField wall_time;          // s, the run's computing time
   ResultField energy_error;       // 1
   // Optional (an empty key: the solver does not report it; the table's cell stays empty):
-  ResultField dif_lower_bound;    // bool: the strength (and so the DIF) is only a lower bound
-  ResultField dif_bound_reason;   // text: why, when it is
+  ResultField dif_lower_bound;   // bool: the strength (and so the DIF) is only a lower bound
+  ResultField dif_bound_reason;  // text: why, when it is
 };
 
 // One readable error per bad field ("dynamic_strength: unit is 'kPa', the store keeps MPa"); empty = ok.

@@ -36,8 +36,8 @@ struct Claim {
   std::string hash;
   nlohmann::json scene;  // resolved
   double timeout_s = 0;
-  double lease_s = 0;                 // granted; heartbeat well within it
-  double static_strength_MPa = 0;     // NaN when the reference is not done
+  double lease_s = 0;              // granted; heartbeat well within it
+  double static_strength_MPa = 0;  // NaN when the reference is not done
 };
 
 class QueueUnavailable : public std::runtime_error {

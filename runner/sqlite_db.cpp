@@ -11,8 +11,7 @@ namespace shpb::runner {
 
 namespace {
 [[noreturn]] void fail(sqlite3* db, int rc, const std::string& sql) {
-  throw DbError("sqlite: " + std::string(db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)) + " (in: " + sql + ")",
-                rc);
+  throw DbError("sqlite: " + std::string(db ? sqlite3_errmsg(db) : sqlite3_errstr(rc)) + " (in: " + sql + ")", rc);
 }
 }  // namespace
 
@@ -34,8 +33,10 @@ std::string db_error_advice(int code, const std::filesystem::path& file) {
       return "cannot open " + file.string() + " for writing (folder removed, read-only or no permission): check " + dir;
     case SQLITE_CORRUPT:
     case SQLITE_NOTADB:
-      return file.string() + " is damaged or not an shpb database: restore it from a backup, or move it away to "
-                             "start a new store (the run files in " + dir + "/runs are kept)";
+      return file.string() +
+             " is damaged or not an shpb database: restore it from a backup, or move it away to "
+             "start a new store (the run files in " +
+             dir + "/runs are kept)";
     case SQLITE_IOERR:
       return "the disk holding " + dir + " failed a read or write (full, removed or failing): check it and start again";
     default:
@@ -44,8 +45,8 @@ std::string db_error_advice(int code, const std::filesystem::path& file) {
 }
 
 Db::Db(const std::filesystem::path& file, int busy_timeout_ms) {
-  const int rc = sqlite3_open_v2(file.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX,
-                                 nullptr);
+  const int rc =
+      sqlite3_open_v2(file.c_str(), &db_, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE | SQLITE_OPEN_FULLMUTEX, nullptr);
   if (rc != SQLITE_OK) {
     const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
     sqlite3_close(db_);
@@ -127,9 +128,7 @@ void Stmt::reset() {
 
 bool Stmt::is_null(int col) const { return sqlite3_column_type(stmt_, col) == SQLITE_NULL; }
 int64_t Stmt::int64(int col) const { return sqlite3_column_int64(stmt_, col); }
-double Stmt::real(int col) const {
-  return is_null(col) ? std::nan("") : sqlite3_column_double(stmt_, col);
-}
+double Stmt::real(int col) const { return is_null(col) ? std::nan("") : sqlite3_column_double(stmt_, col); }
 std::optional<double> Stmt::opt_real(int col) const {
   if (is_null(col)) return std::nullopt;
   return sqlite3_column_double(stmt_, col);
@@ -145,8 +144,7 @@ Tx::~Tx() {
   if (!done_) {
     try {
       db_.exec("ROLLBACK");
-    } catch (...) {
-    }
+    } catch (...) {}
   }
 }
 void Tx::commit() {

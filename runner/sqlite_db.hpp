@@ -72,7 +72,9 @@ class Stmt {
   Stmt& bind(int i, const std::optional<double>& v) { return v ? bind(i, *v) : bind_null(i); }
 
   bool step();
-  void run() { while (step()) {} }  // execute to completion
+  void run() {
+    while (step()) {}
+  }  // execute to completion
   void reset();
 
   bool is_null(int col) const;

@@ -131,8 +131,8 @@ const std::string& claim_order() {
     const std::string r = "(" + scene_number("specimen.resolution_scale", "1.0") + " * (" +
                           scene_number("specimen.radius_min_mm", "1.0") + " + " +
                           scene_number("specimen.radius_max_mm", "1.0") + "))";
-    const std::string particles =
-        d + " * " + d + " * " + scene_number("specimen.thickness_mm", "1.0") + " / max(1e-9, " + r + " * " + r + " * " + r + ")";
+    const std::string particles = d + " * " + d + " * " + scene_number("specimen.thickness_mm", "1.0") +
+                                  " / max(1e-9, " + r + " * " + r + " * " + r + ")";
     return "kind = 'static' DESC, CASE WHEN json_valid(scene) THEN " + particles + " * (1.0 + " +
            scene_number("contact.beta_n", "0.0") + " / 318000.0) ELSE 0 END DESC, CASE WHEN json_valid(scene) THEN " +
            scene_number("contact.beta_s", "0.0") + " ELSE 0 END DESC, id";

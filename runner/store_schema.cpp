@@ -10,9 +10,7 @@
 
 namespace shpb::runner {
 
-double now_s() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
+double now_s() { return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count(); }
 
 namespace {
 
@@ -137,8 +135,9 @@ std::unique_ptr<Db> open_store_db(const fs::path& file) {
   if (present && fs::is_regular_file(file, ec) && fs::file_size(file, ec) == 0 && !ec)
     throw std::runtime_error("the study database " + file.string() +
                              " is empty (0 bytes): it is damaged (a copy cut short, a full disk?); restore it from a "
-                             "backup, or move it away to start a new store (" + std::to_string(count_entries(runs)) +
-                             " run files in " + runs.string() + " are kept but no longer listed)");
+                             "backup, or move it away to start a new store (" +
+                             std::to_string(count_entries(runs)) + " run files in " + runs.string() +
+                             " are kept but no longer listed)");
   try {
     if (!present) {
       if (const size_t n = count_entries(runs); n > 0)

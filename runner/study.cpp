@@ -13,7 +13,6 @@ using nlohmann::json;
 
 namespace {
 
-
 std::string type_name(const json& v) { return v.type_name(); }
 
 // One value a study sets in the base scene: where in the scene, where in the study file, what.
@@ -70,8 +69,8 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
   const auto err = [&](std::string path, std::string msg) { errors.push_back({std::move(path), std::move(msg)}); };
   if (!spec.is_object()) return {std::nullopt, {{"", "a study must be a JSON object, got " + type_name(spec)}}};
 
-  static const std::set<std::string> known = {"name", "description", "base", "rows", "axes", "max_attempts",
-                                              "timeout_s"};
+  static const std::set<std::string> known = {"name", "description",  "base",     "rows",
+                                              "axes", "max_attempts", "timeout_s"};
   for (const auto& [key, value] : spec.items())
     if (!known.count(key))
       err("/" + pointer_token(key),
@@ -101,7 +100,8 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
   // whose sweep is too large to expand, stops before its scenes are checked.
   bool fatal = false;
   if (!spec.contains("base")) err("/base", "missing: the base scene (a JSON object) is required"), fatal = true;
-  else if (!spec["base"].is_object()) err("/base", "expected a scene object, got " + type_name(spec["base"])), fatal = true;
+  else if (!spec["base"].is_object())
+    err("/base", "expected a scene object, got " + type_name(spec["base"])), fatal = true;
 
   // Explicit rows: each row is one point.
   std::vector<std::vector<Override>> rows;
@@ -137,8 +137,10 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
           continue;
         }
         for (const auto& [key, value] : a[i].items())
-          if (key != "path" && key != "values") err(loc + "/" + pointer_token(key), "unknown key (expected path, values)");
-        const bool path_ok = a[i].contains("path") && a[i]["path"].is_string() && !a[i]["path"].get<std::string>().empty();
+          if (key != "path" && key != "values")
+            err(loc + "/" + pointer_token(key), "unknown key (expected path, values)");
+        const bool path_ok =
+            a[i].contains("path") && a[i]["path"].is_string() && !a[i]["path"].get<std::string>().empty();
         if (!path_ok) err(loc + "/path", "expected a non-empty string (dotted path or JSON pointer)");
         const bool values_ok = a[i].contains("values") && a[i]["values"].is_array() && !a[i]["values"].empty();
         if (!values_ok) err(loc + "/values", "expected a non-empty array of values");
@@ -157,7 +159,8 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
     if (total > static_cast<size_t>(kMaxRunsPerStudy)) break;
   }
   if (total > static_cast<size_t>(kMaxRunsPerStudy)) {
-    err(axes.empty() ? "/rows" : "/axes", "the sweep expands to more than " + std::to_string(kMaxRunsPerStudy) + " runs");
+    err(axes.empty() ? "/rows" : "/axes",
+        "the sweep expands to more than " + std::to_string(kMaxRunsPerStudy) + " runs");
     fatal = true;
   }
   if (fatal) return {std::nullopt, errors};
@@ -175,8 +178,7 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
         bool written = false;
         try {
           written = !e.path.empty() && spec["base"].contains(json::json_pointer(e.path));
-        } catch (const json::exception&) {
-        }
+        } catch (const json::exception&) {}
         if (!written) continue;
         if (seen_errors.insert({"/base" + e.path, e.message}).second) err("/base" + e.path, e.message);
       }
@@ -250,7 +252,8 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
       }
       plan.runs.push_back(std::move(run));
     } catch (const std::exception& e) {
-      err(overrides.empty() ? "/base" : overrides.back()->location, std::string("scene cannot be resolved: ") + e.what());
+      err(overrides.empty() ? "/base" : overrides.back()->location,
+          std::string("scene cannot be resolved: ") + e.what());
     }
   }
   if (!errors.empty()) return {std::nullopt, errors};

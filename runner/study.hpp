@@ -28,7 +28,7 @@ namespace shpb::runner {
 constexpr int kMaxRunsPerStudy = 10000;
 
 struct PlannedRun {
-  nlohmann::json scene;   // resolved
+  nlohmann::json scene;  // resolved
   std::string hash;
   nlohmann::json labels;  // SceneOps::labels of the resolved scene, plus "point"
   int static_index = -1;  // into StudyPlan::statics, -1 when the scene needs none

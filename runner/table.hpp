@@ -40,7 +40,7 @@ struct Stat {
 
 struct SummaryRow {
   nlohmann::json wave, beta_n, beta_s;
-  int n = 0;  // done runs in the group
+  int n = 0;              // done runs in the group
   int n_lower_bound = 0;  // of which lower bounds (dif_is_lower_bound)
   Stat dynamic_strength, static_strength, rate1, rate2, rate3, loading_rate, dif;
 };
@@ -60,7 +60,7 @@ struct Column {
   std::string tex;    // TeX markup of the label ("$\\sigma_d$"); "" = the label as text
   CellKind kind = CellKind::measure;
   std::function<nlohmann::json(const TableRow&)> value;  // null = empty cell
-  Stat SummaryRow::*stat = nullptr;                        // summarized over seeds when set
+  Stat SummaryRow::*stat = nullptr;                      // summarized over seeds when set
 };
 
 const std::vector<Column>& run_columns();
@@ -85,8 +85,9 @@ std::optional<double> dif_of(const TableRow& r);
 std::vector<SummaryRow> summarize(const std::vector<TableRow>& rows);
 bool has_repeats(const std::vector<SummaryRow>& summary);  // some group has n > 1
 
-Grid run_grid(const Table& table);      // the 18 run columns, one row per run
-Grid summary_grid(const Table& table);  // wave, beta_n, beta_s, n, n_lower_bound, then mean and std per summarized column
+Grid run_grid(const Table& table);  // the 18 run columns, one row per run
+Grid summary_grid(
+    const Table& table);  // wave, beta_n, beta_s, n, n_lower_bound, then mean and std per summarized column
 
 // A label value as text: strings as they are, integers without a decimal point, other numbers to 6
 // significant digits, null as "".

@@ -13,11 +13,7 @@ const TableWriter& svg_writer();       // runner/export_svg.cpp (gnuplot)
 
 const std::vector<const TableWriter*>& table_writers() {
   static const std::vector<const TableWriter*> all = {
-      &csv_writer(),
-      &markdown_writer(),
-      &latex_writer(),
-      &json_writer(),
-      &svg_writer(),
+      &csv_writer(), &markdown_writer(), &latex_writer(), &json_writer(), &svg_writer(),
   };
   return all;
 }

@@ -25,12 +25,12 @@ struct ExportOptions {
 class TableWriter {
  public:
   virtual ~TableWriter() = default;
-  virtual std::string name() const = 0;                          // --format / ?format= value: "md"
+  virtual std::string name() const = 0;                            // --format / ?format= value: "md"
   virtual std::vector<std::string> aliases() const { return {}; }  // also accepted: "markdown"
-  virtual std::string extension() const = 0;                     // file extension, no dot: "md"
-  virtual std::string content_type() const = 0;                  // for HTTP
-  virtual bool has_summary() const { return true; }  // false: one output holds runs and summary
-  virtual bool is_figure() const { return false; }   // drawn by an outside program; not served over HTTP
+  virtual std::string extension() const = 0;                       // file extension, no dot: "md"
+  virtual std::string content_type() const = 0;                    // for HTTP
+  virtual bool has_summary() const { return true; }                // false: one output holds runs and summary
+  virtual bool is_figure() const { return false; }                 // drawn by an outside program; not served over HTTP
   // Throws std::runtime_error with a readable reason (a figure with nothing to plot, gnuplot missing).
   virtual void write(const Table& table, const ExportOptions& options, std::ostream& out) const = 0;
 };

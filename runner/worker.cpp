@@ -80,7 +80,7 @@ AttemptOutcome reap_status(int status, const fs::path& out_dir) {
 
 // Bytes free for this user on the file system holding `dir`; nothing when it cannot be asked.
 std::optional<double> free_bytes(const fs::path& dir) {
-  struct statvfs st{};
+  struct statvfs st {};
   if (statvfs(dir.c_str(), &st) != 0) return std::nullopt;
   return static_cast<double>(st.f_bavail) * static_cast<double>(st.f_frsize);
 }
@@ -191,7 +191,7 @@ AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& 
 
 int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const WorkerOptions& options,
                std::ostream& log) {
-  struct sigaction sa{};
+  struct sigaction sa {};
   sa.sa_handler = on_stop_signal;
   sigemptyset(&sa.sa_mask);
   sigaction(SIGTERM, &sa, nullptr);
@@ -289,18 +289,21 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
               log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
                   << ": result refused (lease taken over or run cancelled)\n";
           } catch (const ResultRefused& e) {  // the queue's schema check (a remote server's): a failed attempt
-            log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << e.what() << "\n";
+            log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << e.what()
+                << "\n";
             if (!queue.fail(*claim, e.what(), std::nullopt))
               log << "shpb worker: run " << claim->run_id << ": failure not recorded (lease no longer ours)\n";
           }
           break;
         case AttemptOutcome::Kind::failed:
-          log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << o.error << "\n";
+          log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << " failed: " << o.error
+              << "\n";
           if (!queue.fail(*claim, o.error, o.exit_status))
             log << "shpb worker: run " << claim->run_id << ": failure not recorded (lease no longer ours)\n";
           break;
         case AttemptOutcome::Kind::lease_lost:
-          log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt << ": lease lost, child stopped\n";
+          log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
+              << ": lease lost, child stopped\n";
           break;
         case AttemptOutcome::Kind::stopped:
           queue.release(*claim);
@@ -308,8 +311,8 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
       }
     } catch (const QueueUnavailable& e) {
       log << "shpb worker: run " << claim->run_id << " attempt " << claim->attempt
-          << ": outcome not recorded, queue unavailable (the lease will expire and the run be requeued): "
-          << e.what() << "\n";
+          << ": outcome not recorded, queue unavailable (the lease will expire and the run be requeued): " << e.what()
+          << "\n";
     } catch (const QueueFailure& e) {
       fs::remove_all(out_dir, ec);
       return stop("run " + std::to_string(claim->run_id) + " attempt " + std::to_string(claim->attempt) +

@@ -46,13 +46,13 @@ namespace shpb::runner {
 constexpr int kWorkerQueueFailure = 3;
 
 struct WorkerOptions {
-  double lease_s = 30.0;         // asked for at each claim (the queue grants Claim::lease_s)
-  double poll_s = 0.5;           // sleep between empty claims
-  bool exit_when_idle = false;   // exit when nothing is queued or running anywhere
-  int max_runs = -1;             // exit after this many attempts (-1: no limit)
-  std::string owner;             // lease owner shown by `study status` ("" = "pid N")
+  double lease_s = 30.0;           // asked for at each claim (the queue grants Claim::lease_s)
+  double poll_s = 0.5;             // sleep between empty claims
+  bool exit_when_idle = false;     // exit when nothing is queued or running anywhere
+  int max_runs = -1;               // exit after this many attempts (-1: no limit)
+  std::string owner;               // lease owner shown by `study status` ("" = "pid N")
   double unavailable_limit_s = 0;  // stop after the queue was unavailable this long in a row (0: never)
-  int parent_pid = 0;            // the coordinator's pid (0: none; see above)
+  int parent_pid = 0;              // the coordinator's pid (0: none; see above)
 };
 
 struct AttemptOutcome {

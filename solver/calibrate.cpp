@@ -25,8 +25,6 @@ double error_of(std::size_t k, double measured, double target) {
   return k == kNu ? measured - target : (measured - target) / target;
 }
 
-
-
 }  // namespace
 
 const char* strain_name(StrainMeasure s) { return s == StrainMeasure::gauge ? "gauge" : "platen"; }
@@ -41,9 +39,12 @@ std::string modulus_key(std::size_t k, Moduli m, StrainMeasure s) {
 
 const char* moduli_name(Moduli m) {
   switch (m) {
-    case Moduli::tangent50: return "tangent50";
-    case Moduli::elastic: return "elastic";
-    case Moduli::secant50: return "secant50";
+    case Moduli::tangent50:
+      return "tangent50";
+    case Moduli::elastic:
+      return "elastic";
+    case Moduli::secant50:
+      return "secant50";
   }
   return "";
 }
@@ -89,13 +90,15 @@ json with_contact(const json& scene, const ContactPoint& p) {
 ContactPoint contact_point(const json& scene) {
   const json r = resolve_scene(scene);
   const json& c = r.at("contact");
-  return {c.at("kn_MN_per_m").get<double>(), c.at("ks_MN_per_m").get<double>(), c.at("nb_N").get<double>(),
-          c.at("sb_N").get<double>(), r.at("specimen").at("genesis_pressure_GPa").get<double>(),
+  return {c.at("kn_MN_per_m").get<double>(),
+          c.at("ks_MN_per_m").get<double>(),
+          c.at("nb_N").get<double>(),
+          c.at("sb_N").get<double>(),
+          r.at("specimen").at("genesis_pressure_GPa").get<double>(),
           r.at("specimen").value("genesis_kn_MN_per_m", c.at("kn_MN_per_m").get<double>())};
 }
 
 Properties default_tolerances() { return {0.02, 0.01, 0.03, 0.03}; }
-
 
 namespace {
 
@@ -103,7 +106,8 @@ namespace {
 enum Var : std::size_t { vKn = 0, vA = 1, vNb = 2, vR = 3 };
 
 std::array<double, 4> to_x(const ContactPoint& p) {
-  return {std::log(p.kn_MN_per_m), std::log(p.ks_MN_per_m / p.kn_MN_per_m), std::log(p.nb_N), std::log(p.sb_N / p.nb_N)};
+  return {std::log(p.kn_MN_per_m), std::log(p.ks_MN_per_m / p.kn_MN_per_m), std::log(p.nb_N),
+          std::log(p.sb_N / p.nb_N)};
 }
 
 ContactPoint from_x(const std::array<double, 4>& x, const ContactPoint& start) {
@@ -137,23 +141,29 @@ enum Row : std::size_t { rE = 0, rNu = 1, rStrength = 2, rRatio = 3 };
 
 double row_value(std::size_t row, const Properties& t, const Properties& v) {
   switch (row) {
-    case rE: return std::log(v[kE]);
-    case rNu: return v[kNu];
+    case rE:
+      return std::log(v[kE]);
+    case rNu:
+      return v[kNu];
     case rStrength:
       if (given(t[kUcs]) && given(t[kTs])) return 0.5 * (std::log(v[kUcs]) + std::log(v[kTs]));
       return std::log(given(t[kUcs]) ? v[kUcs] : v[kTs]);
-    default: return std::log(v[kUcs] / v[kTs]);
+    default:
+      return std::log(v[kUcs] / v[kTs]);
   }
 }
 
 double row_slope(std::size_t row, const Properties& t, const Slopes& d, std::size_t var) {
   switch (row) {
-    case rE: return d[kE * 4 + var];
-    case rNu: return d[kNu * 4 + var];
+    case rE:
+      return d[kE * 4 + var];
+    case rNu:
+      return d[kNu * 4 + var];
     case rStrength:
       if (given(t[kUcs]) && given(t[kTs])) return 0.5 * (d[kUcs * 4 + var] + d[kTs * 4 + var]);
       return d[(given(t[kUcs]) ? kUcs : kTs) * 4 + var];
-    default: return d[kUcs * 4 + var] - d[kTs * 4 + var];
+    default:
+      return d[kUcs * 4 + var] - d[kTs * 4 + var];
   }
 }
 
@@ -291,10 +301,10 @@ CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationS
         }
         const double bound = std::exp(x[v]);
         if (v == vA)
-          result.unreachable = "nu=" + num(t[kNu], 3) + " is out of the contact-bonded model's reach: at ks/kn = " +
-                               num(bound, 3) + " (its " + (at_lo ? "lower" : "upper") + " bound) nu is " +
-                               num(step.measured[kNu], 3) + ", " + num(std::abs(step.errors[kNu]), 3) + " " +
-                               (step.errors[kNu] < 0 ? "below" : "above") + " the target";
+          result.unreachable =
+              "nu=" + num(t[kNu], 3) + " is out of the contact-bonded model's reach: at ks/kn = " + num(bound, 3) +
+              " (its " + (at_lo ? "lower" : "upper") + " bound) nu is " + num(step.measured[kNu], 3) + ", " +
+              num(std::abs(step.errors[kNu]), 3) + " " + (step.errors[kNu] < 0 ? "below" : "above") + " the target";
         else
           result.unreachable = "UCS_MPa/TS_MPa=" + num(t[kUcs] / t[kTs], 2) +
                                " is out of the contact-bonded model's reach: at sb/nb = " + num(bound, 2) + " (its " +
@@ -340,7 +350,8 @@ CalibrationResult calibrate_to_target(const json& scene_in, const CalibrationOpt
   if (!scene.contains("contact") || !scene["contact"].is_object()) scene["contact"] = json::object();
   if (given(o.targets[kE]) && !scene["contact"].contains("rock_modulus_GPa"))
     scene["contact"]["rock_modulus_GPa"] = o.targets[kE];
-  if (given(o.targets[kNu]) && !scene["contact"].contains("rock_poisson")) scene["contact"]["rock_poisson"] = o.targets[kNu];
+  if (given(o.targets[kNu]) && !scene["contact"].contains("rock_poisson"))
+    scene["contact"]["rock_poisson"] = o.targets[kNu];
   const json resolved = resolve_scene(scene);
   const json& sp = resolved.at("specimen");
   TableGeometry g;
@@ -353,10 +364,9 @@ CalibrationResult calibrate_to_target(const json& scene_in, const CalibrationOpt
   spec.slopes = [&](const ContactPoint& p) { return table_slopes(table, o.moduli, o.strain, p); };
   const ContactPoint start = table_start(table, o.targets, o.moduli, o.strain, g, contact_point(scene), spec.bounds);
   std::vector<StaticTests> measured;
-  const auto run = o.run_tests ? o.run_tests
-                               : std::function<StaticTests(const json&)>([](const json& s) {
-                                   return run_static_tests(s, RunOptions{}, RunOptions{});
-                                 });
+  const auto run = o.run_tests ? o.run_tests : std::function<StaticTests(const json&)>([](const json& s) {
+    return run_static_tests(s, RunOptions{}, RunOptions{});
+  });
   const MeasureFn measure = [&](const ContactPoint& p) {
     measured.push_back(run(with_contact(scene, p)));
     return static_properties(measured.back(), o.moduli, o.strain);

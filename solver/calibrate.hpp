@@ -79,8 +79,8 @@ ContactPoint contact_point(const nlohmann::json& scene);
 
 // Bounds of the dimensionless ratios (the range of the scalings table).
 struct RatioBounds {
-  double a_lo = 0.02, a_hi = 1.0;   // ks / kn
-  double r_lo = 0.5, r_hi = 25.0;   // sb / nb
+  double a_lo = 0.02, a_hi = 1.0;  // ks / kn
+  double r_lo = 0.5, r_hi = 25.0;  // sb / nb
 };
 
 // d y / d x at a point for the search's first Jacobian, y = (log E, nu, log UCS, log TS),
@@ -88,9 +88,9 @@ struct RatioBounds {
 using Slopes = std::array<double, 16>;
 
 struct CalibrationSpec {
-  Properties targets;     // NaN: not a target
-  Properties tolerances;  // relative for E, UCS, TS; absolute for nu
-  int max_iterations = 10; // points measured at most
+  Properties targets;       // NaN: not a target
+  Properties tolerances;    // relative for E, UCS, TS; absolute for nu
+  int max_iterations = 10;  // points measured at most
   RatioBounds bounds;
   // The first Jacobian at a point; empty: the analytic scalings (E ~ kn, the Voigt-type nu of a,
   // strengths ~ nb, UCS/TS ~ r^0.3).
@@ -107,9 +107,9 @@ struct CalibrationStep {
 struct CalibrationResult {
   std::vector<CalibrationStep> steps;
   bool converged = false;
-  std::size_t best = 0;     // the step with the smallest distance (the last one when converged)
-  std::string unreachable;  // non-empty: the target the bonded model cannot reach, and by how much
-  nlohmann::json block;     // calibrate_to_target: {"specimen": {...}, "contact": {...}} of the best point
+  std::size_t best = 0;       // the step with the smallest distance (the last one when converged)
+  std::string unreachable;    // non-empty: the target the bonded model cannot reach, and by how much
+  nlohmann::json block;       // calibrate_to_target: {"specimen": {...}, "contact": {...}} of the best point
   nlohmann::json best_tests;  // calibrate_to_target: the best point's measured values in every measure
 };
 

@@ -49,8 +49,7 @@ ScalingTable ScalingTable::parse(const std::string& csv) {
   ScalingTable t;
   std::stringstream in(csv);
   std::string line;
-  while (std::getline(in, line) && line.empty()) {
-  }
+  while (std::getline(in, line) && line.empty()) {}
   const std::vector<std::string> head = split(line);
   if (head.size() < 3 || head[0] != "a" || head[1] != "r")
     throw std::runtime_error("scalings table: expected a header 'a,r,...'");
@@ -60,8 +59,9 @@ ScalingTable ScalingTable::parse(const std::string& csv) {
   while (std::getline(in, line)) {
     if (line.empty()) continue;
     const std::vector<std::string> f = split(line);
-    if (f.size() != head.size()) throw std::runtime_error("scalings table: a row with " + std::to_string(f.size()) +
-                                                          " fields, expected " + std::to_string(head.size()));
+    if (f.size() != head.size())
+      throw std::runtime_error("scalings table: a row with " + std::to_string(f.size()) + " fields, expected " +
+                               std::to_string(head.size()));
     std::vector<double> v;
     for (const std::string& s : f) v.push_back(s == "nan" ? kNaN : std::stod(s));
     as.push_back(v[0]);
@@ -185,7 +185,8 @@ ContactPoint table_start(const ScalingTable& t, const Properties& targets, Modul
   double r = std::clamp(from.sb_N / from.nb_N, b.r_lo, b.r_hi);
   const bool both = given(targets[kUcs]) && given(targets[kTs]);
   for (int pass = 0; pass < 3; ++pass) {  // a and r are coupled a little: solve them in turn
-    if (given(targets[kNu])) a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], b.a_lo, b.a_hi);
+    if (given(targets[kNu]))
+      a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], b.a_lo, b.a_hi);
     if (both)
       r = solve_1d([&](double x) { return std::log(t.value("UCS_n", a, x) / t.value("TS_n", a, x)); },
                    std::log(targets[kUcs] / targets[kTs]), b.r_lo, b.r_hi);
@@ -200,7 +201,8 @@ ContactPoint table_start(const ScalingTable& t, const Properties& targets, Modul
   p.sb_N = r * p.nb_N;
   // One packing made at this kn, at the genesis overlap of `from` (pressure in proportion to kn).
   const double from_genesis_kn = from.genesis_kn_MN_per_m > 0.0 ? from.genesis_kn_MN_per_m : from.kn_MN_per_m;
-  if (from.genesis_pressure_GPa > 0.0) p.genesis_pressure_GPa = from.genesis_pressure_GPa * p.kn_MN_per_m / from_genesis_kn;
+  if (from.genesis_pressure_GPa > 0.0)
+    p.genesis_pressure_GPa = from.genesis_pressure_GPa * p.kn_MN_per_m / from_genesis_kn;
   p.genesis_kn_MN_per_m = p.kn_MN_per_m;
   return p;
 }
@@ -243,8 +245,8 @@ std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli
       hi = -1e300;
       for (int i = 0; i <= 60; ++i) {
         const double r = t.r().front() * std::pow(t.r().back() / t.r().front(), i / 60.0);
-        const double a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], t.a().front(),
-                                  t.a().back());
+        const double a =
+            solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], t.a().front(), t.a().back());
         const double q = t.value("UCS_n", a, r) / t.value("TS_n", a, r);
         lo = std::min(lo, q);
         hi = std::max(hi, q);

@@ -27,7 +27,7 @@ class ScalingTable {
   // fall back to the tangent column of the same strain measure.
   double value(const std::string& column, double a, double r) const;
   std::pair<double, double> range(const std::string& column) const;  // min, max over the grid
-  std::pair<double, double> ratio_range() const;  // UCS_n / TS_n over the grid
+  std::pair<double, double> ratio_range() const;                     // UCS_n / TS_n over the grid
 
  private:
   std::vector<double> a_, r_;
@@ -36,8 +36,8 @@ class ScalingTable {
   std::size_t column(const std::string& name) const;
 };
 
-const ScalingTable& scaling_table();   // the embedded studies/calibration/scalings.csv
-const char* scaling_table_csv();       // its text
+const ScalingTable& scaling_table();  // the embedded studies/calibration/scalings.csv
+const char* scaling_table_csv();      // its text
 
 // The table's column of E (kE) or nu (kNu) in a measure (e.g. "E_elastic_gauge_n"), or of UCS / TS.
 std::string table_column(std::size_t k, Moduli m, StrainMeasure s);

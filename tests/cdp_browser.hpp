@@ -97,10 +97,18 @@ class Browser {
     profile_ = tmpl;
     int to_chrome[2], from_chrome[2];
     if (pipe(to_chrome) != 0 || pipe(from_chrome) != 0) throw std::runtime_error("pipe failed");
-    std::vector<std::string> args = {executable, "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-                                     "--no-first-run", "--no-default-browser-check", "--disable-extensions",
-                                     "--disable-background-networking", "--remote-debugging-pipe",
-                                     "--user-data-dir=" + profile_.string(), "about:blank"};
+    std::vector<std::string> args = {executable,
+                                     "--headless",
+                                     "--no-sandbox",
+                                     "--disable-gpu",
+                                     "--disable-dev-shm-usage",
+                                     "--no-first-run",
+                                     "--no-default-browser-check",
+                                     "--disable-extensions",
+                                     "--disable-background-networking",
+                                     "--remote-debugging-pipe",
+                                     "--user-data-dir=" + profile_.string(),
+                                     "about:blank"};
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);
@@ -141,11 +149,13 @@ class Browser {
     const std::string text = msg.dump() + std::string(1, '\0');
     for (size_t done = 0; done < text.size();) {
       const ssize_t n = ::write(write_fd_, text.data() + done, text.size() - done);
-      if (n <= 0) throw std::runtime_error("Chromium closed its pipe (see " + (profile_ / "chromium.log").string() + ")");
+      if (n <= 0)
+        throw std::runtime_error("Chromium closed its pipe (see " + (profile_ / "chromium.log").string() + ")");
       done += static_cast<size_t>(n);
     }
-    const auto deadline = std::chrono::steady_clock::now() +
-                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s));
+    const auto deadline =
+        std::chrono::steady_clock::now() +
+        std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(timeout_s));
     while (true) {
       const nlohmann::json m = next_message(deadline);
       if (m.value("id", -1) != id) continue;  // events and other answers
@@ -173,7 +183,8 @@ class Browser {
         buffer_.erase(0, end + 1);
         return nlohmann::json::parse(text);
       }
-      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+      const auto left =
+          std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) throw std::runtime_error("Chromium did not answer in time");
       pollfd p{read_fd_, POLLIN, 0};
       if (poll(&p, 1, static_cast<int>(left.count())) <= 0) continue;

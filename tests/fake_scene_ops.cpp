@@ -53,7 +53,8 @@ std::vector<runner::PathError> validate(const json& s) {
       e.push_back({"/specimen/seed", "expected an integer"});
   }
   if (s.contains("fake"))
-    check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file", "file_text"}, e);
+    check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file", "file_text"},
+               e);
   return e;
 }
 
@@ -92,8 +93,8 @@ json static_reference(const json& s) {
 
 json compute(const json& s, const runner::ComputeContext& ctx) {
   if (const char* log = std::getenv("SHPB_FAKE_LOG")) {
-    const std::string line = std::to_string(ctx.run_id) + " " + ctx.lease_token + " " +
-                             std::to_string(ctx.attempt) + " " + std::to_string(getpid()) + "\n";
+    const std::string line = std::to_string(ctx.run_id) + " " + ctx.lease_token + " " + std::to_string(ctx.attempt) +
+                             " " + std::to_string(getpid()) + "\n";
     const int fd = open(log, O_WRONLY | O_CREAT | O_APPEND, 0644);
     if (fd >= 0) {
       [[maybe_unused]] auto n = write(fd, line.data(), line.size());
@@ -108,22 +109,28 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
   if (f.value("throw", false)) throw std::runtime_error("fake solver failure");
   // "h5": true (or a number of breaks, 40 by default): a real run.h5 with known signals
   // (tests/synthetic_run_h5.hpp), so run figures work.
-  const int breaks = f.contains("h5") && f["h5"].is_number_unsigned() ? f["h5"].get<int>() : f.value("h5", json(false)) == true ? 40 : 0;
+  const int breaks = f.contains("h5") && f["h5"].is_number_unsigned() ? f["h5"].get<int>()
+                     : f.value("h5", json(false)) == true             ? 40
+                                                                      : 0;
   if (breaks > 0)
-    write_synthetic_run_h5(ctx.out_dir / "run.h5", {s["type"] == "fake" ? "shpb_brazilian" : "static_ucs", s, {}, breaks,
-                                                    f.value("strength", 10.0)});
-  else
-    std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";
+    write_synthetic_run_h5(
+        ctx.out_dir / "run.h5",
+        {s["type"] == "fake" ? "shpb_brazilian" : "static_ucs", s, {}, breaks, f.value("strength", 10.0)});
+  else std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";
   const double strength = f.value("strength", 10.0);
   namespace K = shpb::solver::result_keys;
-  json r = {{"scene", s}, {K::kWallTime, 0.5}, {K::kEnergyError, 0.01}, {"lease_token", ctx.lease_token},
+  json r = {{"scene", s},
+            {K::kWallTime, 0.5},
+            {K::kEnergyError, 0.01},
+            {"lease_token", ctx.lease_token},
             {"attempt", ctx.attempt}};
   if (s["type"] == "fake_static") {
     r[K::kPeakStress] = strength;
   } else {
     const std::string w = s["wave"]["preset"];
     const double wave = w == "wave1" ? 1 : w == "wave2" ? 2 : 3;
-    r[K::kDynamicStrength] = f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
+    r[K::kDynamicStrength] =
+        f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
     r[K::kStrainRate1] = 10 * wave;
     r[K::kStrainRate2] = 20 * wave;
     r[K::kStrainRate3] = 30 * wave;

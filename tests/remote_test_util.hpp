@@ -60,8 +60,9 @@ struct Remote {
 
   // Starts the server (no local workers) and waits until it answers /api/health.
   bool start_server() {
-    std::vector<std::string> args = {"serve", "--port", std::to_string(port), "--workers", "0", "--token-file",
-                                     token_file().string(), "--data", data().string()};
+    std::vector<std::string> args = {
+        "serve",  "--port",       std::to_string(port), "--workers", "0", "--token-file", token_file().string(),
+        "--data", data().string()};
     args.insert(args.end(), server_extra.begin(), server_extra.end());
     server = spawn_fake(args, dir.path / "server.out", server_err(), env());
     return wait_until([&] { return get("/api/health").status == 200; }, 20);
@@ -74,9 +75,17 @@ struct Remote {
   }
 
   pid_t worker(int i, const std::string& lease, std::vector<std::string> extra = {}) {
-    std::vector<std::string> args = {"worker", "--server", url(), "--token-file", token_file().string(), "--data",
-                                     (dir.path / ("worker-" + std::to_string(i))).string(), "--lease", lease,
-                                     "--poll", "0.05"};
+    std::vector<std::string> args = {"worker",
+                                     "--server",
+                                     url(),
+                                     "--token-file",
+                                     token_file().string(),
+                                     "--data",
+                                     (dir.path / ("worker-" + std::to_string(i))).string(),
+                                     "--lease",
+                                     lease,
+                                     "--poll",
+                                     "0.05"};
     args.insert(args.end(), extra.begin(), extra.end());
     const pid_t pid = spawn_fake(args, dir.path / ("worker-" + std::to_string(i) + ".out"), worker_err(i), env());
     workers_.push_back(pid);

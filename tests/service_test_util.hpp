@@ -41,7 +41,6 @@ inline int free_port() {
   return ntohs(a.sin_port);
 }
 
-
 namespace fs = std::filesystem;
 
 struct TempDir {
@@ -127,11 +126,15 @@ bool wait_until(Pred pred, double timeout_s) {
 }
 
 // A fake study: one row per entry of `fakes` (the "fake" object of the scene), one seed.
-inline nlohmann::json fake_study(const std::vector<nlohmann::json>& fakes, int max_attempts = 3, double timeout_s = 30) {
+inline nlohmann::json fake_study(const std::vector<nlohmann::json>& fakes, int max_attempts = 3,
+                                 double timeout_s = 30) {
   nlohmann::json rows = nlohmann::json::array();
   int i = 0;
   for (const auto& f : fakes) rows.push_back({{"fake", f}, {"contact.beta_n", 1000 * i++}});
-  return {{"name", "fake"}, {"base", {{"type", "fake"}}}, {"rows", rows}, {"max_attempts", max_attempts},
+  return {{"name", "fake"},
+          {"base", {{"type", "fake"}}},
+          {"rows", rows},
+          {"max_attempts", max_attempts},
           {"timeout_s", timeout_s}};
 }
 

@@ -72,9 +72,15 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
   const hid_t f = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
   if (f < 0) throw std::runtime_error("synthetic run.h5: cannot create " + path.string());
   const bool shpb = run.scene_type.rfind("shpb_", 0) == 0;
-  json result = shpb ? json{{shpb::solver::result_keys::kDynamicStrength, run.peak_MPa}, {"peak_time_us", 450.0}, {"tau_prime_us", 49.0},
-                            {"fit_window_us", {415.0, 435.0}}, {"equilibrium_error", 0.08}, {"equilibrium_ok", true}}
-                     : json{{shpb::solver::result_keys::kPeakStress, run.peak_MPa}, {"E_GPa", run.peak_MPa / 3e-3 / 1e3}, {"nu", 0.2}};
+  json result = shpb ? json{{shpb::solver::result_keys::kDynamicStrength, run.peak_MPa},
+                            {"peak_time_us", 450.0},
+                            {"tau_prime_us", 49.0},
+                            {"fit_window_us", {415.0, 435.0}},
+                            {"equilibrium_error", 0.08},
+                            {"equilibrium_ok", true}}
+                     : json{{shpb::solver::result_keys::kPeakStress, run.peak_MPa},
+                            {"E_GPa", run.peak_MPa / 3e-3 / 1e3},
+                            {"nu", 0.2}};
   result["type"] = run.scene_type;
   int shear = 0;
   for (int i = 0; i < run.cracks; ++i) shear += i % 10 == 9;
@@ -110,7 +116,8 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
   };
   if (shpb) {
     write(f, L::kGaugesTime, t);
-    write(f, L::kGaugesIncidentStrain, signal([](double x) { return -5e-4 * trapezoid(x, 100e-6) + 4e-4 * trapezoid(x, 470e-6); }));
+    write(f, L::kGaugesIncidentStrain,
+          signal([](double x) { return -5e-4 * trapezoid(x, 100e-6) + 4e-4 * trapezoid(x, 470e-6); }));
     write(f, L::kGaugesTransmissionStrain, signal([](double x) { return -5e-5 * loading(x - 120e-6); }));
     write(f, L::kGaugesFaceAForce, signal([](double x) { return 2.2e4 * loading(x); }));
     write(f, L::kGaugesFaceBForce, signal([](double x) { return 2e4 * loading(x); }));
@@ -118,7 +125,9 @@ json write_synthetic_run_h5(const std::filesystem::path& path, const SyntheticRu
       const std::string g = std::string("/waves/") + w;
       write(f, g + "/time", t);
       const double sign = std::string(w) == "reflected" ? 0.8 : -1;
-      write(f, g + "/strain", signal([&](double x) { return std::string(w) == "transmitted" ? -5e-5 * loading(x) : sign * 5e-4 * trapezoid(x, 290e-6); }));
+      write(f, g + "/strain", signal([&](double x) {
+              return std::string(w) == "transmitted" ? -5e-5 * loading(x) : sign * 5e-4 * trapezoid(x, 290e-6);
+            }));
     }
     write(f, L::kFaceATime, t);
     write(f, L::kFaceAForce, signal([](double x) { return 2.2e4 * loading(x); }));

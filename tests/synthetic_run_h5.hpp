@@ -22,7 +22,7 @@ namespace shpb::testing {
 
 struct SyntheticRun {
   std::string scene_type = "shpb_brazilian";
-  nlohmann::json scene = nlohmann::json::object();  // the resolved scene attribute
+  nlohmann::json scene = nlohmann::json::object();   // the resolved scene attribute
   nlohmann::json result = nlohmann::json::object();  // merged into the default result
   int cracks = 40;
   double peak_MPa = 30.0;
@@ -35,16 +35,16 @@ nlohmann::json write_synthetic_run_h5(const std::filesystem::path& path, const S
 
 // A hostile run.h5: the synthetic SHPB run with one thing wrong.
 enum class Hostile {
-  huge_contiguous,   // /specimen/stress declares 2^33 doubles, none stored (a file of a few KB)
-  huge_chunked,      // the same as a chunked dataset with no chunk written
-  unstored,          // /specimen/stress declares 2^20 doubles (under the cap), a chunked dataset storing none
-  nan_sample,        // /specimen/stress holds a NaN
-  string_dataset,    // /gauges/time holds strings
-  int_dataset,       // /faces/b/force holds 32-bit integers
-  short_group,       // /faces/b/force is one row shorter than /faces/b/time
-  cracks_over_count, // /cracks holds more events than the result's broken bonds
-  bad_mode,          // /cracks/mode holds a 7
-  result_types,      // the result's equilibrium_ok is "yes"
+  huge_contiguous,    // /specimen/stress declares 2^33 doubles, none stored (a file of a few KB)
+  huge_chunked,       // the same as a chunked dataset with no chunk written
+  unstored,           // /specimen/stress declares 2^20 doubles (under the cap), a chunked dataset storing none
+  nan_sample,         // /specimen/stress holds a NaN
+  string_dataset,     // /gauges/time holds strings
+  int_dataset,        // /faces/b/force holds 32-bit integers
+  short_group,        // /faces/b/force is one row shorter than /faces/b/time
+  cracks_over_count,  // /cracks holds more events than the result's broken bonds
+  bad_mode,           // /cracks/mode holds a 7
+  result_types,       // the result's equilibrium_ok is "yes"
 };
 void write_hostile_run_h5(const std::filesystem::path& path, Hostile what);
 

@@ -57,7 +57,7 @@ TEST(Signal, ShiftMovesEveryFeatureByTheDelay) {
 }
 
 TEST(Signal, AddOnTheUnionGrid) {
-  const Signal a{0.0, 1e-6, {1.0, 1.0, 1.0}};      // 0..2 us
+  const Signal a{0.0, 1e-6, {1.0, 1.0, 1.0}};       // 0..2 us
   const Signal b{1.5e-6, 0.5e-6, {2.0, 2.0, 2.0}};  // 1.5..2.5 us
   const Signal c = add(a, b);
   EXPECT_DOUBLE_EQ(c.dt_s, 0.5e-6);
@@ -173,10 +173,8 @@ TEST(Analysis, BrazilianFitIsLeastSquaresOnANoisyRamp) {
 }
 
 TEST(Analysis, BrazilianRejectsAnUnloadedSpecimen) {
-  EXPECT_THROW((void)analyse_brazilian(Signal{0.0, 1e-6, {0.0, 0.0, 0.0}}, BrazilianSpecimen{}),
-               std::invalid_argument);
-  EXPECT_THROW((void)analyse_brazilian(Signal{0.0, 0.0, {1.0}}, BrazilianSpecimen{}),
-               std::invalid_argument);
+  EXPECT_THROW((void)analyse_brazilian(Signal{0.0, 1e-6, {0.0, 0.0, 0.0}}, BrazilianSpecimen{}), std::invalid_argument);
+  EXPECT_THROW((void)analyse_brazilian(Signal{0.0, 0.0, {1.0}}, BrazilianSpecimen{}), std::invalid_argument);
 }
 
 TEST(Analysis, CompressionStressAndOneWaveStrainRate) {

@@ -23,7 +23,8 @@ struct Api {
   int64_t studies() { return static_cast<int64_t>(store.catalog().list().size()); }
 };
 
-const std::string kStudy = R"({"name": "t", "base": {"type": "fake"}, "axes": [{"path": "specimen.seed", "values": [1, 2]}]})";
+const std::string kStudy =
+    R"({"name": "t", "base": {"type": "fake"}, "axes": [{"path": "specimen.seed", "values": [1, 2]}]})";
 
 std::string first_error_path(const HttpResponse& r) { return json::parse(r.body)["errors"][0]["path"]; }
 
@@ -95,14 +96,15 @@ TEST(Http, BadBodiesGet400WithPathsAndStoreNothing) {
   const HttpResponse malformed = api.call("POST", "/api/studies", "{\"base\": ");
   EXPECT_EQ(malformed.status, 400);
   EXPECT_EQ(first_error_path(malformed), "");
-  const HttpResponse wrong_types =
-      api.call("POST", "/api/studies", R"({"base": {"type": "fake", "contact": {"beta_n": "big"}}, "max_attempts": "3"})");
+  const HttpResponse wrong_types = api.call(
+      "POST", "/api/studies", R"({"base": {"type": "fake", "contact": {"beta_n": "big"}}, "max_attempts": "3"})");
   ASSERT_EQ(wrong_types.status, 400);
   std::set<std::string> paths;
   const json body = json::parse(wrong_types.body);
   for (const auto& e : body["errors"]) paths.insert(e["path"].get<std::string>());
   EXPECT_TRUE(paths.count("/max_attempts"));
-  const HttpResponse scene_error = api.call("POST", "/api/studies", R"({"base": {"type": "fake", "contact": {"beta_n": "big"}}})");
+  const HttpResponse scene_error =
+      api.call("POST", "/api/studies", R"({"base": {"type": "fake", "contact": {"beta_n": "big"}}})");
   EXPECT_EQ(first_error_path(scene_error), "/base/contact/beta_n");
   EXPECT_EQ(api.studies(), 0);
 }

@@ -26,8 +26,7 @@ BarSegment steel(double length_m) { return BarSegment{kRho, kE, kD, length_m}; }
 
 std::function<double(double)> half_sine(double amplitude_Pa, double duration_s) {
   return [=](double t) {
-    return (t >= 0.0 && t <= duration_s) ? amplitude_Pa * std::sin(std::numbers::pi * t / duration_s)
-                                         : 0.0;
+    return (t >= 0.0 && t <= duration_s) ? amplitude_Pa * std::sin(std::numbers::pi * t / duration_s) : 0.0;
   };
 }
 
@@ -38,8 +37,8 @@ struct Record {
 };
 
 // Drives the bar by the contract of bar.hpp and samples stress_at at the gauges every step.
-Record simulate(Bar& bar, const std::function<double(double)>& sigma, double t_end,
-                const std::vector<double>& gauges, double dt_factor = 0.5) {
+Record simulate(Bar& bar, const std::function<double(double)>& sigma, double t_end, const std::vector<double>& gauges,
+                double dt_factor = 0.5) {
   const double dt = dt_factor * bar.critical_dt();
   const double area = bar.first_end_area();
   Record rec;

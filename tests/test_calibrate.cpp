@@ -139,13 +139,13 @@ TEST(CalibrationSearch, OnlyTheTargetedParametersMove) {
   for (const CalibrationStep& s : r.steps) {
     EXPECT_NEAR(s.point.kn_MN_per_m, start.kn_MN_per_m, 1e-12 * start.kn_MN_per_m);  // exp(log x): a few ulp
     EXPECT_NEAR(s.point.ks_MN_per_m, start.ks_MN_per_m, 1e-12 * start.ks_MN_per_m);  // exp(log x): a few ulp
-    EXPECT_NEAR(s.point.sb_N / s.point.nb_N, start.sb_N / start.nb_N, 1e-12);  // nb, sb scaled together
+    EXPECT_NEAR(s.point.sb_N / s.point.nb_N, start.sb_N / start.nb_N, 1e-12);        // nb, sb scaled together
   }
   spec.targets = {NAN, 0.2, NAN, NAN};
   for (const CalibrationStep& s : calibrate_search(start, spec, model).steps) {
     EXPECT_NEAR(s.point.kn_MN_per_m, start.kn_MN_per_m, 1e-12 * start.kn_MN_per_m);  // exp(log x): a few ulp
-    EXPECT_NEAR(s.point.nb_N, start.nb_N, 1e-12 * start.nb_N);  // exp(log x): a few ulp
-    EXPECT_NEAR(s.point.sb_N, start.sb_N, 1e-12 * start.sb_N);  // exp(log x): a few ulp
+    EXPECT_NEAR(s.point.nb_N, start.nb_N, 1e-12 * start.nb_N);                       // exp(log x): a few ulp
+    EXPECT_NEAR(s.point.sb_N, start.sb_N, 1e-12 * start.sb_N);                       // exp(log x): a few ulp
   }
 }
 
@@ -210,7 +210,8 @@ void calibrate_rock(const RockCase& rock, int max_points) {
   const json again_scene = with_block(coarse_scene(rock.scale), r.block);
   ASSERT_TRUE(again_scene.at("specimen").contains("genesis_pressure_GPa"));
   ASSERT_TRUE(again_scene.at("specimen").contains("genesis_kn_MN_per_m"));
-  const Properties again = static_properties(run_static_tests(again_scene, RunOptions{}, RunOptions{}), o.moduli, o.strain);
+  const Properties again =
+      static_properties(run_static_tests(again_scene, RunOptions{}, RunOptions{}), o.moduli, o.strain);
   for (std::size_t k = 0; k < 4; ++k) {
     if (std::isnan(rock.targets[k])) continue;
     const double err = k == kNu ? again[k] - rock.targets[k] : (again[k] - rock.targets[k]) / rock.targets[k];
@@ -303,11 +304,13 @@ TEST(CalibrateRocks, UnreachableTargetsStopWithTheirMessage) {
   }
   EXPECT_EQ(runs, 0);
   // The command line: exit 2, the message on stderr, nothing on stdout but the usage line.
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("shpb-cal-reach-" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("shpb-cal-reach-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
   std::ofstream(dir / "coarse.json") << coarse_scene().dump();
   const std::string cmd = std::string(SHPB_EXE) + " calibrate " + (dir / "coarse.json").string() +
-                          " --target E_GPa=70,nu=0.22,UCS_MPa=250,TS_MPa=15 2> " + (dir / "err.txt").string() + " > /dev/null";
+                          " --target E_GPa=70,nu=0.22,UCS_MPa=250,TS_MPa=15 2> " + (dir / "err.txt").string() +
+                          " > /dev/null";
   const int status = std::system(cmd.c_str());
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 2) << status;
   std::ifstream err(dir / "err.txt");
@@ -342,11 +345,13 @@ TEST(CalibrationSearch, ABoundThatHoldsTheTargetBackStopsTheSearch) {
 // `shpb calibrate --jobs 2` runs the Brazilian test in a child `shpb run` beside the UCS: the real
 // executable, the coarse specimen, every printed number identical to --jobs 1 (only wall_s differs).
 TEST(CalibrateJobs, TwoJobsGiveTheNumbersOfOne) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("shpb-cal-jobs-" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("shpb-cal-jobs-" + std::to_string(getpid()));
   std::filesystem::create_directories(dir);
-  const json scene = {{"type", "static_ucs"},
-                      {"specimen", {{"preset", "paper"}, {"diameter_mm", 6.35}, {"thickness_mm", 6.35}, {"resolution_scale", 3.0}}},
-                      {"loading", {{"platen_speed_m_per_s", 0.05}}}};
+  const json scene = {
+      {"type", "static_ucs"},
+      {"specimen", {{"preset", "paper"}, {"diameter_mm", 6.35}, {"thickness_mm", 6.35}, {"resolution_scale", 3.0}}},
+      {"loading", {{"platen_speed_m_per_s", 0.05}}}};
   std::ofstream(dir / "coarse.json") << scene.dump();
   auto calibrate = [&](int jobs) {
     const std::filesystem::path out = dir / ("jobs" + std::to_string(jobs) + ".json");

@@ -36,7 +36,13 @@ Flags received(void (*declare)(CLI::App&, Flags&), Args args) {
   configure_root(root);
   Chosen chosen;
   Flags got;
-  add_command(root, "cmd", "", declare, [&got](const Flags& f) { got = f; return 0; }, chosen);
+  add_command(
+      root, "cmd", "", declare,
+      [&got](const Flags& f) {
+        got = f;
+        return 0;
+      },
+      chosen);
   args.insert(args.begin(), "cmd");
   std::ostringstream out, err;
   const auto code = parse_command_line(root, args, out, err);
@@ -55,7 +61,8 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
       {{"run", "s.json", "--out", "d", "--thread", "2"},
        "shpb run: unknown flag --thread (expected one of: --help, --out, --static-strength-MPa, --packing-cache, "
        "--threads, --limits)\n"},
-      {{"study", "submit", "x.json", "--bogus"}, "shpb study submit: unknown flag --bogus (expected one of: --help, --limits, --new, --data)\n"},
+      {{"study", "submit", "x.json", "--bogus"},
+       "shpb study submit: unknown flag --bogus (expected one of: --help, --limits, --new, --data)\n"},
       {{"study", "export", "1", "--format=csv", "--sumary"},
        "shpb study export: unknown flag --sumary (expected one of: --help, --format, --out, --summary, --rate, "
        "--data)\n"},
@@ -64,7 +71,8 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--exit-when-idle, --parent, --server, --token-file)\n"},
       {{"serve", "--prot=80"},
        "shpb serve: unknown flag --prot (expected one of: --help, --port, --bind, --workers, --token-file, "
-       "--max-body, --max-upload, --lease, --allow-host, --http-threads, --http-timeout, --data, --input-dir, --limits)\n"},
+       "--max-body, --max-upload, --lease, --allow-host, --http-threads, --http-timeout, --data, --input-dir, "
+       "--limits)\n"},
       {{"bench", "--tiles", "2"},
        "shpb bench: unknown flag --tiles (expected one of: --help, --particles, --steps, --genesis-pressure-GPa, "
        "--seed, --tile, --threads, --json)\n"},
@@ -73,7 +81,8 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--rate-velocities, --out, --packing-cache, --json, --seeds)\n"},
       {{"pack", "-p", "paper"}, "shpb pack: unknown flag -p (expected one of: --help, --preset, --out)\n"},
       {{"calibrate", "--jsn", "s.json"},
-       "shpb calibrate: unknown flag --jsn (expected one of: --help, --json, --packing-cache, --out, --target, --moduli, "
+       "shpb calibrate: unknown flag --jsn (expected one of: --help, --json, --packing-cache, --out, --target, "
+       "--moduli, "
        "--strain, --tolerance, --max-iterations, --jobs)\n"},
   };
   for (const auto& [args, line] : cases) {
@@ -89,11 +98,15 @@ TEST(CommandLine, ExtraArgumentsAndUnknownCommandsAreExit2) {
       {{"run", "a.json", "b.json", "--out", "d"}, "shpb run: unexpected argument 'b.json'\n"},
       {{"serve", "8080"}, "shpb serve: unexpected argument '8080'\n"},
       {{"study", "list", "1"}, "shpb study list: unexpected argument '1'\n"},
-      {{"frob"}, "shpb: unknown command 'frob' (expected one of: pack, run, calibrate, convergence, bench, figures, study, "
-                 "serve, worker, slurm, record, fit)\n"},
-      {{"study", "stat", "1"}, "shpb study: unknown command 'stat' (expected one of: submit, run, status, export, "
-                               "cancel, list, retry)\n"},
-      {{}, "shpb: expected a command (one of: pack, run, calibrate, convergence, bench, figures, study, serve, worker, slurm, record, fit)\n"},
+      {{"frob"},
+       "shpb: unknown command 'frob' (expected one of: pack, run, calibrate, convergence, bench, figures, study, "
+       "serve, worker, slurm, record, fit)\n"},
+      {{"study", "stat", "1"},
+       "shpb study: unknown command 'stat' (expected one of: submit, run, status, export, "
+       "cancel, list, retry)\n"},
+      {{},
+       "shpb: expected a command (one of: pack, run, calibrate, convergence, bench, figures, study, serve, worker, "
+       "slurm, record, fit)\n"},
       {{"study"}, "shpb study: expected a command (one of: submit, run, status, export, cancel, list, retry)\n"},
       {{"run", "s.json"}, "shpb run: --out is required\n"},
       {{"run", "--out", "d"}, "shpb run: SCENE is required\n"},
@@ -109,14 +122,16 @@ TEST(CommandLine, ExtraArgumentsAndUnknownCommandsAreExit2) {
 TEST(CommandLine, MalformedNumberNamesTheFlagAndTheValue) {
   const std::vector<std::pair<Args, std::string>> cases = {
       {{"run", "s.json", "--out", "d", "--threads", "x"}, "shpb run: --threads: 'x' is not an integer in [1, 256]\n"},
-      {{"run", "s.json", "--out", "d", "--threads", "2.0"}, "shpb run: --threads: '2.0' is not an integer in [1, 256]\n"},
+      {{"run", "s.json", "--out", "d", "--threads", "2.0"},
+       "shpb run: --threads: '2.0' is not an integer in [1, 256]\n"},
       {{"run", "s.json", "--out", "d", "--threads", "0"}, "shpb run: --threads: '0' is not an integer in [1, 256]\n"},
       {{"run", "s.json", "--out", "d", "--static-strength-MPa", "12MPa"},
        "shpb run: --static-strength-MPa: '12MPa' is not a number\n"},
       {{"run", "s.json", "--out", "d", "--static-strength-MPa", "inf"},
        "shpb run: --static-strength-MPa: 'inf' is not a number\n"},
       {{"bench", "--steps", "1e3"}, "shpb bench: --steps: '1e3' is not an integer in [1, 1000000000]\n"},
-      {{"bench", "--genesis-pressure-GPa", "-1"}, "shpb bench: --genesis-pressure-GPa: '-1' is not a positive number\n"},
+      {{"bench", "--genesis-pressure-GPa", "-1"},
+       "shpb bench: --genesis-pressure-GPa: '-1' is not a positive number\n"},
       {{"bench", "--tile", "9"}, "shpb bench: --tile: '9' is not an integer in [1, 8]\n"},
       {{"convergence", "s.json", "--scales", "2,x,1"}, "shpb convergence: --scales: 'x' is not a positive number\n"},
       {{"convergence", "s.json", "--dt-factors", "1,1.5"},
@@ -196,11 +211,11 @@ TEST(CommandLine, HelpExits0WithTheGeneratedHelpOfEachCommand) {
 
 TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   // Text, integer, number and the defaults.
-  const RunFlags run = received(declare_run, {"s.json", "--out", "out dir", "--threads", "010",
-                                              "--static-strength-MPa", "10.05"});
+  const RunFlags run =
+      received(declare_run, {"s.json", "--out", "out dir", "--threads", "010", "--static-strength-MPa", "10.05"});
   EXPECT_EQ(run.scene, "s.json");
   EXPECT_EQ(run.out, "out dir");
-  EXPECT_EQ(run.threads, 10);  // base 10, not octal
+  EXPECT_EQ(run.threads, 10);                              // base 10, not octal
   EXPECT_EQ(run.static_strength_MPa, std::stod("10.05"));  // bit for bit what std::stod reads
   EXPECT_EQ(run.packing_cache, "");
   const RunFlags run_defaults = received(declare_run, {"s.json", "--out=d"});
@@ -211,8 +226,8 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   EXPECT_EQ(received(declare_run, {"s.json", "--out", "a", "--out", "b"}).out, "b");
 
   // Switch and seconds.
-  const WorkerFlags worker = received(declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05",
-                                                      "--max-runs", "7", "--data", "/tmp/d"});
+  const WorkerFlags worker = received(
+      declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05", "--max-runs", "7", "--data", "/tmp/d"});
   EXPECT_TRUE(worker.options.exit_when_idle);
   EXPECT_EQ(worker.options.lease_s, 2.5);
   EXPECT_EQ(worker.options.poll_s, 0.05);
@@ -234,8 +249,8 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   EXPECT_TRUE(conv_defaults.json);
 
   // An integer positional, a word from a list, and a switch.
-  const StudyFlags exp = received(declare_study_export, {"7", "--format", "svg", "--rate", "3", "--summary",
-                                                        "--out", "t.svg"});
+  const StudyFlags exp =
+      received(declare_study_export, {"7", "--format", "svg", "--rate", "3", "--summary", "--out", "t.svg"});
   EXPECT_EQ(exp.id, 7);
   EXPECT_EQ(exp.format, "svg");
   EXPECT_EQ(exp.rate, 3);
@@ -286,10 +301,12 @@ TEST(CommandLine, FiguresWritesARunsFiguresAndNamesBadInput) {
 
   const std::vector<std::pair<Args, std::string>> bad = {
       {{"figures"}, "shpb figures: give either RUN (a run folder, run.h5 or run id) or --study ID\n"},
-      {{"figures", "no-such-run"}, "shpb figures: RUN: 'no-such-run' is neither a file, a folder nor a run id (an integer >= 1)\n"},
+      {{"figures", "no-such-run"},
+       "shpb figures: RUN: 'no-such-run' is neither a file, a folder nor a run id (an integer >= 1)\n"},
       {{"figures", "42", "--data", (d.path / "data").string()},
        "shpb figures: RUN: no run with id 42 in " + (d.path / "data").string() + "\n"},
-      {{"figures", "--study", "3", "--data", (d.path / "data").string()}, "shpb figures: --study: no study with id 3\n"},
+      {{"figures", "--study", "3", "--data", (d.path / "data").string()},
+       "shpb figures: --study: no study with id 3\n"},
   };
   for (const auto& [args, message] : bad) {
     const Outcome o = run_shpb(args);
@@ -316,10 +333,12 @@ TEST(CommandLine, CalibrateTargetErrorsNameTheKeyAndTheValue) {
     return r.err;
   };
   EXPECT_EQ(err("E_GPa=27.3,poisson=0.2"),
-            "shpb calibrate: --target: unknown key 'poisson' in 'poisson=0.2' (expected one of E_GPa, nu, UCS_MPa, TS_MPa)\n");
+            "shpb calibrate: --target: unknown key 'poisson' in 'poisson=0.2' (expected one of E_GPa, nu, UCS_MPa, "
+            "TS_MPa)\n");
   EXPECT_EQ(err("E_GPa=abc"), "shpb calibrate: --target: E_GPa='abc' is not a number\n");
   EXPECT_EQ(err("nu=0.18,nu=0.2"), "shpb calibrate: --target: nu given twice (second: 'nu=0.2')\n");
-  EXPECT_EQ(err("UCS_MPa"), "shpb calibrate: --target: 'UCS_MPa': expected KEY=VALUE with KEY one of E_GPa, nu, UCS_MPa, TS_MPa\n");
+  EXPECT_EQ(err("UCS_MPa"),
+            "shpb calibrate: --target: 'UCS_MPa': expected KEY=VALUE with KEY one of E_GPa, nu, UCS_MPa, TS_MPa\n");
   const Outcome tol = run_shpb({"calibrate", "/nonexistent/s.json", "--target", "nu=0.2", "--tolerance", "nu=-1"});
   EXPECT_EQ(tol.code, 2);
   EXPECT_EQ(tol.err, "shpb calibrate: --tolerance: nu=-1: expected > 0\n");
@@ -330,8 +349,8 @@ TEST(CommandLine, CalibrateTargetErrorsNameTheKeyAndTheValue) {
 TEST(CommandLine, DeeplyNestedSceneIsRefused) {
   shpb::testing::TempDir d;
   const std::string file = (d.path / "deep.json").string();
-  std::ofstream(file) << R"({"type": "shpb_brazilian", "contact": )" << std::string(100000, '[') << std::string(100000, ']')
-                      << "}";
+  std::ofstream(file) << R"({"type": "shpb_brazilian", "contact": )" << std::string(100000, '[')
+                      << std::string(100000, ']') << "}";
   const Outcome r = run_shpb({"run", file, "--out", (d.path / "out").string()});
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "shpb run: " + file + ": refused: nested deeper than 64 levels\n");

@@ -38,8 +38,8 @@ struct Mean {
 // The dynamic strengths of one row at every step, for each seed: strength[dt][seed].
 std::vector<std::vector<double>> strengths(const std::string& wave, double beta, const std::string& rate_velocity,
                                            const std::vector<int>& seeds) {
-  const fs::path tmp = fs::temp_directory_path() / ("shpb_convergence_" + wave + "_" + rate_velocity + "_" +
-                                                    std::to_string(::getpid()));
+  const fs::path tmp =
+      fs::temp_directory_path() / ("shpb_convergence_" + wave + "_" + rate_velocity + "_" + std::to_string(::getpid()));
   fs::remove_all(tmp);
   std::vector<std::vector<double>> out;
   for (double dts : kDtSafety) {
@@ -79,8 +79,9 @@ void expect_converged(const std::string& wave, double beta) {
     const double change = std::abs(b.mean - a.mean), noise = 2.0 * std::hypot(a.se, b.se);
     const double rel = change / a.mean;
     EXPECT_LT(change, 0.01 * a.mean + noise)
-        << wave << ": dt_safety " << kDtSafety[k] << " -> " << kDtSafety[k + 1] << " moves the seed mean from " << a.mean
-        << " to " << b.mean << " MPa (" << 100 * rel << " %), beyond 1 % + two standard errors (" << noise << " MPa)";
+        << wave << ": dt_safety " << kDtSafety[k] << " -> " << kDtSafety[k + 1] << " moves the seed mean from "
+        << a.mean << " to " << b.mean << " MPa (" << 100 * rel << " %), beyond 1 % + two standard errors (" << noise
+        << " MPa)";
     EXPECT_LT(rel, 0.04) << wave << ": dt_safety " << kDtSafety[k] << " -> " << kDtSafety[k + 1];
     std::printf("%s beta' %.3g: dt_safety %.1f -> %.1f: %.2f -> %.2f MPa (%+.2f %%, noise %.2f MPa)\n", wave.c_str(),
                 beta, kDtSafety[k], kDtSafety[k + 1], a.mean, b.mean, 100 * (b.mean - a.mean) / a.mean, noise);
@@ -123,16 +124,14 @@ TEST(Convergence, DifAgreesAtResolutionScales3And2) {
       shpb::solver::RunOptions options;
       options.out_dir = tmp / "run";
       options.packing_cache = tmp / "packings";  // the static and the dynamic run share one genesis
-      const json st = shpb::solver::run_scene({{"type", "static_brazilian"}, {"specimen", specimen}, {"contact", contact}},
-                                              options);
+      const json st = shpb::solver::run_scene(
+          {{"type", "static_brazilian"}, {"specimen", specimen}, {"contact", contact}}, options);
       json rate = contact;
       rate["beta_n"] = 318000;
       rate["beta_s"] = 318000;
-      const json dy = shpb::solver::run_scene({{"type", "shpb_brazilian"},
-                                               {"specimen", specimen},
-                                               {"contact", rate},
-                                               {"wave", {{"preset", "wave2"}}}},
-                                              options);
+      const json dy = shpb::solver::run_scene(
+          {{"type", "shpb_brazilian"}, {"specimen", specimen}, {"contact", rate}, {"wave", {{"preset", "wave2"}}}},
+          options);
       out.push_back(dy.at("dynamic_strength_MPa").get<double>() / st.at("peak_stress_MPa").get<double>());
     }
     return out;
@@ -167,6 +166,7 @@ TEST(Convergence, StaticStrengthDoesNotDependOnTheStep) {
   }
   fs::remove_all(tmp);
   for (std::size_t k = 0; k + 1 < ts.size(); ++k)
-    EXPECT_LT(std::abs(ts[k + 1] - ts[k]), 0.005 * ts[k]) << "halving " << k << ": " << ts[k] << " -> " << ts[k + 1] << " MPa";
+    EXPECT_LT(std::abs(ts[k + 1] - ts[k]), 0.005 * ts[k])
+        << "halving " << k << ": " << ts[k] << " -> " << ts[k + 1] << " MPa";
   std::printf("static Brazilian TS at dt_safety 0.8 / 0.4 / 0.2: %.3f / %.3f / %.3f MPa\n", ts[0], ts[1], ts[2]);
 }

@@ -24,7 +24,8 @@ using nlohmann::json;
 namespace {
 
 std::string unescape(std::string s) {
-  const std::pair<const char*, const char*> entities[] = {{"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&apos;", "'"}, {"&amp;", "&"}};
+  const std::pair<const char*, const char*> entities[] = {
+      {"&lt;", "<"}, {"&gt;", ">"}, {"&quot;", "\""}, {"&apos;", "'"}, {"&amp;", "&"}};
   for (const auto& [e, c] : entities)
     for (size_t p; (p = s.find(e)) != std::string::npos;) s.replace(p, std::string(e).size(), c);
   return s;
@@ -40,13 +41,16 @@ struct Svg {
   };
   std::vector<KeyEntry> key;
   std::map<std::string, std::pair<double, double>> at;  // where each text is drawn (px, y downwards)
-  std::vector<std::string> rotated;  // texts drawn rotated
-  double width = 0;  // the viewBox's
+  std::vector<std::string> rotated;                     // texts drawn rotated
+  double width = 0;                                     // the viewBox's
   explicit Svg(const std::string& svg) {
     static const std::regex text_re("<text[^>]*>([\\s\\S]*?)</text>"), tag_re("<[^>]+>"),
         series_re("<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>([\\s\\S]*?)</title>"),
-        key_re("<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>[^<]*</title>\\s*(<g[^>]*>\\s*</g>\\s*)*<g[^>]*>\\s*"
-               "<g transform=\"translate\\(([0-9.]+),[0-9.]+\\)\"[^>]*font-size=\"([0-9.]+)\"[^>]*text-anchor=\"start\">\\s*<text>([^<]*)</text>"),
+        key_re(
+            "<g id=\"gnuplot_plot_[0-9]+[a-z]?\" ><title>[^<]*</title>\\s*(<g[^>]*>\\s*</g>\\s*)*<g[^>]*>\\s*"
+            "<g "
+            "transform=\"translate\\(([0-9.]+),[0-9.]+\\)\"[^>]*font-size=\"([0-9.]+)\"[^>]*text-anchor=\"start\">\\s*<"
+            "text>([^<]*)</text>"),
         box_re("viewBox=\"0 0 ([0-9.]+) [0-9.]+\""), untitled_re("gnuplot_plot_[0-9]+[a-z]?");
     for (std::sregex_iterator it(svg.begin(), svg.end(), text_re), end; it != end; ++it)
       texts.push_back(unescape(std::regex_replace((*it)[1].str(), tag_re, "")));
@@ -54,7 +58,8 @@ struct Svg {
       if (!std::regex_match((*it)[1].str(), untitled_re)) series.push_back(unescape((*it)[1].str()));
     for (std::sregex_iterator it(svg.begin(), svg.end(), key_re), end; it != end; ++it)
       key.push_back({std::stod((*it)[2].str()), std::stod((*it)[3].str()), unescape((*it)[4].str())});
-    static const std::regex placed_re("<g transform=\"translate\\(([0-9.]+),([0-9.]+)\\)( rotate\\([^)]*\\))?\"[^>]*>\\s*<text>([^<]*)</text>");
+    static const std::regex placed_re(
+        "<g transform=\"translate\\(([0-9.]+),([0-9.]+)\\)( rotate\\([^)]*\\))?\"[^>]*>\\s*<text>([^<]*)</text>");
     for (std::sregex_iterator it(svg.begin(), svg.end(), placed_re), end; it != end; ++it) {
       at[unescape((*it)[4].str())] = {std::stod((*it)[1].str()), std::stod((*it)[2].str())};
       if ((*it)[3].matched) rotated.push_back(unescape((*it)[4].str()));
@@ -87,7 +92,8 @@ std::map<std::string, Svg> render_all(const fs::path& h5, const fs::path& out) {
   return svgs;
 }
 
-shpb::runner::TableRow dif_row(const std::string& type, const json& wave, double bn, double bs, double dyn, double rate2) {
+shpb::runner::TableRow dif_row(const std::string& type, const json& wave, double bn, double bs, double dyn,
+                               double rate2) {
   shpb::runner::TableRow r;
   r.state = "done";
   r.labels = {{"type", type}, {"wave", wave}, {"beta_n", bn}, {"beta_s", bs}, {"seed", 1}};
@@ -123,7 +129,9 @@ struct Script {
     const std::string out = figs::render_dif_figure(t, o, figs::Format::svg);
     unsetenv("SHPB_FIGURE_SCRIPT");
     svg = Svg(out);
-    static const std::regex run_re("'([^']*run[0-9]+\\.dat)' using 1:2 with linespoints lw [0-9.]+ pt ([0-9]+) ps ([0-9.]+) lc rgb '(#[0-9a-f]{6})' notitle"),
+    static const std::regex run_re(
+        "'([^']*run[0-9]+\\.dat)' using 1:2 with linespoints lw [0-9.]+ pt ([0-9]+) ps ([0-9.]+) lc rgb "
+        "'(#[0-9a-f]{6})' notitle"),
         paper_re("paper[0-9]\\.dat'");
     const std::string script = slurp(copy);
     for (std::sregex_iterator it(script.begin(), script.end(), run_re), end; it != end; ++it) {
@@ -132,7 +140,8 @@ struct Script {
       data >> r.first_point.first >> r.first_point.second;
       runs.push_back(r);
     }
-    for (std::sregex_iterator it(script.begin(), script.end(), paper_re), end; it != end; ++it) paper.push_back(it->str());
+    for (std::sregex_iterator it(script.begin(), script.end(), paper_re), end; it != end; ++it)
+      paper.push_back(it->str());
   }
 };
 
@@ -153,7 +162,8 @@ TEST(RunFigures, BrazilianRunGivesGaugesFacesStressAndCrackMapWithTheirAxesAndNu
   for (const char* w : {"incident", "reflected", "transmitted"}) EXPECT_TRUE(g.has_text(w)) << w;
 
   const Svg& f = svgs.at("faces");
-  for (const char* s : {"incident wave", "reflected wave", "transmitted wave", "F_a (incident face)", "F_b (transmission face)"})
+  for (const char* s :
+       {"incident wave", "reflected wave", "transmitted wave", "F_a (incident face)", "F_b (transmission face)"})
     EXPECT_TRUE(f.has_series(s)) << s;
   EXPECT_TRUE(f.has_text("face force [kN]"));
   EXPECT_TRUE(f.has_text("strain [1e-6]"));
@@ -241,8 +251,8 @@ TEST(RunFigures, AnotherLayoutVersionIsRefusedNamingTheFileAndBothVersions) {
 TEST(RunFigures, HostileSceneStringsCannotRunGnuplotCommands) {
   TempDir d;
   const fs::path marker = d.path / "PWNED";
-  const std::string hostile = "x'; system('touch " + marker.string() + "'); print '\n!touch " + marker.string() + "\n`touch " +
-                              marker.string() + "` @x & <b>";
+  const std::string hostile = "x'; system('touch " + marker.string() + "'); print '\n!touch " + marker.string() +
+                              "\n`touch " + marker.string() + "` @x & <b>";
   write_synthetic_run_h5(d.path / "run.h5", {"shpb_brazilian", {{"wave", {{"preset", hostile}}}}, {}, 5, 30.0});
   const auto svgs = render_all(d.path, d.path / "figures");
   EXPECT_EQ(svgs.size(), 4u);
@@ -256,7 +266,8 @@ TEST(RunFigures, HostileSceneStringsCannotRunGnuplotCommands) {
 TEST(DifFigure, OneSeriesPerWaveAndBetaPairWithTheTable7OverlayAndLiteratureCurves) {
   shpb::runner::Table t;
   t.title = "paper-like";
-  t.rows = {dif_row("shpb_brazilian", "wave2", 318000, 318000, 31, 26), dif_row("shpb_brazilian", "wave2", 318000, 318000, 30, 25),
+  t.rows = {dif_row("shpb_brazilian", "wave2", 318000, 318000, 31, 26),
+            dif_row("shpb_brazilian", "wave2", 318000, 318000, 30, 25),
             dif_row("shpb_brazilian", "wave1", 0, 0, 10.4, 12)};
   t.rows.back().state = "running", t.rows.back().dynamic_strength_MPa.reset();  // not plotted yet
   ASSERT_TRUE(figs::is_paper_study(t));
@@ -269,8 +280,8 @@ TEST(DifFigure, OneSeriesPerWaveAndBetaPairWithTheTable7OverlayAndLiteratureCurv
   EXPECT_TRUE(svg.has_text("paper-like"));
   // The key: the three waves (the overlay's), the one beta' pair plotted, the seed spread of its two
   // wave 2 runs, the paper's points, the curves.
-  for (const char* k : {"wave1", "wave2", "wave3", "beta' 31.8/31.8", "seed mean +- sd", "Table 7 (paper), beta' x1e4 beside",
-                        "CEB-FIP 1990 (f_cm = 125 MPa)", "fib Model Code 2010"})
+  for (const char* k : {"wave1", "wave2", "wave3", "beta' 31.8/31.8", "seed mean +- sd",
+                        "Table 7 (paper), beta' x1e4 beside", "CEB-FIP 1990 (f_cm = 125 MPa)", "fib Model Code 2010"})
     EXPECT_TRUE(svg.has_series(k)) << k << " in " << ::testing::PrintToString(svg.series);
   EXPECT_FALSE(svg.has_series("beta' 0/0"));  // the running row
   EXPECT_EQ(svg.series.size(), 8u);
@@ -404,10 +415,12 @@ TEST(RunFigures, HostileRunFilesAreRefusedByNameBeforeAnythingIsReadOrDrawn) {
   }
   // Named as the caller says (a server names no path of its own).
   try {
-    figs::read_run(d.path / ("hostile" + std::to_string(static_cast<int>(Hostile::nan_sample)) + ".h5"), "run 7's run.h5");
+    figs::read_run(d.path / ("hostile" + std::to_string(static_cast<int>(Hostile::nan_sample)) + ".h5"),
+                   "run 7's run.h5");
     FAIL();
   } catch (const figs::RunFileError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("run 7's run.h5: dataset /specimen/stress value 700 is NaN", 0), 0u) << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("run 7's run.h5: dataset /specimen/stress value 700 is NaN", 0), 0u)
+        << e.what();
     EXPECT_EQ(std::string(e.what()).find(d.path.string()), std::string::npos) << e.what();
   }
 }
@@ -417,7 +430,8 @@ TEST(RunFigures, AFailedWriteLeavesNoFigureBehind) {
   TempDir d;
   write_synthetic_run_h5(d.path / "run.h5", {});
   fs::create_directories(d.path / "out" / "stress.svg");  // the third figure's place
-  EXPECT_THROW(figs::write_run_figures(figs::read_run(d.path / "run.h5"), figs::Format::svg, d.path / "out"), std::runtime_error);
+  EXPECT_THROW(figs::write_run_figures(figs::read_run(d.path / "run.h5"), figs::Format::svg, d.path / "out"),
+               std::runtime_error);
   size_t files = 0;
   for (const auto& e : fs::directory_iterator(d.path / "out")) files += e.is_regular_file();
   EXPECT_EQ(files, 0u);
@@ -453,7 +467,8 @@ TEST(RunFigures, LabelsStayInsideTheAxesAndKeysAndTitlesCoverNothing) {
   }
   EXPECT_EQ(labels, 3);
   // Keys below the x axis label.
-  for (const auto& [svg, xlabel] : {std::pair<const Svg*, std::string>{&gauges, "time [us]"}, {&faces, "time at the faces [us]"}}) {
+  for (const auto& [svg, xlabel] :
+       {std::pair<const Svg*, std::string>{&gauges, "time [us]"}, {&faces, "time at the faces [us]"}}) {
     ASSERT_TRUE(svg->at.count(xlabel)) << xlabel;
     ASSERT_FALSE(svg->key.empty());
     for (const auto& k : svg->key) {

@@ -69,7 +69,8 @@ TEST(FilteredBond, SettledFilterGivesThePaperStrengths) {
   bool bounded = false;
   const double nb_dyn = p.nb * std::exp(beta * vn), sb_dyn = p.sb * std::exp(beta * vt);
   const double rel = 1e-9;
-  EXPECT_EQ(FilteredBond::strength_test(p, -nb_dyn * (1 - rel), 0.0, 0.0, Vec3::Zero(), s.data(), bounded), BreakMode::none);
+  EXPECT_EQ(FilteredBond::strength_test(p, -nb_dyn * (1 - rel), 0.0, 0.0, Vec3::Zero(), s.data(), bounded),
+            BreakMode::none);
   EXPECT_EQ(FilteredBond::strength_test(p, -nb_dyn * (1 + rel), 0.0, 0.0, Vec3::Zero(), s.data(), bounded),
             BreakMode::tension);
   const double below = sb_dyn * (1 - rel), above = sb_dyn * (1 + rel);

@@ -51,7 +51,11 @@ struct SyntheticQueue {
 };
 
 json fit_file(const json& targets, const json& seeds) {
-  return {{"name", "synthetic"}, {"base", {{"type", "fake"}}}, {"targets", targets}, {"seeds", seeds}, {"max_iterations", 12}};
+  return {{"name", "synthetic"},
+          {"base", {{"type", "fake"}}},
+          {"targets", targets},
+          {"seeds", seeds},
+          {"max_iterations", 12}};
 }
 
 }  // namespace
@@ -77,13 +81,13 @@ TEST(Fit, BadFitFilesAreListedWithTheirPaths) {
   std::map<std::string, std::string> by_path;
   for (const auto& e : errors) by_path[e.path] = e.message;
   EXPECT_TRUE(by_path.count("/bogus"));
-  EXPECT_TRUE(by_path.count("/targets/0"));            // neither dif nor strength
+  EXPECT_TRUE(by_path.count("/targets/0"));  // neither dif nor strength
   EXPECT_EQ(by_path["/targets/1/dif"], "expected a number > 0, got -1");
-  EXPECT_TRUE(by_path.count("/targets/2"));            // both
+  EXPECT_TRUE(by_path.count("/targets/2"));  // both
   EXPECT_EQ(by_path["/parameters/0/max"], "expected max > min, got 1 <= 5");
   EXPECT_TRUE(by_path.count("/parameters/0/start/0"));
   EXPECT_EQ(by_path["/seeds/1"], "seed 1 is listed twice");
-  EXPECT_TRUE(by_path.count("/tied/0"));               // a fitted parameter cannot be tied
+  EXPECT_TRUE(by_path.count("/tied/0"));  // a fitted parameter cannot be tied
   EXPECT_EQ(errors.size(), 8u);
 }
 
@@ -113,24 +117,26 @@ TEST(Fit, OneParameterRecoversTheKnownBetaWithinItsInterval) {
 TEST(Fit, AnAnswerOnLowerBoundsIsFlagged) {
   std::vector<shpb::runner::PathError> errors;
   const double target = synthetic_dif(3e5, 1);
-  const rf::FitSpec spec = rf::parse_fit_spec(fit_file({{{"label", "w2"}, {"wave", "wave2"}, {"dif", target}}}, {2, 3, 4}), errors);
+  const rf::FitSpec spec =
+      rf::parse_fit_spec(fit_file({{{"label", "w2"}, {"wave", "wave2"}, {"dif", target}}}, {2, 3, 4}), errors);
   ASSERT_TRUE(errors.empty());
   SyntheticQueue q;
   q.bound_above = 2e5;
   const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
   ASSERT_EQ(r.fitted.size(), 1u);
   EXPECT_EQ(r.fitted[0].stat.n_lower_bound, 3);
-  EXPECT_NE(rf::summary_markdown(spec, r).find("warning: at the answer 3 of 3 seeds of 'w2' are lower bounds"), std::string::npos)
+  EXPECT_NE(rf::summary_markdown(spec, r).find("warning: at the answer 3 of 3 seeds of 'w2' are lower bounds"),
+            std::string::npos)
       << rf::summary_markdown(spec, r);
 }
 
 TEST(Fit, HeldOutTargetsArePredictedOverTheInterval) {
   std::vector<shpb::runner::PathError> errors;
   const double t2 = synthetic_dif(2e5, 1), t3 = synthetic_dif(2e5, 1);
-  const rf::FitSpec spec = rf::parse_fit_spec(
-      fit_file({{{"wave", "wave2"}, {"dif", t2}, {"sd", 0.05 * t2}}, {{"wave", "wave3"}, {"dif", t3}, {"hold_out", true}}},
-               {2, 3, 4}),
-      errors);
+  const rf::FitSpec spec = rf::parse_fit_spec(fit_file({{{"wave", "wave2"}, {"dif", t2}, {"sd", 0.05 * t2}},
+                                                        {{"wave", "wave3"}, {"dif", t3}, {"hold_out", true}}},
+                                                       {2, 3, 4}),
+                                              errors);
   ASSERT_TRUE(errors.empty());
   SyntheticQueue q;
   const rf::FitResult r = rf::run_fit(spec, {}, std::ref(q));
@@ -147,7 +153,8 @@ TEST(Fit, HeldOutTargetsArePredictedOverTheInterval) {
 TEST(Fit, TwoTargetsGoThroughNlopt) {
   std::vector<shpb::runner::PathError> errors;
   const double a = 1.2 + 6e-6 * 4e5, b = a;  // two targets of the same law at 4e5, no seed noise
-  const rf::FitSpec spec = rf::parse_fit_spec(fit_file({{{"wave", "wave1"}, {"dif", a}}, {{"wave", "wave2"}, {"dif", b}}}, {7}), errors);
+  const rf::FitSpec spec =
+      rf::parse_fit_spec(fit_file({{{"wave", "wave1"}, {"dif", a}}, {{"wave", "wave2"}, {"dif", b}}}, {7}), errors);
   ASSERT_TRUE(errors.empty());
   struct Exact {
     int studies = 0;
@@ -179,7 +186,8 @@ TEST(DifBound, PeakAfterThePulseStopsRisingOrAtTheWindowEndIsALowerBound) {
   EXPECT_FALSE(strength_bound(475.7e-6, 488.3e-6, 600e-6).lower_bound);  // wave 1, 31.8e4 / 159e4
   const auto pulse = strength_bound(442.2e-6, 428.3e-6, 600e-6);         // wave 3, 25.4e4
   EXPECT_TRUE(pulse.lower_bound);
-  EXPECT_NE(pulse.reason.find("after the incident pulse stopped rising at face a (428.3 us)"), std::string::npos) << pulse.reason;
+  EXPECT_NE(pulse.reason.find("after the incident pulse stopped rising at face a (428.3 us)"), std::string::npos)
+      << pulse.reason;
   const auto window = strength_bound(399.5e-6, 428.3e-6, 400e-6);
   EXPECT_TRUE(window.lower_bound);
   EXPECT_NE(window.reason.find("end of the particle window (400 us)"), std::string::npos) << window.reason;
@@ -204,9 +212,11 @@ TEST(DifBound, TheSchemaSlotsAreOptionalButTyped) {
 TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
   TempDir dir;
   shpb::runner::Store store(dir.path, fake_result_schema());
-  const json spec = {{"base", {{"type", "fake"}}},
-                     {"rows", {{{"wave.preset", "wave3"}, {"contact.beta_n", 2e6}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 0}}}},
-                     {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}};
+  const json spec = {
+      {"base", {{"type", "fake"}}},
+      {"rows",
+       {{{"wave.preset", "wave3"}, {"contact.beta_n", 2e6}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 0}}}},
+      {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}};
   const auto id = store.catalog().submit(*shpb::runner::plan_study(spec, fake_scene_ops()).plan).study_id;
   shpb::runner::ComputeContext ctx;
   ctx.out_dir = dir.path / "attempt";
@@ -275,22 +285,32 @@ TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
     return {computed, rows};
   };
   json base = {{"type", "shpb_brazilian"},
-               {"specimen", {{"diameter_mm", 12.7}, {"thickness_mm", 12.7}, {"radius_min_mm", 0.15}, {"radius_max_mm", 0.225},
-                             {"resolution_scale", 4.5}, {"seed", 1}}},
+               {"specimen",
+                {{"diameter_mm", 12.7},
+                 {"thickness_mm", 12.7},
+                 {"radius_min_mm", 0.15},
+                 {"radius_max_mm", 0.225},
+                 {"resolution_scale", 4.5},
+                 {"seed", 1}}},
                {"wave", {{"preset", "wave2"}}}};
   const double known = 1.5e5;
   std::vector<shpb::runner::PathError> errors;
-  json make = {{"name", "target"}, {"base", base}, {"targets", {{{"wave", "wave2"}, {"dif", 1.0}}}}, {"seeds", {1}},
+  json make = {{"name", "target"},
+               {"base", base},
+               {"targets", {{{"wave", "wave2"}, {"dif", 1.0}}}},
+               {"seeds", {1}},
                {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 1e6}, {"start", {known}}}}}};
   const rf::FitSpec maker = rf::parse_fit_spec(make, errors);
   ASSERT_TRUE(errors.empty());
   const auto target_rows = evaluate(rf::iteration_study(maker, "target", {{known}}, {0})).second;
   const double target = rf::read_study(maker, target_rows, {{known}}, {0})[0][0].mean;
   EXPECT_GT(target, 1.2);  // the rate term matters at this beta'
-  json file = {{"name", "closed-loop"}, {"base", base},
+  json file = {{"name", "closed-loop"},
+               {"base", base},
                {"targets", {{{"wave", "wave2"}, {"dif", target}, {"sd", 0.06 * target}}}},
                {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 1e6}, {"start", {5e4, 2.5e5}}}}},
-               {"seeds", {2, 3, 4}}, {"max_iterations", 8}};
+               {"seeds", {2, 3, 4}},
+               {"max_iterations", 8}};
   const rf::FitSpec spec = rf::parse_fit_spec(file, errors);
   ASSERT_TRUE(errors.empty());
   const rf::FitResult r = rf::run_fit(spec, {}, evaluate);
@@ -298,10 +318,10 @@ TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
   EXPECT_LE(r.studies, 8);
   EXPECT_GT(r.half_width[0], 0);
   EXPECT_LT(r.half_width[0], 0.5 * known);  // an interval that says something
-  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0]) << "fitted " << r.x[0] << " +- " << r.half_width[0]
-                                                        << ", target DIF " << target;
-  std::printf("closed loop: target DIF %.4g (seed 1, beta' %.4g); fitted on seeds 2-4: %.4g +- %.3g in %d studies\n", target,
-              known, r.x[0], r.half_width[0], r.studies);
+  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0])
+      << "fitted " << r.x[0] << " +- " << r.half_width[0] << ", target DIF " << target;
+  std::printf("closed loop: target DIF %.4g (seed 1, beta' %.4g); fitted on seeds 2-4: %.4g +- %.3g in %d studies\n",
+              target, known, r.x[0], r.half_width[0], r.studies);
 }
 
 #ifdef FAKE_SHPB
@@ -315,7 +335,8 @@ TEST(Fit, KilledFitResumesFromTheStoreWithTheSameAnswer) {
                      {"seeds", {1, 2}}};
   FakeEnv whole;
   whole.fresh_output = true;
-  ASSERT_EQ(whole.run({"fit", whole.study(file, "fit.json").string(), "--workers", "2", "--lease", "1", "--json"}, 120), 0)
+  ASSERT_EQ(whole.run({"fit", whole.study(file, "fit.json").string(), "--workers", "2", "--lease", "1", "--json"}, 120),
+            0)
       << whole.stderr_text();
   const json expected = json::parse(whole.stdout_text());
   // DIF = 2 (1 + beta_n / 1e6) in the fake solver: 2.9 at 4.5e5.

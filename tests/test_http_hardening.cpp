@@ -26,7 +26,8 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-const std::string kStudy = R"({"name": "t", "base": {"type": "fake"}, "axes": [{"path": "specimen.seed", "values": [1, 2]}]})";
+const std::string kStudy =
+    R"({"name": "t", "base": {"type": "fake"}, "axes": [{"path": "specimen.seed", "values": [1, 2]}]})";
 
 json first_error(const HttpResponse& r) { return json::parse(r.body)["errors"][0]; }
 
@@ -127,7 +128,8 @@ TEST(HttpScreen, PostBodiesMustBeDeclaredJson) {
 
 TEST(HttpScreen, APathThatIsNotUtf8Gets400) {
   Api api;
-  for (const std::string& bad : {std::string("/api/runs/\xff"), std::string("/api/\xc0\xaf"), std::string("/\xe2\x82")}) {
+  for (const std::string& bad :
+       {std::string("/api/runs/\xff"), std::string("/api/\xc0\xaf"), std::string("/\xe2\x82")}) {
     const auto refused = api.screen(api.request("GET", bad));
     ASSERT_TRUE(refused);
     EXPECT_EQ(refused->status, 400);
@@ -194,8 +196,8 @@ TEST(HttpDispatch, HealthNamesNoPathOfTheServer) {
 TEST(HttpDispatch, TheTokenCompareTakesTheWholeOfBoth) {
   EXPECT_TRUE(constant_time_equal("Bearer s3cret", "Bearer s3cret"));
   EXPECT_TRUE(constant_time_equal("", ""));
-  for (const char* wrong : {"", "Bearer", "Bearer s3cre", "Bearer s3cret ", "Bearer s3creT",
-                            "bearer s3cret", "Bearer s3cretBearer s3cret"})
+  for (const char* wrong :
+       {"", "Bearer", "Bearer s3cre", "Bearer s3cret ", "Bearer s3creT", "bearer s3cret", "Bearer s3cretBearer s3cret"})
     EXPECT_FALSE(constant_time_equal(wrong, "Bearer s3cret")) << wrong;
   EXPECT_FALSE(constant_time_equal(std::string("Bearer s3cret\0", 14), "Bearer s3cret"));  // a NUL is a byte too
   Api api;
@@ -291,8 +293,8 @@ struct Serve {
   pid_t pid = -1;
   std::string token;  // the bearer the test's client sends ("" = none)
   explicit Serve(std::vector<std::string> extra = {}, std::string bearer = "") : token(std::move(bearer)) {
-    std::vector<std::string> args = {"serve", "--port", std::to_string(port), "--workers", "0", "--data",
-                                     (dir.path / "data").string()};
+    std::vector<std::string> args = {"serve", "--port", std::to_string(port),        "--workers",
+                                     "0",     "--data", (dir.path / "data").string()};
     args.insert(args.end(), extra.begin(), extra.end());
     pid = shpb::testing::spawn_fake(args, dir.path / "serve.out", dir.path / "serve.err");
     up = wait_until([&] { return health_ms() >= 0; }, 30);
@@ -370,9 +372,10 @@ TEST(HttpServer, ALargeSubmissionInFlightDoesNotHoldUpHealth) {
   // 100 x 100 runs (the cap is 10,000): seconds of parsing, validation and expansion on this fake.
   json seeds = json::array(), betas = json::array();
   for (int i = 1; i <= 100; ++i) seeds.push_back(i), betas.push_back(10 * i);
-  const json study = {{"name", "large"},
-                      {"base", {{"type", "fake"}}},
-                      {"axes", {{{"path", "specimen.seed"}, {"values", seeds}}, {{"path", "contact.beta_n"}, {"values", betas}}}}};
+  const json study = {
+      {"name", "large"},
+      {"base", {{"type", "fake"}}},
+      {"axes", {{{"path", "specimen.seed"}, {"values", seeds}}, {{"path", "contact.beta_n"}, {"values", betas}}}}};
   std::atomic<bool> done{false};
   Clock::time_point t_end;
   int submit_status = 0;
@@ -410,7 +413,7 @@ TEST(HttpServer, ForeignPagesCannotCreateOrCancelStudies) {
   ASSERT_TRUE(srv.up) << srv.err();
   // What any web page can send without a preflight: a text/plain POST, with its Origin.
   const Raw create = raw(srv.port, post_request(srv.port, "/api/studies", kStudy,
-                                                 "Origin: http://evil.example\r\nContent-Type: text/plain\r\n"));
+                                                "Origin: http://evil.example\r\nContent-Type: text/plain\r\n"));
   EXPECT_EQ(create.status, 403) << create.body;
   EXPECT_NE(create.body.find("http://evil.example"), std::string::npos) << create.body;
   const Raw no_origin = raw(srv.port, post_request(srv.port, "/api/studies", kStudy, "Content-Type: text/plain\r\n"));
@@ -420,14 +423,14 @@ TEST(HttpServer, ForeignPagesCannotCreateOrCancelStudies) {
 
   ASSERT_EQ(c.Post("/api/studies", kStudy, "application/json")->status, 201);
   const Raw cancel = raw(srv.port, post_request(srv.port, "/api/studies/1/cancel", "",
-                                                 "Origin: http://evil.example\r\nContent-Type: text/plain\r\n"));
+                                                "Origin: http://evil.example\r\nContent-Type: text/plain\r\n"));
   EXPECT_EQ(cancel.status, 403) << cancel.body;
   const Raw cancel_no_type = raw(srv.port, post_request(srv.port, "/api/studies/1/cancel", "", "Origin: null\r\n"));
   EXPECT_EQ(cancel_no_type.status, 403) << cancel_no_type.body;
   EXPECT_EQ(json::parse(c.Get("/api/studies/1")->body)["counts"].value("cancelled", 0), 0);
   // The page's own cancel (same origin, no body) still works.
   const Raw own = raw(srv.port, post_request(srv.port, "/api/studies/1/cancel", "",
-                                              "Origin: http://127.0.0.1:" + std::to_string(srv.port) + "\r\n"));
+                                             "Origin: http://127.0.0.1:" + std::to_string(srv.port) + "\r\n"));
   EXPECT_EQ(own.status, 200) << own.body;
   EXPECT_EQ(json::parse(c.Get("/api/studies/1")->body)["counts"]["cancelled"], 4);
 }
@@ -442,7 +445,8 @@ TEST(HttpServer, AForeignHostIsRefusedUnlessAllowed) {
   EXPECT_EQ(rebound.status, 421) << rebound.body;
   EXPECT_NE(rebound.body.find("evil.example"), std::string::npos);
   EXPECT_EQ(get("evil.example").status, 421);
-  EXPECT_EQ(raw(srv.port, "GET / HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n").status, 421);  // the page too
+  EXPECT_EQ(raw(srv.port, "GET / HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n").status,
+            421);  // the page too
   EXPECT_EQ(get("localhost:" + std::to_string(srv.port)).status, 200);
   EXPECT_EQ(get("shpb.example.org").status, 200);
   EXPECT_EQ(get("127.0.0.1:" + std::to_string(srv.port)).status, 200);
@@ -458,7 +462,8 @@ TEST(HttpServer, BoundToEveryAddressItAnswersForThisHostsNamesOnly) {
   ASSERT_EQ(gethostname(name, sizeof name - 1), 0);
   const auto get = [&](const std::string& host) {
     return raw(srv.port, "GET /api/health HTTP/1.1\r\nHost: " + host +
-                             "\r\nAuthorization: Bearer tok\r\nConnection: close\r\n\r\n").status;
+                             "\r\nAuthorization: Bearer tok\r\nConnection: close\r\n\r\n")
+        .status;
   };
   EXPECT_EQ(get(std::string(name) + ":" + std::to_string(srv.port)), 200);
   EXPECT_EQ(get("10.1.2.3:" + std::to_string(srv.port)), 200);
@@ -473,7 +478,8 @@ TEST(HttpServer, AMalformedAllowHostIsAUsageError) {
                                                 tmp.path / "out", tmp.path / "err");
     EXPECT_EQ(shpb::testing::wait_exit(pid, 30), 2) << bad;
   }
-  EXPECT_NE(shpb::testing::slurp(tmp.path / "err").find("shpb serve: --allow-host expects a host name"), std::string::npos)
+  EXPECT_NE(shpb::testing::slurp(tmp.path / "err").find("shpb serve: --allow-host expects a host name"),
+            std::string::npos)
       << shpb::testing::slurp(tmp.path / "err");
 }
 
@@ -484,25 +490,26 @@ TEST(HttpServer, StudiesOverEightKilobytesGoInAsJsonAndAFormGets415) {
   ASSERT_TRUE(srv.up) << srv.err();
   json seeds = json::array();
   for (int i = 1; i <= 2500; ++i) seeds.push_back(i);
-  const std::string big = json{{"name", "big"}, {"base", {{"type", "fake"}}},
-                               {"axes", {{{"path", "specimen.seed"}, {"values", seeds}}}}}
-                              .dump();
+  const std::string big =
+      json{{"name", "big"}, {"base", {{"type", "fake"}}}, {"axes", {{{"path", "specimen.seed"}, {"values", seeds}}}}}
+          .dump();
   ASSERT_GT(big.size(), 8192u);
-  const Raw form = raw(srv.port, post_request(srv.port, "/api/studies", big,
-                                               "Content-Type: application/x-www-form-urlencoded\r\n"));
+  const Raw form =
+      raw(srv.port, post_request(srv.port, "/api/studies", big, "Content-Type: application/x-www-form-urlencoded\r\n"));
   EXPECT_EQ(form.status, 415) << form.body;
   EXPECT_NE(form.body.find("-H 'Content-Type: application/json' --data-binary @study.json"), std::string::npos)
       << form.body;
-  const Raw json_body = raw(srv.port, post_request(srv.port, "/api/studies", big, "Content-Type: application/json\r\n"));
+  const Raw json_body =
+      raw(srv.port, post_request(srv.port, "/api/studies", big, "Content-Type: application/json\r\n"));
   EXPECT_EQ(json_body.status, 201) << json_body.body;
   const std::string near_limit = std::string(1000000, ' ') + big;  // 1,011,xxx bytes < 1 MiB
   ASSERT_LT(near_limit.size(), 1048576u);
   // The same study padded: an identical submission is answered with the stored one unless asked anew.
-  const Raw large = raw(srv.port, post_request(srv.port, "/api/studies?resubmit=1", near_limit,
-                                               "Content-Type: application/json\r\n"));
+  const Raw large = raw(
+      srv.port, post_request(srv.port, "/api/studies?resubmit=1", near_limit, "Content-Type: application/json\r\n"));
   EXPECT_EQ(large.status, 201) << large.body;
   const Raw over = raw(srv.port, post_request(srv.port, "/api/studies", std::string(1048577, ' '),
-                                               "Content-Type: application/json\r\n"));
+                                              "Content-Type: application/json\r\n"));
   EXPECT_EQ(over.status, 413) << over.body;
   auto c = srv.client();
   EXPECT_EQ(json::parse(c.Get("/api/studies")->body).size(), 2u);
@@ -512,8 +519,8 @@ TEST(HttpServer, OddMethodsAndBadPathsGetPlainAnswers) {
   Serve srv;
   ASSERT_TRUE(srv.up) << srv.err();
   const auto req = [&](const std::string& method, const std::string& path) {
-    return raw(srv.port, method + " " + path +
-                             " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
+    return raw(srv.port,
+               method + " " + path + " HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 0\r\nConnection: close\r\n\r\n");
   };
   const Raw patch = req("PATCH", "/api/studies");
   EXPECT_EQ(patch.status, 405);
@@ -533,7 +540,8 @@ TEST(HttpServer, OddMethodsAndBadPathsGetPlainAnswers) {
   const Raw bare = raw(srv.port, "PATCH /api/studies HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
   EXPECT_EQ(bare.status, 405) << bare.body;
   EXPECT_NE(bare.head.find("\r\nAllow: GET, HEAD, POST"), std::string::npos) << bare.head;
-  const Raw cancel = raw(srv.port, "POST /api/studies/9/cancel HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  const Raw cancel =
+      raw(srv.port, "POST /api/studies/9/cancel HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
   EXPECT_EQ(cancel.status, 404) << cancel.body;  // no study 9, rather than a 400 for the missing length
   const Raw head = req("HEAD", "/api/health");
   EXPECT_EQ(head.status, 200);
@@ -552,7 +560,8 @@ std::string store_h5(const Serve& srv, const std::string& bytes) {
   const std::string id = std::to_string(claim["run_id"].get<int64_t>()), token = claim["token"].get<std::string>();
   const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
   if (!put || put->status != 200) return "";
-  const json done = {{"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
+  const json done = {
+      {"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
   const auto completed = c.Post(("/api/queue/runs/" + id + "/complete").c_str(), done.dump(), "application/json");
   return completed && completed->status == 200 ? id : "";
 }
@@ -607,7 +616,6 @@ TEST(HttpServer, AClientThatReadsNothingIsDroppedAfterTheWriteTimeout) {
   EXPECT_LT(received, bytes.size()) << "the whole file went out: the test's client did not stall the server";
 }
 
-
 // A run.h5 uploaded as a worker would, for a run of a new study (of specimen seed `seed`); the run's id,
 // "" on failure.
 std::string upload_run_h5(httplib::Client& c, int seed, const std::string& bytes) {
@@ -622,7 +630,8 @@ std::string upload_run_h5(httplib::Client& c, int seed, const std::string& bytes
   const std::string token = claim["token"].is_string() ? claim["token"].get<std::string>() : claim["token"].dump();
   const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
   if (!put || put->status != 200) return "";
-  const json done = {{"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
+  const json done = {
+      {"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
   const auto completed = c.Post(("/api/queue/runs/" + id + "/complete").c_str(), done.dump(), "application/json");
   return completed && completed->status == 200 ? id : "";
 }
@@ -634,7 +643,8 @@ TEST(HttpServer, AHostileUploadIsRefusedAtOnceAndAFigureBeingDrawnHoldsUpNoOther
   TempDir dir;
   const fs::path bin = dir.path / "bin", started = dir.path / "started", go = dir.path / "go";
   fs::create_directories(bin);
-  shpb::testing::write_text(bin / "gnuplot", "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" + go.string() +
+  shpb::testing::write_text(bin / "gnuplot", "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" +
+                                                 go.string() +
                                                  "' ]; do sleep 0.02; done\nexec /usr/bin/gnuplot \"$@\"\n");
   fs::permissions(bin / "gnuplot", fs::perms::owner_all);
   const int port = shpb::testing::free_port();
@@ -654,7 +664,12 @@ TEST(HttpServer, AHostileUploadIsRefusedAtOnceAndAFigureBeingDrawnHoldsUpNoOther
   } cleanup{go, pid};
   httplib::Client c("127.0.0.1", port);
   c.set_read_timeout(std::chrono::seconds(20));
-  ASSERT_TRUE(wait_until([&] { const auto r = c.Get("/api/health"); return r && r->status == 200; }, 30));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        const auto r = c.Get("/api/health");
+        return r && r->status == 200;
+      },
+      30));
 
   shpb::testing::write_hostile_run_h5(dir.path / "hostile.h5", shpb::testing::Hostile::huge_chunked);
   const std::string hostile = upload_run_h5(c, 1, shpb::testing::slurp(dir.path / "hostile.h5"));
@@ -665,7 +680,8 @@ TEST(HttpServer, AHostileUploadIsRefusedAtOnceAndAFigureBeingDrawnHoldsUpNoOther
   EXPECT_LT(std::chrono::duration<double>(Clock::now() - t0).count(), 5.0);
   EXPECT_EQ(refused->status, 404) << refused->body;
   EXPECT_NE(refused->body.find("run " + hostile + "'s run.h5: dataset /specimen/stress declares 8589934592 rows"),
-            std::string::npos) << refused->body;
+            std::string::npos)
+      << refused->body;
   EXPECT_EQ(refused->body.find(dir.path.string()), std::string::npos) << refused->body;
 
   shpb::testing::write_synthetic_run_h5(dir.path / "good.h5", {});

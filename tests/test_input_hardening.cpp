@@ -145,10 +145,10 @@ TEST(InlineSamples, SameBitsAsTheCsvFile) {
   write(dir.path / "p.csv", "time_us,stress_MPa\n0,0\n33.3,120.7\n100,250.1\n170,0\n");
   std::vector<InputError> e1, e2;
   const Scene from_file = parse_scene(csv_scene((dir.path / "p.csv").string()), e1);
-  const Scene inline_s = parse_scene(
-      {{"type", "shpb_brazilian"},
-       {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {33.3, 120.7}, {100, 250.1}, {170, 0}}}}}},
-      e2);
+  const Scene inline_s =
+      parse_scene({{"type", "shpb_brazilian"},
+                   {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {33.3, 120.7}, {100, 250.1}, {170, 0}}}}}},
+                  e2);
   ASSERT_TRUE(e1.empty() && e2.empty());
   const auto& a = std::get<Measured>(from_file.shpb.bars.wave);
   const auto& b = std::get<Measured>(inline_s.shpb.bars.wave);
@@ -167,11 +167,11 @@ TEST(InlineSamples, CountAndShapeAreBounded) {
   for (int i = 0; i <= 50000; ++i) many.push_back({i, 1.0});
   const auto errors = validate_scene({{"type", "shpb_brazilian"}, {"wave", {{"shape", "csv"}, {"samples", many}}}});
   EXPECT_NE(error_at(errors, "/wave/samples").find("50001 samples: the limit is 50000"), std::string::npos);
-  const auto bad = validate_scene(
-      {{"type", "shpb_brazilian"}, {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {1, "x"}}}}}});
+  const auto bad =
+      validate_scene({{"type", "shpb_brazilian"}, {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {1, "x"}}}}}});
   EXPECT_NE(error_at(bad, "/wave/samples/1").find("expected [time_us, stress_MPa]"), std::string::npos);
-  const auto order = validate_scene(
-      {{"type", "shpb_brazilian"}, {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {5, 1}, {5, 2}}}}}});
+  const auto order =
+      validate_scene({{"type", "shpb_brazilian"}, {"wave", {{"shape", "csv"}, {"samples", {{0, 0}, {5, 1}, {5, 2}}}}}});
   EXPECT_NE(error_at(order, "/wave/samples").find("sample 2"), std::string::npos);
 }
 
@@ -181,9 +181,10 @@ TEST(RunIdentity, ChangedWaveFileIsANewRunAndNotReused) {
   TempDir dir;
   write(dir.path / "pulse.csv", "0,0\n50,18.1\n100,0\n");
   const json study = {{"name", "csv"},
-                      {"base", {{"type", "shpb_brazilian"},
-                                {"specimen", {{"resolution_scale", 6}}},
-                                {"wave", {{"shape", "csv"}, {"file", "pulse.csv"}}}}}};
+                      {"base",
+                       {{"type", "shpb_brazilian"},
+                        {"specimen", {{"resolution_scale", 6}}},
+                        {"wave", {{"shape", "csv"}, {"file", "pulse.csv"}}}}}};
   const auto ops = solver_ops(dir.path);  // relative to the study file's folder
   const auto first = shpb::runner::plan_study(study, ops);
   ASSERT_TRUE(first.plan) << first_error_path(first);
@@ -205,9 +206,8 @@ TEST(RunIdentity, ChangedWaveFileIsANewRunAndNotReused) {
 
 TEST(PackingCache, ChangedOrCorruptFileIsNotReused) {
   TempDir dir;
-  const json scene = {{"type", "static_brazilian"},
-                      {"specimen", {{"resolution_scale", 6}}},
-                      {"loading", {{"max_strain", 0.002}}}};
+  const json scene = {
+      {"type", "static_brazilian"}, {"specimen", {{"resolution_scale", 6}}}, {"loading", {{"max_strain", 0.002}}}};
   RunOptions o;
   o.packing_cache = dir.path / "packings";
   const json r1 = run_scene(scene, o);
@@ -243,7 +243,8 @@ namespace {
 
 // run_scene with default limits must refuse `scene` in under a second naming `path`, the estimate
 // and the limit; with `raise` the same check passes.
-void expect_cost_refused(const json& scene, const std::string& path, const std::string& name, const std::string& raise_to) {
+void expect_cost_refused(const json& scene, const std::string& path, const std::string& name,
+                         const std::string& raise_to) {
   RunOptions o;
   o.limits = CostLimits{};
   const auto t0 = std::chrono::steady_clock::now();
@@ -276,8 +277,7 @@ TEST(CostLimits, TinyBarElementsAreRefusedFast) {
 }
 
 TEST(CostLimits, TinyTimeStepIsRefusedFast) {
-  expect_cost_refused({{"type", "shpb_brazilian"}, {"solver", {{"dt_s", 1e-300}}}}, "/solver/dt_s", "steps",
-                      "1e305");
+  expect_cost_refused({{"type", "shpb_brazilian"}, {"solver", {{"dt_s", 1e-300}}}}, "/solver/dt_s", "steps", "1e305");
 }
 
 TEST(CostLimits, HugeSpecimenIsRefusedFast) {
@@ -323,8 +323,9 @@ TEST(BoundedJson, OutOfRangeNumberAndDuplicateKeysNameTheirPointer) {
 }
 
 TEST(SceneMessages, RadiiAreQuotedAsWritten) {
-  const auto errors = validate_scene(
-      {{"type", "static_ucs"}, {"specimen", {{"radius_min_mm", 0.3}, {"radius_max_mm", 0.2}, {"resolution_scale", 8}}}});
+  const auto errors =
+      validate_scene({{"type", "static_ucs"},
+                      {"specimen", {{"radius_min_mm", 0.3}, {"radius_max_mm", 0.2}, {"resolution_scale", 8}}}});
   const std::string m = error_at(errors, "/specimen/radius_min_mm");
   EXPECT_NE(m.find("radius_min_mm 0.3 exceeds radius_max_mm 0.2"), std::string::npos) << m;
   EXPECT_EQ(m.find("2.4"), std::string::npos) << m;
@@ -355,9 +356,8 @@ TEST(StudyErrors, PointAtTheStudyEntry) {
   p = shpb::runner::plan_study_text(R"({"base": {"type": "static_ucs", "solver": {"dt_s": 1e309}}})", ops);
   EXPECT_EQ(first_error_path(p), "/base/solver/dt_s");
   // A wave file that is not there: the row that named it.
-  p = shpb::runner::plan_study({{"base", {{"type", "shpb_brazilian"}}},
-                                {"rows", {{{"wave.shape", "csv"}, {"wave.file", "absent.csv"}}}}},
-                               ops);
+  p = shpb::runner::plan_study(
+      {{"base", {{"type", "shpb_brazilian"}}}, {"rows", {{{"wave.shape", "csv"}, {"wave.file", "absent.csv"}}}}}, ops);
   EXPECT_EQ(first_error_path(p), "/rows/0/wave.file");
   // A cost over the limit in a study: refused, and raised by the policy.
   json tiny = {{"base", {{"type", "shpb_brazilian"}, {"solver", {{"dt_s", 1e-300}}}}}};

@@ -117,14 +117,15 @@ namespace {
 
 shpb::api::HttpResponse submit(const fs::path& data, const shpb::api::ServeFlags& flags, const json& study) {
   shpb::runner::Store store(data, shpb::api::solver_scene_ops().results);
-  shpb::api::ServiceContext ctx{store, shpb::api::served_scene_ops(flags, shpb::api::solver_scene_ops()), "",
-                                1 << 20};
+  shpb::api::ServiceContext ctx{store, shpb::api::served_scene_ops(flags, shpb::api::solver_scene_ops()), "", 1 << 20};
   return shpb::api::handle_submit(ctx, study.dump());
 }
 
 json csv_study(const std::string& file) {
-  return {{"base", {{"type", "shpb_brazilian"}, {"specimen", {{"resolution_scale", 6}}},
-                    {"wave", {{"shape", "csv"}, {"file", file}}}}}};
+  return {{"base",
+           {{"type", "shpb_brazilian"},
+            {"specimen", {{"resolution_scale", 6}}},
+            {"wave", {{"shape", "csv"}, {"file", file}}}}}};
 }
 
 }  // namespace
@@ -156,7 +157,8 @@ TEST(ServeInputs, InputDirAcceptsItsFilesOnly) {
   flags.input_dir = (dir.path / "in").string();
   EXPECT_EQ(submit(dir.path / "data", flags, csv_study("pulse.csv")).status, 201);  // relative to the folder
   EXPECT_EQ(submit(dir.path / "data", flags, csv_study((dir.path / "in" / "pulse.csv").string())).status, 201);
-  for (const std::string& escape : {std::string("../secret.csv"), std::string("link.csv"), std::string("/etc/passwd")}) {
+  for (const std::string& escape :
+       {std::string("../secret.csv"), std::string("link.csv"), std::string("/etc/passwd")}) {
     const auto r = submit(dir.path / "data", flags, csv_study(escape));
     EXPECT_EQ(r.status, 400) << escape;
     const json body = json::parse(r.body);
@@ -176,18 +178,21 @@ TEST(ServeInputs, ARecordPathIsConfinedLikeAWaveFile) {
   write(dir.path / "secret.json", "{\"DB_PASSWORD\": 1}\n");
   fs::create_symlink(dir.path / "secret.json", dir.path / "in" / "link.json");
   const auto record_study = [](const std::string& file) {
-    return json{{"base", {{"type", "shpb_brazilian"}, {"specimen", {{"resolution_scale", 6}}}, {"wave", {{"record", file}}}}}};
+    return json{
+        {"base", {{"type", "shpb_brazilian"}, {"specimen", {{"resolution_scale", 6}}}, {"wave", {{"record", file}}}}}};
   };
   shpb::api::ServeFlags flags;
   flags.input_dir = (dir.path / "in").string();
-  for (const std::string& file : {std::string("/etc/passwd"), std::string("/etc/no-such-file"), std::string("../secret.json"),
-                                  std::string("link.json"), std::string("missing.json")}) {
+  for (const std::string& file :
+       {std::string("/etc/passwd"), std::string("/etc/no-such-file"), std::string("../secret.json"),
+        std::string("link.json"), std::string("missing.json")}) {
     const auto r = submit(dir.path / "data", flags, record_study(file));
     EXPECT_EQ(r.status, 400) << file;
     const json body = json::parse(r.body);
     ASSERT_EQ(body["errors"].size(), 1u) << r.body;
     EXPECT_EQ(body["errors"][0]["path"], "/base/wave/record") << file;
-    EXPECT_EQ(body["errors"][0]["message"], "expected the name of a readable file inside the input folder (--input-dir)")
+    EXPECT_EQ(body["errors"][0]["message"],
+              "expected the name of a readable file inside the input folder (--input-dir)")
         << file;
     EXPECT_EQ(r.body.find("root:"), std::string::npos) << r.body;
     EXPECT_EQ(r.body.find("DB_PASSWORD"), std::string::npos) << r.body;

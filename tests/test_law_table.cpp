@@ -84,18 +84,20 @@ TEST(LawTable, SceneNamesItsLawAndRefusesAnUnknownOne) {
   EXPECT_EQ(plain.at("contact").at("rate_velocity"), "filtered");
   EXPECT_EQ(plain.at("contact").at("rate_time_us"), 8.0);
   EXPECT_EQ(plain.at("contact").at("rate_filter_order"), 2);
-  const nlohmann::json paper = resolve_scene({{"type", "static_ucs"}, {"contact", {{"rate_velocity", "instantaneous"}}}});
+  const nlohmann::json paper =
+      resolve_scene({{"type", "static_ucs"}, {"contact", {{"rate_velocity", "instantaneous"}}}});
   EXPECT_EQ(paper.at("contact").at("rate_velocity"), "instantaneous");
   EXPECT_FALSE(paper.at("contact").contains("rate_time_us")) << "the instantaneous law has no filter keys";
   EXPECT_EQ(resolve_scene(paper), paper) << "the resolved form is a fixed point";
-  const auto clash = validate_scene(
-      {{"type", "static_ucs"}, {"contact", {{"law", "linear_bond"}, {"rate_velocity", "filtered"}}}});
+  const auto clash =
+      validate_scene({{"type", "static_ucs"}, {"contact", {{"law", "linear_bond"}, {"rate_velocity", "filtered"}}}});
   ASSERT_EQ(clash.size(), 1u);
   EXPECT_EQ(clash[0].path, "/contact/rate_velocity");
   const auto order = validate_scene({{"type", "static_ucs"}, {"contact", {{"rate_filter_order", 3}}}});
   ASSERT_EQ(order.size(), 1u);
   EXPECT_EQ(order[0].path, "/contact/rate_filter_order");
-  const auto tau = validate_scene({{"type", "static_ucs"}, {"contact", {{"rate_velocity", "instantaneous"}, {"rate_time_us", 4}}}});
+  const auto tau =
+      validate_scene({{"type", "static_ucs"}, {"contact", {{"rate_velocity", "instantaneous"}, {"rate_time_us", 4}}}});
   ASSERT_EQ(tau.size(), 1u) << "a filter key without the filter is an unknown key";
   EXPECT_EQ(tau[0].path, "/contact/rate_time_us");
   const auto errors = validate_scene({{"type", "static_ucs"}, {"contact", {{"law", "no_such_law"}}}});
@@ -119,7 +121,6 @@ TEST(LawTable, LawWithBondStateIsTheSameOnTheFastPathAsThroughTheFullLaw) {
   // Its forces are the linear bond's: the state only records.
   EXPECT_EQ(shaken_run(paper_law(), true).particles.x, full.particles.x);
 }
-
 
 // The filtered rate law (filtered_bond.hpp) in the same loop: with beta' = 0 it is the paper's bond
 // bit for bit (the filter is not even advanced), with beta' > 0 its fast path and its full law give

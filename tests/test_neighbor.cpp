@@ -23,8 +23,7 @@ enum class Layout { uniform, clustered, sparse };
 
 // n spheres with radius uniform in [r_min, ratio * r_min] in a cube of edge `box`; clustered clouds
 // put them in four tight blobs; `far_flung` adds one sphere 1000 box edges away.
-Particles cloud(std::uint64_t seed, std::size_t n, double ratio, Layout layout, double box,
-                bool far_flung) {
+Particles cloud(std::uint64_t seed, std::size_t n, double ratio, Layout layout, double box, bool far_flung) {
   std::mt19937_64 rng(seed);
   const double r_min = 1e-4;
   Particles p;
@@ -47,7 +46,7 @@ struct CloudCase {
   const char* name;
   Layout layout;
   double ratio;
-  double box;       // edge of the cube (m); dense clouds overlap, sparse ones barely touch
+  double box;  // edge of the cube (m); dense clouds overlap, sparse ones barely touch
   bool far_flung;
 };
 
@@ -69,8 +68,8 @@ TEST(FindPairs, EqualsBruteForceOnRandomPolydisperseClouds) {
       for (double skin : {0.0, 2e-5, 3e-4}) {
         const std::vector<Pair> grid = find_pairs(p, skin);
         const std::vector<Pair> brute = find_pairs_brute(p, skin);
-        ASSERT_EQ(grid, brute) << cc.name << ", seed " << seed << ", skin " << skin << ": grid "
-                               << grid.size() << " pairs, brute force " << brute.size();
+        ASSERT_EQ(grid, brute) << cc.name << ", seed " << seed << ", skin " << skin << ": grid " << grid.size()
+                               << " pairs, brute force " << brute.size();
         total_pairs += brute.size();
       }
     }

@@ -69,9 +69,7 @@ bool bitwise_equal(const Packing& a, const Packing& b) {
   return true;
 }
 
-std::string temp_path(const std::string& name) {
-  return (std::filesystem::path(testing::TempDir()) / name).string();
-}
+std::string temp_path(const std::string& name) { return (std::filesystem::path(testing::TempDir()) / name).string(); }
 
 // Fraction of the specimen cylinder not covered by any sphere, from `samples` uniform points
 // (deterministic): the slow obvious reference for measure_packing's porosity.

@@ -32,7 +32,7 @@ double brazilian_stress(const Scene& s, double force) {
 
 struct TempFolder {
   fs::path path = fs::temp_directory_path() / ("shpb-perf-" + std::to_string(::getpid()) + "-" +
-                                                std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+                                               std::to_string(reinterpret_cast<std::uintptr_t>(this)));
   TempFolder() { fs::create_directories(path); }
   ~TempFolder() {
     std::error_code ec;

@@ -38,8 +38,10 @@ struct Api {
   // A whole upload of `bytes` for claim c through the two halves; the response of the second.
   HttpResponse upload(const json& c, const std::string& bytes, std::optional<uint64_t> length = std::nullopt,
                       bool whole = true) {
-    QueueUpload up{std::to_string(c["run_id"].get<int64_t>()), {{"token", c["token"].get<std::string>()}},
-                   "", length ? length : std::optional<uint64_t>(bytes.size())};
+    QueueUpload up{std::to_string(c["run_id"].get<int64_t>()),
+                   {{"token", c["token"].get<std::string>()}},
+                   "",
+                   length ? length : std::optional<uint64_t>(bytes.size())};
     fs::path part;
     if (auto refusal = queue_upload_begin(ctx, up, part)) return *refusal;
     shpb::testing::write_text(part, bytes);
@@ -72,7 +74,8 @@ TEST(HttpQueue, ClaimUploadCompleteStoresTheResultAndTheFile) {
   EXPECT_EQ(c["scene"]["type"], "fake_static");
   EXPECT_EQ(api.post(api.run(c, "heartbeat"), {{"token", c["token"]}, {"lease_s", 30}}).status, 200);
   EXPECT_EQ(api.upload(c, "HDF bytes").status, 200);
-  const HttpResponse done = api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 9.5}}}, {"h5", true}});
+  const HttpResponse done =
+      api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 9.5}}}, {"h5", true}});
   ASSERT_EQ(done.status, 200) << done.body;
   const json info = api.info(1);
   EXPECT_EQ(info["state"], "done");
@@ -88,7 +91,9 @@ TEST(HttpQueue, ClaimUploadCompleteStoresTheResultAndTheFile) {
   const json none = api.claim();
   EXPECT_TRUE(none["claim"].is_null());
   EXPECT_EQ(none["unfinished"], true);
-  EXPECT_EQ(api.post(api.run(c2, "complete"), {{"token", c2["token"]}, {"result", {{"dynamic_strength_MPa", 20}}}}).status, 200);
+  EXPECT_EQ(
+      api.post(api.run(c2, "complete"), {{"token", c2["token"]}, {"result", {{"dynamic_strength_MPa", 20}}}}).status,
+      200);
   EXPECT_TRUE(api.info(2)["h5_path"].is_null());
   EXPECT_EQ(api.claim()["unfinished"], false);
 }
@@ -97,21 +102,27 @@ TEST(HttpQueue, AStaleTokenIsRefusedAfterTheLeaseWasGivenToAnother) {
   Api api;
   const json a = api.claim(0.05)["claim"];
   json b;
-  ASSERT_TRUE(shpb::testing::wait_until([&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
+  ASSERT_TRUE(shpb::testing::wait_until(
+      [&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
   EXPECT_EQ(b["attempt"], 2);
   EXPECT_NE(b["token"], a["token"]);
   const HttpResponse beat = api.post(api.run(a, "heartbeat"), {{"token", a["token"]}, {"lease_s", 30}});
   EXPECT_EQ(beat.status, 409);
   EXPECT_EQ(first_path(beat), "/token");
   EXPECT_EQ(api.upload(a, "old").status, 409);
-  EXPECT_EQ(api.post(api.run(a, "complete"), {{"token", a["token"]}, {"result", {{"peak_stress_MPa", 1}}}}).status, 409);
+  EXPECT_EQ(api.post(api.run(a, "complete"), {{"token", a["token"]}, {"result", {{"peak_stress_MPa", 1}}}}).status,
+            409);
   EXPECT_EQ(api.post(api.run(a, "fail"), {{"token", a["token"]}, {"error", "late"}, {"exit_status", 1}}).status, 409);
   EXPECT_EQ(api.post(api.run(a, "release"), {{"token", a["token"]}}).status, 409);
   EXPECT_EQ(api.info(1)["state"], "running");
   EXPECT_EQ(api.info(1)["attempts"], 2);
   ASSERT_EQ(api.upload(b, "new").status, 200);
-  ASSERT_EQ(api.post(api.run(b, "complete"), {{"token", b["token"]}, {"result", {{"peak_stress_MPa", 2}}}, {"h5", true}}).status, 200);
-  EXPECT_EQ(api.post(api.run(a, "complete"), {{"token", a["token"]}, {"result", {{"peak_stress_MPa", 1}}}}).status, 409);
+  ASSERT_EQ(
+      api.post(api.run(b, "complete"), {{"token", b["token"]}, {"result", {{"peak_stress_MPa", 2}}}, {"h5", true}})
+          .status,
+      200);
+  EXPECT_EQ(api.post(api.run(a, "complete"), {{"token", a["token"]}, {"result", {{"peak_stress_MPa", 1}}}}).status,
+            409);
   EXPECT_EQ(api.info(1)["result"]["peak_stress_MPa"], 2);
   EXPECT_EQ(shpb::testing::slurp(api.store.files().h5_path(api.info(1)["hash"])), "new");
   EXPECT_EQ(api.post("/api/queue/runs/77/heartbeat", {{"token", b["token"]}, {"lease_s", 1}}).status, 404);
@@ -124,7 +135,8 @@ TEST(HttpQueue, ANewClaimDropsTheUploadOfAnAttemptThatNeverCompleted) {
   const fs::path staged = staged_upload(api.store.files(), a["run_id"], a["token"].get<std::string>());
   EXPECT_TRUE(fs::exists(staged));
   json b;
-  ASSERT_TRUE(shpb::testing::wait_until([&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
+  ASSERT_TRUE(shpb::testing::wait_until(
+      [&] { return (b = api.claim()["claim"]).is_object() && b["run_id"] == a["run_id"]; }, 10));
   EXPECT_FALSE(fs::exists(staged));
   EXPECT_TRUE(api.tmp_files().empty());
 }
@@ -140,7 +152,8 @@ TEST(HttpQueue, FailRequeuesThenParksAndReleaseDoesNotCountTheAttempt) {
   EXPECT_EQ(api.info(1)["state"], "queued");
   c = api.claim()["claim"];
   EXPECT_EQ(c["attempt"], 2);
-  ASSERT_EQ(api.post(api.run(c, "fail"), {{"token", c["token"]}, {"error", "boom"}, {"exit_status", nullptr}}).status, 200);
+  ASSERT_EQ(api.post(api.run(c, "fail"), {{"token", c["token"]}, {"error", "boom"}, {"exit_status", nullptr}}).status,
+            200);
   const json info = api.info(1);
   EXPECT_EQ(info["state"], "failed");  // max_attempts 2: parked
   EXPECT_EQ(info["error"], "attempt 2: boom");
@@ -153,7 +166,8 @@ TEST(HttpQueue, CancelledRunRefusesItsHolder) {
   ASSERT_EQ(api.call("POST", "/api/studies/1/cancel").status, 200);
   const HttpResponse beat = api.post(api.run(c, "heartbeat"), {{"token", c["token"]}, {"lease_s", 30}});
   EXPECT_EQ(beat.status, 409);
-  EXPECT_NE(json::parse(beat.body)["errors"][0]["message"].get<std::string>().find("run state: cancelled"), std::string::npos);
+  EXPECT_NE(json::parse(beat.body)["errors"][0]["message"].get<std::string>().find("run state: cancelled"),
+            std::string::npos);
   EXPECT_EQ(api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", json::object()}}).status, 409);
   EXPECT_EQ(api.info(1)["state"], "cancelled");
 }
@@ -177,14 +191,18 @@ TEST(HttpQueue, BadBodiesNameTheFieldAndChangeNothing) {
   expect_400("/api/queue/claim", R"({"owner": "", "lease_s": 1})", "/owner", "non-empty");
   expect_400("/api/queue/claim", "[1]", "", "expected a JSON object");
   expect_400("/api/queue/claim", "{\"owner\":", "", "not JSON");
-  expect_400(api.run(c, "heartbeat"), R"({"token": "1", "lease_s": 3})", "/token", "32 hex digits), got a string of 1 characters");
+  expect_400(api.run(c, "heartbeat"), R"({"token": "1", "lease_s": 3})", "/token",
+             "32 hex digits), got a string of 1 characters");
   expect_400(api.run(c, "heartbeat"), R"({"token": 1, "lease_s": 3})", "/token", "32 hex digits), got number");
   const std::string t = c["token"];
-  expect_400(api.run(c, "heartbeat"), R"({"token": ")" + t + R"(", "lease_s": 3, "extra": 0})", "/extra", "unknown key");
-  expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": [1]})", "/result", "expected a JSON object");
+  expect_400(api.run(c, "heartbeat"), R"({"token": ")" + t + R"(", "lease_s": 3, "extra": 0})", "/extra",
+             "unknown key");
+  expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": [1]})", "/result",
+             "expected a JSON object");
   expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": {}, "h5": "yes"})", "/h5", "true or false");
   expect_400(api.run(c, "complete"), R"({"token": ")" + t + R"(", "result": {}, "h5": true})", "/h5", "no HDF5 upload");
-  expect_400(api.run(c, "fail"), R"({"token": ")" + t + R"(", "error": "x", "exit_status": 999})", "/exit_status", "[0, 255], got 999");
+  expect_400(api.run(c, "fail"), R"({"token": ")" + t + R"(", "error": "x", "exit_status": 999})", "/exit_status",
+             "[0, 255], got 999");
   expect_400(api.run(c, "fail"), R"({"token": ")" + t + R"(", "exit_status": 1})", "/error", "missing");
   const json info = api.info(1);
   EXPECT_EQ(info["state"], "running");
@@ -212,7 +230,8 @@ TEST(HttpQueue, PartialOversizedOrUnlengthedUploadsStoreNothing) {
   QueueUpload bad_token{"1", {{"token", "abc"}}, "", 3};
   EXPECT_EQ(first_path(*queue_upload_begin(api.ctx, bad_token, part)), "token");
   EXPECT_TRUE(api.tmp_files().empty());
-  EXPECT_EQ(api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", json::object()}, {"h5", true}}).status, 400);
+  EXPECT_EQ(api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", json::object()}, {"h5", true}}).status,
+            400);
   EXPECT_EQ(api.info(1)["state"], "running");
   EXPECT_TRUE(fs::is_empty(api.store.files().root() / "runs"));
 }

@@ -34,7 +34,9 @@ namespace {
 // A coarse compression scene (resolution scale 4, 866 particles); the full particle window, so that
 // the gauges record the whole pulse as a lab's would.
 json coarse_compression() {
-  return {{"type", "shpb_compression"}, {"specimen", {{"resolution_scale", 4.0}}}, {"wave", {{"preset", "wave2"}}},
+  return {{"type", "shpb_compression"},
+          {"specimen", {{"resolution_scale", 4.0}}},
+          {"wave", {{"preset", "wave2"}}},
           {"bars", {{"stop_drop", 0.0}}}};
 }
 
@@ -62,17 +64,32 @@ Simulated simulate(const json& scene) {
 
 // The description of the lab file make_record writes (Table 3 bars, Table 5 gauges, 12.7 mm cylinder).
 json description() {
-  return {{"format", {{"header_lines", 3}, {"separator", ";"}, {"decimal", ","},
-                      {"columns", {"Zeit", "inc_a", "inc_b", "tr_a", "tr_b"}}, {"time_column", "Zeit"},
-                      {"time_unit", "s"}}},
-          {"channels", {{"unit", "V"}, {"gain", {{"bridge_factor", 2}, {"gauge_factor", 2.1}, {"excitation_V", 10},
-                                                 {"amplifier_gain", 100}}}}},
-          {"bars", {{"modulus_GPa", 200}, {"density_kg_m3", 8100}, {"diameter_mm", 12.7}, {"poisson", 0.29},
-                    {"incident_length_mm", 1830}, {"transmission_length_mm", 1218}}},
-          {"gauges", {{"incident", {{{"distance_mm", 930}, {"columns", {"inc_a", "inc_b"}}}}},
-                      {"transmission", {{{"distance_mm", 605}, {"columns", {"tr_a", "tr_b"}}}}}}},
-          {"specimen", {{"type", "compression"}, {"diameter_mm", 12.7}, {"length_mm", 12.7}, {"modulus_GPa", 27.3},
-                        {"poisson", 0.162}}}};
+  return {{"format",
+           {{"header_lines", 3},
+            {"separator", ";"},
+            {"decimal", ","},
+            {"columns", {"Zeit", "inc_a", "inc_b", "tr_a", "tr_b"}},
+            {"time_column", "Zeit"},
+            {"time_unit", "s"}}},
+          {"channels",
+           {{"unit", "V"},
+            {"gain", {{"bridge_factor", 2}, {"gauge_factor", 2.1}, {"excitation_V", 10}, {"amplifier_gain", 100}}}}},
+          {"bars",
+           {{"modulus_GPa", 200},
+            {"density_kg_m3", 8100},
+            {"diameter_mm", 12.7},
+            {"poisson", 0.29},
+            {"incident_length_mm", 1830},
+            {"transmission_length_mm", 1218}}},
+          {"gauges",
+           {{"incident", {{{"distance_mm", 930}, {"columns", {"inc_a", "inc_b"}}}}},
+            {"transmission", {{{"distance_mm", 605}, {"columns", {"tr_a", "tr_b"}}}}}}},
+          {"specimen",
+           {{"type", "compression"},
+            {"diameter_mm", 12.7},
+            {"length_mm", 12.7},
+            {"modulus_GPa", 27.3},
+            {"poisson", 0.162}}}};
 }
 
 // The simulation's gauges as a lab file: V = eps / g + offset + noise, g = 4 / (n GF V_ex G); each
@@ -142,7 +159,8 @@ void expect_recovers(const WaveAnalysis& a, const Simulated& sim, double rate1_t
     EXPECT_NEAR(a.strain_rate[k], expected, (k == 0 ? rate1_tolerance : 0.01) * std::abs(expected))
         << "strain rate " << k + 1;
   }
-  EXPECT_NEAR(a.loading_rate_Pa_s / 1e9, sim.field("loading_rate_GPa_per_s"), 0.01 * sim.field("loading_rate_GPa_per_s"));
+  EXPECT_NEAR(a.loading_rate_Pa_s / 1e9, sim.field("loading_rate_GPa_per_s"),
+              0.01 * sim.field("loading_rate_GPa_per_s"));
 }
 
 }  // namespace
@@ -227,7 +245,8 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
   write_import(import_record(read_record_file(dir / "test1.txt", d), d), d, dir / "out", "test1.txt");
   std::ifstream in(dir / "out" / "scene.json");
   json scene = json::parse(in);
-  EXPECT_EQ(scene["wave"]["record"], std::filesystem::absolute(dir / "out" / "record.json").lexically_normal().string());
+  EXPECT_EQ(scene["wave"]["record"],
+            std::filesystem::absolute(dir / "out" / "record.json").lexically_normal().string());
   EXPECT_EQ(scene["specimen"]["density_kg_m3"], 2700.0);
   EXPECT_EQ(scene["specimen"]["resolution_scale"], 4.0);
   RunOptions options;
@@ -242,7 +261,8 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
   EXPECT_EQ(cmp["options"]["definitions"], "isrm");
   EXPECT_EQ(cmp["options"]["stress"], "mean");
   EXPECT_NE(cmp["definitions"]["stress"].get<std::string>().find("3-wave"), std::string::npos);
-  EXPECT_NEAR(cmp["strain_rate_rise_per_s"]["simulated"].get<double>(), cmp["strain_rate_rise_per_s"]["measured"].get<double>(),
+  EXPECT_NEAR(cmp["strain_rate_rise_per_s"]["simulated"].get<double>(),
+              cmp["strain_rate_rise_per_s"]["measured"].get<double>(),
               0.1 * cmp["strain_rate_rise_per_s"]["measured"].get<double>());
   // The comparison's clock is named: the run's time of its t = 0 is L_i / c.
   EXPECT_NEAR(cmp["run_clock_offset_us"].get<double>(), 1830.0 / std::sqrt(200e9 / 8100.0) * 1e3, 1e-6);
@@ -250,7 +270,8 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
               result["peak_time_us"].get<double>() - cmp["run_clock_offset_us"].get<double>(), 1e-9);
   // The run's own (1-wave) peak on the comparison's clock lies in the comparison window, near the
   // measured 1-wave peak.
-  EXPECT_NEAR(cmp["run_result"]["peak_time_us"].get<double>(), cmp["measured_analysis"]["peak_time_us"].get<double>(), 15.0);
+  EXPECT_NEAR(cmp["run_result"]["peak_time_us"].get<double>(), cmp["measured_analysis"]["peak_time_us"].get<double>(),
+              15.0);
   EXPECT_EQ(result["particles"], 866);
   EXPECT_LT(cmp["reflected"]["rms_relative"].get<double>(), 0.1);
   EXPECT_LT(cmp["transmitted"]["rms_relative"].get<double>(), 0.15);
@@ -322,32 +343,45 @@ TEST(LabRecord, BadRecordsNameTheLineAndColumn) {
   // The description's errors name their key.
   json bad = description();
   bad["bars"]["modulus_GPa"] = -5;
-  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("descr.json: /bars/modulus_GPa"), std::string::npos);
-  bad = description();
-  bad["gauges"]["incident"][0]["columns"] = {"inc_x"};
-  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("/gauges/incident/0/columns/0"), std::string::npos);
-  bad = description();
-  bad["gauges"]["transmission"].push_back({{"distance_mm", 300}, {"columns", {"tr_a"}}});
-  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("/gauges/transmission: 2 stations: expected one"),
+  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("descr.json: /bars/modulus_GPa"),
             std::string::npos);
   bad = description();
+  bad["gauges"]["incident"][0]["columns"] = {"inc_x"};
+  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("/gauges/incident/0/columns/0"),
+            std::string::npos);
+  bad = description();
+  bad["gauges"]["transmission"].push_back({{"distance_mm", 300}, {"columns", {"tr_a"}}});
+  EXPECT_NE(
+      error_of([&] { parse_description(bad, "descr.json"); }).find("/gauges/transmission: 2 stations: expected one"),
+      std::string::npos);
+  bad = description();
   bad["format"]["separtor"] = ";";
-  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("/format/separtor: unknown key"), std::string::npos);
+  EXPECT_NE(error_of([&] { parse_description(bad, "descr.json"); }).find("/format/separtor: unknown key"),
+            std::string::npos);
 }
 
 // The scene checks: a specimen wider than the bars, bars whose end reflections return before the
 // pulse's peak; a 575 us pulse on 1.25 m gauges is accepted and separated with the applied wave.
 TEST(LabRecord, SceneChecksForLabBars) {
-  json j = {{"type", "shpb_compression"}, {"specimen", {{"diameter_mm", 41}, {"thickness_mm", 40}, {"resolution_scale", 10}}},
-            {"bars", {{"modulus_GPa", 110}, {"density_kg_m3", 4430}, {"diameter_mm", 40}, {"incident_length_mm", 2500},
-                      {"transmission_length_mm", 2000}, {"incident_gauge_mm", 1250}, {"transmission_gauge_mm", 1000}}},
-            {"wave", {{"shape", "trapezoid"}, {"amplitude_MPa", 100}, {"rise_us", 100}, {"plateau_us", 375}, {"fall_us", 100}}}};
+  json j = {
+      {"type", "shpb_compression"},
+      {"specimen", {{"diameter_mm", 41}, {"thickness_mm", 40}, {"resolution_scale", 10}}},
+      {"bars",
+       {{"modulus_GPa", 110},
+        {"density_kg_m3", 4430},
+        {"diameter_mm", 40},
+        {"incident_length_mm", 2500},
+        {"transmission_length_mm", 2000},
+        {"incident_gauge_mm", 1250},
+        {"transmission_gauge_mm", 1000}}},
+      {"wave",
+       {{"shape", "trapezoid"}, {"amplitude_MPa", 100}, {"rise_us", 100}, {"plateau_us", 375}, {"fall_us", 100}}}};
   auto errors = validate_scene(j);
   ASSERT_EQ(errors.size(), 1u);
   EXPECT_EQ(errors[0].path, "/specimen/diameter_mm");
   EXPECT_NE(errors[0].message.find("41 mm is wider than the bars (/bars/diameter_mm 40 mm)"), std::string::npos);
   j["bars"]["diameter_mm"] = 50;
-  EXPECT_TRUE(validate_scene(j).empty());  // 575 us > 2 x 1.25 m / c = 498 us: accepted now
+  EXPECT_TRUE(validate_scene(j).empty());      // 575 us > 2 x 1.25 m / c = 498 us: accepted now
   j["bars"]["transmission_length_mm"] = 1050;  // its end returns the wave 2 x 50 mm / c = 20 us later
   errors = validate_scene(j);
   ASSERT_EQ(errors.size(), 1u);
@@ -362,7 +396,7 @@ TEST(LabRecord, LongPulseIsSeparatedWithTheAppliedWave) {
   j["wave"] = {{"shape", "trapezoid"}, {"amplitude_MPa", 200}, {"rise_us", 100}, {"plateau_us", 150}, {"fall_us", 100}};
   j["bars"] = {{"incident_length_mm", 2400}, {"transmission_length_mm", 1218}, {"incident_gauge_mm", 1500}};
   const json far = run_scene(j, RunOptions{});  // 350 us < 2 x 1.5 m / c = 604 us: the time split
-  j["bars"]["incident_gauge_mm"] = 800;          // 350 us > 2 x 0.8 m / c = 322 us: overlapping
+  j["bars"]["incident_gauge_mm"] = 800;         // 350 us > 2 x 0.8 m / c = 322 us: overlapping
   const json near = run_scene(j, RunOptions{});
   EXPECT_NEAR(near["dynamic_strength_MPa"].get<double>(), far["dynamic_strength_MPa"].get<double>(), 1e-9);
   EXPECT_NEAR(near["strain_rate_1_per_s"].get<double>(), far["strain_rate_1_per_s"].get<double>(),
@@ -395,13 +429,20 @@ TEST(LabRecord, OverlappingPulseTwoGaugeImport) {
     const double et = T(tf - 1.0 / c);
     o << t << "," << e1 * 1e6 << "," << e2 * 1e6 << "," << et * 1e6 << "\n";
   }
-  json dj = {{"format", {{"header_lines", 1}, {"separator", ","}, {"columns", {"t", "i1", "i2", "tr"}}}},
-             {"channels", {{"unit", "microstrain"}}},
-             {"bars", {{"modulus_GPa", 110}, {"density_kg_m3", 4430}, {"diameter_mm", 50}, {"poisson", 0.34},
-                       {"incident_length_mm", 3000}, {"transmission_length_mm", 2500}}},
-             {"gauges", {{"incident", {{{"distance_mm", 1250}, {"columns", {"i1"}}}, {{"distance_mm", 750}, {"columns", {"i2"}}}}},
-                         {"transmission", {{{"distance_mm", 1000}, {"columns", {"tr"}}}}}}},
-             {"specimen", {{"type", "compression"}, {"diameter_mm", 41}, {"length_mm", 40}, {"modulus_GPa", 14}}}};
+  json dj = {
+      {"format", {{"header_lines", 1}, {"separator", ","}, {"columns", {"t", "i1", "i2", "tr"}}}},
+      {"channels", {{"unit", "microstrain"}}},
+      {"bars",
+       {{"modulus_GPa", 110},
+        {"density_kg_m3", 4430},
+        {"diameter_mm", 50},
+        {"poisson", 0.34},
+        {"incident_length_mm", 3000},
+        {"transmission_length_mm", 2500}}},
+      {"gauges",
+       {{"incident", {{{"distance_mm", 1250}, {"columns", {"i1"}}}, {{"distance_mm", 750}, {"columns", {"i2"}}}}},
+        {"transmission", {{{"distance_mm", 1000}, {"columns", {"tr"}}}}}}},
+      {"specimen", {{"type", "compression"}, {"diameter_mm", 41}, {"length_mm", 40}, {"modulus_GPa", 14}}}};
   const RecordDescription d = parse_description(dj, "descr");
   const ImportedRecord r = import_record(read_record_text(o.str(), d, "synthetic.csv"), d);
   EXPECT_EQ(r.separation, "two_gauge");
@@ -450,23 +491,30 @@ TEST(LabRecord, CommandLine) {
                                  (dir / "descr.json").string(), "--out", (dir / "out").string()});
   ASSERT_EQ(code, 0);
   EXPECT_EQ(json::parse(text)["separation"], "time_window");
-  const auto [code2, text2] = cli({"record", "analyse", (dir / "out").string(), "--stress", "mean", "--strain-rate", "three_wave"});
+  const auto [code2, text2] =
+      cli({"record", "analyse", (dir / "out").string(), "--stress", "mean", "--strain-rate", "three_wave"});
   ASSERT_EQ(code2, 0);
   const json a = json::parse(text2);
   EXPECT_EQ(a["options"]["stress"], "mean");
   EXPECT_NE(a["definitions"]["strain_rate_1"].get<std::string>().find("3-wave"), std::string::npos);
   EXPECT_GT(a["dynamic_strength_MPa"].get<double>(), 0.0);
   // The rise rate's fractions as options, named in the output; a window that is no window exits 2.
-  const auto [code4, text4] = cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.3", "--rate-rise-to", "0.9"});
+  const auto [code4, text4] =
+      cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.3", "--rate-rise-to", "0.9"});
   ASSERT_EQ(code4, 0);
   const json a4 = json::parse(text4);
   EXPECT_EQ(a4["options"]["rate_rise_from"], 0.3);
-  EXPECT_NE(a4["definitions"]["strain_rate_rise"].get<std::string>().find("from 30 % of the peak stress (on the rise) to 90 %"),
+  EXPECT_NE(a4["definitions"]["strain_rate_rise"].get<std::string>().find(
+                "from 30 % of the peak stress (on the rise) to 90 %"),
             std::string::npos);
   EXPECT_GT(a4["strain_rate_rise_per_s"].get<double>(), 0.0);
   std::string bad_window;
-  EXPECT_EQ(cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.9", "--rate-rise-to", "0.5"}, &bad_window).first, 2);
-  EXPECT_NE(bad_window.find("shpb record analyse: analysis: the rise rate's fractions"), std::string::npos) << bad_window;
+  EXPECT_EQ(cli({"record", "analyse", (dir / "out").string(), "--rate-rise-from", "0.9", "--rate-rise-to", "0.5"},
+                &bad_window)
+                .first,
+            2);
+  EXPECT_NE(bad_window.find("shpb record analyse: analysis: the rise rate's fractions"), std::string::npos)
+      << bad_window;
   EXPECT_EQ(json::parse(text)["bar_poisson_source"], "/bars/poisson");
   // Without /bars/poisson the 0.3 default is stated, in record.json and on stderr.
   json no_nu = description();
@@ -474,21 +522,26 @@ TEST(LabRecord, CommandLine) {
   std::ofstream(dir / "descr_nu.json") << no_nu.dump();
   std::string note;
   const auto [code_nu, text_nu] = cli({"record", "import", (dir / "test1.txt").string(), "--describe",
-                                       (dir / "descr_nu.json").string(), "--out", (dir / "nu").string()}, &note);
+                                       (dir / "descr_nu.json").string(), "--out", (dir / "nu").string()},
+                                      &note);
   ASSERT_EQ(code_nu, 0);
   EXPECT_EQ(json::parse(text_nu)["bar_poisson_source"], "default 0.3 (no /bars/poisson)");
   EXPECT_NE(note.find("the bars' Poisson's ratio is the default 0.3"), std::string::npos) << note;
   std::ofstream(dir / "bad.txt") << "h1\nh2\nh3\n0,0;0,1;0,2;0,3;0,4\n1,0e-6;0,1;x;0,3;0,4\n";
   std::string err;
   EXPECT_EQ(cli({"record", "import", (dir / "bad.txt").string(), "--describe", (dir / "descr.json").string(), "--out",
-                 (dir / "bad").string()}, &err).first, 2);
+                 (dir / "bad").string()},
+                &err)
+                .first,
+            2);
   EXPECT_EQ(err, "shpb record import: bad.txt:5: column 3 (inc_b): 'x' is not a finite number\n");
   EXPECT_FALSE(std::filesystem::exists(dir / "bad"));  // nothing written
   EXPECT_EQ(cli({"record", "analyse", (dir / "nothing").string()}, &err).first, 2);
   EXPECT_NE(err.find("shpb record analyse: "), std::string::npos);
   // The dispersion correction on 12.7 mm bars and this 100 us rise moves the strength little.
-  const auto [code3, text3] = cli({"record", "import", (dir / "test1.txt").string(), "--describe", (dir / "descr.json").string(),
-                                   "--out", (dir / "disp").string(), "--dispersion-correction"});
+  const auto [code3, text3] =
+      cli({"record", "import", (dir / "test1.txt").string(), "--describe", (dir / "descr.json").string(), "--out",
+           (dir / "disp").string(), "--dispersion-correction"});
   ASSERT_EQ(code3, 0);
   EXPECT_TRUE(json::parse(text3)["dispersion_correction"].get<bool>());
   const json b = json::parse(cli({"record", "analyse", (dir / "disp").string()}).second);
@@ -571,13 +624,23 @@ struct TitaniumRig {
     return o.str();
   }
   json description() const {
-    return {{"format", {{"header_lines", 2}, {"separator", ";"}, {"decimal", ","},
-                        {"columns", {"t", "I1", "I2", "T1", "T2"}}, {"time_unit", "us"}}},
+    return {{"format",
+             {{"header_lines", 2},
+              {"separator", ";"},
+              {"decimal", ","},
+              {"columns", {"t", "I1", "I2", "T1", "T2"}},
+              {"time_unit", "us"}}},
             {"channels", {{"unit", "V"}, {"gain", {{"strain_per_volt", strain_per_volt}}}}},
-            {"bars", {{"modulus_GPa", E / 1e9}, {"density_kg_m3", rho}, {"diameter_mm", 50}, {"poisson", 0.34},
-                      {"incident_length_mm", Li * 1e3}, {"transmission_length_mm", Lt * 1e3}}},
-            {"gauges", {{"incident", {{{"distance_mm", gi * 1e3}, {"columns", {"I1", "I2"}}}}},
-                        {"transmission", {{{"distance_mm", gt * 1e3}, {"columns", {"T1", "T2"}}}}}}},
+            {"bars",
+             {{"modulus_GPa", E / 1e9},
+              {"density_kg_m3", rho},
+              {"diameter_mm", 50},
+              {"poisson", 0.34},
+              {"incident_length_mm", Li * 1e3},
+              {"transmission_length_mm", Lt * 1e3}}},
+            {"gauges",
+             {{"incident", {{{"distance_mm", gi * 1e3}, {"columns", {"I1", "I2"}}}}},
+              {"transmission", {{{"distance_mm", gt * 1e3}, {"columns", {"T1", "T2"}}}}}}},
             {"specimen", {{"type", "compression"}, {"diameter_mm", 41}, {"length_mm", 40}, {"modulus_GPa", 14}}}};
   }
 };
@@ -611,7 +674,8 @@ TEST(LabRecordShaped, ToeDoesNotMoveTheFrontOrTheBaseline) {
     EXPECT_NEAR(r.end_s, at_gauge + 400e-6 - level * fall, 1.5e-6) << "toe " << toe;
     EXPECT_GT(r.toe_start_s, at_gauge);
     EXPECT_LT(r.toe_start_s, at_gauge + 0.5 * toe * rise) << "toe " << toe;
-    EXPECT_NEAR(r.reflected_arrival_s - r.end_s, 2 * rig.gi / c - 400e-6 + (r.toe_start_s - at_gauge) + level * fall, 1.5e-6);
+    EXPECT_NEAR(r.reflected_arrival_s - r.end_s, 2 * rig.gi / c - 400e-6 + (r.toe_start_s - at_gauge) + level * fall,
+                1.5e-6);
     EXPECT_GT(r.reflected_arrival_s - r.end_s, 90e-6);
     EXPECT_NEAR(r.pulse_duration_s, 400e-6 - (r.toe_start_s - at_gauge) - level * fall, 1.5e-6);
     // Offsets 0.05 and -0.03 V exactly, the noise of the pair mean 10 / sqrt(2) microstrain within 10 %.
@@ -658,10 +722,13 @@ TEST(LabRecordShaped, OverlapRefusalCountsThePulseOnly) {
 TEST(LabRecordShaped, StationsAtOneDistance) {
   TitaniumRig rig;
   json dj = rig.description();
-  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}}, {{"distance_mm", 1250}, {"columns", {"I2"}}}};
+  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}},
+                              {{"distance_mm", 1250}, {"columns", {"I2"}}}};
   const std::string e = error_of([&] { parse_description(dj, "descr.json"); });
-  EXPECT_NE(e.find("descr.json: /gauges/incident/1/distance_mm: 1250 mm: the two incident stations lie at one distance"),
-            std::string::npos) << e;
+  EXPECT_NE(
+      e.find("descr.json: /gauges/incident/1/distance_mm: 1250 mm: the two incident stations lie at one distance"),
+      std::string::npos)
+      << e;
   EXPECT_NE(e.find("one station with two columns"), std::string::npos) << e;
 }
 
@@ -674,12 +741,14 @@ TEST(LabRecordShaped, MadeUpStationSeparation) {
   const auto R = [&](double t) { return -0.6 * I(t); };
   const auto T = [&](double t) { return 0.4 * I(t); };
   json dj = rig.description();
-  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}}, {{"distance_mm", 750}, {"columns", {"I2"}}}};
+  dj["gauges"]["incident"] = {{{"distance_mm", 1250}, {"columns", {"I1"}}},
+                              {{"distance_mm", 750}, {"columns", {"I2"}}}};
   const std::string e = error_of([&] { import_text(rig.record(I, R, T), dj); });
   EXPECT_NE(e.find("/gauges/incident/1/distance_mm: the incident wave reaches station 1 (750 mm) 0 us after station 0 "
                    "(1250 mm) by the record (its half-rise), where the declared distances give 100.34 us: the record "
                    "puts the stations 0 mm apart"),
-            std::string::npos) << e;  // (1250 - 750) mm / c = 100.34 us
+            std::string::npos)
+      << e;  // (1250 - 750) mm / c = 100.34 us
   EXPECT_NE(e.find("one station with"), std::string::npos) << e;
 }
 
@@ -766,11 +835,14 @@ TEST(LabRecordShaped, RiseStrainRateClosedForm) {
   o.rise_to = 0.9;
   const WaveAnalysis w2 = analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o);
   EXPECT_NEAR(w2.rise_strain_rate, expected(0.3, 0.9), 0.002 * expected(0.3, 0.9));
-  EXPECT_NE(w2.fields["definitions"]["strain_rate_rise"].get<std::string>().find("from 30 % of the peak stress (on the rise) to 90 %"),
+  EXPECT_NE(w2.fields["definitions"]["strain_rate_rise"].get<std::string>().find(
+                "from 30 % of the peak stress (on the rise) to 90 %"),
             std::string::npos);
   o.rise_from = 0.9;
   o.rise_to = 0.5;
-  EXPECT_NE(error_of([&] { analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o); }).find("expected 0 < from < to <= 1"),
+  EXPECT_NE(error_of([&] {
+              analyse_waves(FaceStrains{inc, refl, trans}, bars, sp, o);
+            }).find("expected 0 < from < to <= 1"),
             std::string::npos);
 }
 
@@ -792,22 +864,38 @@ TEST(LabRecordShaped, DescriptionReadsAreBounded) {
   dj.replace(at, 17, "\"modulus_GPa\":1e999");
   std::ofstream(dir / "overflow.json") << dj;
   std::string err;
-  EXPECT_EQ(cli({"record", "import", (dir / "rec.txt").string(), "--describe", (dir / "overflow.json").string(), "--out",
-                 (dir / "out").string()}, &err).first, 2);
-  EXPECT_EQ(err, "shpb record import: overflow.json: /bars/modulus_GPa: a number beyond the range of a double "
-                 "(expected a finite number)\n");
+  EXPECT_EQ(cli({"record", "import", (dir / "rec.txt").string(), "--describe", (dir / "overflow.json").string(),
+                 "--out", (dir / "out").string()},
+                &err)
+                .first,
+            2);
+  EXPECT_EQ(err,
+            "shpb record import: overflow.json: /bars/modulus_GPa: a number beyond the range of a double "
+            "(expected a finite number)\n");
   ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
   EXPECT_EQ(cli({"record", "import", (dir / "rec.txt").string(), "--describe", (dir / "fifo").string(), "--out",
-                 (dir / "out").string()}, &err).first, 2);
+                 (dir / "out").string()},
+                &err)
+                .first,
+            2);
   EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
   EXPECT_EQ(cli({"record", "import", "/dev/zero", "--describe", (dir / "overflow.json").string(), "--out",
-                 (dir / "out").string()}, &err).first, 2);
+                 (dir / "out").string()},
+                &err)
+                .first,
+            2);
   std::ofstream(dir / "descr.json") << rig.description().dump();
   EXPECT_EQ(cli({"record", "import", "/dev/zero", "--describe", (dir / "descr.json").string(), "--out",
-                 (dir / "out").string()}, &err).first, 2);
+                 (dir / "out").string()},
+                &err)
+                .first,
+            2);
   EXPECT_NE(err.find("/dev/zero: not a regular file"), std::string::npos) << err;
   EXPECT_EQ(cli({"record", "import", (dir / "fifo").string(), "--describe", (dir / "descr.json").string(), "--out",
-                 (dir / "out").string()}, &err).first, 2);
+                 (dir / "out").string()},
+                &err)
+                .first,
+            2);
   EXPECT_NE(err.find("not a regular file"), std::string::npos) << err;
   EXPECT_FALSE(std::filesystem::exists(dir / "out"));
   // --out naming a file is an input error too.
@@ -815,10 +903,14 @@ TEST(LabRecordShaped, DescriptionReadsAreBounded) {
   {
     TitaniumRig ti;
     const auto I = [&](double t) { return -800e-6 * shaped(t, 1.0, 150e-6, 0.3, 150e-6, 100e-6); };
-    std::ofstream(dir / "ti.txt") << ti.record(I, [&](double t) { return -0.6 * I(t); }, [&](double t) { return 0.4 * I(t); });
+    std::ofstream(dir / "ti.txt") << ti.record(
+        I, [&](double t) { return -0.6 * I(t); }, [&](double t) { return 0.4 * I(t); });
   }
   EXPECT_EQ(cli({"record", "import", (dir / "ti.txt").string(), "--describe", (dir / "descr.json").string(), "--out",
-                 (dir / "a_file").string()}, &err).first, 2);
+                 (dir / "a_file").string()},
+                &err)
+                .first,
+            2);
   EXPECT_NE(err.find("shpb record import: --out '"), std::string::npos) << err;
   // shpb --version prints the solver's version.
   const auto [code, text] = cli({"--version"});

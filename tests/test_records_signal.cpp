@@ -60,7 +60,8 @@ TEST(PochhammerChree, LongWavelengthLimitAndRayleighCorrection) {
       const double rayleigh = 1.0 - nu * nu * std::numbers::pi * std::numbers::pi * x * x;
       // Rayleigh's correction is the first term of the expansion: its error is O(x^4).
       EXPECT_NEAR(1.0 - exact, 1.0 - rayleigh, 0.03 * (1.0 - rayleigh) + 1e-9) << "nu " << nu << " a/L " << x;
-      EXPECT_NEAR(pochhammer_chree_residual(exact, x, nu) / pochhammer_chree_residual(0.5 * (1 + exact), x, nu), 0.0, 1e-6);
+      EXPECT_NEAR(pochhammer_chree_residual(exact, x, nu) / pochhammer_chree_residual(0.5 * (1 + exact), x, nu), 0.0,
+                  1e-6);
     }
   }
 }
@@ -119,7 +120,8 @@ TEST(PochhammerChree, DispersivePropagation) {
   for (std::size_t i = 0; i < n; ++i) s.values[i] = half_sine(s.time(i), 100e-6, 100e-6, 1e-3);
   const Signal thin = propagate_dispersive(s, 1.0, DispersionModel{c0, 0.3, 1e-5});
   double worst = 0;
-  for (std::size_t i = 0; i < n; ++i) worst = std::max(worst, std::abs(value_at(thin, s.time(i) + 1.0 / c0) - s.values[i]));
+  for (std::size_t i = 0; i < n; ++i)
+    worst = std::max(worst, std::abs(value_at(thin, s.time(i) + 1.0 / c0) - s.values[i]));
   EXPECT_LT(worst, 1e-3 * 1e-3);
   const DispersionModel bar{c0, 0.3, 0.025};
   const Signal there = propagate_dispersive(s, 1.0, bar), back = propagate_dispersive(there, -1.0, bar);
@@ -148,5 +150,5 @@ TEST(PochhammerChree, DispersivePropagation) {
     qp += burst.values[i] * std::cos(2 * std::numbers::pi * f * (t - delay));
   }
   EXPECT_NEAR(std::atan2(qp, ip), 0.0, 0.05);  // radians: within 0.8 % of a period
-  EXPECT_NEAR(cr, 0.597, 0.005);  // a/Lambda = 0.84: far from c0 at 100 kHz on a 50 mm bar
+  EXPECT_NEAR(cr, 0.597, 0.005);               // a/Lambda = 0.84: far from c0 at 100 kHz on a 50 mm bar
 }

@@ -78,10 +78,13 @@ TEST(RemoteWorkers, ServerRestartedUnderRunningWorkersTheyBackOffAndCarryOn) {
   r.kill_server();
   // Both notice (a claim or a result that finds no server) and back off; the server stays down until
   // one of them has waited three times.
-  ASSERT_TRUE(wait_until([&] {
-    return retry_delays(r.worker_err(1)).size() >= 1 && retry_delays(r.worker_err(2)).size() >= 1 &&
-           std::max(retry_delays(r.worker_err(1)).size(), retry_delays(r.worker_err(2)).size()) >= 3;
-  }, 30)) << slurp(r.worker_err(1)) << slurp(r.worker_err(2));
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return retry_delays(r.worker_err(1)).size() >= 1 && retry_delays(r.worker_err(2)).size() >= 1 &&
+               std::max(retry_delays(r.worker_err(1)).size(), retry_delays(r.worker_err(2)).size()) >= 3;
+      },
+      30))
+      << slurp(r.worker_err(1)) << slurp(r.worker_err(2));
   for (int i : {1, 2}) {
     const std::vector<double> d = retry_delays(r.worker_err(i));
     EXPECT_LE(d[0], 0.25 * 1.2 + 0.005) << slurp(r.worker_err(i));  // from 0.25 s, jitter +-20 %, printed to 0.01 s
@@ -155,14 +158,17 @@ TEST(RemoteWorkers, APartialUploadIsRefusedAndStoresNothing) {
   addr.sin_port = htons(static_cast<uint16_t>(r.port));
   addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
   ASSERT_EQ(connect(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
-  const std::string head = "PUT " + run + "/h5?token=" + token + " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " +
-                           r.token + "\r\nContent-Length: 50000\r\n\r\n" + std::string(1000, 'h');
+  const std::string head = "PUT " + run + "/h5?token=" + token +
+                           " HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + r.token +
+                           "\r\nContent-Length: 50000\r\n\r\n" + std::string(1000, 'h');
   ASSERT_EQ(send(s, head.data(), head.size(), 0), static_cast<ssize_t>(head.size()));
-  ASSERT_TRUE(wait_until([&] {  // the server is receiving it into a part file
-    for (const auto& e : fs::directory_iterator(store.files().tmp_dir()))
-      if (e.path().string().find(".part") != std::string::npos) return true;
-    return false;
-  }, 10));
+  ASSERT_TRUE(wait_until(
+      [&] {  // the server is receiving it into a part file
+        for (const auto& e : fs::directory_iterator(store.files().tmp_dir()))
+          if (e.path().string().find(".part") != std::string::npos) return true;
+        return false;
+      },
+      10));
   close(s);
   ASSERT_TRUE(wait_until([&] { return fs::is_empty(store.files().tmp_dir()); }, 10));  // deleted, not staged
   const auto complete = r.post(run + "/complete", {{"token", c["token"]}, {"result", json::object()}, {"h5", true}});
@@ -177,7 +183,9 @@ TEST(RemoteWorkers, APartialUploadIsRefusedAndStoresNothing) {
   EXPECT_TRUE(fs::is_empty(store.files().tmp_dir()));
   // The run itself is unharmed: a whole upload and its complete are taken.
   EXPECT_EQ(r.put(run + "/h5?token=" + token, "whole").status, 200);
-  EXPECT_EQ(r.post(run + "/complete", {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 3}}}, {"h5", true}}).status, 200);
+  EXPECT_EQ(
+      r.post(run + "/complete", {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 3}}}, {"h5", true}}).status,
+      200);
   EXPECT_EQ(slurp(store.files().h5_path((*store.reports().run_info(c["run_id"]))["hash"])), "whole");
 }
 
@@ -253,7 +261,8 @@ TEST(RemoteWorkers, ATokenIsValidOnItsOwnRunOnly) {
   const std::string run3 = "/api/queue/runs/3";
   EXPECT_EQ(r.post(run3 + "/heartbeat", {{"token", one}, {"lease_s", 60}}).status, 409);
   EXPECT_EQ(r.put(run3 + "/h5?token=" + one.get<std::string>(), "wrong worker").status, 409);
-  const auto forged = r.post(run3 + "/complete", {{"token", one}, {"result", {{"dynamic_strength_MPa", 1.0}}}, {"h5", false}});
+  const auto forged =
+      r.post(run3 + "/complete", {{"token", one}, {"result", {{"dynamic_strength_MPa", 1.0}}}, {"h5", false}});
   EXPECT_EQ(forged.status, 409);
   EXPECT_EQ(forged.body.find(one.get<std::string>()), std::string::npos) << "the refused token is not echoed";
   EXPECT_EQ(r.post(run3 + "/fail", {{"token", one}, {"error", "x"}, {"exit_status", 1}}).status, 409);
@@ -265,7 +274,8 @@ TEST(RemoteWorkers, ATokenIsValidOnItsOwnRunOnly) {
   EXPECT_TRUE(fs::is_empty(store.files().tmp_dir()));
   // The holders: run 3's own token completes it, run 1's token still holds run 1.
   EXPECT_EQ(r.put(run3 + "/h5?token=" + claims[3]["token"].get<std::string>(), "holder").status, 200);
-  EXPECT_EQ(r.post(run3 + "/complete", {{"token", claims[3]["token"]}, {"result", {{"dynamic_strength_MPa", 30.0}}}, {"h5", true}})
+  EXPECT_EQ(r.post(run3 + "/complete",
+                   {{"token", claims[3]["token"]}, {"result", {{"dynamic_strength_MPa", 30.0}}}, {"h5", true}})
                 .status,
             200);
   info = *store.reports().run_info(3);
@@ -287,8 +297,12 @@ TEST(RemoteWorkers, AResultOutsideTheSchemaIsRefusedAndStoresNothing) {
   const json c = json::parse(r.post("/api/queue/claim", {{"owner", "t"}, {"lease_s", 60}}).body)["claim"];
   const std::string run = "/api/queue/runs/" + std::to_string(c["run_id"].get<int64_t>());
   ASSERT_EQ(r.put(run + "/h5?token=" + c["token"].get<std::string>(), "bytes").status, 200);
-  const json bad = {{"dynamic_strength_MPa", "NaN"}, {"strain_rate_2_per_s", "fast"}, {"equilibrium_ok", "yes"},
-                    {"peak_stress_MPa", -5.0}, {"wall_s", nullptr}, {"energy_error", 0.01}};
+  const json bad = {{"dynamic_strength_MPa", "NaN"},
+                    {"strain_rate_2_per_s", "fast"},
+                    {"equilibrium_ok", "yes"},
+                    {"peak_stress_MPa", -5.0},
+                    {"wall_s", nullptr},
+                    {"energy_error", 0.01}};
   const auto refused = r.post(run + "/complete", {{"token", c["token"]}, {"result", bad}, {"h5", true}});
   ASSERT_EQ(refused.status, 422) << refused.body;
   std::map<std::string, std::string> errors;
@@ -304,7 +318,9 @@ TEST(RemoteWorkers, AResultOutsideTheSchemaIsRefusedAndStoresNothing) {
   EXPECT_EQ(info["state"], "running");
   EXPECT_TRUE(info["result"].is_null());
   EXPECT_TRUE(fs::is_empty(store.files().root() / "runs"));
-  EXPECT_EQ(r.post(run + "/complete", {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 12.5}}}, {"h5", true}}).status, 200);
+  EXPECT_EQ(
+      r.post(run + "/complete", {{"token", c["token"]}, {"result", {{"peak_stress_MPa", 12.5}}}, {"h5", true}}).status,
+      200);
   info = *store.reports().run_info(c["run_id"]);
   EXPECT_EQ(info["state"], "done");
   EXPECT_EQ(info["result"]["peak_stress_MPa"], 12.5);

@@ -101,8 +101,7 @@ TEST(Routes, EveryPatternAnswersOtherMethodsWith405AndItsAllow) {
 }
 
 TEST(Routes, MatcherTakesOneNonEmptySegmentPerName) {
-  EXPECT_EQ(match_route("/api/studies/{id}/export/{format}", "/api/studies/12/export/csv"),
-            (RouteParams{"12", "csv"}));
+  EXPECT_EQ(match_route("/api/studies/{id}/export/{format}", "/api/studies/12/export/csv"), (RouteParams{"12", "csv"}));
   EXPECT_EQ(match_route("/api/studies", "/api/studies"), RouteParams{});
   EXPECT_FALSE(match_route("/api/studies/{id}", "/api/studies/"));
   EXPECT_FALSE(match_route("/api/studies/{id}", "/api/studies/1/2"));

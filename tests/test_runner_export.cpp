@@ -27,10 +27,12 @@ struct Fixture {
   Store store{dir.path, shpb::testing::fake_result_schema()};
   int64_t id = 0;
   Fixture() {
-    const json spec = {{"base", {{"type", "fake"}}},
-                       {"rows", {{{"wave.preset", "wave1"}, {"contact.beta_n", 0}, {"contact.beta_s", 0}, {"specimen.seed", 1}},
-                                 {{"wave.preset", "wave1"}, {"contact.beta_n", 0}, {"contact.beta_s", 0}, {"specimen.seed", 2}},
-                                 {{"wave.preset", "wave2"}, {"contact.beta_n", 127000}, {"contact.beta_s", 127000}, {"specimen.seed", 1}}}}};
+    const json spec = {
+        {"base", {{"type", "fake"}}},
+        {"rows",
+         {{{"wave.preset", "wave1"}, {"contact.beta_n", 0}, {"contact.beta_s", 0}, {"specimen.seed", 1}},
+          {{"wave.preset", "wave1"}, {"contact.beta_n", 0}, {"contact.beta_s", 0}, {"specimen.seed", 2}},
+          {{"wave.preset", "wave2"}, {"contact.beta_n", 127000}, {"contact.beta_s", 127000}, {"specimen.seed", 1}}}}};
     auto plan = plan_study(spec, shpb::testing::fake_scene_ops());
     id = store.catalog().submit(*plan.plan).study_id;
     while (auto c = store.queue().claim("t", 10)) {
@@ -60,30 +62,39 @@ struct Fixture {
 TEST(Export, CsvHasUnitsInHeadersAndExactValues) {
   Fixture f;
   const std::string csv = as("csv", f.table());
-  EXPECT_EQ(csv,
-            "run,wave,beta_n,beta_s,seed,dynamic_strength_MPa,static_strength_MPa,strain_rate_1_per_s,strain_rate_2_per_s,"
-            "strain_rate_3_per_s,loading_rate_GPa_per_s,DIF,dif_is_lower_bound,equilibrium_error,equilibrium_ok,run_time_s,energy_error,state\n"
-            "3,wave1,0,0,1,11.8,10,12.3,31.5,45.7,75.5,1.18,,0.05,true,1.25,0.002,done\n"
-            "4,wave1,0,0,2,13,12.5,12.3,31.5,45.7,75.5,1.04,,0.05,true,1.25,0.002,done\n"
-            "5,wave2,127000,127000,1,24.4,10,27.9,42.2,62.7,150,2.44,,0.25,false,1.25,0.002,done\n");
+  EXPECT_EQ(
+      csv,
+      "run,wave,beta_n,beta_s,seed,dynamic_strength_MPa,static_strength_MPa,strain_rate_1_per_s,strain_rate_2_per_s,"
+      "strain_rate_3_per_s,loading_rate_GPa_per_s,DIF,dif_is_lower_bound,equilibrium_error,equilibrium_ok,run_time_s,"
+      "energy_error,state\n"
+      "3,wave1,0,0,1,11.8,10,12.3,31.5,45.7,75.5,1.18,,0.05,true,1.25,0.002,done\n"
+      "4,wave1,0,0,2,13,12.5,12.3,31.5,45.7,75.5,1.04,,0.05,true,1.25,0.002,done\n"
+      "5,wave2,127000,127000,1,24.4,10,27.9,42.2,62.7,150,2.44,,0.25,false,1.25,0.002,done\n");
 }
 
 TEST(Export, MarkdownAndLatexTables) {
   Fixture f;
   const Table t = f.table();
   const std::string md = as("md", t);
-  EXPECT_EQ(md,
-            "| run | wave | beta'_n | beta'_s | seed | dynamic strength (MPa) | static strength (MPa) | strain rate 1 (1/s) | "
-            "strain rate 2 (1/s) | strain rate 3 (1/s) | loading rate (GPa/s) | DIF | DIF is a lower bound | equilibrium error | equilibrium ok | "
-            "run time (s) | energy error | state |\n"
-            "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | --- | ---: | ---: | --- |\n"
-            "| 3 | wave1 | 0 | 0 | 1 | 11.8 | 10 | 12.3 | 31.5 | 45.7 | 75.5 | 1.18 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
-            "| 4 | wave1 | 0 | 0 | 2 | 13 | 12.5 | 12.3 | 31.5 | 45.7 | 75.5 | 1.04 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
-            "| 5 | wave2 | 127000 | 127000 | 1 | 24.4 | 10 | 27.9 | 42.2 | 62.7 | 150 | 2.44 |  | 0.25 | no | 1.25 | 0.002 | done |\n");
+  EXPECT_EQ(
+      md,
+      "| run | wave | beta'_n | beta'_s | seed | dynamic strength (MPa) | static strength (MPa) | strain rate 1 (1/s) "
+      "| "
+      "strain rate 2 (1/s) | strain rate 3 (1/s) | loading rate (GPa/s) | DIF | DIF is a lower bound | equilibrium "
+      "error | equilibrium ok | "
+      "run time (s) | energy error | state |\n"
+      "| ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | --- | ---: | --- | ---: | "
+      "---: | --- |\n"
+      "| 3 | wave1 | 0 | 0 | 1 | 11.8 | 10 | 12.3 | 31.5 | 45.7 | 75.5 | 1.18 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
+      "| 4 | wave1 | 0 | 0 | 2 | 13 | 12.5 | 12.3 | 31.5 | 45.7 | 75.5 | 1.04 |  | 0.05 | yes | 1.25 | 0.002 | done |\n"
+      "| 5 | wave2 | 127000 | 127000 | 1 | 24.4 | 10 | 27.9 | 42.2 | 62.7 | 150 | 2.44 |  | 0.25 | no | 1.25 | 0.002 | "
+      "done |\n");
   const std::string tex = as("tex", t);
   EXPECT_EQ(tex.substr(0, 37), "\\begin{tabular}{rlrrrrrrrrrrlrlrrl}\n\\");
-  EXPECT_NE(tex.find("\\toprule\nrun & wave & $\\beta'_n$ & $\\beta'_s$ & seed & $\\sigma_d$ (MPa)"), std::string::npos);
-  EXPECT_NE(tex.find("\\midrule\n3 & wave1 & 0 & 0 & 1 & 11.8 & 10 & 12.3 & 31.5 & 45.7 & 75.5 & 1.18 & -- & 0.05 & yes & 1.25 & 0.002 & done \\\\\n"),
+  EXPECT_NE(tex.find("\\toprule\nrun & wave & $\\beta'_n$ & $\\beta'_s$ & seed & $\\sigma_d$ (MPa)"),
+            std::string::npos);
+  EXPECT_NE(tex.find("\\midrule\n3 & wave1 & 0 & 0 & 1 & 11.8 & 10 & 12.3 & 31.5 & 45.7 & 75.5 & 1.18 & -- & 0.05 & "
+                     "yes & 1.25 & 0.002 & done \\\\\n"),
             std::string::npos);
   EXPECT_NE(tex.find("\\bottomrule\n\\end{tabular}\n"), std::string::npos);
   EXPECT_EQ(tex.find('|'), std::string::npos);  // booktabs: no vertical rules
@@ -102,11 +113,12 @@ TEST(Export, SummaryGivesMeanAndSampleStdOverSeeds) {
   EXPECT_FALSE(s[1].dif.std);
   EXPECT_TRUE(has_repeats(s));
   const std::string csv = as("csv", f.table(), true);
-  EXPECT_EQ(csv.substr(0, csv.find('\n')),
-            "wave,beta_n,beta_s,n,n_lower_bound,dynamic_strength_MPa_mean,dynamic_strength_MPa_std,static_strength_MPa_mean,"
-            "static_strength_MPa_std,strain_rate_1_per_s_mean,strain_rate_1_per_s_std,strain_rate_2_per_s_mean,"
-            "strain_rate_2_per_s_std,strain_rate_3_per_s_mean,strain_rate_3_per_s_std,loading_rate_GPa_per_s_mean,"
-            "loading_rate_GPa_per_s_std,DIF_mean,DIF_std");
+  EXPECT_EQ(
+      csv.substr(0, csv.find('\n')),
+      "wave,beta_n,beta_s,n,n_lower_bound,dynamic_strength_MPa_mean,dynamic_strength_MPa_std,static_strength_MPa_mean,"
+      "static_strength_MPa_std,strain_rate_1_per_s_mean,strain_rate_1_per_s_std,strain_rate_2_per_s_mean,"
+      "strain_rate_2_per_s_std,strain_rate_3_per_s_mean,strain_rate_3_per_s_std,loading_rate_GPa_per_s_mean,"
+      "loading_rate_GPa_per_s_std,DIF_mean,DIF_std");
   EXPECT_NE(csv.find("\nwave1,0,0,2,0,12.4,0.848528,11.25,1.76777,12.3,0,"), std::string::npos) << csv;
 }
 
@@ -184,18 +196,20 @@ TEST(ExportEscaping, MarkdownKeepsOneCellPerColumnAndNoHtml) {
 
 TEST(ExportEscaping, LatexEscapesEverySpecial) {
   const std::string tex = as("tex", hostile_table());
-  EXPECT_NE(tex.find("\\midrule\n7 & a\"b,c\\textbar{}d\\&e\\%f\\textbackslash{}g\\$h\\#i\\_j\\{k\\}l;m "
-                     "n\\textless{}script\\textgreater{}o[p](q)`r`*s*\\textasciitilde{}t\\textasciicircum{}u & 0 & 0 & 1 & "
-                     "-- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & done \\\\\n"
-                     "8 & =cmd\\textbar{}' /C calc'!A0 & 0 & 0 & 1 & "),
-            std::string::npos)
+  EXPECT_NE(
+      tex.find("\\midrule\n7 & a\"b,c\\textbar{}d\\&e\\%f\\textbackslash{}g\\$h\\#i\\_j\\{k\\}l;m "
+               "n\\textless{}script\\textgreater{}o[p](q)`r`*s*\\textasciitilde{}t\\textasciicircum{}u & 0 & 0 & 1 & "
+               "-- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & -- & done \\\\\n"
+               "8 & =cmd\\textbar{}' /C calc'!A0 & 0 & 0 & 1 & "),
+      std::string::npos)
       << tex;
   EXPECT_EQ(tex.find('|'), std::string::npos);
 }
 
 TEST(ExportEscaping, JsonStringsRoundTrip) {
   const std::string text = as("json", hostile_table());
-  EXPECT_NE(text.find("\"wave\": \"a\\\"b,c|d&e%f\\\\g$h#i_j{k}l;m\\nn<script>o[p](q)`r`*s*~t^u\""), std::string::npos) << text;
+  EXPECT_NE(text.find("\"wave\": \"a\\\"b,c|d&e%f\\\\g$h#i_j{k}l;m\\nn<script>o[p](q)`r`*s*~t^u\""), std::string::npos)
+      << text;
   const json j = json::parse(text);
   EXPECT_EQ(j["runs"][0]["wave"], kHostile);
   EXPECT_EQ(j["runs"][0]["error"], kHostile);
@@ -220,7 +234,7 @@ TEST(ExportEscaping, GnuplotRunsNoCommandFromTheTitleOrALabel) {
   for (int i = 1; i <= 5; ++i) EXPECT_FALSE(std::filesystem::exists(marker(i))) << "command " << i << " ran";
   EXPECT_EQ(svg.find("<script"), std::string::npos);
   EXPECT_NE(svg.find("&lt;script>alert(1)&lt;/script>"), std::string::npos) << svg;  // gnuplot writes &lt; itself
-  EXPECT_NE(svg.find("system('touch " + marker(1) + "')"), std::string::npos);  // the label, shown as text
+  EXPECT_NE(svg.find("system('touch " + marker(1) + "')"), std::string::npos);       // the label, shown as text
 }
 
 TEST(ExportRegistry, EveryFormatHasOneWriterFoundByNameOrAlias) {

@@ -38,7 +38,8 @@ TEST(Pool, KeepsCapacityReplacesDeadWorkersAndStopsThemWhenDone) {
   FakeSpawner s;
   s.exits = {137, 1};
   int ticks = 0;
-  const PoolReport r = run_pool(s, 3, [&] { return ticks < 5; }, [&] { ++ticks; }, 0.0);
+  const PoolReport r = run_pool(
+      s, 3, [&] { return ticks < 5; }, [&] { ++ticks; }, 0.0);
   EXPECT_EQ(s.max_alive, 3);
   EXPECT_EQ(r.spawned, 5);  // 3 + the 2 replacements
   EXPECT_EQ(r.exited_nonzero, 2);
@@ -50,7 +51,8 @@ TEST(Pool, KeepsCapacityReplacesDeadWorkersAndStopsThemWhenDone) {
 TEST(Pool, GivesUpWhenWorkersKeepDying) {
   FakeSpawner s;
   s.exits = std::deque<int>(100, 1);
-  const PoolReport r = run_pool(s, 2, [] { return true; }, {}, 0.0, 4);
+  const PoolReport r = run_pool(
+      s, 2, [] { return true; }, {}, 0.0, 4);
   EXPECT_TRUE(r.gave_up);
   EXPECT_EQ(r.spawned, 6);
 }

@@ -19,7 +19,8 @@ namespace {
 using shpb::testing::plan_of;
 
 json two_seed_study() {
-  return {{"base", {{"type", "fake"}}}, {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}, {"max_attempts", 2}};
+  return {
+      {"base", {{"type", "fake"}}}, {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2}}}}}, {"max_attempts", 2}};
 }
 
 }  // namespace
@@ -198,7 +199,8 @@ TEST(Store, TheTimeLeftOfStudiesSharingTheirRunsIsTheSame) {
   const auto c1 = store.queue().claim("w1", 60), c2 = store.queue().claim("w2", 60);
   ASSERT_TRUE(c1 && c2);
   EXPECT_NEAR((*store.catalog().status(b.study_id))["eta_s"].get<double>(), 10.0, 1e-6);
-  const SubmitResult fresh = store.catalog().submit(plan_of(json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 7}}}}}}));
+  const SubmitResult fresh =
+      store.catalog().submit(plan_of(json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 7}}}}}}));
   EXPECT_TRUE((*store.catalog().status(fresh.study_id))["eta_s"].is_null());
 }
 
@@ -206,7 +208,10 @@ TEST(Store, TheTimeLeftOfStudiesSharingTheirRunsIsTheSame) {
 // random tokens from then on.
 TEST(Store, AVersionOneStoreIsMigratedToRandomLeaseTokens) {
   TempDir dir;
-  { Store store(dir.path, shpb::testing::fake_result_schema()); store.catalog().submit(plan_of(two_seed_study())); }
+  {
+    Store store(dir.path, shpb::testing::fake_result_schema());
+    store.catalog().submit(plan_of(two_seed_study()));
+  }
   {
     Db db(dir.path / "shpb.sqlite");
     db.exec("ALTER TABLE run DROP COLUMN lease_key; PRAGMA user_version=1");

@@ -29,9 +29,10 @@ bool has_path(const StudyParse& p, const std::string& path) {
 }  // namespace
 
 TEST(Study, RowsTimesAxesExpandInOrderWithSharedStaticReferences) {
-  const json spec = {{"base", {{"type", "fake"}}},
-                     {"rows", {{{"wave.preset", "wave1"}, {"/contact/beta_n", 0}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 5}}}},
-                     {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2, 3}}}}}};
+  const json spec = {
+      {"base", {{"type", "fake"}}},
+      {"rows", {{{"wave.preset", "wave1"}, {"/contact/beta_n", 0}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 5}}}},
+      {"axes", {{{"path", "specimen.seed"}, {"values", {1, 2, 3}}}}}};
   const StudyParse p = plan_study(spec, shpb::testing::fake_scene_ops());
   ASSERT_TRUE(p.plan) << (p.errors.empty() ? "" : p.errors[0].path + ": " + p.errors[0].message);
   ASSERT_EQ(p.plan->runs.size(), 6u);
@@ -83,8 +84,9 @@ TEST(Study, MissingBaseAndBadJsonAreErrors) {
 TEST(Study, TooManyRunsIsRefused) {
   json values = json::array();
   for (int i = 0; i < 200; ++i) values.push_back(i);
-  const json spec = {{"base", {{"type", "fake"}}},
-                     {"axes", {{{"path", "specimen.seed"}, {"values", values}}, {{"path", "contact.beta_n"}, {"values", values}}}}};
+  const json spec = {
+      {"base", {{"type", "fake"}}},
+      {"axes", {{{"path", "specimen.seed"}, {"values", values}}, {{"path", "contact.beta_n"}, {"values", values}}}}};
   EXPECT_TRUE(has_path(plan_study(spec, shpb::testing::fake_scene_ops()), "/axes"));
 }
 
@@ -121,12 +123,12 @@ TEST(StudyFiles, PaperTable7AndQuickCoverTable7) {
     return r;
   };
   const std::vector<std::tuple<std::string, int, int>> table7 = {
-      {"wave1", 0, 0}, {"wave1", 127000, 127000}, {"wave1", 254000, 254000}, {"wave1", 318000, 318000},
-      {"wave1", 318000, 1590000}, {"wave1", 1590000, 318000},
-      {"wave2", 0, 0}, {"wave2", 127000, 127000}, {"wave2", 254000, 254000}, {"wave2", 318000, 318000},
-      {"wave2", 318000, 1590000}, {"wave2", 1590000, 1590000},
-      {"wave3", 0, 0}, {"wave3", 127000, 127000}, {"wave3", 254000, 254000}, {"wave3", 318000, 318000},
-      {"wave3", 318000, 1590000}, {"wave3", 1590000, 1590000}};
+      {"wave1", 0, 0},           {"wave1", 127000, 127000},  {"wave1", 254000, 254000},
+      {"wave1", 318000, 318000}, {"wave1", 318000, 1590000}, {"wave1", 1590000, 318000},
+      {"wave2", 0, 0},           {"wave2", 127000, 127000},  {"wave2", 254000, 254000},
+      {"wave2", 318000, 318000}, {"wave2", 318000, 1590000}, {"wave2", 1590000, 1590000},
+      {"wave3", 0, 0},           {"wave3", 127000, 127000},  {"wave3", 254000, 254000},
+      {"wave3", 318000, 318000}, {"wave3", 318000, 1590000}, {"wave3", 1590000, 1590000}};
   for (const char* file : {"/studies/paper-table7.json", "/studies/quick.json"}) {
     std::ifstream in(std::string(SHPB_SOURCE_DIR) + file);
     std::stringstream ss;
@@ -179,7 +181,7 @@ TEST(Study, AnUnknownTopLevelKeyHidesNoOtherError) {
   const StudyParse p = plan_study(spec, shpb::testing::fake_scene_ops());
   EXPECT_FALSE(p.plan);
   EXPECT_EQ(paths(p), (std::vector<std::string>{"/bogus", "/max_attempts", "/base/contact/beta_n", "/axes/0/values/1",
-                                                 "/rows/1/wave.preset"}));
+                                                "/rows/1/wave.preset"}));
 }
 
 // The base as written is checked even when every row overrides the bad value; what the base leaves to

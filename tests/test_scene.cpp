@@ -53,8 +53,9 @@ TEST(SceneJson, MissingCsvAndWrongSceneKeys) {
   EXPECT_TRUE(has_error(errors, "/wave", "static"));
   EXPECT_TRUE(has_error(validate_scene({{"type", "shpb_brazlian"}}), "/type", "shpb_brazilian"));
   EXPECT_TRUE(has_error(validate_scene({{"specimen", json::object()}}), "/type", "missing"));
-  EXPECT_TRUE(has_error(validate_scene({{"type", "static_ucs"}, {"specimen", {{"radius_min_mm", 0.3}, {"radius_max_mm", 0.2}}}}),
-                        "/specimen/radius_min_mm", "exceeds"));
+  EXPECT_TRUE(has_error(
+      validate_scene({{"type", "static_ucs"}, {"specimen", {{"radius_min_mm", 0.3}, {"radius_max_mm", 0.2}}}}),
+      "/specimen/radius_min_mm", "exceeds"));
 }
 
 TEST(SceneJson, ResolvedFormRoundTrips) {
@@ -63,8 +64,8 @@ TEST(SceneJson, ResolvedFormRoundTrips) {
     EXPECT_EQ(resolve_scene(resolved), resolved) << type;
     EXPECT_TRUE(validate_scene(resolved).empty()) << type;
   }
-  const json trapezoid = resolve_scene({{"type", "shpb_brazilian"},
-                                        {"wave", {{"shape", "trapezoid"}, {"amplitude_MPa", 80.0}, {"rise_us", 40.0}}}});
+  const json trapezoid = resolve_scene(
+      {{"type", "shpb_brazilian"}, {"wave", {{"shape", "trapezoid"}, {"amplitude_MPa", 80.0}, {"rise_us", 40.0}}}});
   EXPECT_EQ(trapezoid["wave"]["amplitude_MPa"], 80.0);
   EXPECT_EQ(trapezoid["wave"]["rise_us"], 40.0);
   EXPECT_EQ(resolve_scene(trapezoid), trapezoid);
@@ -169,10 +170,10 @@ TEST(ShpbRun, WritesResultAndH5) {
   EXPECT_EQ(stored["dynamic_strength_MPa"], r["dynamic_strength_MPa"]);
   EXPECT_GT(r["dynamic_strength_MPa"].get<double>(), 0.0);
   EXPECT_NEAR(r["DIF"].get<double>(), r["dynamic_strength_MPa"].get<double>() / 10.0, 1e-12);
-  for (const char* key : {"scene", "particles", "contacts", "bonds", "bonds_broken_tension", "bonds_broken_shear",
-                          "steps", "dt_s", "dt_limited_by", "wall_s", "energy_error", "exponent_bounded",
-                          "strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s",
-                          "loading_rate_GPa_per_s", "equilibrium_error", "equilibrium_ok"})
+  for (const char* key :
+       {"scene", "particles", "contacts", "bonds", "bonds_broken_tension", "bonds_broken_shear", "steps", "dt_s",
+        "dt_limited_by", "wall_s", "energy_error", "exponent_bounded", "strain_rate_1_per_s", "strain_rate_2_per_s",
+        "strain_rate_3_per_s", "loading_rate_GPa_per_s", "equilibrium_error", "equilibrium_ok"})
     EXPECT_TRUE(r.contains(key)) << key;
   EXPECT_GT(r["bonds_broken_tension"].get<int>(), r["bonds_broken_shear"].get<int>());
   std::filesystem::remove_all(dir);
@@ -196,8 +197,8 @@ TEST(ShpbRun, FailureEndsTheWindowEarlyWithTheFullWindowsNumbers) {
     EXPECT_EQ(full["particle_window_end"], "tail");
     EXPECT_LT(early["particle_window_us"].get<double>(), 0.8 * full["particle_window_us"].get<double>());
     EXPECT_LT(early["steps"].get<double>(), full["steps"].get<double>());
-    for (const char* key : {"dynamic_strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s",
-                            "strain_rate_3_per_s", "loading_rate_GPa_per_s", "equilibrium_error", "peak_time_us"})
+    for (const char* key : {"dynamic_strength_MPa", "strain_rate_1_per_s", "strain_rate_2_per_s", "strain_rate_3_per_s",
+                            "loading_rate_GPa_per_s", "equilibrium_error", "peak_time_us"})
       EXPECT_EQ(early[key].get<double>(), full[key].get<double>()) << key;
     EXPECT_EQ(early["dif_is_lower_bound"], full["dif_is_lower_bound"]);
   }

@@ -132,7 +132,8 @@ TEST(Reliability, ManyConcurrentClaimersGiveEachAttemptExactlyOneHolder) {
   std::vector<json> fakes(60, json{{"sleep_s", 0.0}});
   ASSERT_EQ(e.run({"study", "submit", e.study(fake_study(fakes)).string()}), 0);
   std::vector<pid_t> workers;
-  for (int i = 0; i < 12; ++i) workers.push_back(e.start({"worker", "--lease", "5", "--poll", "0.01", "--exit-when-idle"}));
+  for (int i = 0; i < 12; ++i)
+    workers.push_back(e.start({"worker", "--lease", "5", "--poll", "0.01", "--exit-when-idle"}));
   for (pid_t w : workers) EXPECT_EQ(wait_exit(w, 30), 0);
   Store store(e.data(), fake_result_schema());
   EXPECT_EQ(store.reports().count_runs({"done"}), 61);
@@ -175,21 +176,27 @@ TEST(Reliability, PausedWorkerCannotOverwriteTheNewerResult) {
   EXPECT_EQ(after["state"], "done");
   EXPECT_EQ(after["result"]["lease_token"], newer["result"]["lease_token"]);
   EXPECT_EQ(after["result"]["attempt"], 2);
-  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])), "token " + after["result"]["lease_token"].get<std::string>() + "\n");
+  EXPECT_EQ(slurp(store.files().h5_path(after["hash"])),
+            "token " + after["result"]["lease_token"].get<std::string>() + "\n");
   EXPECT_NE(slurp(e.err()).find("result refused"), std::string::npos);
 }
 
 TEST(Reliability, PoisonRunsAreRetriedUpToTheCapThenParkedWhileOthersFinish) {
   Env e;
-  const json study = fake_study({{{"crash", true}}, {{"hang", true}}, {{"nan", true}}, {{"throw", true}}, json::object(),
-                                 json::object(), json::object()},
+  const json study = fake_study({{{"crash", true}},
+                                 {{"hang", true}},
+                                 {{"nan", true}},
+                                 {{"throw", true}},
+                                 json::object(),
+                                 json::object(),
+                                 json::object()},
                                 /*max_attempts=*/2, /*timeout_s=*/0.5);
   EXPECT_EQ(e.run({"study", "run", e.study(study).string(), "--workers", "2", "--lease", "2"}, 40), 1);
   Store store(e.data(), fake_result_schema());
   const auto rows = store.reports().table_rows(1);
   ASSERT_EQ(rows.size(), 7u);
-  const char* expect_error[] = {"signal 6", "timed out after 0.5 s", "non-finite number in the result at /dynamic_strength_MPa",
-                                "fake solver failure"};
+  const char* expect_error[] = {"signal 6", "timed out after 0.5 s",
+                                "non-finite number in the result at /dynamic_strength_MPa", "fake solver failure"};
   for (int i = 0; i < 4; ++i) {
     EXPECT_EQ(rows[i].state, "failed");
     EXPECT_NE(rows[i].error.find(expect_error[i]), std::string::npos) << rows[i].error;
@@ -310,7 +317,8 @@ TEST(Cli, AResubmittedStudyWhoseFileChangedIsNotADuplicate) {
   EXPECT_EQ(again["new_runs"], 1);  // the dynamic run; its static reference reads no file
   Store store(e.data(), fake_result_schema());
   const auto scene_of = [&](int64_t study_id) {
-    for (const auto& row : store.reports().table_rows(study_id)) return (*store.reports().run_info(row.run_id))["scene"];
+    for (const auto& row : store.reports().table_rows(study_id))
+      return (*store.reports().run_info(row.run_id))["scene"];
     return json();
   };
   EXPECT_EQ(scene_of(1)["fake"]["file_text"], "0,0\n10,200\n");

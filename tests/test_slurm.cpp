@@ -33,7 +33,8 @@ std::string sh(const std::string& cmd, int* rc = nullptr) {
 // "" when a controller answers, else why not.
 std::string slurm_missing() {
   int rc = 0;
-  sh("command -v sbatch >/dev/null 2>&1 && command -v sinfo >/dev/null 2>&1 && command -v scancel >/dev/null 2>&1", &rc);
+  sh("command -v sbatch >/dev/null 2>&1 && command -v sinfo >/dev/null 2>&1 && command -v scancel >/dev/null 2>&1",
+     &rc);
   if (rc != 0) return "sbatch, sinfo or scancel is not on PATH (install slurm-wlm; .ci/run does)";
   sh("timeout 15 sinfo -h >/dev/null 2>&1", &rc);
   if (rc != 0) return "no Slurm controller answers sinfo (start one with .ci/start-slurm)";
@@ -42,17 +43,19 @@ std::string slurm_missing() {
 
 struct Cli {
   std::ostringstream out, err;
-  int run(const std::vector<std::string>& args) {
-    return shpb::api::run_cli(args, out, err, fake_scene_ops());
-  }
+  int run(const std::vector<std::string>& args) { return shpb::api::run_cli(args, out, err, fake_scene_ops()); }
 };
 
 // `shpb_fake slurm ...` against r's server; the job id it printed ("" on failure).
 std::string submit_array(Remote& r, int workers, const std::string& lease, const std::vector<std::string>& extra = {}) {
   const fs::path out = r.dir.path / "slurm.out", err = r.dir.path / "slurm.err";
-  std::vector<std::string> args = {"slurm", "1", "--workers", std::to_string(workers), "--server", r.url(), "--token-file",
-                                   r.token_file().string(), "--dir", (r.dir.path / "slurm").string(), "--worker-data",
-                                   (r.dir.path / "node-scratch").string(), "--lease", lease};
+  std::vector<std::string> args = {"slurm",         "1",
+                                   "--workers",     std::to_string(workers),
+                                   "--server",      r.url(),
+                                   "--token-file",  r.token_file().string(),
+                                   "--dir",         (r.dir.path / "slurm").string(),
+                                   "--worker-data", (r.dir.path / "node-scratch").string(),
+                                   "--lease",       lease};
   args.insert(args.end(), extra.begin(), extra.end());
   const pid_t p = spawn_fake(args, out, err, r.env());
   if (wait_exit(p, 60) != 0) {
@@ -67,18 +70,20 @@ bool job_gone(const std::string& job) { return sh("squeue -h -j " + job + " 2>/d
 // The owner string ("HOST pid N slurm JOB_TASK") of the task holding `run`, once its child computes.
 std::string holder_of(Remote& r, int64_t run, const std::string& job) {
   std::string owner;
-  wait_until([&] {
-    const auto s = r.get("/api/studies/1");
-    if (s.status != 200) return false;
-    const json held = json::parse(s.body)["held"];
-    for (const auto& h : held)
-      if (h["run_id"] == run && h["owner"].get<std::string>().find(" slurm " + job + "_") != std::string::npos &&
-          r.executions()[run] >= 1) {
-        owner = h["owner"];
-        return true;
-      }
-    return false;
-  }, 120);
+  wait_until(
+      [&] {
+        const auto s = r.get("/api/studies/1");
+        if (s.status != 200) return false;
+        const json held = json::parse(s.body)["held"];
+        for (const auto& h : held)
+          if (h["run_id"] == run && h["owner"].get<std::string>().find(" slurm " + job + "_") != std::string::npos &&
+              r.executions()[run] >= 1) {
+            owner = h["owner"];
+            return true;
+          }
+        return false;
+      },
+      120);
   return owner;
 }
 
@@ -97,9 +102,10 @@ TEST(Slurm, DryRunPrintsTheScriptWithEveryWordQuoted) {
             0)
       << c.err.str();
   const std::string s = c.out.str();
-  for (const std::string& line : std::vector<std::string>{"#!/bin/bash\n", "#SBATCH --job-name=shpb-study-7\n", "#SBATCH --array=0-2\n",
-                                 "#SBATCH --cpus-per-task=2\n", "#SBATCH --partition=debug\n", "#SBATCH --time=1-02:30\n",
-                                 "#SBATCH --output=" + (d.path / "jobs" / "shpb-study-7-%A_%a.out").string() + "\n"})
+  for (const std::string& line : std::vector<std::string>{
+           "#!/bin/bash\n", "#SBATCH --job-name=shpb-study-7\n", "#SBATCH --array=0-2\n", "#SBATCH --cpus-per-task=2\n",
+           "#SBATCH --partition=debug\n", "#SBATCH --time=1-02:30\n",
+           "#SBATCH --output=" + (d.path / "jobs" / "shpb-study-7-%A_%a.out").string() + "\n"})
     EXPECT_NE(s.find(line), std::string::npos) << line << " not in\n" << s;
   EXPECT_FALSE(fs::exists(d.path / "jobs"));  // a dry run writes nothing
   // The exec line gives the worker exactly these words back through a shell.
@@ -241,7 +247,8 @@ TEST(Slurm, ATokenFileOthersCanReadIsRefused) {
   EXPECT_TRUE(world.out.str().empty());
   Cli group;
   EXPECT_EQ(run_with(P::owner_read | P::owner_write | P::group_read, group), 0) << group.err.str();
-  EXPECT_NE(group.err.str().find("warning: --token-file '" + (d.path / "tok").string() + "' can be read by its group (mode 0640)"),
+  EXPECT_NE(group.err.str().find("warning: --token-file '" + (d.path / "tok").string() +
+                                 "' can be read by its group (mode 0640)"),
             std::string::npos)
       << group.err.str();
   Cli own;
@@ -290,8 +297,8 @@ TEST(Slurm, AStudyWithNoUnfinishedRunSubmitsNothing) {
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
   ASSERT_EQ(r.post("/api/studies/1/cancel", json::object()).status, 200);
   Cli c;
-  EXPECT_EQ(c.run({"slurm", "1", "--workers", "2", "--server", r.url(), "--token-file", r.token_file().string(), "--dir",
-                   (r.dir.path / "jobs").string()}),
+  EXPECT_EQ(c.run({"slurm", "1", "--workers", "2", "--server", r.url(), "--token-file", r.token_file().string(),
+                   "--dir", (r.dir.path / "jobs").string()}),
             0)
       << c.err.str();
   EXPECT_NE(c.err.str().find("study 1 has no queued or running runs"), std::string::npos) << c.err.str();

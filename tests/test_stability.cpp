@@ -78,7 +78,8 @@ TEST(Stability, ExtremeBetaBoundsTheExponent) {
 
 TEST(Stability, FiveGigapascalPulseShattersTheSpecimenFinitely) {
   json j = coarse("shpb_brazilian");
-  j["wave"] = {{"shape", "trapezoid"}, {"amplitude_MPa", 5000.0}, {"rise_us", 20.0}, {"plateau_us", 50.0}, {"fall_us", 20.0}};
+  j["wave"] = {
+      {"shape", "trapezoid"}, {"amplitude_MPa", 5000.0}, {"rise_us", 20.0}, {"plateau_us", 50.0}, {"fall_us", 20.0}};
   const json r = run(j);
   expect_all_finite(r);
   // Shattered: most bonds broken.
@@ -88,7 +89,8 @@ TEST(Stability, FiveGigapascalPulseShattersTheSpecimenFinitely) {
 
 TEST(Stability, ParticlesLeavingTheDomainAreFrozenAndCounted) {
   json j = coarse("shpb_brazilian");
-  j["wave"] = {{"shape", "trapezoid"}, {"amplitude_MPa", 5000.0}, {"rise_us", 20.0}, {"plateau_us", 50.0}, {"fall_us", 20.0}};
+  j["wave"] = {
+      {"shape", "trapezoid"}, {"amplitude_MPa", 5000.0}, {"rise_us", 20.0}, {"plateau_us", 50.0}, {"fall_us", 20.0}};
   j["solver"] = {{"domain_mm", 9.0}};  // just outside the 6.35 mm disk radius: fragments leave it
   const json r = run(j);
   expect_all_finite(r);

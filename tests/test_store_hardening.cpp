@@ -40,9 +40,7 @@ struct Tmpfs {
     fs::create_directories(dir);
     ok = mount("tmpfs", dir.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0;
   }
-  bool remount_read_only() const {
-    return mount("tmpfs", dir.c_str(), "tmpfs", MS_REMOUNT | MS_RDONLY, nullptr) == 0;
-  }
+  bool remount_read_only() const { return mount("tmpfs", dir.c_str(), "tmpfs", MS_REMOUNT | MS_RDONLY, nullptr) == 0; }
   ~Tmpfs() {
     if (ok) umount2(dir.c_str(), MNT_DETACH);
   }
@@ -124,8 +122,8 @@ TEST(StoreTrouble, ReadOnlyDataFolderEndsRunWorkerAndListWithTheReason) {
 TEST(StoreTrouble, ReadOnlyFolderThatStillReadsStopsTheWorkerInsteadOfRetrying) {
   Env e;
   const fs::path live = e.dir.path / "live";
-  const pid_t submit =
-      spawn_fake({"study", "submit", e.study(slow_study(2, 0.1)).string(), "--data", live.string()}, e.out(), e.err(), e.env());
+  const pid_t submit = spawn_fake({"study", "submit", e.study(slow_study(2, 0.1)).string(), "--data", live.string()},
+                                  e.out(), e.err(), e.env());
   ASSERT_EQ(wait_exit(submit, 30), 0) << e.stderr_text();
   Store open(live, fake_result_schema());  // keeps -wal and -shm beside the file while it is copied
   open.reports().count_runs();
@@ -191,9 +189,9 @@ TEST(StoreTrouble, EmptyDatabaseFileIsRefusedAndLeftAlone) {
   write_text(e.data() / "shpb.sqlite", "");
   write_text(e.data() / "runs" / "0123456789abcdef.h5", "h5");
   for (const std::vector<std::string>& cmd : {std::vector<std::string>{"study", "list"},
-                                             {"study", "submit", e.study(slow_study(1, 0)).string()},
-                                             {"worker", "--exit-when-idle"},
-                                             {"serve", "--port", std::to_string(free_port()), "--workers", "0"}}) {
+                                              {"study", "submit", e.study(slow_study(1, 0)).string()},
+                                              {"worker", "--exit-when-idle"},
+                                              {"serve", "--port", std::to_string(free_port()), "--workers", "0"}}) {
     EXPECT_EQ(e.run(cmd, 30), 1) << cmd[0];
     const std::string err = e.stderr_text();
     EXPECT_TRUE(contains(err, (e.data() / "shpb.sqlite").string() + " is empty (0 bytes)")) << err;
@@ -233,7 +231,8 @@ TEST(StoreTrouble, ManyProcessesCreatingOneNewStoreAgreeOnIt) {
   for (int i = 0; i < 6; ++i)
     pids.push_back(spawn_fake({"study", "list", "--data", e.data().string()}, e.dir.path / ("o" + std::to_string(i)),
                               e.dir.path / ("e" + std::to_string(i)), e.env()));
-  for (size_t i = 0; i < pids.size(); ++i) EXPECT_EQ(wait_exit(pids[i], 60), 0) << slurp(e.dir.path / ("e" + std::to_string(i)));
+  for (size_t i = 0; i < pids.size(); ++i)
+    EXPECT_EQ(wait_exit(pids[i], 60), 0) << slurp(e.dir.path / ("e" + std::to_string(i)));
   EXPECT_GT(fs::file_size(e.data() / "shpb.sqlite"), 0u);
   for (const auto& f : fs::directory_iterator(e.data()))
     EXPECT_FALSE(contains(f.path().filename().string(), ".new-")) << f.path();
@@ -247,11 +246,13 @@ TEST(Coordinator, KilledStudyRunTakesItsWorkersWithIt) {
   std::set<pid_t> workers;
   ASSERT_TRUE(wait_until([&] { return (workers = children_of(run)).size() == 2; }, 20));
   kill_and_reap(run);
-  EXPECT_TRUE(wait_until([&] {
-    for (pid_t w : workers)
-      if (alive(w)) return false;
-    return true;
-  }, 15));
+  EXPECT_TRUE(wait_until(
+      [&] {
+        for (pid_t w : workers)
+          if (alive(w)) return false;
+        return true;
+      },
+      15));
 }
 
 // --- item: serve keeps its workers, with backoff, and /api/health tells ---
@@ -320,11 +321,13 @@ TEST(Supervisor, KilledServeTakesItsWorkersWithIt) {
   const std::vector<pid_t> workers = h["workers"]["pids"];
   kill_and_reap(s.pid);
   s.pid = -1;
-  EXPECT_TRUE(wait_until([&] {
-    for (pid_t w : workers)
-      if (alive(w)) return false;
-    return true;
-  }, 15));
+  EXPECT_TRUE(wait_until(
+      [&] {
+        for (pid_t w : workers)
+          if (alive(w)) return false;
+        return true;
+      },
+      15));
 }
 
 // --- item: identical submissions, study list ---
@@ -483,7 +486,7 @@ TEST(Retry, OverHttpWithItsErrorsAndTheExportRoutes) {
   EXPECT_EQ(json::parse(call("POST", "/api/studies/1/retry", R"({"runs": 1})").body)["errors"][0]["path"], "/runs");
   EXPECT_EQ(call("POST", "/api/studies/1/retry", R"({"run": 999})").status, 404);
   EXPECT_EQ(call("POST", "/api/studies/1/retry", R"({"run": 1})").status, 409);  // done
-  EXPECT_EQ(store.reports().run_state(failed), "failed");  // refusals change nothing
+  EXPECT_EQ(store.reports().run_state(failed), "failed");                        // refusals change nothing
   const auto ok = call("POST", "/api/studies/1/retry", json{{"run", failed}}.dump());
   ASSERT_EQ(ok.status, 200) << ok.body;
   EXPECT_EQ(json::parse(ok.body)["runs"], json::array({failed}));
@@ -613,7 +616,12 @@ TEST(Supervisor, BackoffIsCappedAndResetByAWorkerThatStayedUp) {
   sup.start();
   shpb::runner::WorkerHealth h;
   const auto up = [&](int pid) {
-    return wait_until([&] { h = sup.health(); return h.alive == 1 && h.pids[0] == pid; }, 10);
+    return wait_until(
+        [&] {
+          h = sup.health();
+          return h.alive == 1 && h.pids[0] == pid;
+        },
+        10);
   };
   ASSERT_TRUE(up(1));
   const std::vector<double> expected = {0.05, 0.1, 0.2, 0.2};  // doubling, capped at backoff_max_s

@@ -84,8 +84,7 @@ TEST(Wave, PresetsAreTheTableAndSeparateAtTheGauge) {
 class WaveCsv : public ::testing::Test {
  protected:
   std::filesystem::path dir_ = std::filesystem::temp_directory_path() /
-                               ("shpb_test_wave_" + std::to_string(::testing::UnitTest::GetInstance()
-                                                                      ->random_seed()) +
+                               ("shpb_test_wave_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
                                 "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
   void SetUp() override { std::filesystem::create_directories(dir_); }
   void TearDown() override { std::filesystem::remove_all(dir_); }
@@ -95,8 +94,7 @@ class WaveCsv : public ::testing::Test {
     return path.string();
   }
   // Loading `text` must fail with an error that names the file, `line_tag` and `fragment`.
-  void expect_error(const std::string& text, const std::string& line_tag,
-                    const std::string& fragment) {
+  void expect_error(const std::string& text, const std::string& line_tag, const std::string& fragment) {
     const std::string path = write(text);
     try {
       (void)load_wave_csv(path);
@@ -110,8 +108,7 @@ class WaveCsv : public ::testing::Test {
 };
 
 TEST_F(WaveCsv, ParsesHeaderCommentsAndConvertsUnits) {
-  const std::string path =
-      write("# measured pulse\ntime_us,stress_MPa\n0,0\n# mid comment\n10, 50.5\n\n20,-1e1\n");
+  const std::string path = write("# measured pulse\ntime_us,stress_MPa\n0,0\n# mid comment\n10, 50.5\n\n20,-1e1\n");
   const Measured m = load_wave_csv(path);
   ASSERT_EQ(m.times_s.size(), 3u);
   EXPECT_NEAR(m.times_s[1], 10e-6, 1e-18);
@@ -127,8 +124,12 @@ TEST_F(WaveCsv, NoHeaderMeansMicrosecondsAndMegapascals) {
   EXPECT_NEAR(m.stresses_Pa[1], 2e6, 1e-9);
 }
 
-TEST_F(WaveCsv, NonNumericField) { expect_error("time_us,stress_MPa\n0,0\n1,abc\n", "3", "column stress_MPa: not a number"); }
-TEST_F(WaveCsv, WrongHeaderIsNonNumeric) { expect_error("time_s,stress_Pa\n0,0\n", "1", "column time_us: not a number"); }
+TEST_F(WaveCsv, NonNumericField) {
+  expect_error("time_us,stress_MPa\n0,0\n1,abc\n", "3", "column stress_MPa: not a number");
+}
+TEST_F(WaveCsv, WrongHeaderIsNonNumeric) {
+  expect_error("time_s,stress_Pa\n0,0\n", "1", "column time_us: not a number");
+}
 TEST_F(WaveCsv, WrongColumnCount) { expect_error("0,0\n1,2,3\n", "2", "2 columns"); }
 TEST_F(WaveCsv, SingleColumn) { expect_error("# c\n0,0\n5\n", "3", "2 columns"); }
 TEST_F(WaveCsv, NonIncreasingTime) { expect_error("0,0\n2,1\n2,3\n", "3", "not later than the time on line 2"); }

@@ -46,7 +46,8 @@ struct Api {
 };
 
 json fake_h5_study() {
-  return {{"name", "web"}, {"base", {{"type", "fake"}, {"fake", {{"h5", true}, {"strength", 25}}}}},
+  return {{"name", "web"},
+          {"base", {{"type", "fake"}, {"fake", {{"h5", true}, {"strength", 25}}}}},
           {"rows", {{{"wave.preset", "wave1"}}, {{"wave.preset", "wave2"}, {"contact.beta_n", 1000}}}}};
 }
 
@@ -118,7 +119,8 @@ TEST(WebPage, StudyFigureTakesRatePaperAndLiteratureAndNamesABadParameter) {
   EXPECT_NE(svg.body.find("strain rate, method (3) [1/s]"), std::string::npos);
   EXPECT_NE(svg.body.find("fib Model Code 2010"), std::string::npos);
   EXPECT_EQ(svg.body.find("Table 7 (paper)"), std::string::npos);  // a fake study is not the paper's
-  EXPECT_NE(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "on"}}).body.find("Table 7 (paper), beta' x1e4 beside"),
+  EXPECT_NE(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "on"}})
+                .body.find("Table 7 (paper), beta' x1e4 beside"),
             std::string::npos);
   EXPECT_EQ(error_path(api.call("GET", "/api/studies/" + id + "/figure", {{"rate", "4"}})), "rate");
   EXPECT_EQ(error_path(api.call("GET", "/api/studies/" + id + "/figure", {{"paper", "yes"}})), "paper");
@@ -126,7 +128,8 @@ TEST(WebPage, StudyFigureTakesRatePaperAndLiteratureAndNamesABadParameter) {
   EXPECT_EQ(error_path(api.call("GET", "/api/studies/" + id + "/figure", {{"bogus", "1"}})), "bogus");
   EXPECT_EQ(api.call("GET", "/api/studies/77/figure").status, 404);
   // Nothing done yet: 409 with the reason.
-  const HttpResponse queued = api.call("POST", "/api/studies", {}, json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 9}}}}}}.dump());
+  const HttpResponse queued =
+      api.call("POST", "/api/studies", {}, json{{"base", {{"type", "fake"}, {"specimen", {{"seed", 9}}}}}}.dump());
   const std::string q = std::to_string(json::parse(queued.body)["id"].get<int64_t>());
   const HttpResponse none = api.call("GET", "/api/studies/" + q + "/figure");
   EXPECT_EQ(none.status, 409);
@@ -178,9 +181,10 @@ TEST(WebPage, FiguresAreDrawnOutsideTheStoreLockAndGnuplotFailuresNameNoPath) {
   const fs::path bin = api.dir.path / "bin", started = api.dir.path / "started", go = api.dir.path / "go";
   fs::create_directories(bin);
   const std::string real = "/usr/bin/gnuplot";
-  shpb::testing::write_text(bin / "gnuplot", "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" + go.string() +
-                                                 "' ]; do sleep 0.02; done\n[ -e '" + (api.dir.path / "fail").string() +
-                                                 "' ] && { echo \"gnuplot: cannot open $1\" >&2; exit 1; }\nexec " + real + " \"$@\"\n");
+  shpb::testing::write_text(bin / "gnuplot",
+                            "#!/bin/sh\ntouch '" + started.string() + "'\nwhile [ ! -e '" + go.string() +
+                                "' ]; do sleep 0.02; done\n[ -e '" + (api.dir.path / "fail").string() +
+                                "' ] && { echo \"gnuplot: cannot open $1\" >&2; exit 1; }\nexec " + real + " \"$@\"\n");
   fs::permissions(bin / "gnuplot", fs::perms::owner_all);
   const std::string path = std::getenv("PATH") ? std::getenv("PATH") : "";
   setenv("PATH", (bin.string() + ":" + path).c_str(), 1);
@@ -251,18 +255,21 @@ TEST(FiguresCli, AHostileRunFileIsExit2AndAnUnwritableStudyFigureIsExit1) {
   const fs::path study_out = api.dir.path / "study-figs";
   fs::create_directories(study_out / "dif_rate2.svg");  // a folder in the figure's place
   std::string all;
-  const auto folder = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", study_out.string()}, &all);
+  const auto folder =
+      cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", study_out.string()}, &all);
   EXPECT_EQ(folder.first, 1) << all;
-  EXPECT_EQ(folder.second, "shpb figures: cannot write " + (study_out / "dif_rate2.svg").string() + " (a folder is in its place)\n");
+  EXPECT_EQ(folder.second,
+            "shpb figures: cannot write " + (study_out / "dif_rate2.svg").string() + " (a folder is in its place)\n");
   EXPECT_EQ(all.find("\"figures\""), std::string::npos) << all;  // nothing listed as written
-  if (fs::exists("/dev/full")) {  // a full disk
+  if (fs::exists("/dev/full")) {                                 // a full disk
     fs::remove(study_out / "dif_rate2.svg");
     fs::create_symlink("/dev/full", study_out / "dif_rate2.svg");
     const auto full = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", study_out.string()});
     EXPECT_EQ(full.first, 1);
     EXPECT_EQ(full.second, "shpb figures: cannot write " + (study_out / "dif_rate2.svg").string() + "\n");
   }
-  const auto ok = cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", (api.dir.path / "ok").string()});
+  const auto ok =
+      cli({"figures", "--study", id, "--data", api.dir.path.string(), "--out", (api.dir.path / "ok").string()});
   EXPECT_EQ(ok.first, 0) << ok.second;
   EXPECT_GT(fs::file_size(api.dir.path / "ok" / "dif_rate2.svg"), 1000u);
 }

@@ -70,8 +70,8 @@ TimeStepEstimate start_with_step(World& w, double safety) {
 bool all_finite(const World& w) {
   const Particles& p = w.particles;
   for (std::size_t i = 0; i < p.size(); ++i)
-    if (!p.x[i].allFinite() || !p.v[i].allFinite() || !p.omega[i].allFinite() ||
-        !p.f[i].allFinite() || !p.torque[i].allFinite())
+    if (!p.x[i].allFinite() || !p.v[i].allFinite() || !p.omega[i].allFinite() || !p.f[i].allFinite() ||
+        !p.torque[i].allFinite())
       return false;
   for (const auto& c : w.bonds)
     if (!c.h.fs.allFinite()) return false;
@@ -382,8 +382,7 @@ TEST(Diagnostics, NanVelocityStopsTheStepNamingParticleAndStep) {
     FAIL() << "a NaN velocity must stop the run";
   } catch (const NumericalError& e) {
     const std::string msg = e.what();
-    EXPECT_TRUE(std::regex_search(msg, std::regex("particle " + std::to_string(victim) + "([^0-9]|$)")))
-        << msg;
+    EXPECT_TRUE(std::regex_search(msg, std::regex("particle " + std::to_string(victim) + "([^0-9]|$)"))) << msg;
     EXPECT_TRUE(std::regex_search(msg, std::regex("step 1[01]([^0-9]|$)"))) << msg;
   }
 }
@@ -491,20 +490,25 @@ TEST(RateCertificate, NeverHoldsABondTheExactTestBreaks) {
   std::uniform_real_distribution<double> u(0.0, 1.0);
   long held = 0, clear = 0, wrong = 0, clip_mismatch = 0;
   for (int i = 0; i < 400000; ++i) {
-    const double speed_n = (u(rng) - 0.5) * 2.0 * 45.0 / law.beta_n_s_per_m, speed_t = u(rng) * 45.0 / law.beta_s_s_per_m;
+    const double speed_n = (u(rng) - 0.5) * 2.0 * 45.0 / law.beta_n_s_per_m,
+                 speed_t = u(rng) * 45.0 / law.beta_s_s_per_m;
     double fn = -3.0 * law.nb * u(rng), fs = 3.0 * law.sb * u(rng);
     if (i % 8 == 0) {  // at the exact rate strength, to within 1e-8
-      fn = -law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
-      fs = law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, ContactLaw::kMaxExponent)) * (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+      fn = -law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), ContactLaw::kMaxExponent)) *
+           (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
+      fs = law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, ContactLaw::kMaxExponent)) *
+           (1.0 + 1e-8 * (2.0 * u(rng) - 1.0));
     }
     bool clipped_exact = false, clipped = false;
-    const BreakMode exact = LinearBond::strength_test(law, fn, fs * fs, speed_n, Vec3(speed_t, 0.0, 0.0), nullptr, clipped_exact);
+    const BreakMode exact =
+        LinearBond::strength_test(law, fn, fs * fs, speed_n, Vec3(speed_t, 0.0, 0.0), nullptr, clipped_exact);
     const bool holds = detail::surely_holds(law, fn, fs * fs, speed_n, speed_t, clipped);
     if (holds && exact != BreakMode::none) ++wrong;
     if (holds && clipped != clipped_exact) ++clip_mismatch;
     held += holds;
-    const bool margin = -fn < law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), 40.0)) * (1.0 - 1e-6) &&
-                        fs < law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, 40.0)) * (1.0 - 1e-6);
+    const bool margin =
+        -fn < law.nb * std::exp(std::min(law.beta_n_s_per_m * std::abs(speed_n), 40.0)) * (1.0 - 1e-6) &&
+        fs < law.sb * std::exp(std::min(law.beta_s_s_per_m * speed_t, 40.0)) * (1.0 - 1e-6);
     if (margin && !holds) ++clear;
   }
   EXPECT_EQ(wrong, 0);
@@ -575,8 +579,8 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
     return c;
   };
   // Sorted by (i, j); block 1's largest j (900) is below block 0's (1000).
-  std::vector<Contact> bonds = {bond(0, 5), bond(0, 1000), bond(1, 7), bond(2, 3), bond(3, 900), bond(4, 6),
-                                bond(5, 8), bond(6, 9),     bond(7, 2000)};
+  std::vector<Contact> bonds = {bond(0, 5), bond(0, 1000), bond(1, 7), bond(2, 3),   bond(3, 900),
+                                bond(4, 6), bond(5, 8),    bond(6, 9), bond(7, 2000)};
   BondFrontPrefetch plan;
   for (std::size_t blk = 0; blk < 3; ++blk) plan.before_block(p, bonds.data(), bonds.size(), kBlock, blk);
   EXPECT_EQ(plan.front(0), 1001 + kAhead);

@@ -74,7 +74,8 @@ bool is_paper_study(const Table& table) { return std::any_of(table.rows.begin(),
 namespace {
 
 // Colour by wave: the paper's three waves first, any other wave (a file, a record) after them.
-const char* const kWaveColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
+const char* const kWaveColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#9467bd",
+                                    "#ff7f0e", "#8c564b", "#e377c2", "#17becf"};
 // Marker by beta' pair (filled shapes, open shapes, crosses); the open circle (pt 6) is the paper's.
 const int kMarkers[] = {7, 5, 9, 11, 13, 15, 4, 8, 10, 12, 14, 1, 2, 3};
 constexpr size_t kMarkerCount = sizeof kMarkers / sizeof kMarkers[0];
@@ -87,7 +88,7 @@ std::string beta_text(std::optional<double> n, std::optional<double> s) {
 }
 
 struct Series {
-  size_t wave = 0, beta = 0;  // indices into the figure's waves and beta' pairs
+  size_t wave = 0, beta = 0;                      // indices into the figure's waves and beta' pairs
   std::vector<std::pair<double, double>> points;  // (rate, DIF)
 };
 
@@ -95,8 +96,8 @@ struct Series {
 
 SeriesStyle dif_series_style(size_t wave_index, size_t beta_index) {
   const size_t shapes = kMarkerCount * (sizeof kMarkerSizes / sizeof kMarkerSizes[0]);
-  return {kWaveColours[wave_index % (sizeof kWaveColours / sizeof kWaveColours[0])], kMarkers[beta_index % kMarkerCount],
-          kMarkerSizes[(beta_index % shapes) / kMarkerCount]};
+  return {kWaveColours[wave_index % (sizeof kWaveColours / sizeof kWaveColours[0])],
+          kMarkers[beta_index % kMarkerCount], kMarkerSizes[(beta_index % shapes) / kMarkerCount]};
 }
 
 std::string render_dif_figure(const Table& table, const DifFigureOptions& o, Format format) {
@@ -125,7 +126,8 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
     lo = std::min(lo, *rate), hi = std::max(hi, *rate);
   }
   const bool paper = o.paper == PaperOverlay::on || (o.paper == PaperOverlay::automatic && is_paper_study(table));
-  if (points.empty() && !paper && !o.literature) throw NothingToPlot("no run has both a DIF and a positive strain rate yet: nothing to plot");
+  if (points.empty() && !paper && !o.literature)
+    throw NothingToPlot("no run has both a DIF and a positive strain rate yet: nothing to plot");
   if (paper)
     for (const char* w : {"wave1", "wave2", "wave3"}) waves.push_back(w);
   for (const auto& q : points) {
@@ -134,7 +136,9 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   }
   std::stable_sort(waves.begin(), waves.end());
   std::sort(betas.begin(), betas.end());
-  const auto index_of = [](const auto& list, const auto& v) { return static_cast<size_t>(std::find(list.begin(), list.end(), v) - list.begin()); };
+  const auto index_of = [](const auto& list, const auto& v) {
+    return static_cast<size_t>(std::find(list.begin(), list.end(), v) - list.begin());
+  };
   std::vector<Series> series;
   for (const auto& q : points) {
     const size_t w = index_of(waves, q.wave), b = index_of(betas, q.beta);
@@ -143,7 +147,8 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
     it->points.emplace_back(q.rate, q.dif);
   }
   if (paper)
-    for (const auto& p : paper_table7()) lo = std::min(lo, p.rate[o.rate_method - 1]), hi = std::max(hi, p.rate[o.rate_method - 1]);
+    for (const auto& p : paper_table7())
+      lo = std::min(lo, p.rate[o.rate_method - 1]), hi = std::max(hi, p.rate[o.rate_method - 1]);
   if (!(hi > 0)) lo = 1, hi = 1000;
   const double x0 = std::pow(10.0, std::floor(std::log10(lo))), x1 = std::pow(10.0, std::ceil(std::log10(hi * 1.0001)));
 
@@ -152,7 +157,8 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   // The key sits right of the axes, one entry a line: one per wave (its colour), one per beta' pair (its
   // marker), then the paper's points and the curves; the data series themselves carry no title. Its
   // width is widened by an eighth of the longest entry (gnuplot's estimate alone clips the svg's text).
-  s += "set logscale x\nset grid\nset key outside right top vertical Left reverse samplen 1.5 noenhanced maxrows __ROWS__ "
+  s += "set logscale x\nset grid\nset key outside right top vertical Left reverse samplen 1.5 noenhanced maxrows "
+       "__ROWS__ "
        "width __WIDTH__ title 'wave: colour, beta''_n/beta''_s x1e4: marker' noenhanced font ',7'\n";
   s += "set xrange [" + gp_number(x0) + ":" + gp_number(x1) + "]\n";
   s += "set xlabel " + gp_quote(text("strain rate, method (%d) [1/s]", o.rate_method)) + " noenhanced\n";
@@ -187,7 +193,8 @@ std::string render_dif_figure(const Table& table, const DifFigureOptions& o, For
   for (const auto& g : summarize(table.rows)) {
     const Stat& r = o.rate_method == 1 ? g.rate1 : o.rate_method == 2 ? g.rate2 : g.rate3;
     if (g.dif.n < 2 || !g.dif.mean || !g.dif.std || !r.mean || !r.std || !(*r.mean > 0)) continue;
-    spread += gp_number(*r.mean) + " " + gp_number(*g.dif.mean) + " " + gp_number(*r.std) + " " + gp_number(*g.dif.std) + "\n";
+    spread += gp_number(*r.mean) + " " + gp_number(*g.dif.mean) + " " + gp_number(*r.std) + " " +
+              gp_number(*g.dif.std) + "\n";
   }
   if (!spread.empty()) {
     key("with xyerrorbars pt 1 ps 1.5 lw 1.2 lc rgb '#444444'", "seed mean +- sd");

@@ -16,10 +16,10 @@ namespace kinds = solver::kind_names;
 namespace {
 
 struct View {
-  int u, v;               // projected coordinates (0 x, 1 y, 2 z)
+  int u, v;  // projected coordinates (0 x, 1 y, 2 z)
   const char* xlabel;
   const char* ylabel;
-  bool circle;            // circle of diameter D; else a D-by-thickness rectangle (side view)
+  bool circle;  // circle of diameter D; else a D-by-thickness rectangle (side view)
 };
 
 View view_of(const RunData& run, bool side) {
@@ -30,7 +30,8 @@ View view_of(const RunData& run, bool side) {
 
 void draw_view(const RunData& run, Plot& p, bool side) {
   const View view = view_of(run, side);
-  const double d = scene_number(run, "/specimen/diameter_mm", 12.7), th = scene_number(run, "/specimen/thickness_mm", 12.7);
+  const double d = scene_number(run, "/specimen/diameter_mm", 12.7),
+               th = scene_number(run, "/specimen/thickness_mm", 12.7);
   const double hu = side ? th / 2 : d / 2, hv = d / 2, m = 1.08;
   std::string tension, shear, timed;
   const Cracks& c = run.cracks;
@@ -42,18 +43,21 @@ void draw_view(const RunData& run, Plot& p, bool side) {
     timed += row + " " + gp_number(tu) + "\n";
   }
   std::string& s = p.script;
-  const std::string outline =
-      view.circle ? "set object 1 circle at 0,0 size " + gp_number(d / 2) + " fillstyle empty border lc rgb '#000000' lw 1.5 front\n"
-                  : "set object 1 rectangle from " + gp_number(-hu) + "," + gp_number(-hv) + " to " + gp_number(hu) + "," +
-                        gp_number(hv) + " fillstyle empty border lc rgb '#000000' lw 1.5 front\n";
-  const std::string axes = "set size ratio -1\nset xrange [" + gp_number(-m * hu) + ":" + gp_number(m * hu) + "]\nset yrange [" +
-                           gp_number(-m * hv) + ":" + gp_number(m * hv) + "]\nset xlabel " + gp_quote(view.xlabel) +
-                           " noenhanced\nset ylabel " + gp_quote(view.ylabel) + " noenhanced\n" + outline;
+  const std::string outline = view.circle ? "set object 1 circle at 0,0 size " + gp_number(d / 2) +
+                                                " fillstyle empty border lc rgb '#000000' lw 1.5 front\n"
+                                          : "set object 1 rectangle from " + gp_number(-hu) + "," + gp_number(-hv) +
+                                                " to " + gp_number(hu) + "," + gp_number(hv) +
+                                                " fillstyle empty border lc rgb '#000000' lw 1.5 front\n";
+  const std::string axes = "set size ratio -1\nset xrange [" + gp_number(-m * hu) + ":" + gp_number(m * hu) +
+                           "]\nset yrange [" + gp_number(-m * hv) + ":" + gp_number(m * hv) + "]\nset xlabel " +
+                           gp_quote(view.xlabel) + " noenhanced\nset ylabel " + gp_quote(view.ylabel) +
+                           " noenhanced\n" + outline;
   const std::string title = run_title(run);
   s += "set multiplot layout 1,2 title " + gp_quote(title) + " noenhanced font ',7'\n";
   // Left: by mode.
-  s += axes + "set title " + gp_quote(text("by mode: %zu tension, %zu shear", run.result.value("bonds_broken_tension", size_t{0}),
-                                           run.result.value("bonds_broken_shear", size_t{0}))) +
+  s += axes + "set title " +
+       gp_quote(text("by mode: %zu tension, %zu shear", run.result.value("bonds_broken_tension", size_t{0}),
+                     run.result.value("bonds_broken_shear", size_t{0}))) +
        " noenhanced font ',7'\nset key below font ',7'\n";
   if (timed.empty()) {
     s += "set label 2 'no bond broke' at 0,0 center noenhanced\nplot 1/0 notitle\nunset label 2\n";
@@ -90,9 +94,10 @@ const RunFigure& cracks_face_figure() {
 }
 
 const RunFigure& cracks_side_figure() {
-  static const RunFigure f{"cracks_side", "break positions on the cylinder's side by mode and by time (compression)",
-                           [](const RunData& r) { return r.scene_type == kinds::kShpbCompression && r.series.count("/cracks/time"); },
-                           [](const RunData& r, Plot& p) { draw_view(r, p, true); }, /*wide=*/true};
+  static const RunFigure f{
+      "cracks_side", "break positions on the cylinder's side by mode and by time (compression)",
+      [](const RunData& r) { return r.scene_type == kinds::kShpbCompression && r.series.count("/cracks/time"); },
+      [](const RunData& r, Plot& p) { draw_view(r, p, true); }, /*wide=*/true};
   return f;
 }
 

@@ -43,7 +43,8 @@ void draw(const RunData& run, Plot& p) {
       const Range r = range_of({&run.at(std::string("/waves/") + w + "/strain")}, 1e6);
       strain.lo = std::min(strain.lo, r.lo), strain.hi = std::max(strain.hi, r.hi);
     }
-  if (strain.valid()) s += "set yrange [" + gp_number(strain.padded(0.08).lo) + ":" + gp_number(strain.padded(0.08).hi) + "]\n";
+  if (strain.valid())
+    s += "set yrange [" + gp_number(strain.padded(0.08).lo) + ":" + gp_number(strain.padded(0.08).hi) + "]\n";
   const Range force = range_of({&fb, &run.at("/faces/a/force")}, 1e-3).padded(0.08);
   if (force.valid()) s += "set y2range [" + gp_number(force.lo) + ":" + gp_number(force.hi) + "]\n";
   std::string plot = "plot " + window_key;
@@ -56,8 +57,9 @@ void draw(const RunData& run, Plot& p) {
             " using 1:2 axes x1y1 with lines lw 1.2 lc rgb '" + colours[i++] + "' title " +
             gp_quote(std::string(w) + " wave") + " noenhanced, \\\n     ";
   }
-  plot += p.data_file("fa.dat", xy_rows(run.at("/faces/a/time"), run.at("/faces/a/force"), 1e6, 1e-3)) +
-          " using 1:2 axes x1y2 with lines lw 2 dt 2 lc rgb '#000000' title 'F_a (incident face)' noenhanced, \\\n     ";
+  plot +=
+      p.data_file("fa.dat", xy_rows(run.at("/faces/a/time"), run.at("/faces/a/force"), 1e6, 1e-3)) +
+      " using 1:2 axes x1y2 with lines lw 2 dt 2 lc rgb '#000000' title 'F_a (incident face)' noenhanced, \\\n     ";
   plot += p.data_file("fb.dat", xy_rows(tb, fb, 1e6, 1e-3)) +
           " using 1:2 axes x1y2 with lines lw 2 lc rgb '#d62728' title 'F_b (transmission face)' noenhanced\n";
   s += plot;

@@ -15,7 +15,8 @@ void draw(const RunData& run, Plot& p) {
   const auto& t = run.at("/gauges/time");
   const auto& inc = run.at("/gauges/incident_strain");
   const auto& tr = run.at("/gauges/transmission_strain");
-  const double gi = scene_number(run, "/bars/incident_gauge_mm", 930), gt = scene_number(run, "/bars/transmission_gauge_mm", 605);
+  const double gi = scene_number(run, "/bars/incident_gauge_mm", 930),
+               gt = scene_number(run, "/bars/transmission_gauge_mm", 605);
   const std::string a = p.data_file("incident.dat", xy_rows(t, inc, 1e6, 1e6));
   const std::string b = p.data_file("transmission.dat", xy_rows(t, tr, 1e6, 1e6));
   std::string& s = p.script;

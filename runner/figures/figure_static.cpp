@@ -35,11 +35,13 @@ void draw(const RunData& run, Plot& p) {
     // Refit the axial line over the window on the rise (stress in MPa against strain in 1e-3: GPa).
     std::vector<double> e, sg;
     for (size_t i = 0; i <= k && i < strain.size(); ++i)
-      if (stress[i] * 1e-6 >= 0.4 * peak && stress[i] * 1e-6 <= 0.6 * peak) e.push_back(strain[i] * 1e3), sg.push_back(stress[i] * 1e-6);
+      if (stress[i] * 1e-6 >= 0.4 * peak && stress[i] * 1e-6 <= 0.6 * peak)
+        e.push_back(strain[i] * 1e3), sg.push_back(stress[i] * 1e-6);
     if (const auto line = fit_line(sg, e, 0.4 * peak, 0.6 * peak))  // strain as a function of stress
       extra += ", \\\n     " +
-               p.data_file("e_fit.dat", gp_number(line->second) + " 0\n" + gp_number(line->first * 0.8 * peak + line->second) +
-                                            " " + gp_number(0.8 * peak) + "\n") +
+               p.data_file("e_fit.dat", gp_number(line->second) + " 0\n" +
+                                            gp_number(line->first * 0.8 * peak + line->second) + " " +
+                                            gp_number(0.8 * peak) + "\n") +
                " using 1:2 with lines lw 2 lc rgb '#2ca02c' title " +
                gp_quote(text("axial fit: %.3g GPa", 1.0 / line->first)) + " noenhanced";
     s += "set yrange [0:" + gp_number(1.15 * peak) + "]\n";

@@ -20,7 +20,8 @@ void draw(const RunData& run, Plot& p) {
   std::string& s = p.script;
   s += "set title " + gp_quote(run_title(run)) + " noenhanced\n";
   s += "set xlabel 'time at the faces [us]' noenhanced\n";
-  s += std::string("set ylabel ") + (brazilian ? "'tensile stress 2P/(pi D t) [MPa]'" : "'axial stress F_b/A_s [MPa]'") +
+  s += std::string("set ylabel ") +
+       (brazilian ? "'tensile stress 2P/(pi D t) [MPa]'" : "'axial stress F_b/A_s [MPa]'") +
        " noenhanced\nset grid\nset key top left font ',7' samplen 2\nset xzeroaxis\n";
   const size_t k = argmax(sigma);
   const double peak = sigma.empty() ? 0 : sigma[k] * 1e-6;
@@ -52,8 +53,8 @@ void draw(const RunData& run, Plot& p) {
       const double pad = 0.3 * (b - a);
       const auto y = [&](double x) { return line->first * x + line->second; };
       extra += ", \\\n     " +
-               p.data_file("fit.dat", gp_number(a - pad) + " " + gp_number(y(a - pad)) + "\n" + gp_number(b + pad) + " " +
-                                          gp_number(y(b + pad)) + "\n") +
+               p.data_file("fit.dat", gp_number(a - pad) + " " + gp_number(y(a - pad)) + "\n" + gp_number(b + pad) +
+                                          " " + gp_number(y(b + pad)) + "\n") +
                " using 1:2 with lines lw 2 lc rgb '#2ca02c' title " +
                gp_quote(text("fit over %.4g-%.4g us: %.4g GPa/s", a, b, line->first * 1e3)) + " noenhanced";
       s += "set object 2 rectangle from " + gp_number(a) + ", graph 0 to " + gp_number(b) +

@@ -65,7 +65,8 @@ std::string terminal(Format format, bool wide, double height_in) {
   char buf[160];
   switch (format) {
     case Format::svg:
-      std::snprintf(buf, sizeof buf, "set terminal svg size %d,%d dynamic font 'Helvetica,8' fontscale 1.5 linewidth 1.2",
+      std::snprintf(buf, sizeof buf,
+                    "set terminal svg size %d,%d dynamic font 'Helvetica,8' fontscale 1.5 linewidth 1.2",
                     static_cast<int>(w_in * 144), static_cast<int>(h_in * 144));
       break;
     case Format::pdf:
@@ -90,10 +91,11 @@ std::string Plot::render(Format format, bool wide, double height_in) const {
   }
   const std::string script_path = (dir_ / "figure.gp").string();
   if (const char* keep = std::getenv("SHPB_FIGURE_SCRIPT"); keep && *keep) {  // debugging: the last script drawn,
-    fs::copy_file(script_path, keep, fs::copy_options::overwrite_existing);  // its data files as KEEP.NAME
+    fs::copy_file(script_path, keep, fs::copy_options::overwrite_existing);   // its data files as KEEP.NAME
     for (const auto& e : fs::directory_iterator(dir_))
       if (e.path().extension() == ".dat")
-        fs::copy_file(e.path(), std::string(keep) + "." + e.path().filename().string(), fs::copy_options::overwrite_existing);
+        fs::copy_file(e.path(), std::string(keep) + "." + e.path().filename().string(),
+                      fs::copy_options::overwrite_existing);
   }
   std::vector<char*> argv = {const_cast<char*>("gnuplot"), const_cast<char*>(script_path.c_str()), nullptr};
   posix_spawn_file_actions_t actions;

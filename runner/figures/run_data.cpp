@@ -50,14 +50,17 @@ struct Group {
 const std::vector<Group>& groups() {
   namespace L = layout;
   static const std::vector<Group> g = {
-      {{L::kGaugesTime, L::kGaugesIncidentStrain, L::kGaugesTransmissionStrain, L::kGaugesFaceAForce, L::kGaugesFaceBForce}, 3},
+      {{L::kGaugesTime, L::kGaugesIncidentStrain, L::kGaugesTransmissionStrain, L::kGaugesFaceAForce,
+        L::kGaugesFaceBForce},
+       3},
       {{L::kWavesIncidentTime, L::kWavesIncidentStrain}, 2},
       {{L::kWavesReflectedTime, L::kWavesReflectedStrain}, 2},
       {{L::kWavesTransmittedTime, L::kWavesTransmittedStrain}, 2},
       {{L::kFaceATime, L::kFaceAForce}, 2},
       {{L::kFaceBTime, L::kFaceBForce}, 2},
       {{L::kSpecimenTime, L::kSpecimenStress}, 2},
-      {{L::kCurveStrain, L::kCurveStress, L::kCurveTime, L::kCurveDisplacement, L::kCurveForce, L::kCurveLateralStrain}, 2},
+      {{L::kCurveStrain, L::kCurveStress, L::kCurveTime, L::kCurveDisplacement, L::kCurveForce, L::kCurveLateralStrain},
+       2},
       {{L::kCracksTime, L::kCracksMode, L::kCracksPosition}, 3},
   };
   return g;
@@ -81,8 +84,10 @@ struct Reader {
     Id a{H5Aopen(file, name, H5P_DEFAULT), H5Aclose};
     Id type{H5Aget_type(a.id), H5Tclose};
     Id space{H5Aget_space(a.id), H5Sclose};
-    if (H5Tget_class(type.id) != H5T_STRING || H5Tis_variable_str(type.id) > 0 || H5Sget_simple_extent_npoints(space.id) != 1)
-      fail(std::string("attribute ") + name + " is not a fixed-length string (expected one, as layout version 1 writes)");
+    if (H5Tget_class(type.id) != H5T_STRING || H5Tis_variable_str(type.id) > 0 ||
+        H5Sget_simple_extent_npoints(space.id) != 1)
+      fail(std::string("attribute ") + name +
+           " is not a fixed-length string (expected one, as layout version 1 writes)");
     const size_t size = H5Tget_size(type.id);
     if (size > kMaxAttributeBytes)
       fail(std::string("attribute ") + name + " is " + std::to_string(size) + " bytes (at most " +
@@ -131,7 +136,8 @@ struct Reader {
     H5Sget_simple_extent_dims(space.id, dims, nullptr);
     if (matrix && dims[1] != 3) fail("dataset " + name + " is not M x 3 (" + std::to_string(dims[1]) + " columns)");
     if (dims[0] > kMaxSamples)
-      fail("dataset " + name + " declares " + std::to_string(dims[0]) + " rows (at most " + std::to_string(kMaxSamples) + ")");
+      fail("dataset " + name + " declares " + std::to_string(dims[0]) + " rows (at most " +
+           std::to_string(kMaxSamples) + ")");
     const hsize_t bytes = dims[0] * dims[1] * 8;
     // Layout version 1 stores each dataset contiguous and whole: what the header declares is in the file.
     if (H5Dget_storage_size(set) < bytes || bytes > file_bytes)
@@ -160,16 +166,18 @@ json parse_attr(const Reader& r, const std::string& text, const char* name) {
 
 // The result's fields that the figures read, each of its type when present.
 void check_result(const Reader& r, const json& result) {
-  for (const char* key : {"tau_prime_us", "peak_time_us", "dynamic_strength_MPa", "equilibrium_error", "E_GPa", "nu",
-                          "peak_stress_MPa"})
+  for (const char* key :
+       {"tau_prime_us", "peak_time_us", "dynamic_strength_MPa", "equilibrium_error", "E_GPa", "nu", "peak_stress_MPa"})
     if (result.contains(key) && !result[key].is_number() && !result[key].is_null())
       r.fail(std::string("result field ") + key + " is " + result[key].dump().substr(0, 40) + " (expected a number)");
   for (const char* key : {"bonds_broken_tension", "bonds_broken_shear"})
     if (result.contains(key) && !result[key].is_number_unsigned())
       r.fail(std::string("result field ") + key + " is " + result[key].dump().substr(0, 40) +
              " (expected a count: an integer >= 0)");
-  if (result.contains("equilibrium_ok") && !result["equilibrium_ok"].is_boolean() && !result["equilibrium_ok"].is_null())
-    r.fail("result field equilibrium_ok is " + result["equilibrium_ok"].dump().substr(0, 40) + " (expected true or false)");
+  if (result.contains("equilibrium_ok") && !result["equilibrium_ok"].is_boolean() &&
+      !result["equilibrium_ok"].is_null())
+    r.fail("result field equilibrium_ok is " + result["equilibrium_ok"].dump().substr(0, 40) +
+           " (expected true or false)");
   if (result.contains("fit_window_us")) {
     const json& w = result["fit_window_us"];
     if (!w.is_null() && !(w.is_array() && w.size() == 2 && w[0].is_number() && w[1].is_number()))
@@ -216,7 +224,8 @@ RunData read_run(const fs::path& path, const std::string& shown_as) {
     if (d.result.is_discarded() || !d.result.is_object()) d.result = json::object();
   }
   if (!d.result.is_object()) d.result = json::object();
-  if (!d.scene.is_object()) d.scene = d.result.contains("scene") && d.result["scene"].is_object() ? d.result["scene"] : json::object();
+  if (!d.scene.is_object())
+    d.scene = d.result.contains("scene") && d.result["scene"].is_object() ? d.result["scene"] : json::object();
   check_result(reader, d.result);
 
   // Every header first: nothing is allocated before the whole file passed its bounds.

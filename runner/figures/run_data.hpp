@@ -32,9 +32,9 @@
 namespace shpb::runner::figures {
 
 struct Cracks {
-  std::vector<double> time;                 // s
+  std::vector<double> time;                     // s
   std::vector<std::array<double, 3>> position;  // m, the specimen's frame (centre at the origin)
-  std::vector<int> mode;                    // 1 tension, 2 shear
+  std::vector<int> mode;                        // 1 tension, 2 shear
 };
 
 struct RunData {

@@ -15,12 +15,8 @@ const RunFigure& static_curve_figure();  // figure_static.cpp
 
 const std::vector<const RunFigure*>& run_figures() {
   static const std::vector<const RunFigure*> all = {
-      &gauges_figure(),
-      &faces_figure(),
-      &stress_figure(),
-      &cracks_face_figure(),
-      &cracks_side_figure(),
-      &static_curve_figure(),
+      &gauges_figure(),      &faces_figure(),       &stress_figure(),
+      &cracks_face_figure(), &cracks_side_figure(), &static_curve_figure(),
   };
   return all;
 }

@@ -22,7 +22,7 @@ struct RunFigure {
   std::string caption;  // what it shows, one sentence
   std::function<bool(const RunData&)> applies;
   std::function<void(const RunData&, Plot&)> draw;
-  bool wide = false;    // page width instead of column width
+  bool wide = false;  // page width instead of column width
 };
 
 // Every run figure, in the order they are listed and written.

@@ -14,8 +14,7 @@ namespace {
 
 void require_positive(double value, const std::string& field) {
   if (!std::isfinite(value) || value <= 0.0) {
-    throw std::invalid_argument("bar: " + field + " must be finite and > 0 (got " +
-                                std::to_string(value) + ")");
+    throw std::invalid_argument("bar: " + field + " must be finite and > 0 (got " + std::to_string(value) + ")");
   }
 }
 
@@ -57,8 +56,7 @@ Bar::Bar(const BarDef& def) {
       modulus_.push_back(seg.modulus_Pa);
       element_mass.push_back(seg.density_kg_m3 * area * h);
       // Position from the segment start (not accumulated h) so the segment end is exact.
-      x0_.push_back(i + 1 == n ? x_start + seg.length_m
-                               : x_start + static_cast<double>(i + 1) * h);
+      x0_.push_back(i + 1 == n ? x_start + seg.length_m : x_start + static_cast<double>(i + 1) * h);
     }
   }
   const std::size_t nodes = x0_.size();

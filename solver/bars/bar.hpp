@@ -89,8 +89,8 @@ class Bar {
   double element_stress(std::size_t e) const { return modulus_[e] * element_strain(e); }
   double strain_at(double x) const { return element_strain(element_at(x)); }  // tension > 0
   double stress_at(double x) const { return element_stress(element_at(x)); }  // Pa, tension > 0
-  double kinetic_energy() const;  // J, sum 1/2 m v^2
-  double strain_energy() const;   // J, sum 1/2 (E A / h) (u_{e+1} - u_e)^2
+  double kinetic_energy() const;                                              // J, sum 1/2 m v^2
+  double strain_energy() const;                                               // J, sum 1/2 (E A / h) (u_{e+1} - u_e)^2
 
  private:
   // Nodal state (hot, structure of arrays).

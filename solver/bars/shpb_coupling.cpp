@@ -40,13 +40,9 @@ double SplitBars::arrival_time() const {
   return incident_.length() / c;
 }
 
-double SplitBars::sleep_time() const {
-  return arrival_time() + duration(def_.wave) + def_.tail_s;
-}
+double SplitBars::sleep_time() const { return arrival_time() + duration(def_.wave) + def_.tail_s; }
 
-double SplitBars::critical_dt() const {
-  return std::min(incident_.critical_dt(), transmission_.critical_dt());
-}
+double SplitBars::critical_dt() const { return std::min(incident_.critical_dt(), transmission_.critical_dt()); }
 
 void SplitBars::kick_drift(double dt) {
   incident_.half_kick(dt);
@@ -111,13 +107,11 @@ void SplitBars::kick(double dt) {
   transmission_.half_kick(dt);
 }
 
-double SplitBars::kinetic_energy() const {
-  return incident_.kinetic_energy() + transmission_.kinetic_energy();
-}
+double SplitBars::kinetic_energy() const { return incident_.kinetic_energy() + transmission_.kinetic_energy(); }
 
 double SplitBars::elastic_energy(const Particles& particles) const {
-  return incident_.strain_energy() + transmission_.strain_energy() +
-         plane_wall_energy(face_a_, particles) + plane_wall_energy(face_b_, particles);
+  return incident_.strain_energy() + transmission_.strain_energy() + plane_wall_energy(face_a_, particles) +
+         plane_wall_energy(face_b_, particles);
 }
 
 }  // namespace shpb::solver

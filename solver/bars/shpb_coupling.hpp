@@ -35,8 +35,8 @@ struct SplitBarsDef {
   BarSegment incident{8100.0, 200e9, 12.7e-3, 1.830};      // Table 3
   BarSegment transmission{8100.0, 200e9, 12.7e-3, 1.218};  // Table 3
   double element_length_m = 1e-3;
-  double incident_gauge_m = 0.930;       // from face a (Table 5)
-  double transmission_gauge_m = 0.605;   // from face b (Table 5)
+  double incident_gauge_m = 0.930;      // from face a (Table 5)
+  double transmission_gauge_m = 0.605;  // from face b (Table 5)
   Wave wave = HalfSine{100e6, 100e-6};
   double face_kn = 0.0, face_ks = 0.0, face_mu = 0.0;  // particle-face springs
   double wake_lead_s = 5e-6;
@@ -56,14 +56,14 @@ struct GaugeRecord {
 
 // What the bar stage of a step reads from the specimen's side, and what it hands back to it.
 struct BarStageInput {
-  double time = 0.0;                // t + dt, the time the forces are for (s)
-  double dt = 0.0;                  // (s)
-  bool rotation = true;             // face contacts apply torques
-  std::int64_t broken_bonds = 0;    // so far (the load-drop rule needs a break)
+  double time = 0.0;              // t + dt, the time the forces are for (s)
+  double dt = 0.0;                // (s)
+  bool rotation = true;           // face contacts apply torques
+  std::int64_t broken_bonds = 0;  // so far (the load-drop rule needs a break)
 };
 struct BarStageOutput {
-  bool particles_awake = false;     // the particle window is open
-  double input_work = 0.0;          // work of the incident stress this step (J)
+  bool particles_awake = false;          // the particle window is open
+  double input_work = 0.0;               // work of the incident stress this step (J)
   double face_friction[2] = {0.0, 0.0};  // slip dissipated at faces a and b this step (J)
 };
 
@@ -85,8 +85,8 @@ class SplitBars {
   double critical_dt() const;
   double kinetic_energy() const;
   double elastic_energy(const Particles& particles) const;
-  double arrival_time() const;       // incident front at face a (s)
-  double sleep_time() const;         // latest end of the particle window (s)
+  double arrival_time() const;  // incident front at face a (s)
+  double sleep_time() const;    // latest end of the particle window (s)
   // The particle window's actual end: sleep_time(), or the failure time once the load has dropped.
   bool failed_early() const { return failed_early_; }
   double window_end() const { return failed_early_ ? failure_time_ : sleep_time(); }
@@ -105,11 +105,11 @@ class SplitBars {
   PlaneWall face_a_, face_b_;
   double face_a_x0_, face_b_x0_;
   double gauge_incident_x_, gauge_transmission_x_;
-  double applied_previous_ = 0.0;    // force at node 0 of the previous step (N)
+  double applied_previous_ = 0.0;  // force at node 0 of the previous step (N)
   long counter_ = 0;
-  double peak_face_b_ = 0.0;         // largest force on face b so far (N)
+  double peak_face_b_ = 0.0;  // largest force on face b so far (N)
   bool failed_early_ = false;
-  double failure_time_ = 0.0;        // time the load-drop rule put the particles to sleep (s)
+  double failure_time_ = 0.0;  // time the load-drop rule put the particles to sleep (s)
   GaugeRecord gauges_;
 };
 

@@ -109,8 +109,7 @@ double duration(const Wave& wave) { return std::visit(DurationVisitor{}, wave); 
 void validate(const Wave& wave) {
   if (const auto* h = std::get_if<HalfSine>(&wave)) {
     require(std::isfinite(h->amplitude_Pa), "half_sine.amplitude_Pa must be finite");
-    require(std::isfinite(h->duration_s) && h->duration_s > 0.0,
-            "half_sine.duration_s must be finite and > 0");
+    require(std::isfinite(h->duration_s) && h->duration_s > 0.0, "half_sine.duration_s must be finite and > 0");
   } else if (const auto* z = std::get_if<Trapezoid>(&wave)) {
     require(std::isfinite(z->amplitude_Pa), "trapezoid.amplitude_Pa must be finite");
     require(finite_nonneg(z->rise_s), "trapezoid.rise_s must be finite and >= 0");
@@ -119,8 +118,7 @@ void validate(const Wave& wave) {
     require(duration(wave) > 0.0, "trapezoid: rise_s + plateau_s + fall_s must be > 0");
   } else {
     const auto& m = std::get<Measured>(wave);
-    require(m.times_s.size() == m.stresses_Pa.size(),
-            "measured: times_s and stresses_Pa must have the same length");
+    require(m.times_s.size() == m.stresses_Pa.size(), "measured: times_s and stresses_Pa must have the same length");
     require(m.times_s.size() >= 2, "measured: needs at least 2 samples");
     for (std::size_t i = 0; i < m.times_s.size(); ++i) {
       require(std::isfinite(m.times_s[i]) && std::isfinite(m.stresses_Pa[i]),
@@ -204,8 +202,7 @@ Measured measured_from_samples(const std::vector<std::array<double, 2>>& samples
 Wave preset_wave(const std::string& name) {
   for (const PresetRow& row : kPresets) {
     if (name == row.name) {
-      return Trapezoid{row.amplitude_MPa * 1e6, row.rise_us * 1e-6, row.plateau_us * 1e-6,
-                       row.fall_us * 1e-6};
+      return Trapezoid{row.amplitude_MPa * 1e6, row.rise_us * 1e-6, row.plateau_us * 1e-6, row.fall_us * 1e-6};
     }
   }
   std::string valid;

@@ -170,10 +170,8 @@ template <class T>
 void prefetch_lines(const T* array, std::size_t from, std::size_t to, bool write) {
   const char* base = reinterpret_cast<const char*>(array);
   for (std::size_t o = from * sizeof(T) & ~std::size_t{63}; o < to * sizeof(T); o += 64) {
-    if (write)
-      __builtin_prefetch(base + o, 1);
-    else
-      __builtin_prefetch(base + o, 0);
+    if (write) __builtin_prefetch(base + o, 1);
+    else __builtin_prefetch(base + o, 0);
   }
 }
 

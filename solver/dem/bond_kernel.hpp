@@ -28,18 +28,18 @@ constexpr std::size_t kCertifyLanes = 8;
 
 // Per-bond results of a range of bonds, structure of arrays (component-major).
 struct BondScratch {
-  std::vector<double> force[3];      // on j (N); on i it is the negative
-  std::vector<double> torque_i[3];   // subtracted from particle i's torque (N m)
-  std::vector<double> torque_j[3];   // subtracted from particle j's torque (N m)
-  std::vector<double> shear[3];      // the bond's new shear force (N)
-  std::vector<std::uint8_t> simple;  // 1: a plain spring pair this step (0: the full law decides)
-  std::vector<double> normal;        // the normal spring force fn (N, compression positive)
+  std::vector<double> force[3];                      // on j (N); on i it is the negative
+  std::vector<double> torque_i[3];                   // subtracted from particle i's torque (N m)
+  std::vector<double> torque_j[3];                   // subtracted from particle j's torque (N m)
+  std::vector<double> shear[3];                      // the bond's new shear force (N)
+  std::vector<std::uint8_t> simple;                  // 1: a plain spring pair this step (0: the full law decides)
+  std::vector<double> normal;                        // the normal spring force fn (N, compression positive)
   std::vector<std::int32_t> index_i, index_j, bond;  // the kernel's copies of the bonds' fields, the bond's index
   std::vector<double> delta0;
-  std::vector<double> speed_n, speed_t[3];     // relative speeds (m/s), only when asked for
-  std::vector<std::int32_t> pending;           // the contact loop's list of entries to certify (+ kCertifyLanes)
-  std::vector<double> pending_state;           // and their law state, by component
-  std::vector<std::size_t> block_entries;      // the threaded pipeline's entries per block
+  std::vector<double> speed_n, speed_t[3];  // relative speeds (m/s), only when asked for
+  std::vector<std::int32_t> pending;        // the contact loop's list of entries to certify (+ kCertifyLanes)
+  std::vector<double> pending_state;        // and their law state, by component
+  std::vector<std::size_t> block_entries;   // the threaded pipeline's entries per block
 
   void resize(std::size_t n, bool speeds = false);
   std::size_t size() const { return simple.size(); }

@@ -153,8 +153,8 @@ void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law
   };
   auto evaluate = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;
-    intact[blk] = intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock),
-                                     params.dt, params.rotation, speeds, certify, bond_scratch_, entry(blk));
+    intact[blk] = intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), params.dt,
+                                     params.rotation, speeds, certify, bond_scratch_, entry(blk));
   };
   auto scatter = [&](std::size_t blk) {
     const std::size_t b0 = blk * kBondBlock;
@@ -242,19 +242,19 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
   // Groups of exactly kCertifyLanes: a loop of constant trip count vectorises with no remainder.
   for (std::size_t t0 = 0; t0 < padded; t0 += kCertifyLanes)
 #pragma omp simd reduction(+ : bounded, held)
-  for (std::size_t t = t0; t < t0 + kCertifyLanes; ++t) {
-    const std::int32_t k = pending[t];
-    double speed_n = 0.0, speed_t = 0.0;
-    L::rate_speeds(law, state + t, stride, VN[k], T0[k], T1[k], T2[k], speed_n, speed_t);
-    const double s2 = (S0[k] * S0[k] + S1[k] * S1[k]) + S2[k] * S2[k];
-    bool clipped = false;
-    const bool holds = detail::surely_holds(law, FN[k], s2, speed_n, speed_t, clipped);
-    // The verdict replaces the entry in the list: >= 0 holds, -1 goes to the full law.
-    pending[t] = holds ? k : -1;
-    const bool counted = holds & (t < m);
-    bounded += counted & clipped;
-    held += counted;
-  }
+    for (std::size_t t = t0; t < t0 + kCertifyLanes; ++t) {
+      const std::int32_t k = pending[t];
+      double speed_n = 0.0, speed_t = 0.0;
+      L::rate_speeds(law, state + t, stride, VN[k], T0[k], T1[k], T2[k], speed_n, speed_t);
+      const double s2 = (S0[k] * S0[k] + S1[k] * S1[k]) + S2[k] * S2[k];
+      bool clipped = false;
+      const bool holds = detail::surely_holds(law, FN[k], s2, speed_n, speed_t, clipped);
+      // The verdict replaces the entry in the list: >= 0 holds, -1 goes to the full law.
+      pending[t] = holds ? k : -1;
+      const bool counted = holds & (t < m);
+      bounded += counted & clipped;
+      held += counted;
+    }
   for (std::size_t t = 0; t < m; ++t)
     if (pending[t] >= 0) simple[pending[t]] = 1;
   totals.bounded += bounded;
@@ -341,8 +341,8 @@ template <class L>
 void World::full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals) {
   Vec3 point;
   double* state = L::kBondState > 0 ? &bond_state[b * L::kBondState] : nullptr;
-  const BreakMode mode = loop::contact_force<L>(law, particles, bonds[b], state, params.dt, params.rotation, totals,
-                                                point);
+  const BreakMode mode =
+      loop::contact_force<L>(law, particles, bonds[b], state, params.dt, params.rotation, totals, point);
   if (mode == BreakMode::none) return;
   events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
   (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;

@@ -42,8 +42,7 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
   const Vec3 extent = (hi - lo).cwiseMax(Vec3::Constant(cell));
   // Keep the cell count within a few per particle: far-flung fragments must not blow up memory.
   const double max_cells = 8.0 * n + 64.0;
-  while ((extent.x() / cell + 1) * (extent.y() / cell + 1) * (extent.z() / cell + 1) > max_cells)
-    cell *= 1.5;
+  while ((extent.x() / cell + 1) * (extent.y() / cell + 1) * (extent.z() / cell + 1) > max_cells) cell *= 1.5;
   std::array<std::int64_t, 3> dims{};
   for (int d = 0; d < 3; ++d) dims[d] = static_cast<std::int64_t>(extent[d] / cell) + 1;
 
@@ -53,9 +52,7 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
       c[d] = std::clamp(static_cast<std::int64_t>((x[d] - lo[d]) / cell), std::int64_t{0}, dims[d] - 1);
     return c;
   };
-  auto index_of = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) {
-    return (cz * dims[1] + cy) * dims[0] + cx;
-  };
+  auto index_of = [&](std::int64_t cx, std::int64_t cy, std::int64_t cz) { return (cz * dims[1] + cy) * dims[0] + cx; };
 
   // Counting sort of particles by cell.
   const std::int64_t ncell = dims[0] * dims[1] * dims[2];
@@ -74,9 +71,19 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
   }
 
   // The cell itself plus 13 forward neighbours visit each unordered cell pair once.
-  static constexpr std::array<std::array<int, 3>, 13> kForward = {{
-      {1, 0, 0}, {-1, 1, 0}, {0, 1, 0}, {1, 1, 0}, {-1, -1, 1}, {0, -1, 1}, {1, -1, 1},
-      {-1, 0, 1}, {0, 0, 1}, {1, 0, 1}, {-1, 1, 1}, {0, 1, 1}, {1, 1, 1}}};
+  static constexpr std::array<std::array<int, 3>, 13> kForward = {{{1, 0, 0},
+                                                                   {-1, 1, 0},
+                                                                   {0, 1, 0},
+                                                                   {1, 1, 0},
+                                                                   {-1, -1, 1},
+                                                                   {0, -1, 1},
+                                                                   {1, -1, 1},
+                                                                   {-1, 0, 1},
+                                                                   {0, 0, 1},
+                                                                   {1, 0, 1},
+                                                                   {-1, 1, 1},
+                                                                   {0, 1, 1},
+                                                                   {1, 1, 1}}};
   auto add = [&](std::int32_t a, std::int32_t b) {
     if (within(p, a, b, skin)) pairs.emplace_back(std::min(a, b), std::max(a, b));
   };

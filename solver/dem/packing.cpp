@@ -9,7 +9,6 @@
 #include <sstream>
 #include <stdexcept>
 
-
 namespace shpb::solver {
 
 namespace {
@@ -95,8 +94,7 @@ Pass compact(const SpecimenSpec& spec, double kn, std::size_t n, std::mt19937_64
     // so stiff springs (tiny overlaps) do not make the servo overshoot.
     const double rate = (pressure < 0.5 * target ? 1e-3 : fine_gain) * std::clamp(error, -1.0, 1.0);
     scale *= 1.0 + rate;
-    for (std::size_t i = 0; i < n; ++i)
-      world.particles.radius[i] = world.particles.wall_radius[i] = base[i] * scale;
+    for (std::size_t i = 0; i < n; ++i) world.particles.radius[i] = world.particles.wall_radius[i] = base[i] * scale;
     grown += std::abs(rate) * spec.radius_max * scale;
     if (grown > 0.25 * world.params.skin) {
       world.invalidate_neighbours();
@@ -144,8 +142,8 @@ Packing generate_packing(const SpecimenSpec& spec, double kn, PackingStats* stat
   // twice) from the genesis overlap measure x = 4 sigma_0 r_mean / kn: 0.64 (random close packing)
   // at x = 0, and 0.99 and 1.22 measured here at x = 0.46 and 0.93; linear between and beyond.
   const double x = 4.0 * spec.genesis_pressure * 0.5 * (rm + rM) / kn;
-  const double fraction = std::min(1.6, x < 0.46 ? 0.64 + x * (0.99 - 0.64) / 0.46
-                                                 : 0.99 + (x - 0.46) * (1.22 - 0.99) / 0.47);
+  const double fraction =
+      std::min(1.6, x < 0.46 ? 0.64 + x * (0.99 - 0.64) / 0.46 : 0.99 + (x - 0.46) * (1.22 - 0.99) / 0.47);
   std::size_t n = static_cast<std::size_t>(std::llround(fraction * volume / mean_volume));
   std::mt19937_64 rng(spec.seed);
   Pass pass = compact(spec, kn, n, rng);

@@ -30,13 +30,13 @@ struct Packing {
 struct PackingStats {
   std::size_t particles = 0;
   std::size_t bonds = 0;
-  double porosity = 0.0;        // void fraction of the nominal cylinder (lattice sampling)
-  double coordination = 0.0;    // 2 bonds / particles
+  double porosity = 0.0;      // void fraction of the nominal cylinder (lattice sampling)
+  double coordination = 0.0;  // 2 bonds / particles
   std::uint64_t seed = 0;
   double wall_s = 0.0;
-  double radius_scale = 1.0;    // s: final radii = s * drawn radii
-  double pressure = 0.0;        // wall pressure reached (Pa)
-  std::int64_t steps = 0;       // genesis steps, all passes
+  double radius_scale = 1.0;  // s: final radii = s * drawn radii
+  double pressure = 0.0;      // wall pressure reached (Pa)
+  std::int64_t steps = 0;     // genesis steps, all passes
   int passes = 0;
 };
 

@@ -109,10 +109,8 @@ void kick_drift_lanes(Particles& p, std::size_t begin, std::size_t end, double d
 }  // namespace
 
 void kick_drift_range(Particles& p, std::size_t begin, std::size_t end, double dt, bool rotation) {
-  if (rotation)
-    kick_drift_lanes<true>(p, begin, end, dt);
-  else
-    kick_drift_lanes<false>(p, begin, end, dt);
+  if (rotation) kick_drift_lanes<true>(p, begin, end, dt);
+  else kick_drift_lanes<false>(p, begin, end, dt);
 }
 
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation) {

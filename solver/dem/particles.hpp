@@ -16,17 +16,17 @@ namespace shpb::solver {
 using Vec3 = Eigen::Vector3d;
 
 struct Particles {
-  std::vector<Vec3> x;        // position (m)
-  std::vector<Vec3> v;        // velocity (m/s), at the same time as x after a full step
-  std::vector<Vec3> omega;    // angular velocity (rad/s)
-  std::vector<Vec3> f;        // force of the current step (N)
-  std::vector<Vec3> torque;   // torque of the current step (N m)
-  std::vector<double> radius; // (m)
+  std::vector<Vec3> x;         // position (m)
+  std::vector<Vec3> v;         // velocity (m/s), at the same time as x after a full step
+  std::vector<Vec3> omega;     // angular velocity (rad/s)
+  std::vector<Vec3> f;         // force of the current step (N)
+  std::vector<Vec3> torque;    // torque of the current step (N m)
+  std::vector<double> radius;  // (m)
   // Radius seen by plane walls (m): the radius less the particle's protrusion beyond the nominal
   // specimen surface left by genesis, so the specimen's ends and rim are flat, like ground rock
   // faces, and a platen meets every surface particle at once (see packing.cpp).
   std::vector<double> wall_radius;
-  std::vector<double> mass;   // (kg)
+  std::vector<double> mass;  // (kg)
   std::vector<double> inv_mass;
   std::vector<double> inv_inertia;
 

@@ -30,14 +30,16 @@ TimeStepEstimate critical_time_step(const World& world, const CoupledLimit& coup
     if (rotation) {
       trans[i] += law.ks * (ai / std::sqrt(mi * Ii) + aj / std::sqrt(mi * Ij));
       trans[j] += law.ks * (aj / std::sqrt(mj * Ij) + ai / std::sqrt(mj * Ii));
-      rot[i] += law.ks * (ai * ai / Ii + ai * aj / std::sqrt(Ii * Ij) + ai / std::sqrt(Ii * mi) +
-                          ai / std::sqrt(Ii * mj));
-      rot[j] += law.ks * (aj * aj / Ij + ai * aj / std::sqrt(Ii * Ij) + aj / std::sqrt(Ij * mj) +
-                          aj / std::sqrt(Ij * mi));
+      rot[i] +=
+          law.ks * (ai * ai / Ii + ai * aj / std::sqrt(Ii * Ij) + ai / std::sqrt(Ii * mi) + ai / std::sqrt(Ii * mj));
+      rot[j] +=
+          law.ks * (aj * aj / Ij + ai * aj / std::sqrt(Ii * Ij) + aj / std::sqrt(Ij * mj) + aj / std::sqrt(Ij * mi));
     }
   };
-  for (const auto& c : world.bonds) if (touching(p, c)) add_pair(c.i, c.j);
-  for (const auto& c : world.contacts) if (touching(p, c)) add_pair(c.i, c.j);
+  for (const auto& c : world.bonds)
+    if (touching(p, c)) add_pair(c.i, c.j);
+  for (const auto& c : world.contacts)
+    if (touching(p, c)) add_pair(c.i, c.j);
   // A wall is a spring to a fixed body: only the diagonal term (plus its lever-arm coupling).
   for (const auto& w : world.walls)
     for (std::size_t i = 0; i < p.size(); ++i)
@@ -70,8 +72,8 @@ TimeStepEstimate choose_time_step(const World& world, double safety, double requ
   if (requested_s > 0.0) {
     if (requested_s > est.critical_s) {
       std::ostringstream msg;
-      msg << "requested time step " << requested_s << " s exceeds the critical step "
-          << est.critical_s << " s (limited by " << est.limited_by << ")";
+      msg << "requested time step " << requested_s << " s exceeds the critical step " << est.critical_s
+          << " s (limited by " << est.limited_by << ")";
       throw std::invalid_argument(msg.str());
     }
     est.chosen_s = requested_s;

@@ -25,12 +25,12 @@ struct CoupledLimit {
 };
 
 struct TimeStepEstimate {
-  double critical_s = 0.0;    // the stability limit
-  double chosen_s = 0.0;      // safety * critical, or the requested step
-  std::string limited_by;     // "particle_translation", "particle_rotation", the CoupledLimit's name or "none"
+  double critical_s = 0.0;  // the stability limit
+  double chosen_s = 0.0;    // safety * critical, or the requested step
+  std::string limited_by;   // "particle_translation", "particle_rotation", the CoupledLimit's name or "none"
   double particle_s = 0.0;
   double coupled_s = 0.0;
-  double margin = 0.0;        // critical / chosen (>= 1 when stable)
+  double margin = 0.0;  // critical / chosen (>= 1 when stable)
 };
 
 TimeStepEstimate critical_time_step(const World& world, const CoupledLimit& coupled = {});

@@ -23,8 +23,8 @@ struct PlaneWall {
 
   Vec3 force = Vec3::Zero();
   double work = 0.0;
-  int touching = 0;               // particles in contact in the last step
-  std::vector<Vec3> shear;        // per-particle shear force history (lazy, size 0 until friction)
+  int touching = 0;         // particles in contact in the last step
+  std::vector<Vec3> shear;  // per-particle shear force history (lazy, size 0 until friction)
 };
 
 // Inner surface of a cylinder of radius `radius` about the axis through `center` along z, capped by
@@ -33,7 +33,7 @@ struct CylinderWall {
   Vec3 center = Vec3::Zero();
   double radius = 0.0;
   double kn = 0.0;
-  double radial_force = 0.0;      // sum of the outward radial forces of the particles (N)
+  double radial_force = 0.0;  // sum of the outward radial forces of the particles (N)
 };
 
 // Adds the forces of plane wall `w` on the particles (and torques when `rotation`), sets w.force,

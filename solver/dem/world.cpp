@@ -18,13 +18,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::uint64_t pair_key(std::int32_t i, std::int32_t j) {
-  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) |
-         static_cast<std::uint32_t>(j);
+  return (static_cast<std::uint64_t>(static_cast<std::uint32_t>(i)) << 32) | static_cast<std::uint32_t>(j);
 }
 
 }  // namespace
@@ -145,8 +142,7 @@ void World::freeze_escaped() {
   const double limit2 = params.domain_radius * params.domain_radius;
   for (std::size_t i = 0; i < p.size(); ++i) {
     if ((p.x[i] - params.domain_center).squaredNorm() <= limit2) continue;
-    const bool frozen = p.inv_mass[i] == 0.0 && p.inv_inertia[i] == 0.0 && p.v[i].isZero(0.0) &&
-                        p.omega[i].isZero(0.0);
+    const bool frozen = p.inv_mass[i] == 0.0 && p.inv_inertia[i] == 0.0 && p.v[i].isZero(0.0) && p.omega[i].isZero(0.0);
     if (frozen) continue;  // frozen (or pinned at rest) already: counted once
     double e = 0.5 * p.mass[i] * p.v[i].squaredNorm();
     if (p.inv_inertia[i] > 0.0) e += 0.5 * p.omega[i].squaredNorm() / p.inv_inertia[i];
@@ -204,7 +200,6 @@ void World::compute_wall_forces() {
   for (auto& c : cylinders) apply_cylinder_wall(c, particles);
 }
 
-
 void World::report_non_finite() const {
   const Particles& p = particles;
   // Positions first over all particles: a NaN spreads into its neighbours' forces and velocities
@@ -215,8 +210,8 @@ void World::report_non_finite() const {
       const Vec3& q = pass == 0 ? p.x[i] : pass == 1 ? p.v[i] : p.omega[i];
       if (q.allFinite()) continue;
       std::ostringstream msg;
-      msg << "non-finite particle " << names[pass] << " of particle " << i << " at step " << steps
-          << " (t = " << time << " s)";
+      msg << "non-finite particle " << names[pass] << " of particle " << i << " at step " << steps << " (t = " << time
+          << " s)";
       throw NumericalError(msg.str());
     }
   // A finite state whose sum overflowed: nothing to report.
@@ -253,7 +248,8 @@ std::size_t World::active_contacts() const {
 }
 
 double World::coordination_number() const {
-  return particles.size() == 0 ? 0.0 : 2.0 * static_cast<double>(intact_bonds()) / static_cast<double>(particles.size());
+  return particles.size() == 0 ? 0.0
+                               : 2.0 * static_cast<double>(intact_bonds()) / static_cast<double>(particles.size());
 }
 
 void World::refresh_energy() {

@@ -38,8 +38,8 @@ struct LoopTotals {
 };
 
 struct BreakEvent {
-  double time = 0.0;      // (s)
-  Vec3 position;          // contact point (m)
+  double time = 0.0;  // (s)
+  Vec3 position;      // contact point (m)
   BreakMode mode = BreakMode::none;
   std::int32_t bond = 0;  // index into World::bonds
 };
@@ -48,15 +48,15 @@ struct BreakEvent {
 // released + lost. A body coupled to the particles above dem/ (the SHPB bars) books its own energies
 // into kinetic and elastic, and the work of its load into coupled_input.
 struct EnergyLedger {
-  double initial = 0.0;          // kinetic + elastic when the ledger was started
-  double kinetic = 0.0;          // translational + rotational, of the particles (and coupled bodies)
-  double elastic = 0.0;          // spring energy of contacts, bonds, walls (and coupled bodies)
-  double damping = 0.0;          // dissipated by local damping
-  double friction = 0.0;         // dissipated by Coulomb slip
-  double released = 0.0;         // spring energy lost when bonds broke
-  double wall_work = 0.0;        // work of the walls on the particles
-  double coupled_input = 0.0;    // work of the load applied to a coupled body (the SHPB's incident stress)
-  double lost = 0.0;             // kinetic energy of particles frozen on leaving the domain
+  double initial = 0.0;        // kinetic + elastic when the ledger was started
+  double kinetic = 0.0;        // translational + rotational, of the particles (and coupled bodies)
+  double elastic = 0.0;        // spring energy of contacts, bonds, walls (and coupled bodies)
+  double damping = 0.0;        // dissipated by local damping
+  double friction = 0.0;       // dissipated by Coulomb slip
+  double released = 0.0;       // spring energy lost when bonds broke
+  double wall_work = 0.0;      // work of the walls on the particles
+  double coupled_input = 0.0;  // work of the load applied to a coupled body (the SHPB's incident stress)
+  double lost = 0.0;           // kinetic energy of particles frozen on leaving the domain
   double relative_error() const;
 };
 
@@ -66,14 +66,14 @@ struct StepProfile {  // wall-clock seconds spent in each stage since the world 
 };
 
 struct WorldParams {
-  ContactLaw law;                                // the parameters every law reads
-  const LawStyle* law_style = &paper_law();      // which law (never null); scenes pick theirs
-  std::vector<double> law_options;               // values of law_style->keys, SI
-  double density = 2700.0;     // particle density (kg/m^3)
-  double damping = 0.0;        // local non-viscous damping coefficient alpha, 0..1
-  double skin = 0.0;           // Verlet skin (m); 0 picks 0.2 r_max
-  double dt = 0.0;             // time step (s)
-  bool rotation = true;        // integrate spins (off only for frictionless genesis)
+  ContactLaw law;                            // the parameters every law reads
+  const LawStyle* law_style = &paper_law();  // which law (never null); scenes pick theirs
+  std::vector<double> law_options;           // values of law_style->keys, SI
+  double density = 2700.0;                   // particle density (kg/m^3)
+  double damping = 0.0;                      // local non-viscous damping coefficient alpha, 0..1
+  double skin = 0.0;                         // Verlet skin (m); 0 picks 0.2 r_max
+  double dt = 0.0;                           // time step (s)
+  bool rotation = true;                      // integrate spins (off only for frictionless genesis)
   // Particles leaving the domain: one farther than domain_radius (m) from domain_center is frozen
   // (v, omega := 0, inv_mass, inv_inertia := 0; its kinetic energy goes to EnergyLedger::lost and
   // World::particles_lost counts it). 0: no limit.
@@ -85,7 +85,8 @@ struct WorldParams {
   // Threads for the bond evaluation and the particle drift (builds with SHPB_OPENMP only; else 1).
   // Results do not depend on it: threads fill the per-bond buffer, one thread scatters it in order.
   int threads = 1;
-  int chunk_blocks = 32;  // 128-bond blocks per chunk of the threaded pipeline (32: two slots of 4,096 bonds, 0.9-1.2 MB of scratch)
+  int chunk_blocks =
+      32;  // 128-bond blocks per chunk of the threaded pipeline (32: two slots of 4,096 bonds, 0.9-1.2 MB of scratch)
 };
 
 // True in builds with the OpenMP path (SHPB_OPENMP): WorldParams::threads > 1 takes effect.
@@ -113,13 +114,13 @@ class World {
   StepProfile profile;
   double time = 0.0;
   std::int64_t steps = 0;
-  std::int64_t exponent_bounded = 0;   // rate exponents clipped at ContactLaw::kMaxExponent
-  std::int64_t rate_held = 0;          // bond-steps past a static strength that the rate certificate applied as springs
+  std::int64_t exponent_bounded = 0;  // rate exponents clipped at ContactLaw::kMaxExponent
+  std::int64_t rate_held = 0;         // bond-steps past a static strength that the rate certificate applied as springs
   std::int64_t broken_tension = 0;
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
-  std::int64_t particles_lost = 0;     // frozen on leaving the domain (WorldParams::domain_radius)
-  bool particles_awake = true;         // false: skip all particle work (set by a coupled body's stepper)
+  std::int64_t particles_lost = 0;  // frozen on leaving the domain (WorldParams::domain_radius)
+  bool particles_awake = true;      // false: skip all particle work (set by a coupled body's stepper)
 
   // Forces a neighbour rebuild at the next step (radii changed, particles were moved by hand).
   void invalidate_neighbours() { verlet_ = VerletTracker(params.skin); }
@@ -136,11 +137,11 @@ class World {
 
   // Bond every pair whose gap is below `gap_tolerance` (m), storing delta0 = current overlap.
   void bond_touching_pairs(double gap_tolerance);
-  std::size_t active_contacts() const;   // bonded bonds + touching contacts
+  std::size_t active_contacts() const;  // bonded bonds + touching contacts
   std::size_t intact_bonds() const;
-  std::size_t dormant_bonds() const;     // broken bonds the contact loop skips until the next neighbour build
-  double coordination_number() const;    // 2 * intact bonds / particles
-  std::uint64_t state_hash() const;      // FNV-1a over x, v, omega, bond flags, law bond state
+  std::size_t dormant_bonds() const;   // broken bonds the contact loop skips until the next neighbour build
+  double coordination_number() const;  // 2 * intact bonds / particles
+  std::uint64_t state_hash() const;    // FNV-1a over x, v, omega, bond flags, law bond state
   // Bytes the world holds on the heap (vector capacities: particles, bonds, contacts, law state,
   // scratch, neighbour bookkeeping); the state a step streams through, without the allocator's slack.
   std::size_t state_bytes() const;
@@ -181,7 +182,7 @@ class World {
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;
-  BondFrontPrefetch bond_front_;  // the single-thread contact pass's hints (bond_kernel.hpp)
+  BondFrontPrefetch bond_front_;          // the single-thread contact pass's hints (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.

@@ -12,7 +12,9 @@ namespace {
 struct Handle {  // closes an HDF5 id with its own close function
   hid_t id;
   herr_t (*close)(hid_t);
-  ~Handle() { if (id >= 0) close(id); }
+  ~Handle() {
+    if (id >= 0) close(id);
+  }
 };
 
 void quiet() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
@@ -55,8 +57,9 @@ void File::write(const std::string& name, const std::vector<double>& data, std::
   Handle space{H5Screate_simple(cols == 1 ? 1 : 2, dims, nullptr), H5Sclose};
   Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
   H5Pset_create_intermediate_group(lcpl.id, 1);
-  Handle set{H5Dcreate2(static_cast<hid_t>(id_), name.c_str(), H5T_IEEE_F64LE, space.id, lcpl.id,
-                        H5P_DEFAULT, H5P_DEFAULT), H5Dclose};
+  Handle set{
+      H5Dcreate2(static_cast<hid_t>(id_), name.c_str(), H5T_IEEE_F64LE, space.id, lcpl.id, H5P_DEFAULT, H5P_DEFAULT),
+      H5Dclose};
   if (set.id < 0) fail(path_, "cannot create dataset " + name);
   if (!data.empty() && H5Dwrite(set.id, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, data.data()) < 0)
     fail(path_, "cannot write dataset " + name);
@@ -77,16 +80,18 @@ void File::attr(const std::string& object, const std::string& name, const std::s
   Handle type{H5Tcopy(H5T_C_S1), H5Tclose};
   H5Tset_size(type.id, value.size() + 1);
   Handle space{H5Screate(H5S_SCALAR), H5Sclose};
-  Handle a{H5Acreate_by_name(static_cast<hid_t>(id_), object.c_str(), name.c_str(), type.id, space.id,
-                             H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
+  Handle a{H5Acreate_by_name(static_cast<hid_t>(id_), object.c_str(), name.c_str(), type.id, space.id, H5P_DEFAULT,
+                             H5P_DEFAULT, H5P_DEFAULT),
+           H5Aclose};
   if (a.id < 0 || H5Awrite(a.id, type.id, value.c_str()) < 0)
     fail(path_, "cannot write attribute " + object + "@" + name);
 }
 
 void File::attr(const std::string& object, const std::string& name, double value) {
   Handle space{H5Screate(H5S_SCALAR), H5Sclose};
-  Handle a{H5Acreate_by_name(static_cast<hid_t>(id_), object.c_str(), name.c_str(), H5T_IEEE_F64LE,
-                             space.id, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
+  Handle a{H5Acreate_by_name(static_cast<hid_t>(id_), object.c_str(), name.c_str(), H5T_IEEE_F64LE, space.id,
+                             H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+           H5Aclose};
   if (a.id < 0 || H5Awrite(a.id, H5T_NATIVE_DOUBLE, &value) < 0)
     fail(path_, "cannot write attribute " + object + "@" + name);
 }
@@ -104,8 +109,7 @@ std::string File::attr_string(const std::string& object, const std::string& name
 double File::attr_double(const std::string& object, const std::string& name) const {
   Handle a{H5Aopen_by_name(static_cast<hid_t>(id_), object.c_str(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT), H5Aclose};
   double value = 0.0;
-  if (a.id < 0 || H5Aread(a.id, H5T_NATIVE_DOUBLE, &value) < 0)
-    fail(path_, "no attribute " + object + "@" + name);
+  if (a.id < 0 || H5Aread(a.id, H5T_NATIVE_DOUBLE, &value) < 0) fail(path_, "no attribute " + object + "@" + name);
   return value;
 }
 

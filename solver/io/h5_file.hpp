@@ -11,14 +11,14 @@ namespace shpb::solver::h5 {
 
 class File {
  public:
-  static File create(const std::string& path);     // truncates
+  static File create(const std::string& path);  // truncates
   static File open_read(const std::string& path);
   ~File();
   File(File&& other) noexcept;
   File& operator=(File&&) = delete;
   File(const File&) = delete;
 
-  void group(const std::string& name);             // creates intermediate groups too
+  void group(const std::string& name);  // creates intermediate groups too
   // Dataset of `rows` x `cols` doubles (cols = 1 writes a 1D dataset).
   void write(const std::string& name, const std::vector<double>& data, std::size_t cols = 1);
   std::vector<double> read(const std::string& name) const;

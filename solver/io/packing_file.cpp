@@ -16,8 +16,7 @@ void save_packing_text(const Packing& packing, const std::string& path) {
   out << "# x y z r (m), one sphere per line\n";
   out.precision(17);
   for (std::size_t i = 0; i < packing.x.size(); ++i)
-    out << packing.x[i].x() << ' ' << packing.x[i].y() << ' ' << packing.x[i].z() << ' '
-        << packing.radius[i] << '\n';
+    out << packing.x[i].x() << ' ' << packing.x[i].y() << ' ' << packing.x[i].z() << ' ' << packing.radius[i] << '\n';
   if (!out) throw std::runtime_error("write failed for packing file " + path);
 }
 

@@ -70,13 +70,30 @@ inline constexpr const char* kCracksMode = "/cracks/mode";
 inline constexpr const char* kSnapshotFormat = "/snapshots/%06zu";
 
 // The one-column series a reader loads by name (kCracksPosition is M x 3 and read on its own).
-inline constexpr const char* kSeries[] = {
-    kGaugesTime,        kGaugesIncidentStrain, kGaugesTransmissionStrain, kGaugesFaceAForce,
-    kGaugesFaceBForce,  kWavesIncidentTime,    kWavesIncidentStrain,      kWavesReflectedTime,
-    kWavesReflectedStrain, kWavesTransmittedTime, kWavesTransmittedStrain, kFaceATime,
-    kFaceAForce,        kFaceBTime,            kFaceBForce,               kSpecimenTime,
-    kSpecimenStress,    kCurveTime,            kCurveDisplacement,        kCurveForce,
-    kCurveStress,       kCurveStrain,          kCurveLateralStrain,       kCracksTime,
-    kCracksMode};
+inline constexpr const char* kSeries[] = {kGaugesTime,
+                                          kGaugesIncidentStrain,
+                                          kGaugesTransmissionStrain,
+                                          kGaugesFaceAForce,
+                                          kGaugesFaceBForce,
+                                          kWavesIncidentTime,
+                                          kWavesIncidentStrain,
+                                          kWavesReflectedTime,
+                                          kWavesReflectedStrain,
+                                          kWavesTransmittedTime,
+                                          kWavesTransmittedStrain,
+                                          kFaceATime,
+                                          kFaceAForce,
+                                          kFaceBTime,
+                                          kFaceBForce,
+                                          kSpecimenTime,
+                                          kSpecimenStress,
+                                          kCurveTime,
+                                          kCurveDisplacement,
+                                          kCurveForce,
+                                          kCurveStress,
+                                          kCurveStrain,
+                                          kCurveLateralStrain,
+                                          kCracksTime,
+                                          kCracksMode};
 
 }  // namespace shpb::solver::run_layout

@@ -50,15 +50,16 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
   r[result_keys::kEnergyError] = rec.energy_error;
   r["exponent_bounded"] = rec.exponent_bounded;
   r["particles_lost"] = rec.particles_lost;
-  r["packing"] = {{"porosity", rec.packing.porosity},
-                  {"coordination", rec.packing.coordination},
-                  {"radius_scale", rec.packing.radius_scale},
-                  {"genesis_pressure_reached_GPa", rec.packing.pressure / 1e9},
-                  {"packing_s", rec.packing.wall_s},
-                  {"seed", rec.packing.seed}};
+  r["packing"] = {
+      {"porosity", rec.packing.porosity},         {"coordination", rec.packing.coordination},
+      {"radius_scale", rec.packing.radius_scale}, {"genesis_pressure_reached_GPa", rec.packing.pressure / 1e9},
+      {"packing_s", rec.packing.wall_s},          {"seed", rec.packing.seed}};
   const auto& prof = rec.profile;
-  r["profile_s"] = {{"integrate", prof.integrate}, {"neighbours", prof.neighbours},
-                    {"contacts", prof.contacts}, {"walls", prof.walls}, {"bars", prof.coupled}};
+  r["profile_s"] = {{"integrate", prof.integrate},
+                    {"neighbours", prof.neighbours},
+                    {"contacts", prof.contacts},
+                    {"walls", prof.walls},
+                    {"bars", prof.coupled}};
   for (const ResultField& f : rec.fields) r[f.name] = value_json(f.value);
   if (*s.kind->static_reference && std::isfinite(static_strength_Pa) && static_strength_Pa > 0.0) {
     r[result_keys::kStaticStrength] = static_strength_Pa / 1e6;
@@ -138,9 +139,11 @@ void write_xdmf(const RunRecord& rec, const std::filesystem::path& h5_path, cons
         << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << name
         << "/x</DataItem></Geometry>\n"
         << "    <Attribute Name=\"radius\" AttributeType=\"Scalar\" Center=\"Node\"><DataItem Dimensions=\"" << n
-        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << name << "/radius</DataItem></Attribute>\n"
+        << "\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << name
+        << "/radius</DataItem></Attribute>\n"
         << "    <Attribute Name=\"velocity\" AttributeType=\"Vector\" Center=\"Node\"><DataItem Dimensions=\"" << n
-        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << name << "/v</DataItem></Attribute>\n"
+        << " 3\" NumberType=\"Float\" Precision=\"8\" Format=\"HDF\">" << h5 << ":" << name
+        << "/v</DataItem></Attribute>\n"
         << "   </Grid>\n";
   }
   out << "  </Grid>\n </Domain>\n</Xdmf>\n";

@@ -32,8 +32,7 @@ std::string fmt(double v) {
 // Reads the keys of one JSON object, recording errors by JSON pointer; finish() flags unknown keys.
 class ObjectReader {
  public:
-  ObjectReader(const json& parent, const std::string& key, std::string path,
-               std::vector<InputError>& errors)
+  ObjectReader(const json& parent, const std::string& key, std::string path, std::vector<InputError>& errors)
       : path_(std::move(path)), errors_(errors) {
     if (!parent.is_object() || !parent.contains(key)) return;
     const json& j = parent.at(key);
@@ -53,8 +52,7 @@ class ObjectReader {
   bool has(const std::string& key) const { return obj_ && obj_->contains(key); }
 
   // A number in [lo, hi] given in the key's unit, stored after multiplying by `to_si`.
-  void number(const std::string& key, double& out, double lo, double hi, double to_si = 1.0,
-              bool lo_open = false) {
+  void number(const std::string& key, double& out, double lo, double hi, double to_si = 1.0, bool lo_open = false) {
     seen_.insert(key);
     if (!has(key)) return;
     const json& v = obj_->at(key);
@@ -66,8 +64,8 @@ class ObjectReader {
     const double x = v.get<double>();
     const bool low = lo_open ? !(x > lo) : !(x >= lo);
     if (!std::isfinite(x) || low || x > hi) {
-      errors_.push_back({where, "value " + show(v) + " out of range: expected " +
-                                    (lo_open ? "> " : ">= ") + fmt(lo) + " and <= " + fmt(hi)});
+      errors_.push_back({where, "value " + show(v) + " out of range: expected " + (lo_open ? "> " : ">= ") + fmt(lo) +
+                                    " and <= " + fmt(hi)});
       return;
     }
     out = x * to_si;
@@ -76,8 +74,8 @@ class ObjectReader {
     seen_.insert(key);
     if (!has(key)) return;
     const json& v = obj_->at(key);
-    if (!v.is_number_integer() || v.get<std::int64_t>() < 0 ||
-        v.get<std::uint64_t>() < lo || v.get<std::uint64_t>() > hi) {
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 0 || v.get<std::uint64_t>() < lo ||
+        v.get<std::uint64_t>() > hi) {
       errors_.push_back({path_ + "/" + key, "expected an integer in [" + std::to_string(lo) + ", " +
                                                 std::to_string(hi) + "], got " + show(v)});
       return;
@@ -194,16 +192,16 @@ bool read_samples(const json& v, std::vector<std::array<double, 2>>& out, std::v
     return false;
   }
   if (v.size() > kMaxWaveSamples) {
-    errors.push_back({"/wave/samples", std::to_string(v.size()) + " samples: the limit is " +
-                                           std::to_string(kMaxWaveSamples)});
+    errors.push_back(
+        {"/wave/samples", std::to_string(v.size()) + " samples: the limit is " + std::to_string(kMaxWaveSamples)});
     return false;
   }
   out.clear();
   for (std::size_t i = 0; i < v.size(); ++i) {
     const json& row = v[i];
     if (!row.is_array() || row.size() != 2 || !row[0].is_number() || !row[1].is_number()) {
-      errors.push_back({"/wave/samples/" + std::to_string(i),
-                        "expected [time_us, stress_MPa] (two numbers), got " + show(row)});
+      errors.push_back(
+          {"/wave/samples/" + std::to_string(i), "expected [time_us, stress_MPa] (two numbers), got " + show(row)});
       return false;
     }
     out.push_back({row[0].get<double>(), row[1].get<double>()});
@@ -227,8 +225,9 @@ void read_measured(ObjectReader& r, Scene& s, std::vector<InputError>& errors, c
     }
   } else if (!has_file) {
     if (!r.has("file"))
-      errors.push_back({"/wave", "a csv wave needs \"samples\": [[time_us, stress_MPa], ...] or \"file\": a CSV "
-                                 "of time_us,stress_MPa"});
+      errors.push_back({"/wave",
+                        "a csv wave needs \"samples\": [[time_us, stress_MPa], ...] or \"file\": a CSV "
+                        "of time_us,stress_MPa"});
     return;
   } else {
     std::string why;
@@ -266,9 +265,10 @@ void read_wave(const json& root, Scene& s, std::vector<InputError>& errors, cons
           s.shpb.wave_record_content = content;
           // A queued run must read the record it was submitted with, not one imported over it since.
           if (pinned && expected != content)
-            errors.push_back({"/wave/record_content", "the record's files changed since this scene was resolved "
-                                                      "(content " + content + ", expected " + expected.substr(0, 16) +
-                                                      "): submit the scene again"});
+            errors.push_back({"/wave/record_content",
+                              "the record's files changed since this scene was resolved "
+                              "(content " +
+                                  content + ", expected " + expected.substr(0, 16) + "): submit the scene again"});
         }
       } else {
         errors.push_back({"/wave/record", why});
@@ -285,8 +285,9 @@ void read_wave(const json& root, Scene& s, std::vector<InputError>& errors, cons
   if (has_preset == has_shape) {
     r.string("preset", preset);
     r.string("shape", shape);
-    errors.push_back({"/wave", "give exactly one of \"preset\" (wave1, wave2, wave3) or \"shape\" "
-                               "(half_sine, trapezoid, csv)"});
+    errors.push_back({"/wave",
+                      "give exactly one of \"preset\" (wave1, wave2, wave3) or \"shape\" "
+                      "(half_sine, trapezoid, csv)"});
     r.finish();
     return;
   }
@@ -366,9 +367,9 @@ Scene parse_scene(const json& j, std::vector<InputError>& errors, const FileAcce
         if (rate_velocity == rv.name) law = rv.law;
       if (has_law && c.law_name != law)
         errors.push_back({"/contact/rate_velocity", "'" + rate_velocity + "' is the law '" + law +
-                                                        "', but /contact/law is '" + c.law_name + "': give one of them"});
-      else
-        c.law_name = law;
+                                                        "', but /contact/law is '" + c.law_name +
+                                                        "': give one of them"});
+      else c.law_name = law;
     }
     // The law's own keys, in its unit, stored in SI.
     c.law_options.clear();
@@ -468,16 +469,26 @@ json scene_to_json(const Scene& s) {
   const SplitBarsDef& b = s.shpb.bars;
   json j;
   j["type"] = s.kind->name;
-  j["specimen"] = {{"diameter_mm", p.diameter / kMm},       {"thickness_mm", p.thickness / kMm},
-                   {"radius_min_mm", p.radius_min / kMm},   {"radius_max_mm", p.radius_max / kMm},
-                   {"density_kg_m3", p.density},            {"genesis_pressure_GPa", p.genesis_pressure / kGPa},
-                   {"seed", p.seed},                        {"gap_tolerance", p.gap_tolerance},
+  j["specimen"] = {{"diameter_mm", p.diameter / kMm},
+                   {"thickness_mm", p.thickness / kMm},
+                   {"radius_min_mm", p.radius_min / kMm},
+                   {"radius_max_mm", p.radius_max / kMm},
+                   {"density_kg_m3", p.density},
+                   {"genesis_pressure_GPa", p.genesis_pressure / kGPa},
+                   {"seed", p.seed},
+                   {"gap_tolerance", p.gap_tolerance},
                    {"resolution_scale", s.resolution_scale}};
   if (p.genesis_kn > 0.0) j["specimen"]["genesis_kn_MN_per_m"] = p.genesis_kn / kMNm;  // only where given: hashes keep
-  j["contact"] = {{"kn_MN_per_m", c.kn / kMNm}, {"ks_MN_per_m", c.ks / kMNm}, {"nb_N", c.nb},
-                  {"sb_N", c.sb}, {"friction", c.friction}, {"beta_n", c.beta_n_prime},
-                  {"beta_s", c.beta_s_prime}, {"rock_modulus_GPa", c.rock_modulus / kGPa},
-                  {"rock_density_kg_m3", c.rock_density}, {"rock_poisson", c.rock_poisson}};
+  j["contact"] = {{"kn_MN_per_m", c.kn / kMNm},
+                  {"ks_MN_per_m", c.ks / kMNm},
+                  {"nb_N", c.nb},
+                  {"sb_N", c.sb},
+                  {"friction", c.friction},
+                  {"beta_n", c.beta_n_prime},
+                  {"beta_s", c.beta_s_prime},
+                  {"rock_modulus_GPa", c.rock_modulus / kGPa},
+                  {"rock_density_kg_m3", c.rock_density},
+                  {"rock_poisson", c.rock_poisson}};
   // The law is always named (the run hash must change with it): the paper's bond by its rate
   // velocity, any other law by its name; then its own keys.
   const char* rate_velocity = nullptr;
@@ -491,7 +502,9 @@ json scene_to_json(const Scene& s) {
     if (keys[k].integer) j["contact"][keys[k].name] = static_cast<int>(std::lround(v));
     else j["contact"][keys[k].name] = v;
   }
-  j["solver"] = {{"dt_safety", s.solver.dt_safety}, {"dt_s", s.solver.dt}, {"skin_ratio", s.solver.skin_ratio},
+  j["solver"] = {{"dt_safety", s.solver.dt_safety},
+                 {"dt_s", s.solver.dt},
+                 {"skin_ratio", s.solver.skin_ratio},
                  {"domain_mm", s.solver.domain_radius / kMm}};
   j["output"] = {{"snapshots", s.output.snapshots}, {"snapshot_every_us", s.output.snapshot_every / kUs}};
   if (s.kind->rig == TestRig::bars) {
@@ -506,24 +519,35 @@ json scene_to_json(const Scene& s) {
     } else if (const auto* h = std::get_if<HalfSine>(&b.wave); h && name == "half_sine") {
       wave = {{"shape", "half_sine"}, {"amplitude_MPa", h->amplitude_Pa / kMPa}, {"duration_us", h->duration_s / kUs}};
     } else if (const auto* t = std::get_if<Trapezoid>(&b.wave); t && name == "trapezoid") {
-      wave = {{"shape", "trapezoid"}, {"amplitude_MPa", t->amplitude_Pa / kMPa}, {"rise_us", t->rise_s / kUs},
-              {"plateau_us", t->plateau_s / kUs}, {"fall_us", t->fall_s / kUs}};
+      wave = {{"shape", "trapezoid"},
+              {"amplitude_MPa", t->amplitude_Pa / kMPa},
+              {"rise_us", t->rise_s / kUs},
+              {"plateau_us", t->plateau_s / kUs},
+              {"fall_us", t->fall_s / kUs}};
     } else {
       wave = {{"preset", name}};
     }
     j["wave"] = wave;
-    j["bars"] = {{"density_kg_m3", b.incident.density_kg_m3}, {"modulus_GPa", b.incident.modulus_Pa / kGPa},
-                 {"diameter_mm", b.incident.diameter_m / kMm}, {"incident_length_mm", b.incident.length_m / kMm},
+    j["bars"] = {{"density_kg_m3", b.incident.density_kg_m3},
+                 {"modulus_GPa", b.incident.modulus_Pa / kGPa},
+                 {"diameter_mm", b.incident.diameter_m / kMm},
+                 {"incident_length_mm", b.incident.length_m / kMm},
                  {"transmission_length_mm", b.transmission.length_m / kMm},
-                 {"element_length_mm", b.element_length_m / kMm}, {"incident_gauge_mm", b.incident_gauge_m / kMm},
-                 {"transmission_gauge_mm", b.transmission_gauge_m / kMm}, {"face_friction", b.face_mu},
-                 {"damping", s.shpb.damping}, {"equilibrium_tolerance", s.shpb.equilibrium_tolerance},
+                 {"element_length_mm", b.element_length_m / kMm},
+                 {"incident_gauge_mm", b.incident_gauge_m / kMm},
+                 {"transmission_gauge_mm", b.transmission_gauge_m / kMm},
+                 {"face_friction", b.face_mu},
+                 {"damping", s.shpb.damping},
+                 {"equilibrium_tolerance", s.shpb.equilibrium_tolerance},
                  {"stop_drop", b.stop_drop}};
     write_kind_keys(j["bars"], s);
   } else {
     const StaticLoading& l = s.loading;
-    j["loading"] = {{"platen_speed_m_per_s", l.platen_speed}, {"damping", l.damping},
-                    {"stop_drop", l.stop_drop}, {"max_strain", l.max_strain}, {"record_every", l.record_every}};
+    j["loading"] = {{"platen_speed_m_per_s", l.platen_speed},
+                    {"damping", l.damping},
+                    {"stop_drop", l.stop_drop},
+                    {"max_strain", l.max_strain},
+                    {"record_every", l.record_every}};
     write_kind_keys(j["loading"], s);
   }
   return j;

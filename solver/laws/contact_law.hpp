@@ -59,11 +59,11 @@ enum class BreakMode : std::uint8_t { none = 0, tension = 1, shear = 2 };
 // The parameters every law of the table reads (Table 2, Eqs. 12-14). A law's own extra parameters
 // come from its keys (LawKey) as WorldParams::law_options.
 struct ContactLaw {
-  double kn = 0.0;      // normal spring stiffness (N/m)
-  double ks = 0.0;      // shear spring stiffness (N/m)
-  double nb = 0.0;      // static normal (tensile) bond strength (N)
-  double sb = 0.0;      // static shear bond strength (N)
-  double mu = 0.0;      // Coulomb friction coefficient after breakage
+  double kn = 0.0;              // normal spring stiffness (N/m)
+  double ks = 0.0;              // shear spring stiffness (N/m)
+  double nb = 0.0;              // static normal (tensile) bond strength (N)
+  double sb = 0.0;              // static shear bond strength (N)
+  double mu = 0.0;              // Coulomb friction coefficient after breakage
   double beta_n_s_per_m = 0.0;  // rate coefficient of nb (s/m): beta'_n / c_s (JSON beta_n is beta'_n)
   double beta_s_s_per_m = 0.0;  // rate coefficient of sb (s/m): beta'_s / c_s
 
@@ -96,18 +96,18 @@ struct Contact {
 };
 
 struct ContactKinematics {
-  Vec3 n;          // unit normal from i to j
-  double delta;    // overlap (m)
-  Vec3 v_rel;      // velocity of j's contact point minus i's (m/s)
-  double dt;       // time step (s)
+  Vec3 n;        // unit normal from i to j
+  double delta;  // overlap (m)
+  Vec3 v_rel;    // velocity of j's contact point minus i's (m/s)
+  double dt;     // time step (s)
 };
 
 struct ContactResult {
-  double fn = 0.0;               // normal force, compression positive (N)
+  double fn = 0.0;  // normal force, compression positive (N)
   BreakMode broke = BreakMode::none;
-  bool exponent_bounded = false; // a rate exponent hit kMaxExponent this step
-  double released = 0.0;         // spring energy lost by a break this step (J)
-  double dissipated = 0.0;       // spring energy lost to Coulomb slip this step (J)
+  bool exponent_bounded = false;  // a rate exponent hit kMaxExponent this step
+  double released = 0.0;          // spring energy lost by a break this step (J)
+  double dissipated = 0.0;        // spring energy lost to Coulomb slip this step (J)
 };
 
 // The spring constants the critical time step sees (timestep.hpp): `k` couples translations
@@ -185,7 +185,8 @@ constexpr double kExpMargin = 1e-9;
   constexpr double lim = ContactLaw::kMaxExponent;
   const double xn = law.beta_n_s_per_m * std::abs(speed_n), xs = law.beta_s_s_per_m * std::abs(speed_t);
   const bool past_n = (fn < 0.0) & (-fn > law.nb), past_s = fs2 > law.sb * law.sb;
-  const bool edge = (past_n & (std::abs(xn - lim) < kExpMargin * lim)) | (past_s & (std::abs(xs - lim) < kExpMargin * lim));
+  const bool edge =
+      (past_n & (std::abs(xn - lim) < kExpMargin * lim)) | (past_s & (std::abs(xs - lim) < kExpMargin * lim));
   const double strength_n = law.nb * exp_lower_bound(std::min(xn, lim));
   const double strength_s = law.sb * exp_lower_bound(std::min(xs, lim));
   bounded = (past_n & (xn > lim)) | (past_s & (xs > lim));
@@ -195,8 +196,7 @@ constexpr double kExpMargin = 1e-9;
 // True when |force| exceeds strength * exp(beta |v|), evaluated without forming the exponential
 // unless the static strength is already exceeded (exp(.) >= 1 makes the bond safe otherwise).
 // Sets `bounded` when the exponent was clipped at kMaxExponent.
-inline bool exceeds_rate_strength(double force, double strength, double beta, double speed,
-                                  bool& bounded) {
+inline bool exceeds_rate_strength(double force, double strength, double beta, double speed, bool& bounded) {
   if (force <= strength) return false;
   double exponent = beta * std::abs(speed);
   if (exponent > ContactLaw::kMaxExponent) {

@@ -43,7 +43,7 @@ struct FilteredBond : LinearBond {
   static constexpr int kDefaultOrder = 2;
 
   struct Params : ContactLaw {
-    double a = 0.0;      // decay of one stage over one step, exp(-dt order / tau)
+    double a = 0.0;  // decay of one stage over one step, exp(-dt order / tau)
     int order = kDefaultOrder;
     bool active = true;  // false with beta' = 0 (both): nothing reads the filtered speeds
   };
@@ -87,8 +87,7 @@ struct FilteredBond : LinearBond {
   // certificate. Branch-free: the law's switches become factors (an inactive filter advances with
   // a = 1, b = 0; order 1 takes weight 0 on the second stage), exact for finite values.
   [[gnu::always_inline]] static void rate_speeds(const Params& law, const double* s, std::ptrdiff_t stride, double v_n,
-                                                 double t_x, double t_y, double t_z, double& speed_n,
-                                                 double& speed_t) {
+                                                 double t_x, double t_y, double t_z, double& speed_n, double& speed_t) {
     const double a = law.active ? law.a : 1.0, b = law.active ? 1.0 - law.a : 0.0;
     const double second = law.order == 2 ? 1.0 : 0.0, first = 1.0 - second;
     const double n1 = a * s[0] + b * v_n, x1 = a * s[stride] + b * t_x, y1 = a * s[2 * stride] + b * t_y,
@@ -105,9 +104,10 @@ struct FilteredBond : LinearBond {
   [[gnu::always_inline]] static BreakMode strength_test(const Params& law, double fn, double fs2, double /*v_n*/,
                                                         const Vec3& /*v_t*/, const double* state, bool& bounded) {
     const double* f = law.order == 2 ? state + 4 : state;
-    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, f[0], bounded)) return BreakMode::tension;
-    if (fs2 > law.sb * law.sb &&
-        detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m, std::hypot(f[1], f[2], f[3]), bounded))
+    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, f[0], bounded))
+      return BreakMode::tension;
+    if (fs2 > law.sb * law.sb && detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m,
+                                                               std::hypot(f[1], f[2], f[3]), bounded))
       return BreakMode::shear;
     return BreakMode::none;
   }

@@ -22,10 +22,10 @@ struct WorldParams;
 struct LawStyle {
   const char* name = "";
   const char* summary = "";
-  std::vector<LawKey> keys;       // the law's scene keys beyond the common ones, in option order
-  std::size_t bond_state = 0;     // doubles of per-bond state (World::bond_state)
-  void (*contact_pass)(World&) = nullptr;         // every bond and contact: forces, breaks, totals
-  void (*init_bond_states)(World&) = nullptr;     // World::bond_state for the current bonds
+  std::vector<LawKey> keys;                         // the law's scene keys beyond the common ones, in option order
+  std::size_t bond_state = 0;                       // doubles of per-bond state (World::bond_state)
+  void (*contact_pass)(World&) = nullptr;           // every bond and contact: forces, breaks, totals
+  void (*init_bond_states)(World&) = nullptr;       // World::bond_state for the current bonds
   double (*spring_energy)(const World&) = nullptr;  // stored in the bonds, then the contacts (J)
   double (*normal_force)(const WorldParams&, double stretch, bool bonded) = nullptr;  // (N)
   LawStiffness (*stiffness)(const WorldParams&) = nullptr;
@@ -34,8 +34,8 @@ struct LawStyle {
 // Every law, in the order --help lists them; the first is the default.
 const std::vector<const LawStyle*>& law_table();
 const LawStyle* find_law(std::string_view name);  // null when no law has that name
-const LawStyle& default_law();  // the scenes' default (filtered_bond)
-const LawStyle& paper_law();    // linear_bond, Eqs. 12-13 as written: the engine's default (WorldParams)
+const LawStyle& default_law();                    // the scenes' default (filtered_bond)
+const LawStyle& paper_law();  // linear_bond, Eqs. 12-13 as written: the engine's default (WorldParams)
 
 // `contact.rate_velocity`: the name a scene gives the speed in the strength tests of the paper's
 // bond (Eqs. 12-13), and the law of the table that implements it. The first is the default.

@@ -62,7 +62,8 @@ template <class L>
   // held is lost with it.
   if (fn <= 0.0) {
     const double lost = 0.5 * fs.dot(fs_rot) / law.ks;  // trapezoid: F_trial . F_old / (2 ks)
-    if (r.broke != BreakMode::none) r.released += lost; else r.dissipated += lost;
+    if (r.broke != BreakMode::none) r.released += lost;
+    else r.dissipated += lost;
     h.fs = Vec3::Zero();
     r.fn = 0.0;
     return r;
@@ -70,7 +71,8 @@ template <class L>
   const double limit = law.mu * fn;
   if (const double fs2 = fs.squaredNorm(); fs2 > limit * limit) {
     const double lost = coulomb_slip(fs, fs_rot, limit, fs2, law.ks);
-    if (r.broke != BreakMode::none) r.released += lost; else r.dissipated += lost;
+    if (r.broke != BreakMode::none) r.released += lost;
+    else r.dissipated += lost;
   }
   h.fs = fs;
   r.fn = fn;
@@ -100,8 +102,10 @@ struct LinearBond {
   // norm fs2 (Eqs. 12-13).
   [[gnu::always_inline]] static BreakMode strength_test(const Params& law, double fn, double fs2, double v_n,
                                                         const Vec3& v_t, const double* /*state*/, bool& bounded) {
-    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, v_n, bounded)) return BreakMode::tension;
-    if (fs2 > law.sb * law.sb && detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m, v_t.norm(), bounded))
+    if (fn < 0.0 && detail::exceeds_rate_strength(-fn, law.nb, law.beta_n_s_per_m, v_n, bounded))
+      return BreakMode::tension;
+    if (fs2 > law.sb * law.sb &&
+        detail::exceeds_rate_strength(std::sqrt(fs2), law.sb, law.beta_s_s_per_m, v_t.norm(), bounded))
       return BreakMode::shear;
     return BreakMode::none;
   }

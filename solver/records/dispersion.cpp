@@ -82,7 +82,8 @@ double phase_velocity_ratio(double a_over_lambda, double nu) {
 }
 
 Signal propagate_dispersive(const Signal& s, double distance_m, const DispersionModel& m) {
-  if (!(m.c0 > 0.0) || !(m.radius > 0.0)) throw std::invalid_argument("propagate_dispersive: c0 and radius must be > 0");
+  if (!(m.c0 > 0.0) || !(m.radius > 0.0))
+    throw std::invalid_argument("propagate_dispersive: c0 and radius must be > 0");
   const double base_delay = distance_m / m.c0;
   const std::size_t n = s.size();
   if (n < 2) return shift(s, base_delay);

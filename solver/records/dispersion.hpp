@@ -22,7 +22,7 @@
 namespace shpb::solver::records {
 
 struct DispersionModel {
-  double c0 = 0.0;      // bar wave speed sqrt(E / rho) (m/s)
+  double c0 = 0.0;  // bar wave speed sqrt(E / rho) (m/s)
   double poisson = 0.3;
   double radius = 0.0;  // (m)
 };

@@ -50,8 +50,8 @@ struct StationSignal {
   std::vector<ChannelInfo> info;
 };
 
-StationSignal station_strain(const RecordTable& t, const GaugeStation& g, bool compression_positive,
-                             std::size_t nb, const std::string& bar) {
+StationSignal station_strain(const RecordTable& t, const GaugeStation& g, bool compression_positive, std::size_t nb,
+                             const std::string& bar) {
   StationSignal out;
   out.strain.assign(t.time_s.size(), 0.0);
   const double sign = compression_positive ? -1.0 : 1.0;
@@ -213,12 +213,13 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   r.toe_start_s = t.time_s[toe];
 
   // 4. The bar strains against the bar's limit (a wrong gain or unit makes them implausible).
-  const double limit = d.max_bar_strain > 0 ? d.max_bar_strain
+  const double limit = d.max_bar_strain > 0  ? d.max_bar_strain
                        : d.bars.yield_Pa > 0 ? d.bars.yield_Pa / d.bars.modulus_Pa
                                              : kDefaultMaxBarStrain;
   const std::string limit_name = d.max_bar_strain > 0 ? "/analysis/max_bar_strain"
-                                 : d.bars.yield_Pa > 0 ? "/bars/yield_MPa " + num(d.bars.yield_Pa / 1e6) + " MPa / /bars/modulus_GPa"
-                                                       : "the default for bars without /bars/yield_MPa";
+                                 : d.bars.yield_Pa > 0
+                                     ? "/bars/yield_MPa " + num(d.bars.yield_Pa / 1e6) + " MPa / /bars/modulus_GPa"
+                                     : "the default for bars without /bars/yield_MPa";
   // The strain held over three samples (the least |strain| of each three in a row), so that a
   // single-sample spike is not taken for a pulse.
   for (const auto* st : {&inc, &tr}) {
@@ -233,9 +234,9 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
     }
     r.peak_bar_strain = std::max(r.peak_bar_strain, worst);
     if (worst > limit)
-      fail("record: the " + st->info.front().bar + " bar's strain reaches " + num(worst * 100) + " % (" + num(worst * 1e6) +
-           " microstrain) at " + us(t.time_s[at]) + ", above " + num(limit * 100) + " % (" + limit_name +
-           "): an elastic bar cannot carry it; check " + pointer_of_gain(d) +
+      fail("record: the " + st->info.front().bar + " bar's strain reaches " + num(worst * 100) + " % (" +
+           num(worst * 1e6) + " microstrain) at " + us(t.time_s[at]) + ", above " + num(limit * 100) + " % (" +
+           limit_name + "): an elastic bar cannot carry it; check " + pointer_of_gain(d) +
            ", or state the bars' limit in /bars/yield_MPa or /analysis/max_bar_strain");
   }
 
@@ -258,7 +259,8 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   const double peak = inc.strain[ip];
   if (peak > 0.0)
     fail(std::string("record: the incident pulse is tensile (peak ") + num(peak * 1e6) + " microstrain at " +
-         us(t.time_s[ip]) + ") in a " + d.specimen.type + " test driven by a compressive pulse: bar strains are tension > 0 here; "
+         us(t.time_s[ip]) + ") in a " + d.specimen.type +
+         " test driven by a compressive pulse: bar strains are tension > 0 here; "
          "for channels that read compression as positive set /channels/compression_positive true" +
          (d.compression_positive ? " (it is true: the channels read tension as positive, so set it false)" : ""));
   const double level = std::max(d.front_fraction * std::abs(peak), 5.0 * noise);
@@ -287,7 +289,8 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
     r.transmitted_reflection_s = r.transmitted_start_s + back_t;
     const auto stop = static_cast<std::size_t>(std::clamp((r.transmitted_reflection_s - t0) / dt, 0.0, double(n)));
     r.transmitted_end_s = fall_time(r.transmission_gauge, tp, stop, tr_level, -1.0);
-    tr_duration = (std::isfinite(r.transmitted_end_s) ? r.transmitted_end_s : r.transmitted_reflection_s) - r.transmitted_start_s;
+    tr_duration =
+        (std::isfinite(r.transmitted_end_s) ? r.transmitted_end_s : r.transmitted_reflection_s) - r.transmitted_start_s;
   }
 
   const double lead = std::min(10e-6, r.toe_start_s - t0 - 20 * dt);
@@ -340,14 +343,17 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
     const bool tr_ended = std::isfinite(r.transmitted_end_s);
     const double longest = std::max(tr_duration, std::isfinite(r.end_s) ? r.end_s - r.toe_start_s : 0.0);
     const double need = c * longest / 2.0;
-    fail("record: the incident pulse at the gauge " + num(gi.distance_m * 1e3) + " mm from the specimen lasts longer than " +
-         us(travel) + " (2 L_g / c): the reflected wave's toe returns at " + us(r.reflected_arrival_s) +
-         (std::isfinite(r.end_s) ? ", before the pulse falls below " + num(level * 1e6) + " microstrain at " + us(r.end_s)
-                                 : std::string(" and the pulse has not ended")) +
-         (tr_duration > 0 ? std::string(" (the transmitted pulse lasts ") + (tr_ended ? "" : "at least ") + us(tr_duration) +
-                                (tr_ended ? ")" : ", until the free end's reflection returns)")
+    fail("record: the incident pulse at the gauge " + num(gi.distance_m * 1e3) +
+         " mm from the specimen lasts longer than " + us(travel) +
+         " (2 L_g / c): the reflected wave's toe returns at " + us(r.reflected_arrival_s) +
+         (std::isfinite(r.end_s)
+              ? ", before the pulse falls below " + num(level * 1e6) + " microstrain at " + us(r.end_s)
+              : std::string(" and the pulse has not ended")) +
+         (tr_duration > 0 ? std::string(" (the transmitted pulse lasts ") + (tr_ended ? "" : "at least ") +
+                                us(tr_duration) + (tr_ended ? ")" : ", until the free end's reflection returns)")
                           : std::string()) +
-         ". A gauge at least " + num(need * 1e3) + " mm from the specimen would separate them, or give a second "
+         ". A gauge at least " + num(need * 1e3) +
+         " mm from the specimen would separate them, or give a second "
          "incident-bar station (/gauges/incident/1) for the two-gauge separation");
   }
   r.pulse_start_s = r.toe_start_s - lead;
@@ -356,8 +362,9 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
   // after it passed; the transmission bar's free end the transmitted wave 2 (L_t - L_tg) / c after.
   const double back_i = 2.0 * (d.bars.incident_length_m - gi.distance_m) / c;
   if (back_i < r.pulse_duration_s)
-    r.warnings.push_back("the reflection from the incident bar's far end reaches the incident gauge " + num(back_i * 1e6) +
-                         " us after the reflected front, inside the " + num(r.pulse_duration_s * 1e6) + " us pulse");
+    r.warnings.push_back("the reflection from the incident bar's far end reaches the incident gauge " +
+                         num(back_i * 1e6) + " us after the reflected front, inside the " +
+                         num(r.pulse_duration_s * 1e6) + " us pulse");
   if (back_t < r.pulse_duration_s)
     r.warnings.push_back("the reflection from the transmission bar's free end reaches the transmission gauge " +
                          num(back_t * 1e6) + " us after the transmitted front, inside the " +
@@ -366,7 +373,8 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
     r.warnings.push_back("the specimen (" + num(d.specimen.diameter_m * 1e3) + " mm) is wider than the bars (" +
                          num(d.bars.diameter_m * 1e3) + " mm)");
   if (!d.bars.poisson_given && d.dispersion_correction)
-    r.warnings.push_back("the dispersion correction uses the bars' Poisson's ratio 0.3 (the default: no /bars/poisson)");
+    r.warnings.push_back(
+        "the dispersion correction uses the bars' Poisson's ratio 0.3 (the default: no /bars/poisson)");
 
   // The resolution scale of scene.json: as given, else 1 if a run of the specimen fits the default
   // particle limit, else the least scale that fits (radii x scale: particles / scale^3).
@@ -374,16 +382,19 @@ ImportedRecord import_record(const RecordTable& t, const RecordDescription& d) {
     const SpecimenSpec paper = paper_specimen();
     const double r0 = paper.radius_min, r1 = paper.radius_max;
     const double mean_r3 = (r1 * r1 * r1 * r1 - r0 * r0 * r0 * r0) / (4.0 * (r1 - r0));
-    const double at_one = 0.25 * std::numbers::pi * d.specimen.diameter_m * d.specimen.diameter_m * d.specimen.length_m /
-                          (4.0 / 3.0 * std::numbers::pi * mean_r3);
+    const double at_one = 0.25 * std::numbers::pi * d.specimen.diameter_m * d.specimen.diameter_m *
+                          d.specimen.length_m / (4.0 / 3.0 * std::numbers::pi * mean_r3);
     const double particle_limit = CostLimits{}.particles;
     double scale = d.specimen.resolution_scale;
     if (!d.specimen.resolution_scale_given && at_one > particle_limit) {
       scale = std::ceil(100.0 * std::cbrt(at_one / (0.95 * particle_limit))) / 100.0;
-      r.warnings.push_back("scene.json: the " + num(d.specimen.diameter_m * 1e3) + " x " + num(d.specimen.length_m * 1e3) +
-                           " mm specimen would need about " + num(at_one) + " particles at the paper's resolution, above "
-                           "the run limit " + num(particle_limit) + ": its /specimen/resolution_scale is " + num(scale) +
-                           " (about " + num(at_one / (scale * scale * scale)) + " particles; set /specimen/resolution_scale "
+      r.warnings.push_back("scene.json: the " + num(d.specimen.diameter_m * 1e3) + " x " +
+                           num(d.specimen.length_m * 1e3) + " mm specimen would need about " + num(at_one) +
+                           " particles at the paper's resolution, above "
+                           "the run limit " +
+                           num(particle_limit) + ": its /specimen/resolution_scale is " + num(scale) + " (about " +
+                           num(at_one / (scale * scale * scale)) +
+                           " particles; set /specimen/resolution_scale "
                            "or --resolution-scale for another)");
     }
     r.scene_resolution_scale = scale;
@@ -439,16 +450,19 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
     out << "time_us,incident_strain,reflected_strain,transmitted_strain\n" << std::setprecision(10);
     for (std::size_t i = 0; i < count; ++i) {
       const double t = origin + double(i) * dt;
-      out << double(i) * dt * 1e6 << "," << value_at(r.faces.incident, t) << "," << value_at(r.faces.reflected, t) << ","
-          << value_at(r.faces.transmitted, t) << "\n";
+      out << double(i) * dt * 1e6 << "," << value_at(r.faces.incident, t) << "," << value_at(r.faces.reflected, t)
+          << "," << value_at(r.faces.transmitted, t) << "\n";
     }
     if (!out) fail((dir / "measured_waves.csv").string() + ": cannot write");
   }
   json channels = json::array();
   for (const ChannelInfo& ch : r.channels)
-    channels.push_back({{"column", ch.column}, {"bar", ch.bar}, {"distance_mm", ch.distance_m * 1e3},
+    channels.push_back({{"column", ch.column},
+                        {"bar", ch.bar},
+                        {"distance_mm", ch.distance_m * 1e3},
                         {d.volts ? "baseline_V" : "baseline", ch.baseline},
-                        {"baseline_microstrain", ch.baseline_strain * 1e6}, {"noise_microstrain", ch.noise_strain * 1e6}});
+                        {"baseline_microstrain", ch.baseline_strain * 1e6},
+                        {"noise_microstrain", ch.noise_strain * 1e6}});
   const json bars = {{"modulus_GPa", d.bars.modulus_Pa / 1e9},
                      {"density_kg_m3", d.bars.density_kg_m3},
                      {"diameter_mm", d.bars.diameter_m * 1e3},
@@ -466,46 +480,56 @@ nlohmann::json write_import(const ImportedRecord& r, const RecordDescription& d,
       {"front_method", "back-extrapolation of the rise over 40-80 % of the peak to zero strain"},
       {"end_us", time_or_null(r.end_s)},
       {"end_level_microstrain", std::max(d.front_fraction * std::abs(-peak_value(scaled(r.incident_part, -1.0))),
-                                         5.0 * r.noise_microstrain * 1e-6) * 1e6},
+                                         5.0 * r.noise_microstrain * 1e-6) *
+                                    1e6},
       {"reflected_arrival_us", r.reflected_arrival_s * 1e6},
-      {"margin_to_reflected_us", r.separation == "time_window" ? json((r.reflected_arrival_s - r.end_s) * 1e6) : json(nullptr)},
+      {"margin_to_reflected_us",
+       r.separation == "time_window" ? json((r.reflected_arrival_s - r.end_s) * 1e6) : json(nullptr)},
       {"incident_far_end_return_us", (r.reflected_arrival_s + back_i) * 1e6},
       {"transmitted_start_us", time_or_null(r.transmitted_start_s)},
       {"transmitted_end_us", time_or_null(r.transmitted_end_s)},
-      {"transmitted_free_end_return_us", time_or_null(std::isfinite(r.transmitted_start_s) ? r.transmitted_reflection_s : NAN)},
+      {"transmitted_free_end_return_us",
+       time_or_null(std::isfinite(r.transmitted_start_s) ? r.transmitted_reflection_s : NAN)},
       {"margin_to_free_end_return_us", std::isfinite(r.transmitted_end_s)
                                            ? json((r.transmitted_reflection_s - r.transmitted_end_s) * 1e6)
                                            : json(nullptr)},
       {"peak_bar_strain", r.peak_bar_strain}};
   const AnalysisOptions& o = d.analysis;
-  json summary = {
-      {"format", "shpb-record 1"},
-      {"record", record_name},
-      {"samples", r.incident_gauge.size()},
-      {"sample_interval_us", dt * 1e6},
-      {"bars", bars},
-      {"bar_poisson", d.bars.poisson},
-      {"bar_poisson_source", d.bars.poisson_given ? "/bars/poisson" : "default 0.3 (no /bars/poisson)"},
-      {"bar_wave_speed_m_per_s", c},
-      {"specimen", {{"type", d.specimen.type}, {"diameter_mm", d.specimen.diameter_m * 1e3},
-                    {"length_mm", d.specimen.length_m * 1e3}, {"modulus_GPa", d.specimen.modulus_Pa / 1e9},
+  json summary = {{"format", "shpb-record 1"},
+                  {"record", record_name},
+                  {"samples", r.incident_gauge.size()},
+                  {"sample_interval_us", dt * 1e6},
+                  {"bars", bars},
+                  {"bar_poisson", d.bars.poisson},
+                  {"bar_poisson_source", d.bars.poisson_given ? "/bars/poisson" : "default 0.3 (no /bars/poisson)"},
+                  {"bar_wave_speed_m_per_s", c},
+                  {"specimen",
+                   {{"type", d.specimen.type},
+                    {"diameter_mm", d.specimen.diameter_m * 1e3},
+                    {"length_mm", d.specimen.length_m * 1e3},
+                    {"modulus_GPa", d.specimen.modulus_Pa / 1e9},
                     {"poisson", d.specimen.poisson}}},
-      {"channels", channels},
-      {"incident_front_us", r.front_s * 1e6},
-      {"pulse_start_us", r.pulse_start_s * 1e6},
-      {"pulse_lead_us", (r.toe_start_s - r.pulse_start_s) * 1e6},
-      {"pulse_duration_us", r.pulse_duration_s * 1e6},
-      {"detection", detection},
-      {"incident_peak_microstrain", -peak_value(scaled(r.incident_part, -1.0)) * 1e6},
-      {"separation", r.separation},
-      {"dispersion_correction", d.dispersion_correction},
-      {"scene_resolution_scale", r.scene_resolution_scale},
-      {"scene_particles_estimate", r.scene_particles},
-      {"analysis", {{"definitions", o.definitions}, {"stress", o.stress}, {"strain_rate", o.strain_rate},
-                    {"loading_rate", o.loading_rate}, {"rate_rise_from", o.rise_from}, {"rate_rise_to", o.rise_to}}},
-      {"incident_wave_file", "incident_wave.csv"},
-      {"measured_waves_file", "measured_waves.csv"},
-      {"warnings", r.warnings}};
+                  {"channels", channels},
+                  {"incident_front_us", r.front_s * 1e6},
+                  {"pulse_start_us", r.pulse_start_s * 1e6},
+                  {"pulse_lead_us", (r.toe_start_s - r.pulse_start_s) * 1e6},
+                  {"pulse_duration_us", r.pulse_duration_s * 1e6},
+                  {"detection", detection},
+                  {"incident_peak_microstrain", -peak_value(scaled(r.incident_part, -1.0)) * 1e6},
+                  {"separation", r.separation},
+                  {"dispersion_correction", d.dispersion_correction},
+                  {"scene_resolution_scale", r.scene_resolution_scale},
+                  {"scene_particles_estimate", r.scene_particles},
+                  {"analysis",
+                   {{"definitions", o.definitions},
+                    {"stress", o.stress},
+                    {"strain_rate", o.strain_rate},
+                    {"loading_rate", o.loading_rate},
+                    {"rate_rise_from", o.rise_from},
+                    {"rate_rise_to", o.rise_to}}},
+                  {"incident_wave_file", "incident_wave.csv"},
+                  {"measured_waves_file", "measured_waves.csv"},
+                  {"warnings", r.warnings}};
   if (r.separation == "time_window") summary["split_us"] = r.split_s * 1e6;
   {
     std::ofstream out(dir / "record.json");

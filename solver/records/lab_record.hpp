@@ -71,12 +71,12 @@ struct BarsSpec {
 };
 
 struct SpecimenSpecRecord {
-  std::string type = "compression";  // "compression" (shpb_compression) or "brazilian"
-  double diameter_m = 0, length_m = 0;  // length: the cylinder's length or the disk's thickness
-  double modulus_Pa = 0, poisson = 0.2;   // E_s and nu of the strain rates
-  double density_kg_m3 = 0;               // written to scene.json when given (0: the scene's default)
-  double resolution_scale = 1.0;          // written to scene.json (the scene's /specimen/resolution_scale)
-  bool resolution_scale_given = false;    // false: 1, or the least that keeps the run within its particle limit
+  std::string type = "compression";      // "compression" (shpb_compression) or "brazilian"
+  double diameter_m = 0, length_m = 0;   // length: the cylinder's length or the disk's thickness
+  double modulus_Pa = 0, poisson = 0.2;  // E_s and nu of the strain rates
+  double density_kg_m3 = 0;              // written to scene.json when given (0: the scene's default)
+  double resolution_scale = 1.0;         // written to scene.json (the scene's /specimen/resolution_scale)
+  bool resolution_scale_given = false;   // false: 1, or the least that keeps the run within its particle limit
 };
 
 // The analysis definitions a record is analysed with (record_analysis.hpp names each in its output).
@@ -97,20 +97,20 @@ struct AnalysisOptions {
 
 struct RecordDescription {
   std::size_t header_lines = 0;
-  char separator = 0;  // ',', ';', '\t'; 0 = detected from the first data line
-  char decimal = '.';  // '.' or ','
+  char separator = 0;                // ',', ';', '\t'; 0 = detected from the first data line
+  char decimal = '.';                // '.' or ','
   std::vector<std::string> columns;  // every column of the file, in order
   std::string time_column;
-  double time_unit_s = 1.0;       // "s", "ms" or "us"
-  bool volts = true;              // channels in volts (else in strain)
-  bool compression_positive = false;  // the channels read compression as positive
+  double time_unit_s = 1.0;                          // "s", "ms" or "us"
+  bool volts = true;                                 // channels in volts (else in strain)
+  bool compression_positive = false;                 // the channels read compression as positive
   std::vector<GaugeStation> incident, transmission;  // stations, nearest the specimen first not required
   BarsSpec bars;
   SpecimenSpecRecord specimen;
   bool dispersion_correction = false;
-  double front_fraction = 0.02;   // the pulse's end: where it falls below this fraction of its peak
-  double max_bar_strain = 0.0;    // a stated limit of the bar strain (0: the yield's, else 1 %)
-  AnalysisOptions analysis;       // the definitions record.json carries
+  double front_fraction = 0.02;  // the pulse's end: where it falls below this fraction of its peak
+  double max_bar_strain = 0.0;   // a stated limit of the bar strain (0: the yield's, else 1 %)
+  AnalysisOptions analysis;      // the definitions record.json carries
 };
 
 constexpr double kDefaultMaxBarStrain = 0.01;  // without /bars/yield_MPa or /analysis/max_bar_strain
@@ -137,10 +137,10 @@ struct ChannelInfo {
 
 // What the import found: the face waves, the pulse for the scenes, and the numbers that say how.
 struct ImportedRecord {
-  Signal incident_gauge;      // the station nearest... the first incident station, pair mean, strain
-  Signal transmission_gauge;  // the first transmission station, pair mean, strain
+  Signal incident_gauge;                 // the station nearest... the first incident station, pair mean, strain
+  Signal transmission_gauge;             // the first transmission station, pair mean, strain
   Signal incident_part, reflected_part;  // at the first incident station
-  FaceStrains faces;          // shifted to the faces (time: record time)
+  FaceStrains faces;                     // shifted to the faces (time: record time)
   // Times at the first incident station (record time). The toe starts where the pulse leaves the
   // pre-trigger's noise; the front is the back-extrapolation of the main rise (40-80 % of the peak)
   // to zero, so a shaped pulse's slow toe does not move it; the end is where the pulse itself falls
@@ -149,19 +149,19 @@ struct ImportedRecord {
   double front_s = 0;
   double end_s = 0;
   double reflected_arrival_s = 0;  // toe start + 2 L_g / c: the reflected wave's toe at the gauge
-  double pulse_start_s = 0;   // record time of the pulse file's t = 0 at that station
-  double pulse_duration_s = 0;  // toe start to the end of the incident pulse
-  double baseline_end_s = 0;    // the baseline and noise come from the samples before this
-  double noise_microstrain = 0;  // the incident station's noise (pair mean) over the pre-trigger
+  double pulse_start_s = 0;        // record time of the pulse file's t = 0 at that station
+  double pulse_duration_s = 0;     // toe start to the end of the incident pulse
+  double baseline_end_s = 0;       // the baseline and noise come from the samples before this
+  double noise_microstrain = 0;    // the incident station's noise (pair mean) over the pre-trigger
   // The transmission station: the transmitted pulse's toe, its end (NaN: it had not ended when the
   // free end's reflection returned) and that return.
   double transmitted_start_s = 0, transmitted_end_s = 0, transmitted_reflection_s = 0;
-  double peak_bar_strain = 0;  // the largest |strain| of the stations (after the baselines)
+  double peak_bar_strain = 0;           // the largest |strain| of the stations (after the baselines)
   double scene_resolution_scale = 1.0;  // scene.json's (SpecimenSpecRecord::resolution_scale)
   double scene_particles = 0;           // the particles a run of scene.json needs (scene.hpp estimate)
-  double split_s = 0;         // time-window split (NaN with the two-gauge separation)
-  std::string separation;     // "time_window" or "two_gauge"
-  Signal pulse_stress;        // the incident pulse, Pa compression > 0, t0 = 0
+  double split_s = 0;                   // time-window split (NaN with the two-gauge separation)
+  std::string separation;               // "time_window" or "two_gauge"
+  Signal pulse_stress;                  // the incident pulse, Pa compression > 0, t0 = 0
   std::vector<ChannelInfo> channels;
   std::vector<std::string> warnings;
 };

@@ -78,7 +78,8 @@ double mean_over(const Signal& rate, double ta, double tb) {
   const auto steps = static_cast<std::size_t>(std::max(2.0, std::ceil((tb - ta) / rate.dt_s)));
   const double h = (tb - ta) / static_cast<double>(steps);
   double sum = 0.0;
-  for (std::size_t i = 0; i < steps; ++i) sum += 0.5 * h * (value_at(rate, ta + double(i) * h) + value_at(rate, ta + double(i + 1) * h));
+  for (std::size_t i = 0; i < steps; ++i)
+    sum += 0.5 * h * (value_at(rate, ta + double(i) * h) + value_at(rate, ta + double(i + 1) * h));
   return sum / (tb - ta);
 }
 
@@ -99,7 +100,8 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
       throw std::invalid_argument("analysis: unknown option '" + escaped_prefix(value) + "'");
   if (!(o.rise_from > 0.0 && o.rise_from < o.rise_to && o.rise_to <= 1.0))
     throw std::invalid_argument("analysis: the rise rate's fractions " + detail::num(o.rise_from) + " to " +
-                                detail::num(o.rise_to) + " (--rate-rise-from, --rate-rise-to or /analysis/rate_rise_*): "
+                                detail::num(o.rise_to) +
+                                " (--rate-rise-from, --rate-rise-to or /analysis/rate_rise_*): "
                                 "expected 0 < from < to <= 1");
   WaveAnalysis w;
   const BarSection section{bars.modulus_Pa, bars.area()};
@@ -108,7 +110,7 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
                       up_to(faces.transmitted, o.window_end_s)};
   const FaceForces forces = face_forces(f, section, section);
   w.equilibrium = dynamic_equilibrium(forces.force_a_N, forces.force_b_N, o.equilibrium_tolerance);
-  const Signal load = o.stress == "back" ? forces.force_b_N
+  const Signal load = o.stress == "back"    ? forces.force_b_N
                       : o.stress == "front" ? forces.force_a_N
                                             : scaled(add(forces.force_a_N, forces.force_b_N), 0.5);
   const char* stress_name = o.stress == "back"    ? "1-wave: back face, F_b = E A eps_T"
@@ -127,7 +129,8 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
                                 (o.rise_to >= 1.0 ? std::string("the peak") : percent(o.rise_to) + " of the peak");
   if (sp.type == "brazilian") {
     if (loading.empty()) loading = "linear_fit";
-    const BrazilianResult r = analyse_brazilian(load, BrazilianSpecimen{sp.diameter_m, sp.length_m, sp.modulus_Pa, sp.poisson});
+    const BrazilianResult r =
+        analyse_brazilian(load, BrazilianSpecimen{sp.diameter_m, sp.length_m, sp.modulus_Pa, sp.poisson});
     w.stress_Pa = r.tensile_stress_Pa;
     w.strength_Pa = r.tensile_strength_Pa;
     w.peak_time_s = r.peak_time_s;
@@ -138,7 +141,9 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
     w.strain_rate[2] = r.strain_rate_3_per_s;
     j["tau_prime_us"] = r.tau_prime_s * 1e6;
     const auto [ta, tb] = rise_window(r.tensile_stress_Pa, r.peak_time_s);
-    w.rise_strain_rate = tb > ta ? (value_at(r.tensile_stress_Pa, tb) - value_at(r.tensile_stress_Pa, ta)) / (tb - ta) / sp.modulus_Pa : 0.0;
+    w.rise_strain_rate =
+        tb > ta ? (value_at(r.tensile_stress_Pa, tb) - value_at(r.tensile_stress_Pa, ta)) / (tb - ta) / sp.modulus_Pa
+                : 0.0;
     w.rise_window_s = {ta, tb};
     j["definitions"] = {{"stress", std::string(stress_name) + "; sigma_t = 2 P / (pi D t) (Eq. 4)"},
                         {"strain_rate_1", "sigma_max / tau' / E_s (Eqs. 6-7)"},
@@ -151,15 +156,17 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
     const Signal rate_strain = o.strain_rate == "reflected"
                                    ? f.reflected
                                    : scaled(add(add(f.reflected, scaled(f.incident, -1.0)), f.transmitted), 0.5);
-    const CompressionResult r = analyse_compression(load, rate_strain, c, CompressionSpecimen{sp.diameter_m, sp.length_m});
+    const CompressionResult r =
+        analyse_compression(load, rate_strain, c, CompressionSpecimen{sp.diameter_m, sp.length_m});
     if (loading.empty()) loading = "rise";
     w.stress_Pa = r.stress_Pa;
     w.strength_Pa = r.strength_Pa;
     w.peak_time_s = r.peak_time_s;
     w.start_time_s = r.start_time_s;
-    w.loading_rate_Pa_s = loading == "rise" ? (r.peak_time_s > r.start_time_s ? r.strength_Pa / (r.peak_time_s - r.start_time_s) : 0.0)
-                                            : slope_between(r.stress_Pa, rise_start_time(r.stress_Pa, 0.3),
-                                                            rise_start_time(r.stress_Pa, 0.7));
+    w.loading_rate_Pa_s =
+        loading == "rise"
+            ? (r.peak_time_s > r.start_time_s ? r.strength_Pa / (r.peak_time_s - r.start_time_s) : 0.0)
+            : slope_between(r.stress_Pa, rise_start_time(r.stress_Pa, 0.3), rise_start_time(r.stress_Pa, 0.7));
     w.strain_rate[0] = r.strain_rate_at_peak_1_per_s;
     w.strain_rate[1] = r.mean_strain_rate_1_per_s;
     w.strain_rate[2] = w.loading_rate_Pa_s / sp.modulus_Pa;
@@ -173,19 +180,21 @@ WaveAnalysis analyse_waves(const FaceStrains& faces, const BarsSpec& bars, const
       strain += 0.5 * h * (value_at(r.strain_rate_1_per_s, t) + value_at(r.strain_rate_1_per_s, t + h));
     w.strain_at_failure = strain;
     j["strain_at_failure"] = strain;
-    const std::string rate_name = o.strain_rate == "reflected" ? "1-wave: 2 c eps_R / L_s"
-                                                               : "3-wave: c (eps_R - eps_I + eps_T) / L_s";
-    j["definitions"] = {{"stress", std::string(stress_name) + "; sigma = P / A_s"},
-                        {"strain_rate_1", rate_name + " at the stress peak"},
-                        {"strain_rate_2", rate_name + ", mean over the loading phase (2 % of the peak to the peak)"},
-                        {"strain_rate_3", "loading rate / E_s"},
-                        {"strain_rate_rise", rate_name + ", mean " + rise_part},
-                        {"strain_at_failure", "integral of the strain rate (" + rate_name + ") from the start of loading to the peak"}};
+    const std::string rate_name =
+        o.strain_rate == "reflected" ? "1-wave: 2 c eps_R / L_s" : "3-wave: c (eps_R - eps_I + eps_T) / L_s";
+    j["definitions"] = {
+        {"stress", std::string(stress_name) + "; sigma = P / A_s"},
+        {"strain_rate_1", rate_name + " at the stress peak"},
+        {"strain_rate_2", rate_name + ", mean over the loading phase (2 % of the peak to the peak)"},
+        {"strain_rate_3", "loading rate / E_s"},
+        {"strain_rate_rise", rate_name + ", mean " + rise_part},
+        {"strain_at_failure", "integral of the strain rate (" + rate_name + ") from the start of loading to the peak"}};
   }
   j["definitions"]["loading_rate"] = loading == "rise" ? "strength / rise time (2 % of the peak to the peak)"
                                                        : "least-squares slope of the stress over 30-70 % of the peak";
-  j["options"] = {{"definitions", o.definitions}, {"stress", o.stress}, {"strain_rate", o.strain_rate},
-                  {"loading_rate", loading}, {"rate_rise_from", o.rise_from}, {"rate_rise_to", o.rise_to}};
+  j["options"] = {{"definitions", o.definitions},  {"stress", o.stress},
+                  {"strain_rate", o.strain_rate},  {"loading_rate", loading},
+                  {"rate_rise_from", o.rise_from}, {"rate_rise_to", o.rise_to}};
   j["strain_rate_rise_per_s"] = w.rise_strain_rate;
   j["rise_window_us"] = {w.rise_window_s.first * 1e6, w.rise_window_s.second * 1e6};
   if (std::isfinite(o.window_end_s)) j["analysis_window_end_us"] = o.window_end_s * 1e6;
@@ -248,7 +257,8 @@ void write_svg(const std::filesystem::path& file, const std::vector<Panel>& pane
   std::ostringstream o;
   o << std::setprecision(5);
   o << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << W << "\" height=\"" << H * double(panels.size())
-    << "\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+    << "\" font-family=\"DejaVu Sans, sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" "
+       "fill=\"white\"/>\n";
   const char* colours[] = {"#1f77b4", "#d62728", "#2ca02c"};
   for (std::size_t p = 0; p < panels.size(); ++p) {
     const Panel& panel = panels[p];
@@ -267,8 +277,8 @@ void write_svg(const std::filesystem::path& file, const std::vector<Panel>& pane
     o << "<rect x=\"" << left << "\" y=\"" << y0 + top << "\" width=\"" << W - left - right << "\" height=\""
       << H - top - bottom << "\" fill=\"none\" stroke=\"black\"/>\n";
     o << "<text x=\"" << left << "\" y=\"" << y0 + 18 << "\">" << svg_text(panel.title) << "</text>\n";
-    o << "<text x=\"" << 4 << "\" y=\"" << Y(hi) + 4 << "\">" << hi << "</text><text x=\"4\" y=\"" << Y(lo) << "\">" << lo
-      << "</text><text x=\"4\" y=\"" << Y(0.5 * (lo + hi)) << "\">" << svg_text(panel.unit) << "</text>\n";
+    o << "<text x=\"" << 4 << "\" y=\"" << Y(hi) + 4 << "\">" << hi << "</text><text x=\"4\" y=\"" << Y(lo) << "\">"
+      << lo << "</text><text x=\"4\" y=\"" << Y(0.5 * (lo + hi)) << "\">" << svg_text(panel.unit) << "</text>\n";
     o << "<text x=\"" << left << "\" y=\"" << y0 + H - 12 << "\">" << ta * 1e6 << "</text><text x=\"" << W - right - 40
       << "\" y=\"" << y0 + H - 12 << "\">" << tb * 1e6 << "</text><text x=\"" << W / 2 - 60 << "\" y=\"" << y0 + H - 12
       << "\">time from the pulse at face a (us)</text>\n";
@@ -282,8 +292,8 @@ void write_svg(const std::filesystem::path& file, const std::vector<Panel>& pane
           if (s.time(i) >= ta && s.time(i) <= tb) o << X(s.time(i)) << "," << Y(s.values[i] * panel.scale) << " ";
         o << "\"/>\n";
       }
-      o << "<text x=\"" << W - right - 330 << "\" y=\"" << y0 + top + 14 + 13 * double(k) << "\" fill=\"" << colours[k % 3]
-        << "\">" << svg_text(panel.names[k]) << ": simulated solid, measured dashed</text>\n";
+      o << "<text x=\"" << W - right - 330 << "\" y=\"" << y0 + top + 14 + 13 * double(k) << "\" fill=\""
+        << colours[k % 3] << "\">" << svg_text(panel.names[k]) << ": simulated solid, measured dashed</text>\n";
     }
   }
   o << "</svg>\n";
@@ -305,12 +315,14 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
   const double ta = 0.0;
   const double tb = std::min(rec.lead_s + rec.pulse_duration_s, rec.faces.reflected.end_time());
   if (sim.particle_window_end_s < tb)
-    throw std::runtime_error("record comparison: the particle window ends at " + std::to_string(sim.particle_window_end_s * 1e6) +
-                             " us, before the comparison window (" + std::to_string(tb * 1e6) + " us)");
+    throw std::runtime_error("record comparison: the particle window ends at " +
+                             std::to_string(sim.particle_window_end_s * 1e6) + " us, before the comparison window (" +
+                             std::to_string(tb * 1e6) + " us)");
   json j;
   j["record"] = record_json.string();
-  j["clock"] = "times from the pulse's t = 0 at face a (run_result's peak_time_us too); result.json's own times "
-               "are on the run's clock, this plus run_clock_offset_us";
+  j["clock"] =
+      "times from the pulse's t = 0 at face a (run_result's peak_time_us too); result.json's own times "
+      "are on the run's clock, this plus run_clock_offset_us";
   j["run_clock_offset_us"] = sim.run_clock_offset_s * 1e6;
   j["window_us"] = {ta * 1e6, tb * 1e6};
   j["reflected"] = wave_comparison(sim.reflected, rec.faces.reflected, ta, tb, 1e6, "microstrain");
@@ -323,7 +335,8 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
     j["strain_rate_" + std::to_string(k + 1) + "_per_s"] = {{"simulated", simulated.strain_rate[k]},
                                                             {"measured", meas.strain_rate[k]}};
   j["strain_rate_rise_per_s"] = {{"simulated", simulated.rise_strain_rate}, {"measured", meas.rise_strain_rate}};
-  j["loading_rate_GPa_per_s"] = {{"simulated", simulated.loading_rate_Pa_s / 1e9}, {"measured", meas.loading_rate_Pa_s / 1e9}};
+  j["loading_rate_GPa_per_s"] = {{"simulated", simulated.loading_rate_Pa_s / 1e9},
+                                 {"measured", meas.loading_rate_Pa_s / 1e9}};
   j["peak_time_us"] = {{"simulated", simulated.peak_time_s * 1e6}, {"measured", meas.peak_time_s * 1e6}};
   // The run's own analysis (the model's definitions, result.json), for reference.
   j["run_result"] = {{"dynamic_strength_MPa", sim.strength_Pa / 1e6},
@@ -334,8 +347,11 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
   j["measured_analysis"] = meas.fields;
   if (!figure.empty()) {
     write_svg(figure,
-              {Panel{"bar waves at the faces", "microstrain", {{&sim.reflected, &rec.faces.reflected}, {&sim.transmitted, &rec.faces.transmitted}},
-                     {"reflected", "transmitted"}, 1e6},
+              {Panel{"bar waves at the faces",
+                     "microstrain",
+                     {{&sim.reflected, &rec.faces.reflected}, {&sim.transmitted, &rec.faces.transmitted}},
+                     {"reflected", "transmitted"},
+                     1e6},
                Panel{"specimen stress", "MPa", {{&simulated.stress_Pa, &meas.stress_Pa}}, {"stress"}, 1e-6}},
               ta, tb);
     j["figure"] = figure.filename().string();

@@ -116,7 +116,8 @@ std::vector<GaugeStation> read_stations(const Reader& r, const std::string& ptr,
       if (std::find(d.columns.begin(), d.columns.end(), name) == d.columns.end())
         fail(r.name() + ": " + p + "/columns/" + std::to_string(c) + ": " + json(escaped_prefix(name)).dump() +
              " is not one of /format/columns");
-      if (name == d.time_column) fail(r.name() + ": " + p + "/columns/" + std::to_string(c) + ": the time column is not a gauge");
+      if (name == d.time_column)
+        fail(r.name() + ": " + p + "/columns/" + std::to_string(c) + ": the time column is not a gauge");
       g.columns.push_back(name);
     }
     if (r.at(p + "/gain", false)) g.strain_per_volt = read_gain(r, p + "/gain");
@@ -170,12 +171,14 @@ RecordDescription parse_description(const json& j, const std::string& name) {
   for (std::size_t c = 0; c < cols->size(); ++c) {
     const std::string n = r.string("/format/columns/" + std::to_string(c), {}, true);
     if (n.empty() || std::find(d.columns.begin(), d.columns.end(), n) != d.columns.end())
-      fail(name + ": /format/columns/" + std::to_string(c) + ": empty or repeated name " + json(escaped_prefix(n)).dump());
+      fail(name + ": /format/columns/" + std::to_string(c) + ": empty or repeated name " +
+           json(escaped_prefix(n)).dump());
     d.columns.push_back(n);
   }
   d.time_column = r.string("/format/time_column", {}, false, d.columns.front());
   if (std::find(d.columns.begin(), d.columns.end(), d.time_column) == d.columns.end())
-    fail(name + ": /format/time_column: " + json(escaped_prefix(d.time_column)).dump() + " is not one of /format/columns");
+    fail(name + ": /format/time_column: " + json(escaped_prefix(d.time_column)).dump() +
+         " is not one of /format/columns");
   const std::string unit = r.string("/format/time_unit", {"s", "ms", "us"}, false, "s");
   d.time_unit_s = unit == "s" ? 1.0 : unit == "ms" ? 1e-3 : 1e-6;
 
@@ -221,9 +224,11 @@ RecordDescription parse_description(const json& j, const std::string& name) {
   if (d.incident.size() == 2 && std::abs(d.incident[0].distance_m - d.incident[1].distance_m) < 1e-3)
     fail(name + ": /gauges/incident/1/distance_mm: " + num(d.incident[1].distance_m * 1e3) +
          " mm: the two incident stations lie at one distance (/gauges/incident/0/distance_mm " +
-         num(d.incident[0].distance_m * 1e3) + " mm): a diametral pair at one position is one station with two "
+         num(d.incident[0].distance_m * 1e3) +
+         " mm): a diametral pair at one position is one station with two "
          "columns (\"columns\": [A, B]); two stations for the two-gauge separation lie at least 1 mm apart");
-  r.keys("/specimen", {"type", "diameter_mm", "length_mm", "modulus_GPa", "poisson", "density_kg_m3", "resolution_scale"});
+  r.keys("/specimen",
+         {"type", "diameter_mm", "length_mm", "modulus_GPa", "poisson", "density_kg_m3", "resolution_scale"});
   d.specimen.type = r.string("/specimen/type", {"compression", "brazilian"}, true);
   d.specimen.diameter_m = r.number("/specimen/diameter_mm", 0.0, 1e4, true) * 1e-3;
   d.specimen.length_m = r.number("/specimen/length_mm", 0.0, 1e4, true) * 1e-3;
@@ -232,8 +237,8 @@ RecordDescription parse_description(const json& j, const std::string& name) {
   d.specimen.density_kg_m3 = r.number("/specimen/density_kg_m3", 0.0, 1e5, false, 0.0);
   d.specimen.resolution_scale = r.number("/specimen/resolution_scale", 0.0, 100.0, false, 1.0);
   d.specimen.resolution_scale_given = r.at("/specimen/resolution_scale", false) != nullptr;
-  r.keys("/analysis", {"dispersion_correction", "front_fraction", "max_bar_strain", "definitions", "stress", "strain_rate",
-                       "loading_rate", "rate_rise_from", "rate_rise_to"});
+  r.keys("/analysis", {"dispersion_correction", "front_fraction", "max_bar_strain", "definitions", "stress",
+                       "strain_rate", "loading_rate", "rate_rise_from", "rate_rise_to"});
   d.dispersion_correction = r.boolean("/analysis/dispersion_correction", false);
   d.front_fraction = r.number("/analysis/front_fraction", 0.0, 0.5, false, 0.02);
   d.max_bar_strain = r.number("/analysis/max_bar_strain", 0.0, 0.2, false, 0.0);
@@ -376,8 +381,8 @@ RecordTable read_record_text(const std::string& text, const RecordDescription& d
     if (row.empty()) continue;
     const std::string where = name + ":" + std::to_string(line) + ": ";
     if (raw.size() > kMaxLineBytes) fail(where + "line longer than " + std::to_string(kMaxLineBytes) + " bytes");
-    if (sep == 0) sep = row.find('\t') != std::string_view::npos ? '\t'
-                        : row.find(';') != std::string_view::npos ? ';' : ',';
+    if (sep == 0)
+      sep = row.find('\t') != std::string_view::npos ? '\t' : row.find(';') != std::string_view::npos ? ';' : ',';
     if (t.time_s.size() >= kMaxRecordRows) fail(where + "more than " + std::to_string(kMaxRecordRows) + " rows");
     std::size_t col = 0, start = 0;
     std::vector<std::string_view> fields;
@@ -400,11 +405,13 @@ RecordTable read_record_text(const std::string& text, const RecordDescription& d
     }
     for (col = 0; col < ncol; ++col) {
       const std::string_view f = trim(fields[col]);
-      const std::string at = where + "column " + std::to_string(col + 1) + " (" + escaped_prefix(d.columns[col]) + "): ";
+      const std::string at =
+          where + "column " + std::to_string(col + 1) + " (" + escaped_prefix(d.columns[col]) + "): ";
       if (f.empty()) fail(at + "empty field");
       field.assign(f);
       if (d.decimal == ',') {
-        if (field.find('.') != std::string::npos) fail(at + "'" + escaped_prefix(field) + "' has a decimal point; the description says decimal ','");
+        if (field.find('.') != std::string::npos)
+          fail(at + "'" + escaped_prefix(field) + "' has a decimal point; the description says decimal ','");
         std::replace(field.begin(), field.end(), ',', '.');
       } else if (field.find(',') != std::string::npos) {
         fail(at + "'" + escaped_prefix(field) + "' has a decimal comma; the description says decimal '.'");
@@ -414,7 +421,8 @@ RecordTable read_record_text(const std::string& text, const RecordDescription& d
       const char* e = b + field.size();
       if (*b == '+') ++b;
       const auto [ptr, ec] = std::from_chars(b, e, v);
-      if (ec != std::errc() || ptr != e || !std::isfinite(v)) fail(at + "'" + escaped_prefix(std::string(f)) + "' is not a finite number");
+      if (ec != std::errc() || ptr != e || !std::isfinite(v))
+        fail(at + "'" + escaped_prefix(std::string(f)) + "' is not a finite number");
       if (col == time_index) t.time_s.push_back(v * d.time_unit_s);
       else t.columns[col < time_index ? col : col - 1].push_back(v);
     }

@@ -78,8 +78,9 @@ void check_scene_against_record(const Scene& s, std::vector<InputError>& errors)
   const auto same = [](double x, double y) { return std::abs(x - y) <= 1e-6 * std::max(std::abs(x), std::abs(y)); };
   const auto check = [&](const char* path, double scene_value, double record_value, double unit, const char* u) {
     if (!same(scene_value, record_value))
-      errors.push_back({path, num(scene_value / unit) + " " + u + " differs from the record's " + num(record_value / unit) +
-                                  " " + u + " (" + file + "): a record-driven scene uses the record's bars and specimen"});
+      errors.push_back({path, num(scene_value / unit) + " " + u + " differs from the record's " +
+                                  num(record_value / unit) + " " + u + " (" + file +
+                                  "): a record-driven scene uses the record's bars and specimen"});
   };
   check("/bars/modulus_GPa", b.incident.modulus_Pa, r.bars.modulus_Pa, 1e9, "GPa");
   check("/bars/density_kg_m3", b.incident.density_kg_m3, r.bars.density_kg_m3, 1.0, "kg/m^3");
@@ -90,7 +91,8 @@ void check_scene_against_record(const Scene& s, std::vector<InputError>& errors)
   check("/specimen/thickness_mm", s.specimen.thickness, r.specimen.length_m, 1e-3, "mm");
   const bool compression = std::string(s.kind->name) == kind_names::kShpbCompression;
   if (compression != (r.specimen.type == "compression"))
-    errors.push_back({"/type", std::string(s.kind->name) + " does not match the record's " + r.specimen.type + " test (" + file + ")"});
+    errors.push_back({"/type", std::string(s.kind->name) + " does not match the record's " + r.specimen.type +
+                                   " test (" + file + ")"});
 }
 
 nlohmann::json record_comparison(const RunRecord& rec, const std::filesystem::path& out_dir) {

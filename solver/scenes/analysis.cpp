@@ -13,8 +13,7 @@ namespace {
 
 void check(const Signal& s, const char* name) {
   if (!(s.dt_s > 0.0) || !std::isfinite(s.dt_s) || !std::isfinite(s.t0_s)) {
-    throw std::invalid_argument(std::string("analysis: ") + name +
-                                ": dt_s must be finite and > 0, t0_s finite");
+    throw std::invalid_argument(std::string("analysis: ") + name + ": dt_s must be finite and > 0, t0_s finite");
   }
   if (s.values.empty()) throw std::invalid_argument(std::string("analysis: ") + name + " is empty");
 }
@@ -71,8 +70,7 @@ double value_at(const Signal& s, double t) {
 
 std::size_t peak_index(const Signal& s) {
   check(s, "signal");
-  return static_cast<std::size_t>(std::max_element(s.values.begin(), s.values.end()) -
-                                  s.values.begin());
+  return static_cast<std::size_t>(std::max_element(s.values.begin(), s.values.end()) - s.values.begin());
 }
 
 double peak_value(const Signal& s) { return s.values[peak_index(s)]; }
@@ -131,23 +129,20 @@ IncidentGaugeParts split_incident_gauge(const Signal& gauge, double t_split_s) {
   return parts;
 }
 
-FaceStrains shift_to_faces(const Signal& incident_part, const Signal& reflected_part,
-                           const Signal& transmitted_gauge, const GaugeLayout& layout) {
+FaceStrains shift_to_faces(const Signal& incident_part, const Signal& reflected_part, const Signal& transmitted_gauge,
+                           const GaugeLayout& layout) {
   require_positive(layout.incident_bar_wave_speed_m_s, "incident_bar_wave_speed_m_s");
   require_positive(layout.transmission_bar_wave_speed_m_s, "transmission_bar_wave_speed_m_s");
   const double di = layout.incident_gauge_to_face_m / layout.incident_bar_wave_speed_m_s;
   const double dtr = layout.transmission_gauge_to_face_m / layout.transmission_bar_wave_speed_m_s;
-  return FaceStrains{shift(incident_part, +di), shift(reflected_part, -di),
-                     shift(transmitted_gauge, -dtr)};
+  return FaceStrains{shift(incident_part, +di), shift(reflected_part, -di), shift(transmitted_gauge, -dtr)};
 }
 
-FaceForces face_forces(const FaceStrains& strains, const BarSection& incident_bar,
-                       const BarSection& transmission_bar) {
+FaceForces face_forces(const FaceStrains& strains, const BarSection& incident_bar, const BarSection& transmission_bar) {
   // Eq. 3 / 5a: F_a = E A (eps_I + eps_R), F_b = E A eps_T, with the minus sign that turns
   // tension-positive bar strains into compression-positive loads.
-  return FaceForces{
-      scaled(add(strains.incident, strains.reflected), -incident_bar.modulus_Pa * incident_bar.area_m2),
-      scaled(strains.transmitted, -transmission_bar.modulus_Pa * transmission_bar.area_m2)};
+  return FaceForces{scaled(add(strains.incident, strains.reflected), -incident_bar.modulus_Pa * incident_bar.area_m2),
+                    scaled(strains.transmitted, -transmission_bar.modulus_Pa * transmission_bar.area_m2)};
 }
 
 Equilibrium dynamic_equilibrium(const Signal& force_a_N, const Signal& force_b_N, double tolerance,
@@ -183,8 +178,7 @@ BrazilianResult analyse_brazilian(const Signal& load_N, const BrazilianSpecimen&
   }
   BrazilianResult r;
   // Eq. 4 with Eq. 5b: sigma_t = 2 P / (pi D t).
-  r.tensile_stress_Pa =
-      scaled(load_N, 2.0 / (std::numbers::pi * specimen.diameter_m * specimen.thickness_m));
+  r.tensile_stress_Pa = scaled(load_N, 2.0 / (std::numbers::pi * specimen.diameter_m * specimen.thickness_m));
   const Signal& sigma = r.tensile_stress_Pa;
   const std::size_t p = peak_index(sigma);
   r.tensile_strength_Pa = sigma.values[p];
@@ -202,10 +196,9 @@ BrazilianResult analyse_brazilian(const Signal& load_N, const BrazilianSpecimen&
   // the low and high fractions before the peak.
   r.fit_start_s = rise_start_time(sigma, options.fit_low_fraction);
   r.fit_end_s = rise_start_time(sigma, options.fit_high_fraction);
-  const auto first = static_cast<std::size_t>(
-      std::max(0.0, std::ceil((r.fit_start_s - sigma.t0_s) / sigma.dt_s - 1e-9)));
-  const auto last = static_cast<std::size_t>(
-      std::max(0.0, std::floor((r.fit_end_s - sigma.t0_s) / sigma.dt_s + 1e-9)));
+  const auto first =
+      static_cast<std::size_t>(std::max(0.0, std::ceil((r.fit_start_s - sigma.t0_s) / sigma.dt_s - 1e-9)));
+  const auto last = static_cast<std::size_t>(std::max(0.0, std::floor((r.fit_end_s - sigma.t0_s) / sigma.dt_s + 1e-9)));
   if (last <= first || last > p) {
     throw std::invalid_argument(
         "analysis: the Brazilian fit window (fit_low_fraction..fit_high_fraction of the peak) holds "
@@ -222,8 +215,8 @@ BrazilianResult analyse_brazilian(const Signal& load_N, const BrazilianSpecimen&
 }
 
 CompressionResult analyse_compression(const Signal& load_N, const Signal& reflected_face_strain,
-                                      double bar_wave_speed_m_s,
-                                      const CompressionSpecimen& specimen, double start_fraction) {
+                                      double bar_wave_speed_m_s, const CompressionSpecimen& specimen,
+                                      double start_fraction) {
   check(load_N, "load_N");
   check(reflected_face_strain, "reflected_face_strain");
   require_positive(bar_wave_speed_m_s, "bar_wave_speed_m_s");
@@ -232,8 +225,7 @@ CompressionResult analyse_compression(const Signal& load_N, const Signal& reflec
   CompressionResult r;
   const double area = std::numbers::pi * specimen.diameter_m * specimen.diameter_m / 4.0;
   r.stress_Pa = scaled(load_N, 1.0 / area);
-  r.strain_rate_1_per_s =
-      scaled(reflected_face_strain, 2.0 * bar_wave_speed_m_s / specimen.length_m);
+  r.strain_rate_1_per_s = scaled(reflected_face_strain, 2.0 * bar_wave_speed_m_s / specimen.length_m);
   const std::size_t p = peak_index(r.stress_Pa);
   r.strength_Pa = r.stress_Pa.values[p];
   require_positive(r.strength_Pa, "peak of the compression load");

@@ -79,32 +79,31 @@ struct FaceStrains {
 // Delays +L_i/c_i, -L_i/c_i, -L_t/c_t. Table 5 prints +-187.15 us and -120.74 us; 930 mm and 605 mm
 // give 187.12 and 121.73 us at c = 4970 m/s (187.16 and 121.76 us at sqrt(E/rho) = 4969 m/s), so the
 // printed 120.74 looks like a misprint of 121.74. Distances and speeds are the inputs here.
-FaceStrains shift_to_faces(const Signal& incident_part, const Signal& reflected_part,
-                           const Signal& transmitted_gauge, const GaugeLayout& layout);
+FaceStrains shift_to_faces(const Signal& incident_part, const Signal& reflected_part, const Signal& transmitted_gauge,
+                           const GaugeLayout& layout);
 
 // --- face forces and dynamic equilibrium ---
 struct BarSection {
-  double modulus_Pa = 200e9;       // Table 3
+  double modulus_Pa = 200e9;                                    // Table 3
   double area_m2 = std::numbers::pi * 12.7e-3 * 12.7e-3 / 4.0;  // Table 3 diameter
 };
 struct FaceForces {
   Signal force_a_N;  // incident-bar face, compression > 0, on the union grid of eps_I and eps_R
   Signal force_b_N;  // transmission-bar face, compression > 0, on eps_T's grid
 };
-FaceForces face_forces(const FaceStrains& strains, const BarSection& incident_bar,
-                       const BarSection& transmission_bar);
+FaceForces face_forces(const FaceStrains& strains, const BarSection& incident_bar, const BarSection& transmission_bar);
 
 struct Equilibrium {
-  double measure = 0.0;         // max |F_a - F_b| over the loading phase / max F_b
-  bool pass = false;            // measure <= tolerance
+  double measure = 0.0;  // max |F_a - F_b| over the loading phase / max F_b
+  bool pass = false;     // measure <= tolerance
   double tolerance = 0.15;
   double window_start_s = 0.0;  // start of F_b's rise (start_fraction of its peak)
   double window_end_s = 0.0;    // F_b's peak
 };
 // Loading phase = the samples of F_b with t in [rise_start_time(F_b, start_fraction), peak time];
 // F_a is interpolated at those times.
-Equilibrium dynamic_equilibrium(const Signal& force_a_N, const Signal& force_b_N,
-                                double tolerance = 0.15, double start_fraction = 0.02);
+Equilibrium dynamic_equilibrium(const Signal& force_a_N, const Signal& force_b_N, double tolerance = 0.15,
+                                double start_fraction = 0.02);
 
 // --- Brazilian test (Eqs. 4-11) ---
 struct BrazilianSpecimen {
@@ -122,9 +121,9 @@ struct BrazilianResult {
   Signal tensile_stress_Pa;        // sigma_t(t) = 2 P(t) / (pi D t), Eq. 4
   double tensile_strength_Pa = 0;  // peak of sigma_t
   double peak_time_s = 0;
-  double start_time_s = 0;         // start of the transmitted wave (start_fraction of its peak)
-  double tau_prime_s = 0;          // peak_time - start_time (Eq. 6)
-  double fit_start_s = 0;          // window of the linear fit (method 2)
+  double start_time_s = 0;  // start of the transmitted wave (start_fraction of its peak)
+  double tau_prime_s = 0;   // peak_time - start_time (Eq. 6)
+  double fit_start_s = 0;   // window of the linear fit (method 2)
   double fit_end_s = 0;
   std::size_t fit_samples = 0;
   double loading_rate_Pa_s = 0;    // fitted slope of sigma_t(t)
@@ -143,11 +142,11 @@ struct CompressionSpecimen {
   double length_m = 12.7e-3;  // L_s
 };
 struct CompressionResult {
-  Signal stress_Pa;                 // sigma(t) = F_b / A_s, compression > 0
-  Signal strain_rate_1_per_s;       // 1-wave rate 2 c eps_R(t) / L_s, compression > 0
-  double strength_Pa = 0;           // dynamic UCS: peak of sigma
+  Signal stress_Pa;            // sigma(t) = F_b / A_s, compression > 0
+  Signal strain_rate_1_per_s;  // 1-wave rate 2 c eps_R(t) / L_s, compression > 0
+  double strength_Pa = 0;      // dynamic UCS: peak of sigma
   double peak_time_s = 0;
-  double start_time_s = 0;          // start of the loading phase (start_fraction of the peak)
+  double start_time_s = 0;  // start of the loading phase (start_fraction of the peak)
   double strain_rate_at_peak_1_per_s = 0;
   double mean_strain_rate_1_per_s = 0;  // mean over [start_time, peak_time]
 };
@@ -156,8 +155,7 @@ struct CompressionResult {
 // under equilibrium (eps_T = eps_I + eps_R, Eq. 3) the rate is 2 c eps_R / L_s: the textbook
 // -2 c eps_R / L_s written for compression-positive bar strains.
 CompressionResult analyse_compression(const Signal& load_N, const Signal& reflected_face_strain,
-                                      double bar_wave_speed_m_s,
-                                      const CompressionSpecimen& specimen,
+                                      double bar_wave_speed_m_s, const CompressionSpecimen& specimen,
                                       double start_fraction = 0.02);
 
 // DIF = dynamic strength / static strength (static Brazilian TS or UCS of the same packing).

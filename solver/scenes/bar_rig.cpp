@@ -71,8 +71,8 @@ class ShpbStep {
   }
   BarStageOutput bar_forces() {
     const World& w = world_;
-    return bars_.compute_forces(BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear},
-                                world_.particles);
+    return bars_.compute_forces(
+        BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear}, world_.particles);
   }
   World& world_;
   SplitBars& bars_;
@@ -139,15 +139,17 @@ void validate_bar_geometry(const Scene& s, std::vector<InputError>& errors) {
   const double back_i = 2.0 * (b.incident.length_m - b.incident_gauge_m) / c;
   const double back_t = 2.0 * (b.transmission.length_m - b.transmission_gauge_m) / c;
   if (b.incident_gauge_m < b.incident.length_m && back_i < peak)
-    errors.push_back({"/bars/incident_length_mm", "the reflection from the incident bar's loaded end reaches the incident gauge " +
-                                                     num(back_i * 1e6) + " us after the reflected front, before the pulse's peak (" +
-                                                     num(peak * 1e6) + " us): expected a bar longer than " +
-                                                     num((b.incident_gauge_m + c * peak / 2.0) * 1e3) + " mm"});
+    errors.push_back({"/bars/incident_length_mm",
+                      "the reflection from the incident bar's loaded end reaches the incident gauge " +
+                          num(back_i * 1e6) + " us after the reflected front, before the pulse's peak (" +
+                          num(peak * 1e6) + " us): expected a bar longer than " +
+                          num((b.incident_gauge_m + c * peak / 2.0) * 1e3) + " mm"});
   if (b.transmission_gauge_m < b.transmission.length_m && back_t < peak)
-    errors.push_back({"/bars/transmission_length_mm", "the reflection from the transmission bar's free end reaches the transmission gauge " +
-                                                         num(back_t * 1e6) + " us after the transmitted front, before the pulse's peak (" +
-                                                         num(peak * 1e6) + " us): expected a bar longer than " +
-                                                         num((b.transmission_gauge_m + c * peak / 2.0) * 1e3) + " mm"});
+    errors.push_back({"/bars/transmission_length_mm",
+                      "the reflection from the transmission bar's free end reaches the transmission gauge " +
+                          num(back_t * 1e6) + " us after the transmitted front, before the pulse's peak (" +
+                          num(peak * 1e6) + " us): expected a bar longer than " +
+                          num((b.transmission_gauge_m + c * peak / 2.0) * 1e3) + " mm"});
 }
 
 BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
@@ -224,8 +226,8 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   run.face_strains = shift_to_faces(parts.incident, parts.reflected, tr, layout);
   const BarSection section{def.incident.modulus_Pa, b.incident().first_end_area()};
   run.face_forces = face_forces(run.face_strains, section, section);
-  run.equilibrium = dynamic_equilibrium(run.face_forces.force_a_N, run.face_forces.force_b_N,
-                                        s.shpb.equilibrium_tolerance);
+  run.equilibrium =
+      dynamic_equilibrium(run.face_forces.force_a_N, run.face_forces.force_b_N, s.shpb.equilibrium_tolerance);
   finish_record(rec, world, t0);
   return run;
 }
@@ -257,8 +259,9 @@ StrengthBound strength_bound(double stress_peak_time_s, double incident_peak_tim
                us(window_end_s) + " us): the specimen had not failed when the particles stopped";
   } else if (stress_peak_time_s >= incident_peak_time_s) {
     b.lower_bound = true;
-    b.reason = "the stress peaks at " + us(stress_peak_time_s) + " us, after the incident pulse stopped rising at face a (" +
-               us(incident_peak_time_s) + " us): the specimen had not failed while the load rose, so the pulse set the peak";
+    b.reason = "the stress peaks at " + us(stress_peak_time_s) +
+               " us, after the incident pulse stopped rising at face a (" + us(incident_peak_time_s) +
+               " us): the specimen had not failed while the load rose, so the pulse set the peak";
   }
   return b;
 }
@@ -288,8 +291,12 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   const double back_t = 2.0 * (b.transmission.length_m - b.transmission_gauge_m) / c;
   const double back_i = 2.0 * (b.incident.length_m - b.incident_gauge_m) / c;
   std::string warning;
-  if (back_i < T) warning += "the incident bar's end reflection reaches its gauge " + num(back_i * 1e6) + " us after the reflected front, inside the " + num(T * 1e6) + " us pulse; ";
-  if (back_t < T) warning += "the transmission bar's end reflection reaches its gauge " + num(back_t * 1e6) + " us after the transmitted front, inside the " + num(T * 1e6) + " us pulse; ";
+  if (back_i < T)
+    warning += "the incident bar's end reflection reaches its gauge " + num(back_i * 1e6) +
+               " us after the reflected front, inside the " + num(T * 1e6) + " us pulse; ";
+  if (back_t < T)
+    warning += "the transmission bar's end reflection reaches its gauge " + num(back_t * 1e6) +
+               " us after the transmitted front, inside the " + num(T * 1e6) + " us pulse; ";
   if (!warning.empty()) add_field(rec, "end_reflection_warning", warning.substr(0, warning.size() - 2));
 
   const GaugeRecord& g = run.gauges;

@@ -17,7 +17,7 @@
 namespace shpb::solver {
 
 struct BarRun {
-  double bar_wave_speed = 0.0;   // c of the incident bar (m/s)
+  double bar_wave_speed = 0.0;  // c of the incident bar (m/s)
   GaugeRecord gauges;
   FaceStrains face_strains;
   FaceForces face_forces;
@@ -58,10 +58,10 @@ double wave_peak_time(const Wave& wave);
 
 // The specimen's numbers by the kind's analysis, reported by add_bar_results.
 struct DynamicResult {
-  const Signal* stress = nullptr;  // sigma_t(t) or sigma(t): /specimen/stress
-  double strength = 0.0;           // (Pa) its peak: the DIF numerator
+  const Signal* stress = nullptr;           // sigma_t(t) or sigma(t): /specimen/stress
+  double strength = 0.0;                    // (Pa) its peak: the DIF numerator
   double strain_rate[3] = {0.0, 0.0, 0.0};  // the three methods (1/s)
-  double loading_rate = 0.0;       // (Pa/s)
+  double loading_rate = 0.0;                // (Pa/s)
 };
 // The fields and datasets every SHPB kind reports: dynamic_strength_MPa, strain_rate_{1,2,3}_per_s,
 // loading_rate_GPa_per_s, equilibrium_error, equilibrium_ok, particle_window_us,

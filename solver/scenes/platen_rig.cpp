@@ -81,7 +81,8 @@ StaticCurve run_platens(const Scene& s, World& world, const PlatenSetup& setup, 
   world.walls.push_back(platen(s, lo * e, e, speed0));
   world.walls.push_back(platen(s, hi * e, -e, speed0));
   // The fast phase ends once more than this many bonds have broken.
-  const auto fast_until = static_cast<std::int64_t>(program.fast_until_broken * static_cast<double>(world.bonds.size()));
+  const auto fast_until =
+      static_cast<std::int64_t>(program.fast_until_broken * static_cast<double>(world.bonds.size()));
   const int fast_every = std::max(1, static_cast<int>(std::lround(s.loading.record_every / program.fast_factor)));
   if (switch_time) *switch_time = -1.0;
   world.start();
@@ -198,8 +199,7 @@ TangentModuli tangent_moduli(const StaticCurve& curve, bool with_poisson) {
 namespace {
 
 // Least-squares slope of y(x) over [first, last], x and y centred (no cancellation).
-double centred_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t first,
-                     std::size_t last) {
+double centred_slope(const std::vector<double>& x, const std::vector<double>& y, std::size_t first, std::size_t last) {
   const double n = static_cast<double>(last - first + 1);
   double xm = 0.0, ym = 0.0;
   for (std::size_t i = first; i <= last; ++i) {
@@ -315,12 +315,16 @@ void add_platen_results(RunRecord& rec, const StaticCurve& c, bool with_poisson)
     add_field(rec, "gauge_particles", static_cast<std::int64_t>(c.gauge_particles));
     add_field(rec, "platen_to_gauge_strain", gsec.strain > 0.0 ? ResultValue(sec.strain / gsec.strain) : null);
   }
-  const std::pair<const char*, const std::vector<double>*> sets[] = {
-      {"time", &c.time}, {"displacement", &c.displacement}, {"force", &c.force},
-      {"stress", &c.stress}, {"strain", &c.strain}, {"lateral_strain", &c.lateral_strain},
-      {"broken_bonds", &c.broken_bonds}};
+  const std::pair<const char*, const std::vector<double>*> sets[] = {{"time", &c.time},
+                                                                     {"displacement", &c.displacement},
+                                                                     {"force", &c.force},
+                                                                     {"stress", &c.stress},
+                                                                     {"strain", &c.strain},
+                                                                     {"lateral_strain", &c.lateral_strain},
+                                                                     {"broken_bonds", &c.broken_bonds}};
   const char* units[] = {"s", "m", "N", "Pa", "1", "1", "bonds"};
-  for (std::size_t k = 0; k < 7; ++k) add_dataset(rec, std::string(run_layout::kCurve) + "/" + sets[k].first, *sets[k].second, units[k]);
+  for (std::size_t k = 0; k < 7; ++k)
+    add_dataset(rec, std::string(run_layout::kCurve) + "/" + sets[k].first, *sets[k].second, units[k]);
   if (gauge) {
     add_dataset(rec, std::string(run_layout::kCurve) + "/gauge_strain", c.gauge_strain, "1");
     add_dataset(rec, std::string(run_layout::kCurve) + "/gauge_lateral_strain", c.gauge_lateral_strain, "1");
@@ -335,7 +339,8 @@ RunRecord run_static_kind(const Scene& s, World& world, PlatenSetup setup, bool 
   add_platen_results(rec, curve, with_poisson);
   add_field(rec, "loading_program", std::string(setup.program.name()));
   add_field(rec, "loading_fast_factor", setup.program.fast_factor);
-  add_field(rec, "loading_switch_time_s", switch_time >= 0.0 ? ResultValue(switch_time) : ResultValue(std::monostate{}));
+  add_field(rec, "loading_switch_time_s",
+            switch_time >= 0.0 ? ResultValue(switch_time) : ResultValue(std::monostate{}));
   return rec;
 }
 

@@ -75,7 +75,7 @@ TangentModuli tangent_moduli(const StaticCurve& curve, bool with_poisson);
 struct ElasticModuli {
   bool ok = false;
   double modulus = 0.0, poisson = 0.0;
-  std::size_t first = 0, last = 0;   // the window's samples
+  std::size_t first = 0, last = 0;          // the window's samples
   double stress_lo = 0.0, stress_hi = 0.0;  // (Pa) the window's stresses
   std::string note;
 };

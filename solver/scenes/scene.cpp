@@ -77,34 +77,35 @@ std::vector<InputError> validate(const Scene& scene) {
   const SpecimenSpec& p = s.specimen;
   // Radii are quoted as written (before resolution_scale), with the scaled value where it matters.
   const SpecimenSpec& written = scene.specimen;
-  const std::string scaled = scene.resolution_scale == 1.0
-                                 ? std::string()
-                                 : " (x resolution_scale " + num(scene.resolution_scale) + " = " +
-                                       num(p.radius_max * 1e3) + " mm)";
+  const std::string scaled = scene.resolution_scale == 1.0 ? std::string()
+                                                           : " (x resolution_scale " + num(scene.resolution_scale) +
+                                                                 " = " + num(p.radius_max * 1e3) + " mm)";
   if (p.radius_min > p.radius_max)
     errors.push_back({"/specimen/radius_min_mm", "radius_min_mm " + num(written.radius_min * 1e3) +
                                                      " exceeds radius_max_mm " + num(written.radius_max * 1e3)});
   const double small_side = std::min(p.diameter, p.thickness);
   if (p.radius_max > 0.25 * small_side)
-    errors.push_back({"/specimen/radius_max_mm", "radius_max_mm " + num(written.radius_max * 1e3) + scaled +
-                                                     " too large: expected <= a quarter of the smaller specimen side (" +
-                                                     num(0.25 * small_side * 1e3) + " mm)"});
+    errors.push_back(
+        {"/specimen/radius_max_mm", "radius_max_mm " + num(written.radius_max * 1e3) + scaled +
+                                        " too large: expected <= a quarter of the smaller specimen side (" +
+                                        num(0.25 * small_side * 1e3) + " mm)"});
   // A rough particle count (solid fraction 1) keeps a typo in a radius from asking for 1e9 spheres.
   const double mean_r = 0.5 * (p.radius_min + p.radius_max);
   const double count = 0.25 * std::numbers::pi * p.diameter * p.diameter * p.thickness /
                        (4.0 / 3.0 * std::numbers::pi * mean_r * mean_r * mean_r);
   if (mean_r > 0 && count > 3e6)
-    errors.push_back({"/specimen/radius_min_mm", "about " + num(count) +
-                                                     " particles: expected at most 3e6 (radii too small for the specimen)"});
+    errors.push_back({"/specimen/radius_min_mm",
+                      "about " + num(count) + " particles: expected at most 3e6 (radii too small for the specimen)"});
   // Genesis overlap measure 4 sigma_0 r / kn: the overlap, in radii, that the genesis pressure
   // presses into a contact. Beyond 2 the spheres would sink into each other by more than their
   // radii: no packing means anything there (the paper's values give 0.46).
   const double overlap = 4.0 * p.genesis_pressure * mean_r / genesis_kn(s);
   if (overlap > 2.0)
-    errors.push_back({"/specimen/genesis_pressure_GPa",
-                      "genesis pressure " + num(p.genesis_pressure / 1e9) + " GPa with kn " + num(s.contact.kn / 1e6) +
-                          " MN/m presses the spheres " + num(overlap) +
-                          " radii into each other (4 sigma_0 r / kn): expected <= 2; lower the genesis pressure with kn"});
+    errors.push_back(
+        {"/specimen/genesis_pressure_GPa",
+         "genesis pressure " + num(p.genesis_pressure / 1e9) + " GPa with kn " + num(s.contact.kn / 1e6) +
+             " MN/m presses the spheres " + num(overlap) +
+             " radii into each other (4 sigma_0 r / kn): expected <= 2; lower the genesis pressure with kn"});
   if (s.kind->validate) s.kind->validate(s, errors);
   return errors;
 }
@@ -114,9 +115,9 @@ namespace {
 // Sizes measured on this solver (docs/performance.md: peak RSS per particle 3.4 kB at 6k particles,
 // 1.5 kB at 49k; the genesis of the packing included), rounded up.
 constexpr double kBytesPerParticle = 4000.0;
-constexpr double kBytesPerBarElement = 96.0;   // 12 doubles per node (bar.hpp)
+constexpr double kBytesPerBarElement = 96.0;  // 12 doubles per node (bar.hpp)
 constexpr double kBytesPerSnapshotParticle = 64.0;
-constexpr double kGaugeSampleS = 0.05e-6;      // bar_rig.cpp samples the gauges every ~0.05 us
+constexpr double kGaugeSampleS = 0.05e-6;  // bar_rig.cpp samples the gauges every ~0.05 us
 constexpr double kBytesPerGaugeSample = 5 * 8.0;
 constexpr double kBytesPerCurveSample = 7 * 8.0;
 // Spheres per specimen volume over the mean drawn sphere volume: genesis shrinks the drawn radii to

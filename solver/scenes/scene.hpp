@@ -24,23 +24,23 @@ namespace shpb::solver {
 // law from default_law(). The paper's Table 2 (kn 10.4 MN/m, ks 3.82 MN/m, nb 0.9 N, sb 4.1 N) gives E 36 GPa
 // and UCS 81 MPa with this genesis, so the table's kn and ks are scaled together by 0.673 (E) and nb,
 // sb raised (TS, UCS); mu and the genesis are the paper's.
-struct ContactParams {           // Table 2 and Eqs. 12-14
-  std::string law_name;          // a name of law_table(); its own keys' values below
-  std::vector<double> law_options;       // values of the law's keys (LawStyle::keys), SI
-  double kn = 0.0;               // (N/m)
-  double ks = 0.0;               // (N/m)
-  double nb = 0.0;               // (N)
-  double sb = 0.0;               // (N)
+struct ContactParams {              // Table 2 and Eqs. 12-14
+  std::string law_name;             // a name of law_table(); its own keys' values below
+  std::vector<double> law_options;  // values of the law's keys (LawStyle::keys), SI
+  double kn = 0.0;                  // (N/m)
+  double ks = 0.0;                  // (N/m)
+  double nb = 0.0;                  // (N)
+  double sb = 0.0;                  // (N)
   double friction = 0.5;
-  double beta_n_prime = 0.0;     // dimensionless beta'_n (JSON beta_n); law(): beta_n_s_per_m = beta'_n / c_s
+  double beta_n_prime = 0.0;  // dimensionless beta'_n (JSON beta_n); law(): beta_n_s_per_m = beta'_n / c_s
   double beta_s_prime = 0.0;
   double rock_modulus = 27.3e9;  // E_s (Pa): c_s = sqrt(E_s / rho_s), strain rates of Eq. 7, 11
   double rock_density = 2700.0;  // rho_s (kg/m^3)
   double rock_poisson = 0.162;   // nu of Eq. 11 (Table 7's method 3 / method 2 = 1 + 3 nu = 1.486)
 
-  double wave_speed() const;     // c_s (m/s)
-  ContactLaw law() const;        // the common parameters, beta = beta' / c_s
-  const LawStyle& style() const; // the named law (validated by the reader)
+  double wave_speed() const;      // c_s (m/s)
+  ContactLaw law() const;         // the common parameters, beta = beta' / c_s
+  const LawStyle& style() const;  // the named law (validated by the reader)
 };
 
 // The contact defaults by resolution scale (docs/calibration.md). One set of
@@ -60,10 +60,10 @@ struct StaticLoading {
   // Speed of each platen towards the specimen (m/s). Halving 0.0125 m/s changes the strength by
   // 1.3 % (Brazilian) and halving 0.025 m/s by 1.3 % (UCS); see docs/calibration.md.
   double platen_speed = 0.0125;
-  double damping = 0.7;          // local damping of the quasi-static test
-  double stop_drop = 0.6;        // LoadDrop fraction: stop once broken and below this fraction of the peak
-  double max_strain = 0.05;      // ... or at this platen strain, whichever comes first
-  int record_every = 20;         // steps between curve samples
+  double damping = 0.7;      // local damping of the quasi-static test
+  double stop_drop = 0.6;    // LoadDrop fraction: stop once broken and below this fraction of the peak
+  double max_strain = 0.05;  // ... or at this platen strain, whichever comes first
+  int record_every = 20;     // steps between curve samples
 };
 
 // Table 3 bars, Table 5 gauges, the preset wave2, face friction 0.2 (a greased bar end).
@@ -77,7 +77,7 @@ struct ShpbSetup {
   std::vector<std::array<double, 2>> wave_samples;
   std::string wave_file;
   std::string wave_record_content;  // a record-driven wave: the content hash of the record's files
-  double damping = 0.0;          // local damping of the dynamic run
+  double damping = 0.0;             // local damping of the dynamic run
   double equilibrium_tolerance = 0.15;
 };
 
@@ -92,15 +92,15 @@ inline double default_dt_safety(const SceneKind& kind) {
 }
 
 struct SolverParams {
-  double dt_safety = 0.0;        // dt = safety * critical step (the reader starts from default_dt_safety)
-  double dt = 0.0;               // requested step (s); 0 = automatic; refused above critical
-  double skin_ratio = 0.2;       // Verlet skin / r_max
-  double domain_radius = 0.1;    // particles farther from the specimen centre are frozen, counted lost (m)
+  double dt_safety = 0.0;      // dt = safety * critical step (the reader starts from default_dt_safety)
+  double dt = 0.0;             // requested step (s); 0 = automatic; refused above critical
+  double skin_ratio = 0.2;     // Verlet skin / r_max
+  double domain_radius = 0.1;  // particles farther from the specimen centre are frozen, counted lost (m)
 };
 
 struct OutputParams {
-  bool snapshots = false;        // particle snapshots (+ XDMF) in run.h5
-  double snapshot_every = 20e-6; // (s)
+  bool snapshots = false;         // particle snapshots (+ XDMF) in run.h5
+  double snapshot_every = 20e-6;  // (s)
 };
 
 struct Scene {
@@ -142,18 +142,18 @@ struct CostEstimate {
   double bar_elements = 0.0;
   double steps = 0.0;
   double memory_bytes = 0.0;
-  double simulated_s = 0.0;  // the time the run simulates (at most)
-  double dt_s = 0.0;         // the step the estimate assumes
-  bool dt_requested = false; // solver.dt_s given
+  double simulated_s = 0.0;               // the time the run simulates (at most)
+  double dt_s = 0.0;                      // the step the estimate assumes
+  bool dt_requested = false;              // solver.dt_s given
   const char* memory_path = "/specimen";  // the block that needs most of the memory
 };
 CostEstimate estimate_cost(const Scene& scene);
 
 // The most a run may cost; `shpb run --limits` and the study commands raise them.
 struct CostLimits {
-  double particles = 500000;       // 9x the paper's 55,403
-  double bar_elements = 1000000;   // the paper's bars: 3,048 of 1 mm
-  double steps = 20000000;         // about 40x a paper-resolution SHPB run at dt_safety 0.1
+  double particles = 500000;      // 9x the paper's 55,403
+  double bar_elements = 1000000;  // the paper's bars: 3,048 of 1 mm
+  double steps = 20000000;        // about 40x a paper-resolution SHPB run at dt_safety 0.1
   double memory_bytes = 8.0 * 1024 * 1024 * 1024;
 };
 // Names and setters of the limits ("particles", "bar_elements", "steps", "memory_bytes").

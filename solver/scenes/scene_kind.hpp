@@ -38,25 +38,25 @@ enum class TestRig {
 // std::monostate is null (a value that could not be measured; a note field says why).
 using ResultValue = std::variant<double, std::int64_t, bool, std::string, std::vector<double>, std::monostate>;
 struct ResultField {
-  std::string name;   // the result.json key, with its unit (e.g. "peak_stress_MPa")
+  std::string name;  // the result.json key, with its unit (e.g. "peak_stress_MPa")
   ResultValue value;
 };
 struct Dataset {
-  std::string path;             // in run.h5, e.g. "/curve/stress"
-  std::vector<double> values;   // rows x columns, row-major
+  std::string path;            // in run.h5, e.g. "/curve/stress"
+  std::vector<double> values;  // rows x columns, row-major
   std::size_t columns = 1;
   std::string units;
 };
 
 struct SceneKind {
   const char* name = "";
-  const char* summary = "";           // one line for --help and the scene table of docs/scenes.md
+  const char* summary = "";  // one line for --help and the scene table of docs/scenes.md
   TestRig rig = TestRig::platens;
   // The static kind of the same packing whose strength is this kind's DIF denominator
   // (run_scene.hpp static_reference_scene); "" when the kind is static itself.
   const char* static_reference = "";
-  std::vector<LawKey> keys = {};      // own keys in the rig's block, in Scene::kind_options order
-  bool axis_along_x = false;          // the specimen's axis turned from z to x (along the bars)
+  std::vector<LawKey> keys = {};  // own keys in the rig's block, in Scene::kind_options order
+  bool axis_along_x = false;      // the specimen's axis turned from z to x (along the bars)
   // Checks of its own on the effective scene (resolution scale applied), appended to `errors`.
   void (*validate)(const Scene& scene, std::vector<InputError>& errors) = nullptr;
   // Runs the effective scene on its bonded world (scene_world) and reports.
@@ -65,7 +65,7 @@ struct SceneKind {
 
 // Every kind, in the order --help lists them.
 const std::vector<const SceneKind*>& scene_kinds();
-const SceneKind* find_scene_kind(std::string_view name);  // null when no kind has that name
+const SceneKind* find_scene_kind(std::string_view name);   // null when no kind has that name
 const SceneKind& default_scene_kind();                     // shpb_brazilian (a Scene's default)
 std::string scene_kind_names(std::string_view separator);  // "static_ucs, static_brazilian, ..."
 // The values of a kind's own keys at their defaults (SI).

@@ -89,8 +89,7 @@ void add_field(RunRecord& rec, std::string name, ResultValue value) {
   rec.fields.push_back({std::move(name), std::move(value)});
 }
 
-void add_dataset(RunRecord& rec, std::string path, std::vector<double> values, std::string units,
-                 std::size_t columns) {
+void add_dataset(RunRecord& rec, std::string path, std::vector<double> values, std::string units, std::size_t columns) {
   rec.datasets.push_back({std::move(path), std::move(values), columns, std::move(units)});
 }
 

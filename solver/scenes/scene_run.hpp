@@ -16,8 +16,8 @@ namespace shpb::solver {
 
 struct Snapshot {
   double time = 0.0;
-  std::vector<double> x, v, radius;   // N x 3, N x 3, N
-  std::vector<double> broken;         // positions of broken bonds so far, M x 3
+  std::vector<double> x, v, radius;  // N x 3, N x 3, N
+  std::vector<double> broken;        // positions of broken bonds so far, M x 3
 };
 
 // What every kind reports, and what its own run adds (`fields`, `datasets`).
@@ -34,9 +34,9 @@ struct RunRecord {
   std::vector<Snapshot> snapshots;
   StepProfile profile;
 
-  std::vector<ResultField> fields;   // the kind's result.json fields
-  std::vector<Dataset> datasets;     // the kind's run.h5 datasets, in writing order
-  double strength = 0.0;             // (Pa) the DIF numerator of a kind with a static reference
+  std::vector<ResultField> fields;  // the kind's result.json fields
+  std::vector<Dataset> datasets;    // the kind's run.h5 datasets, in writing order
+  double strength = 0.0;            // (Pa) the DIF numerator of a kind with a static reference
 };
 
 // The packing of an effective scene: its specimen compacted with genesis_kn(scene).

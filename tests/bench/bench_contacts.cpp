@@ -55,8 +55,7 @@ void BM_WorldStep(benchmark::State& state) {
   state.counters["contacts"] = contacts;
   state.counters["particle_steps_per_s"] =
       benchmark::Counter(n * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
-  state.counters["ns_per_contact_step(loop)"] =
-      1e9 * w.profile.contacts / (contacts * static_cast<double>(w.steps));
+  state.counters["ns_per_contact_step(loop)"] = 1e9 * w.profile.contacts / (contacts * static_cast<double>(w.steps));
 }
 
 }  // namespace

@@ -17,7 +17,8 @@ RunRecord run(const Scene& s, World world) {
       bars.face_forces.force_b_N,
       BrazilianSpecimen{s.specimen.diameter, s.specimen.thickness, s.contact.rock_modulus, s.contact.rock_poisson});
   add_bar_results(rec, bars,
-                  DynamicResult{&r.tensile_stress_Pa, r.tensile_strength_Pa,
+                  DynamicResult{&r.tensile_stress_Pa,
+                                r.tensile_strength_Pa,
                                 {r.strain_rate_1_per_s, r.strain_rate_2_per_s, r.strain_rate_3_per_s},
                                 r.loading_rate_Pa_s});
   add_field(rec, "tau_prime_us", r.tau_prime_s * 1e6);

@@ -19,11 +19,12 @@ RunRecord run(const Scene& s, World world) {
   // Method 2 of the Brazilian analysis applied to the stress history: slope / E_s.
   const double tp = r.peak_time_s, ts = r.start_time_s;
   const double loading_rate = tp > ts ? r.strength_Pa / (tp - ts) : 0.0;
-  add_bar_results(rec, bars,
-                  DynamicResult{&r.stress_Pa, r.strength_Pa,
-                                {r.strain_rate_at_peak_1_per_s, r.mean_strain_rate_1_per_s,
-                                 loading_rate / s.contact.rock_modulus},
-                                loading_rate});
+  add_bar_results(
+      rec, bars,
+      DynamicResult{&r.stress_Pa,
+                    r.strength_Pa,
+                    {r.strain_rate_at_peak_1_per_s, r.mean_strain_rate_1_per_s, loading_rate / s.contact.rock_modulus},
+                    loading_rate});
   add_field(rec, "peak_time_us", r.peak_time_s * 1e6);
   return rec;
 }

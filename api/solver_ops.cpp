@@ -32,23 +32,7 @@ json scene_labels(const json& s) {
 }
 
 // The keys of solver::run_scene's result JSON that the runner stores (solver/run_output.cpp writes them).
-runner::ResultSchema solver_result_schema() {
-  namespace K = solver::result_keys;
-  runner::ResultSchema r;
-  r.dynamic_strength = {K::kDynamicStrength, "MPa"};
-  r.static_strength = {K::kPeakStress, "MPa"};
-  r.strain_rate_1 = {K::kStrainRate1, "1/s"};
-  r.strain_rate_2 = {K::kStrainRate2, "1/s"};
-  r.strain_rate_3 = {K::kStrainRate3, "1/s"};
-  r.loading_rate = {K::kLoadingRate, "GPa/s"};
-  r.equilibrium_error = {K::kEquilibriumError, "1"};
-  r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
-  r.wall_time = {K::kWallTime, "s"};
-  r.energy_error = {K::kEnergyError, "1"};
-  r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
-  r.dif_bound_reason = {K::kDifBoundReason, "text"};
-  return r;
-}
+runner::ResultSchema solver_result_schema() { return runner::result_keys_schema(); }
 
 }  // namespace
 

@@ -1,6 +1,8 @@
 // runner/result_schema: see result_schema.hpp.
 #include "runner/result_schema.hpp"
 
+#include "solver/io/result_keys.hpp"
+
 #include <cmath>
 #include <limits>
 
@@ -65,6 +67,24 @@ std::string expectation(const Slot& slot) {
 }
 
 }  // namespace
+
+ResultSchema result_keys_schema() {
+  namespace K = solver::result_keys;
+  ResultSchema r;
+  r.dynamic_strength = {K::kDynamicStrength, "MPa"};
+  r.static_strength = {K::kPeakStress, "MPa"};
+  r.strain_rate_1 = {K::kStrainRate1, "1/s"};
+  r.strain_rate_2 = {K::kStrainRate2, "1/s"};
+  r.strain_rate_3 = {K::kStrainRate3, "1/s"};
+  r.loading_rate = {K::kLoadingRate, "GPa/s"};
+  r.equilibrium_error = {K::kEquilibriumError, "1"};
+  r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
+  r.wall_time = {K::kWallTime, "s"};
+  r.energy_error = {K::kEnergyError, "1"};
+  r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
+  r.dif_bound_reason = {K::kDifBoundReason, "text"};
+  return r;
+}
 
 std::vector<std::string> check_result_schema(const ResultSchema& s) {
   std::vector<std::string> errors;

@@ -45,6 +45,10 @@ struct ResultSchema {
   ResultField dif_bound_reason;  // text: why, when it is
 };
 
+// The schema of the result keys named in solver/io/result_keys.hpp: what the solver writes, and the
+// test fake too.
+ResultSchema result_keys_schema();
+
 // One readable error per bad field ("dynamic_strength: unit is 'kPa', the store keeps MPa"); empty = ok.
 std::vector<std::string> check_result_schema(const ResultSchema& schema);
 

@@ -37,7 +37,7 @@ shpb_add_test(test_records_signal SOURCES test_records_signal.cpp LIBS shpb_solv
 # built with it, started as real worker / coordinator processes by test_service_processes.
 add_library(shpb_fake_ops STATIC fake_scene_ops.cpp synthetic_run_h5.cpp)
 target_include_directories(shpb_fake_ops PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(shpb_fake_ops PUBLIC nlohmann_json::nlohmann_json PRIVATE HDF5::HDF5)
+target_link_libraries(shpb_fake_ops PUBLIC nlohmann_json::nlohmann_json shpb_runner PRIVATE HDF5::HDF5)
 add_executable(shpb_fake fake_shpb_main.cpp)
 target_link_libraries(shpb_fake PRIVATE shpb_api shpb_fake_ops)
 shpb_add_test(test_runner_study SOURCES test_runner_study.cpp LIBS shpb_runner shpb_fake_ops LABELS service)

@@ -159,23 +159,7 @@ json labels(const json& s) {
 
 }  // namespace
 
-runner::ResultSchema fake_result_schema() {
-  namespace K = shpb::solver::result_keys;
-  runner::ResultSchema r;
-  r.dynamic_strength = {K::kDynamicStrength, "MPa"};
-  r.static_strength = {K::kPeakStress, "MPa"};
-  r.strain_rate_1 = {K::kStrainRate1, "1/s"};
-  r.strain_rate_2 = {K::kStrainRate2, "1/s"};
-  r.strain_rate_3 = {K::kStrainRate3, "1/s"};
-  r.loading_rate = {K::kLoadingRate, "GPa/s"};
-  r.equilibrium_error = {K::kEquilibriumError, "1"};
-  r.equilibrium_ok = {K::kEquilibriumOk, "bool"};
-  r.wall_time = {K::kWallTime, "s"};
-  r.energy_error = {"energy_error", "1"};
-  r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
-  r.dif_bound_reason = {K::kDifBoundReason, "text"};
-  return r;
-}
+runner::ResultSchema fake_result_schema() { return runner::result_keys_schema(); }
 
 runner::SceneOps fake_scene_ops() {
   runner::SceneOps ops;

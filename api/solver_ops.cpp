@@ -12,40 +12,35 @@ namespace {
 
 using nlohmann::json;
 
-// The DIF table's labels of a resolved scene: the wave (its preset, else its shape, else "custom"),
-// beta'_n, beta'_s, the packing seed and the scene type.
-json scene_labels(const json& s) {
-  json l = json::object();
-  const auto get = [&](const char* ptr) -> json {
-    const json::json_pointer p(ptr);
-    return s.contains(p) ? s.at(p) : json();
-  };
-  json wave = get("/wave/preset");
-  if (wave.is_null()) wave = get("/wave/shape");
-  if (wave.is_null() && s.contains("wave")) wave = "custom";
-  l["wave"] = wave;
-  l["beta_n"] = get("/contact/beta_n");
-  l["beta_s"] = get("/contact/beta_s");
-  l["seed"] = get("/specimen/seed");
-  l["type"] = get("/type");
-  return l;
+std::vector<runner::PathError> path_errors(const std::vector<solver::InputError>& errors) {
+  std::vector<runner::PathError> out;
+  for (const auto& e : errors) out.push_back({e.path, e.message});
+  return out;
 }
 
-// The keys of solver::run_scene's result JSON that the runner stores (solver/run_output.cpp writes them).
-runner::ResultSchema solver_result_schema() { return runner::result_keys_schema(); }
+// The runner's plan of a scene from the solver's (run_scene.hpp plan_scene): one parse.
+runner::PlannedScene plan_solver_scene(nlohmann::json scene, const runner::InputPolicy& policy) {
+  const solver::FileAccess files{policy.base_dir, policy.root, policy.files_allowed, policy.refusal};
+  solver::CostLimits limits;
+  for (const auto& [name, value] : policy.limits) solver::set_cost_limit(limits, name, value);
+  solver::ScenePlan p = solver::plan_scene(std::move(scene), files, limits);
+  runner::PlannedScene out;
+  out.errors = path_errors(p.errors);
+  out.admitted = p.admitted;
+  if (!out.errors.empty()) return out;
+  out.resolved = std::move(p.resolved);
+  out.labels = std::move(p.labels);
+  out.static_reference = std::move(p.static_reference);
+  out.cost_estimate = solver::cost_estimate_json(p.cost);
+  return out;
+}
 
 }  // namespace
 
 runner::SceneOps solver_scene_ops() {
   runner::SceneOps ops;
   ops.solver_version = solver::kSolverVersion;
-  ops.validate = [](const nlohmann::json& scene) {
-    std::vector<runner::PathError> out;
-    for (const auto& e : solver::validate_scene(scene)) out.push_back({e.path, e.message});
-    return out;
-  };
-  ops.resolve = [](const nlohmann::json& scene) { return solver::resolve_scene(scene); };
-  ops.static_reference = [](const nlohmann::json& scene) { return solver::static_reference_scene(scene); };
+  ops.plan = plan_solver_scene;
   ops.compute = [](const nlohmann::json& scene, const runner::ComputeContext& ctx) {
     solver::RunOptions o;
     o.out_dir = ctx.out_dir;
@@ -53,16 +48,7 @@ runner::SceneOps solver_scene_ops() {
     o.static_strength_MPa = ctx.static_strength_MPa;
     return solver::run_scene(scene, o);
   };
-  ops.admit = [](nlohmann::json& scene, const runner::InputPolicy& policy) {
-    solver::FileAccess files{policy.base_dir, policy.root, policy.files_allowed, policy.refusal};
-    solver::CostLimits limits;
-    for (const auto& [name, value] : policy.limits) solver::set_cost_limit(limits, name, value);
-    std::vector<runner::PathError> out;
-    for (const auto& e : solver::admit_scene(scene, files, limits)) out.push_back({e.path, e.message});
-    return out;
-  };
-  ops.labels = scene_labels;
-  ops.results = solver_result_schema();
+  ops.results = runner::result_keys_schema();
   return ops;
 }
 

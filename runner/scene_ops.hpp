@@ -5,8 +5,8 @@
 // runner library and its tests build and run without the physics.
 //
 // The solver side also names what the runner reads back: `results`, the result.json keys of the
-// quantities the runner stores and tabulates (runner/result_schema.hpp), and `labels`, which reads the
-// DIF table's labels out of a resolved scene.
+// quantities the runner stores and tabulates (runner/result_schema.hpp); a planned scene carries the
+// DIF table's labels.
 //
 // compute() runs inside a forked child process (runner/worker.cpp): it may abort, hang or throw; it
 // must write ctx.out_dir/result.json and ctx.out_dir/run.h5 and return the result JSON.
@@ -31,7 +31,7 @@ struct PathError {
   std::string message;  // the value and what was expected
 };
 
-// What scenes from outside may ask for (docs/scenes.md, input limits), handed to SceneOps::admit
+// What scenes from outside may ask for (docs/scenes.md, input limits), handed to SceneOps::plan
 // uninterpreted: the CLI reads local files relative to the study file, `shpb serve` only inside its
 // --input-dir (or none); cost limits are raised by name ("particles", ...), the rest keep the
 // engine's defaults.
@@ -52,18 +52,27 @@ struct ComputeContext {
   int attempt = 0;
 };
 
+// A scene planned once by SceneOps::plan: admitted (its files read in, its cost checked), parsed
+// once with every error, and what the runner keeps of it, derived from that one parse.
+struct PlannedScene {
+  // Every error of the first stage that failed: the files', else the scene's, else the cost's. The
+  // fields below are set only when it is empty.
+  std::vector<PathError> errors;
+  bool admitted = true;             // false when the files or the cost failed (not the scene's own values)
+  nlohmann::json resolved;          // canonical form, every default filled in: run_hash covers its text
+  nlohmann::json labels;            // {"wave", "beta_n", "beta_s", "seed", "type"} (null where it has none)
+  nlohmann::json static_reference;  // its DIF denominator's static scene, resolved; null for static scenes
+  nlohmann::json cost_estimate;     // the engine's estimate of the run (null where it gives none)
+};
+
 struct SceneOps {
   std::string solver_version;
-  std::function<std::vector<PathError>(const nlohmann::json&)> validate;
-  std::function<nlohmann::json(const nlohmann::json&)> resolve;
-  std::function<nlohmann::json(const nlohmann::json&)> static_reference;  // null for static scenes
+  // Plans a scene from outside under `policy`: the files it names read into it (so it needs no file
+  // to run and its hash covers the content), its values checked and resolved. May throw when the
+  // scene is valid but cannot be resolved.
+  std::function<PlannedScene(nlohmann::json scene, const InputPolicy& policy)> plan;
   std::function<nlohmann::json(const nlohmann::json&, const ComputeContext&)> compute;
-  // Reads the files a scene names into it and checks its cost under `policy`, before validate
-  // (unset: nothing to admit). The scene then needs no file to run, and its hash covers the content.
-  std::function<std::vector<PathError>(nlohmann::json& scene, const InputPolicy& policy)> admit;
-  InputPolicy policy;  // what plan_study admits under
-  // {"wave", "beta_n", "beta_s", "seed", "type"} of a resolved scene (null where it has none).
-  std::function<nlohmann::json(const nlohmann::json&)> labels;
+  InputPolicy policy;  // what plan_study plans under
   ResultSchema results;
 };
 

@@ -169,12 +169,14 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
   // The base as written: a value it sets is checked even when every row or axis overrides it (a
   // negative beta' there is an error, not a default that happens to be unused). Only errors at values
   // the base holds count (a key it leaves to the rows is not missing), and only once its files were
-  // admitted under the policy (admit's own errors, files and costs, are the runs' to report).
+  // admitted under the policy (the admission's own errors, files and costs, are the runs' to report).
   if (!rows.front().empty() || !axes.empty()) {
-    json base = spec["base"];
-    const bool admitted = !ops.admit || ops.admit(base, ops.policy).empty();
-    if (admitted)
-      for (const auto& e : ops.validate(base)) {
+    PlannedScene base;
+    try {
+      base = ops.plan(spec["base"], ops.policy);
+    } catch (const std::exception&) {}  // valid as written: what cannot be resolved is the runs' to report
+    if (base.admitted)
+      for (const auto& e : base.errors) {
         bool written = false;
         try {
           written = !e.path.empty() && spec["base"].contains(json::json_pointer(e.path));
@@ -232,29 +234,28 @@ StudyParse plan_study(const json& spec, const SceneOps& ops) {
         set_ok = false;
       }
     };
-    if (ops.admit) report(ops.admit(scene, ops.policy));
-    if (!set_ok) continue;
-    report(ops.validate(scene));
-    if (!set_ok || errors.size() > 200) continue;
+    const std::string resolve_location = overrides.empty() ? "/base" : overrides.back()->location;
+    PlannedScene planned;  // the one parse of this run: its errors, resolved form, labels, reference
     try {
-      PlannedRun run;
-      run.scene = ops.resolve(scene);
-      run.hash = run_hash(run.scene, ops.solver_version);
-      run.labels = ops.labels ? ops.labels(run.scene) : json::object();
-      run.labels["point"] = point;
-      const json ref = ops.static_reference(run.scene);
-      if (!ref.is_null()) {
-        json resolved_ref = ops.resolve(ref);
-        const std::string h = run_hash(resolved_ref, ops.solver_version);
-        auto [it, inserted] = static_by_hash.try_emplace(h, static_cast<int>(plan.statics.size()));
-        if (inserted) plan.statics.push_back({std::move(resolved_ref), h});
-        run.static_index = it->second;
-      }
-      plan.runs.push_back(std::move(run));
-    } catch (const std::exception& e) {
-      err(overrides.empty() ? "/base" : overrides.back()->location,
-          std::string("scene cannot be resolved: ") + e.what());
+      planned = ops.plan(std::move(scene), ops.policy);
+    } catch (const std::exception& e) {  // valid, but it cannot be resolved (its static reference is not valid)
+      if (errors.size() <= 200) err(resolve_location, std::string("scene cannot be resolved: ") + e.what());
+      continue;
     }
+    report(planned.errors);
+    if (!set_ok || errors.size() > 200) continue;
+    PlannedRun run;
+    run.scene = std::move(planned.resolved);
+    run.hash = run_hash(run.scene, ops.solver_version);
+    run.labels = planned.labels.is_object() ? std::move(planned.labels) : json::object();
+    run.labels["point"] = point;
+    if (!planned.static_reference.is_null()) {
+      const std::string h = run_hash(planned.static_reference, ops.solver_version);
+      auto [it, inserted] = static_by_hash.try_emplace(h, static_cast<int>(plan.statics.size()));
+      if (inserted) plan.statics.push_back({std::move(planned.static_reference), h});
+      run.static_index = it->second;
+    }
+    plan.runs.push_back(std::move(run));
   }
   if (!errors.empty()) return {std::nullopt, errors};
   return {std::move(plan), {}};

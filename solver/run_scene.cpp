@@ -41,6 +41,23 @@ Scene parse_or_throw(const json& scene, const FileAccess& files = {}) {
 // (changed, truncated, corrupt) is never used; the packing is made again and saved beside it.
 constexpr std::size_t kMaxPackingFileBytes = std::size_t(1) << 30;
 
+// What makes a packing, field by field of the effective scene (resolution scale applied): every
+// specimen field genesis reads, the stiffness it compacts with and the genesis version. The bits
+// of each value, so two scenes share a packing exactly when genesis would make the same one.
+std::uint64_t packing_key(const Scene& s) {
+  const SpecimenSpec& p = s.specimen;
+  Fnv1a h;
+  h.add("shpb-packing\n");
+  const auto add = [&](const auto& v) { h.add(&v, sizeof v); };
+  add(kPackingVersion);
+  for (const double v : {p.diameter, p.thickness, p.radius_min, p.radius_max, p.density, p.genesis_pressure,
+                         p.gap_tolerance, p.pressure_tolerance, p.scale_tolerance, genesis_kn(s)})
+    add(v);
+  add(p.seed);
+  add(p.max_steps);
+  return h.value();
+}
+
 // An exclusive flock on a file, released when it goes out of scope or the process dies (so a killed
 // worker never leaves a stale lock behind).
 class FileLock {
@@ -63,10 +80,7 @@ class FileLock {
 // genesis of one packing runs once: a worker that needs a packing another is building waits on its
 // lock file and then loads it instead of building it again.
 Packing scene_packing(const Scene& s, const std::filesystem::path& cache, PackingStats& stats, bool& cached) {
-  json key = scene_to_json(s).at("specimen");
-  key["packing_version"] = kPackingVersion;
-  key["kn_MN_per_m"] = genesis_kn(s) / 1e6;  // genesis compacts with the contact stiffness
-  const std::string prefix = "packing-" + hex64(fnv1a(key.dump())) + "-";
+  const std::string prefix = "packing-" + hex64(packing_key(s)) + "-";
   cached = false;
   const auto find_cached = [&]() -> std::optional<Packing> {
     std::error_code ec;
@@ -115,24 +129,15 @@ std::vector<InputError> validate_scene(const json& scene, const FileAccess& file
 
 json resolve_scene(const json& scene, const FileAccess& files) { return scene_to_json(parse_or_throw(scene, files)); }
 
-std::vector<InputError> admit_scene(json& scene, const FileAccess& files, const CostLimits& limits) {
-  std::vector<InputError> errors = inline_wave_file(scene, files);
-  if (!errors.empty()) return errors;
-  std::vector<InputError> parse_errors;
-  const Scene s = parse_scene(scene, parse_errors, files);
-  if (!parse_errors.empty()) return errors;  // reported by validate_scene
-  return check_cost(estimate_cost(s), limits);
-}
-
 json cost_estimate_json(const CostEstimate& e) {
   return {{"particles", std::llround(e.particles)}, {"bar_elements", std::llround(e.bar_elements)},
           {"steps", std::llround(e.steps)},         {"memory_bytes", std::llround(e.memory_bytes)},
           {"simulated_s", e.simulated_s},           {"dt_s", e.dt_s}};
 }
 
-json static_reference_scene(const json& scene) {
-  Scene s = parse_or_throw(scene);
-  if (!*s.kind->static_reference) return nullptr;
+std::optional<Scene> static_reference(const Scene& scene) {
+  if (!*scene.kind->static_reference) return std::nullopt;
+  Scene s = scene;
   s.kind = find_scene_kind(s.kind->static_reference);
   s.kind_options = default_kind_options(*s.kind);
   s.contact.beta_n_prime = 0.0;  // the static strength of the packing is that of the plain bond
@@ -147,11 +152,64 @@ json static_reference_scene(const json& scene) {
   s.solver.dt_safety = default_dt_safety(*s.kind);
   s.output = OutputParams{};
   s.loading = StaticLoading{};
-  return scene_to_json(s);
+  s.shpb = ShpbSetup{};  // a static test has no bars: nothing of the dynamic rig is carried over
+  return s;
+}
+
+json static_reference_scene(const json& scene) {
+  const std::optional<Scene> ref = static_reference(parse_or_throw(scene));
+  return ref ? scene_to_json(*ref) : json(nullptr);
+}
+
+json scene_labels(const Scene& s) {
+  json l = json::object();
+  if (s.kind->rig == TestRig::bars) {
+    // As the resolved scene names its wave: a preset or a shape by its name, a lab record "custom".
+    const bool record = s.shpb.wave_name.rfind(records::kRecordWavePrefix, 0) == 0;
+    l["wave"] = record ? std::string("custom") : s.shpb.wave_name;
+  } else {
+    l["wave"] = nullptr;
+  }
+  l["beta_n"] = s.contact.beta_n_prime;
+  l["beta_s"] = s.contact.beta_s_prime;
+  l["seed"] = s.specimen.seed;
+  l["type"] = s.kind->name;
+  return l;
+}
+
+ScenePlan plan_scene(json scene, const FileAccess& files, const CostLimits& limits) {
+  ScenePlan plan;
+  plan.errors = inline_wave_file(scene, files);
+  if (!plan.errors.empty()) {
+    plan.admitted = false;
+    return plan;
+  }
+  // The admitted scene names no file left to read but a lab record, whose path inline_wave_file
+  // checked under `files` and replaced by the one allowed: read from there as it is.
+  plan.scene = parse_scene(scene, plan.errors);
+  if (!plan.errors.empty()) return plan;
+  plan.cost = estimate_cost(plan.scene);
+  plan.errors = check_cost(plan.cost, limits);
+  if (!plan.errors.empty()) {
+    plan.admitted = false;
+    return plan;
+  }
+  plan.resolved = scene_to_json(plan.scene);
+  plan.labels = scene_labels(plan.scene);
+  if (const std::optional<Scene> ref = static_reference(plan.scene)) {
+    std::vector<InputError> errors = validate(*ref);
+    records::check_scene_against_record(*ref, errors);
+    if (!errors.empty()) throw SceneError(std::move(errors));
+    plan.static_reference = scene_to_json(*ref);
+  }
+  return plan;
 }
 
 json run_scene(const json& scene, const RunOptions& options) {
-  const Scene requested = parse_or_throw(scene, options.files);
+  return run_scene(parse_or_throw(scene, options.files), options);
+}
+
+json run_scene(const Scene& requested, const RunOptions& options) {
   const CostEstimate estimate = estimate_cost(requested);
   if (options.limits) {
     std::vector<InputError> over = check_cost(estimate, *options.limits);

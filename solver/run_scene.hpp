@@ -2,6 +2,9 @@
 // JSON out, files written to a folder. Nothing here knows about SQLite, HTTP or queues.
 //
 // Contract:
+// - plan_scene() takes a scene from outside once: its files admitted, parsed into the typed Scene
+//   (every error), its cost checked; from the typed value its canonical JSON, its DIF-table labels
+//   and its static reference. What the study planner (through runner::SceneOps::plan) queues.
 // - validate_scene() returns every problem of a scene (empty when valid); each names the JSON pointer
 //   of the offending key, the value and what was expected. Unknown keys are errors.
 // - resolve_scene() returns the scene with every default filled in: its canonical form. Hashing the
@@ -29,14 +32,33 @@ namespace shpb::solver {
 std::vector<InputError> validate_scene(const nlohmann::json& scene, const FileAccess& files = {});
 nlohmann::json resolve_scene(const nlohmann::json& scene, const FileAccess& files = {});
 
-// A scene from outside made ready for a queue: its wave file read into "samples" under `files`
-// (inline_wave_file), then, when it parses, its cost estimate checked against `limits`. Returns those
-// errors only; validate_scene reports the rest.
-std::vector<InputError> admit_scene(nlohmann::json& scene, const FileAccess& files, const CostLimits& limits);
-
 // The estimate of a valid scene as result.json's "cost_estimate" object.
 nlohmann::json cost_estimate_json(const CostEstimate& estimate);
 nlohmann::json static_reference_scene(const nlohmann::json& scene);
+
+// The static test of the same packing that gives a dynamic scene's DIF denominator (SceneKind::
+// static_reference), made from the typed scene; nullopt for a static scene.
+std::optional<Scene> static_reference(const Scene& scene);
+
+// The DIF table's labels of a scene: {"wave" (its preset or shape, "custom" for a lab record; null
+// for a static scene), "beta_n", "beta_s" (the dimensionless beta'), "seed", "type"}.
+nlohmann::json scene_labels(const Scene& scene);
+
+// A scene planned once. `errors` holds the first stage's that failed, all of them: the files
+// (inline_wave_file under `files`), else the scene's own (parse_scene), else the cost's (check_cost
+// against `limits`); `admitted` is false for the files' and the cost's. The rest is set only when
+// `errors` is empty.
+struct ScenePlan {
+  std::vector<InputError> errors;
+  bool admitted = true;
+  Scene scene;                      // the parsed scene (resolution scale not applied)
+  nlohmann::json resolved;          // scene_to_json(scene): the canonical form a run hash covers
+  nlohmann::json labels;            // scene_labels(scene)
+  nlohmann::json static_reference;  // scene_to_json of static_reference(scene), or null
+  CostEstimate cost;                // estimate_cost(scene)
+};
+// Throws SceneError when the scene is valid but its static reference is not.
+ScenePlan plan_scene(nlohmann::json scene, const FileAccess& files, const CostLimits& limits);
 
 struct RunOptions {
   std::filesystem::path out_dir;        // result.json and run.h5 go here (created if missing)
@@ -49,5 +71,7 @@ struct RunOptions {
 };
 
 nlohmann::json run_scene(const nlohmann::json& scene, const RunOptions& options);
+// The same on a scene already parsed (a resolved scene read back: the worker parses it once).
+nlohmann::json run_scene(const Scene& scene, const RunOptions& options);
 
 }  // namespace shpb::solver

@@ -157,6 +157,24 @@ json labels(const json& s) {
   return l;
 }
 
+// The planner's one call, as the real solver's (api/solver_ops.cpp): the files admitted, else the
+// scene's errors, else its resolved form, labels and resolved static reference.
+runner::PlannedScene plan(json s, const runner::InputPolicy& policy) {
+  runner::PlannedScene p;
+  p.errors = admit(s, policy);
+  if (!p.errors.empty()) {
+    p.admitted = false;
+    return p;
+  }
+  p.errors = validate(s);
+  if (!p.errors.empty()) return p;
+  p.resolved = resolve(s);
+  p.labels = labels(p.resolved);
+  const json ref = static_reference(p.resolved);
+  p.static_reference = ref.is_null() ? ref : resolve(ref);
+  return p;
+}
+
 }  // namespace
 
 runner::ResultSchema fake_result_schema() { return runner::result_keys_schema(); }
@@ -164,13 +182,9 @@ runner::ResultSchema fake_result_schema() { return runner::result_keys_schema();
 runner::SceneOps fake_scene_ops() {
   runner::SceneOps ops;
   ops.solver_version = "fake-1";
-  ops.validate = validate;
-  ops.resolve = resolve;
-  ops.static_reference = static_reference;
+  ops.plan = plan;
   ops.compute = compute;
-  ops.labels = labels;
   ops.results = fake_result_schema();
-  ops.admit = admit;
   return ops;
 }
 

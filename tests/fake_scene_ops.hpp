@@ -4,7 +4,7 @@
 // and its static reference {"type": "fake_static", "specimen": {"seed"}, "fake": {...}} (one per seed).
 // compute() appends "run_id token attempt pid" to $SHPB_FAKE_LOG (O_APPEND, one write per line) so tests
 // can count executions, sleeps, then aborts / hangs / returns NaN / throws as asked, and writes
-// run.h5 containing "token TOKEN". admit() reads "fake.file" (relative to the policy's base folder, if
+// run.h5 containing "token TOKEN". plan() reads "fake.file" (relative to the policy's base folder, if
 // files are allowed) into "fake.file_text", so a run's hash covers that file's content like a wave CSV's.
 #pragma once
 

@@ -216,13 +216,13 @@ TEST(HttpDispatch, ASubmissionBeingValidatedHoldsNoLockThatReadsWaitFor) {
   std::promise<void> entered, release;
   std::shared_future<void> go = release.get_future().share();
   std::atomic<bool> first{true};
-  const auto validate = api.ctx.ops.validate;
-  api.ctx.ops.validate = [&, validate](const json& scene) {
+  const auto plan = api.ctx.ops.plan;
+  api.ctx.ops.plan = [&, plan](json scene, const shpb::runner::InputPolicy& policy) {
     if (first.exchange(false)) {
       entered.set_value();
       go.wait();
     }
-    return validate(scene);
+    return plan(std::move(scene), policy);
   };
   auto submit = std::async(std::launch::async, [&] { return api.call("POST", "/api/studies", kStudy); });
   ASSERT_EQ(entered.get_future().wait_for(std::chrono::seconds(30)), std::future_status::ready);

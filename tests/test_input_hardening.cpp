@@ -59,19 +59,17 @@ void expect_refused(const std::string& file, const std::vector<std::string>& wor
 shpb::runner::SceneOps solver_ops(const fs::path& base_dir) {
   shpb::runner::SceneOps ops;
   ops.solver_version = kSolverVersion;
-  ops.validate = [](const json& scene) {
-    std::vector<shpb::runner::PathError> out;
-    for (const auto& e : validate_scene(scene)) out.push_back({e.path, e.message});
-    return out;
-  };
-  ops.resolve = [](const json& scene) { return resolve_scene(scene); };
-  ops.static_reference = [](const json& scene) { return static_reference_scene(scene); };
-  ops.admit = [](json& scene, const shpb::runner::InputPolicy& p) {
-    std::vector<shpb::runner::PathError> out;
+  ops.plan = [](json scene, const shpb::runner::InputPolicy& p) {
     CostLimits limits;
     for (const auto& [k, v] : p.limits) set_cost_limit(limits, k, v);
-    for (const auto& e : admit_scene(scene, {p.base_dir, p.root, p.files_allowed, p.refusal}, limits))
-      out.push_back({e.path, e.message});
+    ScenePlan plan = plan_scene(std::move(scene), {p.base_dir, p.root, p.files_allowed, p.refusal}, limits);
+    shpb::runner::PlannedScene out;
+    for (const auto& e : plan.errors) out.errors.push_back({e.path, e.message});
+    out.admitted = plan.admitted;
+    out.resolved = plan.resolved;
+    out.labels = plan.labels;
+    out.static_reference = plan.static_reference;
+    out.cost_estimate = cost_estimate_json(plan.cost);
     return out;
   };
   ops.policy.files_allowed = true;

@@ -113,14 +113,14 @@ TEST(Study, DottedPathsBecomePointers) {
 TEST(StudyFiles, PaperTable7AndQuickCoverTable7) {
   SceneOps ops;  // structural check only: accept any scene, reference = the static Brazilian test
   ops.solver_version = "t";
-  ops.validate = [](const json&) { return std::vector<PathError>{}; };
-  ops.resolve = [](const json& s) { return s; };
-  ops.static_reference = [](const json& s) {
-    json r = s;
-    r["type"] = "static_brazilian";
-    r.erase("wave");
-    r["contact"] = json::object();
-    return r;
+  ops.plan = [](json s, const InputPolicy&) {
+    PlannedScene p;
+    p.resolved = s;
+    p.static_reference = s;
+    p.static_reference["type"] = "static_brazilian";
+    p.static_reference.erase("wave");
+    p.static_reference["contact"] = json::object();
+    return p;
   };
   const std::vector<std::tuple<std::string, int, int>> table7 = {
       {"wave1", 0, 0},           {"wave1", 127000, 127000},  {"wave1", 254000, 254000},

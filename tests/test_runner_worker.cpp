@@ -67,7 +67,7 @@ Claim fake_run(int64_t id, const json& fake) {
   c.run_id = id;
   c.hash = "h";
   c.hash += std::to_string(id);
-  c.scene = ops.resolve({{"type", "fake"}, {"fake", fake}});
+  c.scene = ops.plan({{"type", "fake"}, {"fake", fake}}, ops.policy).resolved;
   c.timeout_s = 5;
   c.static_strength_MPa = 10;
   return c;

@@ -109,6 +109,48 @@ TEST(SceneJson, StaticReferenceSharesThePacking) {
   EXPECT_EQ(static_reference_scene(a), ra);
 }
 
+// A scene is parsed once (plan_scene): its resolved form, labels and static reference, all derived
+// from the typed scene, are what resolving the JSON again and again gave (the run hashes rest on
+// them), and a scene's errors come back all at once.
+TEST(SceneJson, PlanDerivesFromOneParseWhatTheJsonRoundTripsGave) {
+  const std::vector<json> scenes = {
+      {{"type", "shpb_brazilian"}, {"contact", {{"beta_n", 127000.0}}}, {"wave", {{"preset", "wave1"}}}},
+      {{"type", "shpb_compression"},
+       {"specimen", {{"resolution_scale", 3.0}, {"seed", 7}}},
+       {"contact", {{"rate_velocity", "instantaneous"}, {"beta_s", 31.8e4}}},
+       {"wave", {{"shape", "trapezoid"}, {"amplitude_MPa", 150.0}}},
+       {"solver", {{"dt_safety", 0.1}}}},
+      {{"type", "static_ucs"}, {"specimen", {{"diameter_mm", 10.1}, {"genesis_kn_MN_per_m", 3.3}}}},
+      {{"type", "static_brazilian"}, {"loading", {{"platen_speed_m_per_s", 0.0333}}}}};
+  for (const json& scene : scenes) {
+    const ScenePlan p = plan_scene(scene, {}, CostLimits{});
+    ASSERT_TRUE(p.errors.empty()) << scene;
+    const json resolved = resolve_scene(scene);
+    EXPECT_EQ(p.resolved.dump(), resolved.dump()) << scene;
+    const json ref = static_reference_scene(resolved);
+    EXPECT_EQ(p.static_reference.dump(), (ref.is_null() ? ref : resolve_scene(ref)).dump()) << scene;
+    EXPECT_EQ(p.labels["type"], scene["type"]);
+    EXPECT_EQ(p.labels["seed"], resolved["specimen"]["seed"]);
+    EXPECT_EQ(p.labels["beta_n"], resolved["contact"]["beta_n"]);
+    EXPECT_EQ(p.labels["beta_s"], resolved["contact"]["beta_s"]);
+    std::vector<InputError> errors;
+    EXPECT_EQ(p.cost.particles, estimate_cost(parse_scene(scene, errors)).particles);
+  }
+  const std::vector<json> waves = {"wave1", "trapezoid", nullptr, nullptr};
+  for (std::size_t k = 0; k < scenes.size(); ++k)
+    EXPECT_EQ(plan_scene(scenes[k], {}, CostLimits{}).labels["wave"], waves[k]) << scenes[k];
+  const ScenePlan bad =
+      plan_scene({{"type", "shpb_brazilian"}, {"contact", {{"beta_n", -1.0}, {"friction", "x"}}}}, {}, CostLimits{});
+  EXPECT_TRUE(bad.admitted);
+  EXPECT_TRUE(has_error(bad.errors, "/contact/beta_n", "out of range"));
+  EXPECT_TRUE(has_error(bad.errors, "/contact/friction", "expected a number"));
+  CostLimits tight;
+  tight.particles = 10;
+  const ScenePlan costly = plan_scene({{"type", "static_ucs"}}, {}, tight);
+  EXPECT_FALSE(costly.admitted);
+  EXPECT_TRUE(has_error(costly.errors, "/specimen", "particles"));
+}
+
 TEST(StaticBrazilian, ElasticCentreStressMatchesClosedForm) {
   std::vector<InputError> errors;
   const Scene scene = effective(parse_scene(coarse_scene("static_brazilian", true), errors));

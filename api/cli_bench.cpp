@@ -125,6 +125,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
 
   solver::WorldParams wp;
   wp.law = solver::ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 0.0};  // Table 2, beta' = 0
+  wp.law_style = &solver::paper_law();  // the kernel the performance numbers were measured on
   wp.density = spec.density;
   wp.damping = 0.0;
   wp.threads = static_cast<int>(o.threads);

@@ -19,6 +19,7 @@ World pair_world(double gap, double dt) {
   w.particles.add(Vec3(0, 0, 0), kRadius, kDensity);
   w.particles.add(Vec3(2 * kRadius + gap, 0, 0), kRadius, kDensity);
   w.params.law = ContactLaw{kKn, kKs, 0.9, 4.1, 0.5, 0.0, 0.0};
+  w.params.law_style = &paper_law();  // the paper's bond as written (Eqs. 12-13)
   w.params.dt = dt;
   w.params.skin = 0.1 * kRadius;
   return w;
@@ -135,6 +136,7 @@ TEST(Spin, FreeSphereKeepsAngularVelocity) {
   World w;
   w.particles.add(Vec3::Zero(), kRadius, kDensity);
   w.params.law = ContactLaw{kKn, kKs, 0.9, 4.1, 0.5, 0.0, 0.0};
+  w.params.law_style = &paper_law();
   w.params.dt = 1e-7;
   const Vec3 omega(3.0, -2.0, 7.0);
   w.particles.omega[0] = omega;

@@ -73,6 +73,11 @@ TEST(LawTable, DefaultIsTheFilteredBondAndNamesAreUnique) {
   EXPECT_STREQ(paper_law().name, "linear_bond");
   EXPECT_EQ(find_law("linear_bond"), &paper_law());
   EXPECT_EQ(find_law("no_such_law"), nullptr);
+  // The engine's default is the scenes' (one definition: the table's first law).
+  EXPECT_EQ(WorldParams{}.law_style, &default_law());
+  std::vector<InputError> errors;
+  EXPECT_EQ(&parse_scene({{"type", "static_ucs"}}, errors).contact.style(), &default_law());
+  EXPECT_TRUE(errors.empty());
   for (const LawStyle* a : law_table())
     for (const LawStyle* b : law_table())
       if (a != b) EXPECT_STRNE(a->name, b->name);

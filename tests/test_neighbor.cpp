@@ -173,6 +173,7 @@ TEST(WorldNeighbours, RebuildsOnlyWhenTheSkinIsExceeded) {
   for (int k = 1; k <= 10; ++k) w.particles.add(Vec3(k * 3.0 * r, 5 * r, 0), r, 2700.0);
   w.particles.v[0] = Vec3(v, 0, 0);
   w.params.law = ContactLaw{1e6, 4e5, 0.9, 4.1, 0.5, 0.0, 0.0};
+  w.params.law_style = &paper_law();  // the paper's bond as written (Eqs. 12-13)
   w.params.dt = dt;
   w.params.skin = skin;
   w.start();

@@ -56,6 +56,7 @@ const Generated& generated(std::uint64_t seed, double pressure) {
 WorldParams table2_params() {
   WorldParams wp;
   wp.law = ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 0.0};
+  wp.law_style = &paper_law();  // the paper's bond as written (Eqs. 12-13)
   wp.density = 2700.0;
   return wp;
 }

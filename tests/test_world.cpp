@@ -44,6 +44,7 @@ ContactLaw table2_law() { return ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 
 World specimen(const ContactLaw& law, double damping = 0.0) {
   WorldParams wp;
   wp.law = law;
+  wp.law_style = &paper_law();  // the paper's bond as written (Eqs. 12-13), as these tests were made
   wp.damping = damping;
   return bonded_world(small_packing(), small_spec(), wp);
 }
@@ -100,6 +101,7 @@ TEST(WorldDeterminism, SameSpecAndSeedGiveTheSameStateHash) {
   EXPECT_EQ(a, b);
   WorldParams wp;
   wp.law = table2_law();
+  wp.law_style = &paper_law();
   World w = bonded_world(fresh, small_spec(), wp);
   shake(w, 0.05, 42);
   start_with_step(w, 0.8);

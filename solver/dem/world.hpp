@@ -66,14 +66,14 @@ struct StepProfile {  // wall-clock seconds spent in each stage since the world 
 };
 
 struct WorldParams {
-  ContactLaw law;                            // the parameters every law reads
-  const LawStyle* law_style = &paper_law();  // which law (never null); scenes pick theirs
-  std::vector<double> law_options;           // values of law_style->keys, SI
-  double density = 2700.0;                   // particle density (kg/m^3)
-  double damping = 0.0;                      // local non-viscous damping coefficient alpha, 0..1
-  double skin = 0.0;                         // Verlet skin (m); 0 picks 0.2 r_max
-  double dt = 0.0;                           // time step (s)
-  bool rotation = true;                      // integrate spins (off only for frictionless genesis)
+  ContactLaw law;                              // the parameters every law reads
+  const LawStyle* law_style = &default_law();  // which law (never null): the scenes' default unless set
+  std::vector<double> law_options;             // values of law_style->keys, SI
+  double density = 2700.0;                     // particle density (kg/m^3)
+  double damping = 0.0;                        // local non-viscous damping coefficient alpha, 0..1
+  double skin = 0.0;                           // Verlet skin (m); 0 picks 0.2 r_max
+  double dt = 0.0;                             // time step (s)
+  bool rotation = true;                        // integrate spins (off only for frictionless genesis)
   // Particles leaving the domain: one farther than domain_radius (m) from domain_center is frozen
   // (v, omega := 0, inv_mass, inv_inertia := 0; its kinetic energy goes to EnergyLedger::lost and
   // World::particles_lost counts it). 0: no limit.

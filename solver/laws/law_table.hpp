@@ -34,11 +34,11 @@ struct LawStyle {
 // Every law, in the order --help lists them; the first is the default.
 const std::vector<const LawStyle*>& law_table();
 const LawStyle* find_law(std::string_view name);  // null when no law has that name
-const LawStyle& default_law();                    // the scenes' default (filtered_bond)
-const LawStyle& paper_law();  // linear_bond, Eqs. 12-13 as written: the engine's default (WorldParams)
+const LawStyle& default_law();                    // the first: the default of scenes and of the engine (WorldParams)
+const LawStyle& paper_law();                      // linear_bond, Eqs. 12-13 as written
 
 // `contact.rate_velocity`: the name a scene gives the speed in the strength tests of the paper's
-// bond (Eqs. 12-13), and the law of the table that implements it. The first is the default.
+// bond (Eqs. 12-13), and the law of the table that implements it (the default is default_law()'s).
 struct RateVelocityChoice {
   const char* name;  // "filtered", "instantaneous"
   const char* law;   // a name of law_table()

@@ -34,6 +34,7 @@ const Packing& packing_for(int radius_factor) {
 World shaken_world(int radius_factor) {
   WorldParams wp;
   wp.law = ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 0.0, 0.0};
+  wp.law_style = &paper_law();  // the paper's bond as written (Eqs. 12-13)
   World w = bonded_world(packing_for(radius_factor), spec_for(radius_factor), wp);
   std::mt19937_64 rng(1);
   auto unit = [&rng]() { return 2.0 * (static_cast<double>(rng() >> 11) * 0x1.0p-53) - 1.0; };

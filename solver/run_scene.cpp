@@ -145,8 +145,7 @@ std::optional<Scene> static_reference(const Scene& scene) {
   // With beta' = 0 every rate velocity gives the same bits (FilteredBond), so the reference is
   // written with the default law: studies under either law share one static run.
   s.contact.law_name = default_law().name;
-  s.contact.law_options.clear();
-  for (const LawKey& key : default_law().keys) s.contact.law_options.push_back(key.default_value * key.to_si);
+  s.contact.law_options = default_options(default_law().keys);
   // The static test at its own default step, whatever step the SHPB run takes: its strength does
   // not depend on it (docs/model.md), and SHPB runs at any dt_safety share one reference.
   s.solver.dt_safety = default_dt_safety(*s.kind);

@@ -78,6 +78,14 @@ TEST(LawTable, DefaultIsTheFilteredBondAndNamesAreUnique) {
   std::vector<InputError> errors;
   EXPECT_EQ(&parse_scene({{"type", "static_ucs"}}, errors).contact.style(), &default_law());
   EXPECT_TRUE(errors.empty());
+  // A law's defaults are its keys': FilteredBond given no options reads the same values (8 us, 2).
+  const std::vector<LawKey> keys = FilteredBond::keys();
+  const FilteredBond::Params given = FilteredBond::params(ContactLaw{}, default_options(keys), 1e-8);
+  const FilteredBond::Params none = FilteredBond::params(ContactLaw{}, {}, 1e-8);
+  EXPECT_EQ(none.order, 2);
+  EXPECT_EQ(none.order, given.order);
+  EXPECT_EQ(none.a, given.a);
+  EXPECT_NEAR(none.a, std::exp(-1e-8 * 2 / 8e-6), 1e-15);
   for (const LawStyle* a : law_table())
     for (const LawStyle* b : law_table())
       if (a != b) EXPECT_STRNE(a->name, b->name);

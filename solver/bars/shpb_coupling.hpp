@@ -37,7 +37,7 @@ struct SplitBarsDef {
   double element_length_m = 1e-3;
   double incident_gauge_m = 0.930;      // from face a (Table 5)
   double transmission_gauge_m = 0.605;  // from face b (Table 5)
-  Wave wave = HalfSine{100e6, 100e-6};
+  Wave wave = kDefaultHalfSine;
   double face_kn = 0.0, face_ks = 0.0, face_mu = 0.0;  // particle-face springs
   double wake_lead_s = 5e-6;
   double tail_s = 60e-6;

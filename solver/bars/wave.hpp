@@ -34,6 +34,10 @@ struct Trapezoid {
   double fall_s = 0.0;
 };
 
+// The shapes' values where a scene gives a shape without them (and the bars' own default pulse).
+inline constexpr HalfSine kDefaultHalfSine{100e6, 100e-6};
+inline constexpr Trapezoid kDefaultTrapezoid{100e6, 50e-6, 50e-6, 50e-6};
+
 // Linear interpolation between samples; zero outside [times_s.front(), times_s.back()].
 struct Measured {
   std::vector<double> times_s;

@@ -304,12 +304,12 @@ void read_wave(const json& root, Scene& s, std::vector<InputError>& errors, cons
     return;
   }
   if (shape == "half_sine") {
-    HalfSine w{100e6, 100e-6};
+    HalfSine w = kDefaultHalfSine;
     r.number("amplitude_MPa", w.amplitude_Pa, 0.0, 1e5, kMPa, true);
     r.number("duration_us", w.duration_s, 0.0, 1e4, kUs, true);
     s.shpb.bars.wave = w;
   } else if (shape == "trapezoid") {
-    Trapezoid w{100e6, 50e-6, 50e-6, 50e-6};
+    Trapezoid w = kDefaultTrapezoid;
     r.number("amplitude_MPa", w.amplitude_Pa, 0.0, 1e5, kMPa, true);
     r.number("rise_us", w.rise_s, 0.0, 1e4, kUs);
     r.number("plateau_us", w.plateau_s, 0.0, 1e4, kUs);

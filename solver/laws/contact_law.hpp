@@ -82,6 +82,14 @@ struct LawKey {
   bool integer = false;  // the value must be a whole number (e.g. a filter order)
 };
 
+// The values of `keys` at their defaults, SI: what a scene that gives none of them gets, and what a
+// law reads for options it was not given. The defaults are said once, in the keys.
+inline std::vector<double> default_options(const std::vector<LawKey>& keys) {
+  std::vector<double> v;
+  for (const LawKey& key : keys) v.push_back(key.default_value * key.to_si);
+  return v;
+}
+
 // History of one contact, owned by the contact array.
 struct ContactHistory {
   Vec3 fs = Vec3::Zero();  // shear force on j (N), in the contact plane of the last step

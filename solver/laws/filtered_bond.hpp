@@ -39,25 +39,24 @@ struct FilteredBond : LinearBond {
       "linear_bond with the strengths of Eqs. 12-13 at low-pass filtered relative speeds (time constant "
       "rate_time_us, rate_filter_order stages): converges in the time step";
 
-  static constexpr double kDefaultTau_us = 8.0;
-  static constexpr int kDefaultOrder = 2;
-
   struct Params : ContactLaw {
-    double a = 0.0;  // decay of one stage over one step, exp(-dt order / tau)
-    int order = kDefaultOrder;
+    double a = 0.0;      // decay of one stage over one step, exp(-dt order / tau)
+    int order = 0;       // stages (params() sets it)
     bool active = true;  // false with beta' = 0 (both): nothing reads the filtered speeds
   };
 
+  // Their defaults are said here only: the scene reader, `shpb scene defaults` and params() (for
+  // options a World was not given) read them from these keys.
   static std::vector<LawKey> keys() {
-    return {{"rate_time_us", kDefaultTau_us, 1e-3, 1e4, 1e-6, false},
-            {"rate_filter_order", static_cast<double>(kDefaultOrder), 1.0, 2.0, 1.0, true}};
+    return {{"rate_time_us", 8.0, 1e-3, 1e4, 1e-6, false}, {"rate_filter_order", 2.0, 1.0, 2.0, 1.0, true}};
   }
 
   static Params params(const ContactLaw& law, const std::vector<double>& options, double dt) {
+    static const std::vector<double> defaults = default_options(keys());  // SI: tau (s), order
     Params p;
     static_cast<ContactLaw&>(p) = law;
-    const double tau = options.size() > 0 ? options[0] : kDefaultTau_us * 1e-6;
-    p.order = options.size() > 1 ? static_cast<int>(options[1]) : kDefaultOrder;
+    const double tau = options.size() > 0 ? options[0] : defaults[0];
+    p.order = static_cast<int>(options.size() > 1 ? options[1] : defaults[1]);
     p.a = std::exp(-dt * p.order / tau);
     p.active = law.beta_n_s_per_m != 0.0 || law.beta_s_s_per_m != 0.0;
     return p;

@@ -10,7 +10,7 @@ namespace shpb::solver {
 
 SplitBarsDef default_bars() {
   SplitBarsDef b;
-  b.wave = preset_wave("wave2");
+  b.wave = preset_wave(kDefaultWavePreset);
   b.face_mu = 0.2;
   return b;
 }

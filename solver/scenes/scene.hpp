@@ -66,12 +66,15 @@ struct StaticLoading {
   int record_every = 20;     // steps between curve samples
 };
 
-// Table 3 bars, Table 5 gauges, the preset wave2, face friction 0.2 (a greased bar end).
+// The incident wave of a scene that names none (a preset of bars/wave.hpp).
+inline constexpr const char* kDefaultWavePreset = "wave2";
+
+// Table 3 bars, Table 5 gauges, the preset kDefaultWavePreset, face friction 0.2 (a greased bar end).
 SplitBarsDef default_bars();
 
 struct ShpbSetup {
   SplitBarsDef bars = default_bars();
-  std::string wave_name = "wave2";  // preset name, "half_sine", "trapezoid" or "csv"
+  std::string wave_name = kDefaultWavePreset;  // preset name, "half_sine", "trapezoid" or "csv"
   // A measured wave ("csv"): its rows as written (time_us, stress_MPa), from "samples" or read from
   // "file" (then its name, kept as a label; the samples are what the run and its hash see).
   std::vector<std::array<double, 2>> wave_samples;

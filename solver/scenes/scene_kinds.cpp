@@ -44,10 +44,6 @@ std::string scene_kind_names(std::string_view separator) {
   return out;
 }
 
-std::vector<double> default_kind_options(const SceneKind& kind) {
-  std::vector<double> v;
-  for (const LawKey& key : kind.keys) v.push_back(key.default_value * key.to_si);
-  return v;
-}
+std::vector<double> default_kind_options(const SceneKind& kind) { return default_options(kind.keys); }
 
 }  // namespace shpb::solver

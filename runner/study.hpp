@@ -8,11 +8,11 @@
 //     "max_attempts": 3, "timeout_s": 3600 }
 // Paths are dotted ("wave.preset") or JSON pointers ("/wave/preset"). The runs are the product of the
 // explicit rows (one row = one point; absent means one empty row) and every axis, in file order, the last
-// axis varying fastest. Each expanded scene is validated by SceneOps::validate; its errors are reported at
+// axis varying fastest. Each expanded scene is planned once by SceneOps::plan; its errors are reported at
 // the study location that set the offending value ("/rows/2/contact.beta_n", "/axes/0/values/1"), or
 // under "/base" otherwise. A study with any error yields no plan (so nothing is stored).
-// Each planned run carries its static reference (SceneOps::static_reference, the same packing tested
-// statically); references are deduplicated by hash so one packing is tested once per study.
+// Each planned run carries its static reference (PlannedScene::static_reference, the same packing
+// tested statically); references are deduplicated by hash so one packing is tested once per study.
 #pragma once
 
 #include <optional>
@@ -30,7 +30,7 @@ constexpr int kMaxRunsPerStudy = 10000;
 struct PlannedRun {
   nlohmann::json scene;  // resolved
   std::string hash;
-  nlohmann::json labels;  // SceneOps::labels of the resolved scene, plus "point"
+  nlohmann::json labels;  // PlannedScene::labels, plus "point"
   int static_index = -1;  // into StudyPlan::statics, -1 when the scene needs none
 };
 

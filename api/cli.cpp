@@ -42,6 +42,10 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
   add_command(shpb, "pack", "generate a bonded specimen and print its statistics as JSON", declare_pack,
               plain(cmd_pack), chosen);
   add_command(shpb, "run", "run one scene: writes DIR/result.json and DIR/run.h5", declare_run, plain(cmd_run), chosen);
+  CLI::App* scene = add_group(shpb, "scene", "scene files");
+  add_command(*scene, "defaults", "the resolved scene of {\"type\": KIND}: every default key", declare_scene_defaults,
+              plain(cmd_scene_defaults), chosen);
+  scene->description("scene files: " + subcommand_names(*scene));
   add_command(shpb, "calibrate", "static UCS and Brazilian tests of one packing beside Table 4", declare_calibrate,
               plain(cmd_calibrate), chosen);
   add_command(shpb, "convergence", "one scene at several resolutions: error against run time", declare_convergence,

@@ -62,6 +62,17 @@ struct RunFlags {
 void declare_run(CLI::App& app, RunFlags& f);
 int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err);
 
+// `shpb scene defaults KIND`: the resolved scene of {"type": KIND} (with --law, --wave, --resolution-scale),
+// every default as the parser fills it in.
+struct SceneDefaultsFlags {
+  std::string kind;
+  std::string law;                // "" = the default law
+  std::string wave;               // "" = the default wave; a preset or a shape (half_sine, trapezoid)
+  double resolution_scale = 0.0;  // 0 = the default (1)
+};
+void declare_scene_defaults(CLI::App& app, SceneDefaultsFlags& f);
+int cmd_scene_defaults(const SceneDefaultsFlags& f, std::ostream& out, std::ostream& err);
+
 struct CalibrateFlags {
   std::string scene;
   bool json = false;

@@ -1,4 +1,4 @@
-// Solver-facing subcommands of `shpb`: pack, run, calibrate (convergence and bench have files of their
+// Solver-facing subcommands of `shpb`: pack, run, scene defaults, calibrate (convergence and bench have files of their
 // own). Each is a declare_* function that puts its flags on its CLI::App (api/cli.hpp) and a body that
 // reads a scene file and prints JSON where scripts read it. An invalid scene is an input error (exit 2)
 // listing every error by its JSON pointer.
@@ -161,6 +161,37 @@ int cmd_pack(const PackFlags& f, std::ostream& out, std::ostream& err) {
   });
 }
 
+void declare_scene_defaults(CLI::App& app, SceneDefaultsFlags& f) {
+  std::vector<std::string> kinds, laws;
+  for (const solver::SceneKind* k : solver::scene_kinds()) kinds.emplace_back(k->name);
+  for (const solver::LawStyle* l : solver::law_table()) laws.emplace_back(l->name);
+  app.add_option("KIND", f.kind, "scene kind")->required()->check(one_of(kinds));
+  app.add_option("--law", f.law, "contact law (default " + laws.front() + ")")->check(one_of(laws));
+  std::vector<std::string> waves = solver::preset_names();
+  waves.insert(waves.end(), {"half_sine", "trapezoid"});
+  app.add_option("--wave", f.wave,
+                 "SHPB kinds: a preset or a shape, with its own defaults (default " +
+                     std::string(solver::kDefaultWavePreset) + ")")
+      ->check(one_of(waves));
+  add_number(app, "--resolution-scale", f.resolution_scale, NumberKind::positive,
+             "specimen.resolution_scale: the contact kn, ks, nb, sb defaults depend on it (default 1)");
+  app.footer(
+      "Prints the scene {\"type\": KIND} as the solver resolves it: every key with the default the scene\n"
+      "reader fills in (the canonical form a run's hash covers). Keys in a scene file override these.");
+}
+
+int cmd_scene_defaults(const SceneDefaultsFlags& f, std::ostream& out, std::ostream& err) {
+  return guarded(err, "scene defaults", [&] {
+    json scene = {{"type", f.kind}};
+    if (!f.law.empty()) scene["contact"] = {{"law", f.law}};
+    if (f.wave == "half_sine" || f.wave == "trapezoid") scene["wave"] = {{"shape", f.wave}};
+    else if (!f.wave.empty()) scene["wave"] = {{"preset", f.wave}};
+    if (f.resolution_scale > 0.0) scene["specimen"] = {{"resolution_scale", f.resolution_scale}};
+    out << solver::resolve_scene(scene).dump(2) << "\n";
+    return 0;
+  });
+}
+
 void declare_run(CLI::App& app, RunFlags& f) {
   app.add_option("SCENE", f.scene, "scene file (JSON)")->required();
   app.add_option("--out", f.out, "folder for result.json and run.h5")->required()->type_name("DIR");
@@ -178,7 +209,8 @@ void declare_run(CLI::App& app, RunFlags& f) {
   app.footer(
       "Runs one scene, writes DIR/result.json and DIR/run.h5 and prints result.json (without the scene).\n"
       "Scene kinds (\"type\", solver/scenes/kinds/):" +
-      kinds);
+      kinds +
+      "\nA key a scene leaves out takes its default: `shpb scene defaults KIND` prints them all (docs/scenes.md).");
 }
 
 int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {

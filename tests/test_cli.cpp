@@ -10,6 +10,7 @@
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
 #include "api/service_cli.hpp"
+#include "solver/run_scene.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
 #include "tests/synthetic_run_h5.hpp"
@@ -99,14 +100,15 @@ TEST(CommandLine, ExtraArgumentsAndUnknownCommandsAreExit2) {
       {{"serve", "8080"}, "shpb serve: unexpected argument '8080'\n"},
       {{"study", "list", "1"}, "shpb study list: unexpected argument '1'\n"},
       {{"frob"},
-       "shpb: unknown command 'frob' (expected one of: pack, run, calibrate, convergence, bench, figures, study, "
+       "shpb: unknown command 'frob' (expected one of: pack, run, scene, calibrate, convergence, bench, figures, "
+       "study, "
        "serve, worker, slurm, record, fit)\n"},
       {{"study", "stat", "1"},
        "shpb study: unknown command 'stat' (expected one of: submit, run, status, export, "
        "cancel, list, retry)\n"},
       {{},
-       "shpb: expected a command (one of: pack, run, calibrate, convergence, bench, figures, study, serve, worker, "
-       "slurm, record, fit)\n"},
+       "shpb: expected a command (one of: pack, run, scene, calibrate, convergence, bench, figures, study, serve, "
+       "worker, slurm, record, fit)\n"},
       {{"study"}, "shpb study: expected a command (one of: submit, run, status, export, cancel, list, retry)\n"},
       {{"run", "s.json"}, "shpb run: --out is required\n"},
       {{"run", "--out", "d"}, "shpb run: SCENE is required\n"},
@@ -172,6 +174,8 @@ TEST(CommandLine, HelpExits0WithTheGeneratedHelpOfEachCommand) {
   const std::vector<Args> commands = {{},
                                       {"pack"},
                                       {"run"},
+                                      {"scene"},
+                                      {"scene", "defaults"},
                                       {"calibrate"},
                                       {"convergence"},
                                       {"bench"},
@@ -355,4 +359,47 @@ TEST(CommandLine, DeeplyNestedSceneIsRefused) {
   EXPECT_EQ(r.code, 2);
   EXPECT_EQ(r.err, "shpb run: " + file + ": refused: nested deeper than 64 levels\n");
   EXPECT_FALSE(std::filesystem::exists(d.path / "out"));
+}
+
+// `shpb scene defaults KIND` prints what the scene reader fills in for {"type": KIND}: the resolved
+// scene itself (so it cannot drift from the parser), which reads back unchanged; a bad kind, law or
+// scale is exit 2 naming it.
+TEST(CommandLine, SceneDefaultsPrintsTheResolvedSceneOfEachKind) {
+  for (const shpb::solver::SceneKind* kind : shpb::solver::scene_kinds()) {
+    const Outcome r = run_shpb({"scene", "defaults", kind->name});
+    ASSERT_EQ(r.code, 0) << kind->name << r.err;
+    const nlohmann::json printed = nlohmann::json::parse(r.out);
+    EXPECT_EQ(printed, shpb::solver::resolve_scene({{"type", kind->name}})) << kind->name;
+    EXPECT_EQ(shpb::solver::resolve_scene(printed), printed);
+    EXPECT_EQ(printed["contact"]["rate_velocity"], "filtered") << kind->name;  // the default law
+  }
+  const nlohmann::json ucs = nlohmann::json::parse(run_shpb({"scene", "defaults", "static_ucs"}).out);
+  EXPECT_DOUBLE_EQ(ucs["solver"]["dt_safety"].get<double>(), shpb::solver::kStaticDtSafety);
+  const nlohmann::json bz = nlohmann::json::parse(run_shpb({"scene", "defaults", "shpb_brazilian"}).out);
+  EXPECT_DOUBLE_EQ(bz["solver"]["dt_safety"].get<double>(), shpb::solver::kDynamicDtSafety);
+  const nlohmann::json paper =
+      nlohmann::json::parse(run_shpb({"scene", "defaults", "static_ucs", "--law", "linear_bond"}).out);
+  EXPECT_EQ(paper["contact"]["rate_velocity"], "instantaneous");
+  EXPECT_FALSE(paper["contact"].contains("rate_time_us"));
+  // The contact defaults follow the resolution scale (the calibration table, docs/calibration.md).
+  const nlohmann::json coarse =
+      nlohmann::json::parse(run_shpb({"scene", "defaults", "static_ucs", "--resolution-scale", "3"}).out);
+  EXPECT_DOUBLE_EQ(coarse["contact"]["kn_MN_per_m"].get<double>(), shpb::solver::default_contact(3.0).kn / 1e6);
+  const nlohmann::json pulse =
+      nlohmann::json::parse(run_shpb({"scene", "defaults", "shpb_compression", "--wave", "half_sine"}).out);
+  EXPECT_DOUBLE_EQ(pulse["wave"]["amplitude_MPa"].get<double>(), 100.0);
+  EXPECT_DOUBLE_EQ(pulse["wave"]["duration_us"].get<double>(), 100.0);
+  EXPECT_EQ(bz["wave"]["preset"], shpb::solver::kDefaultWavePreset);
+  EXPECT_EQ(run_shpb({"scene", "defaults", "static_ucs", "--wave", "wave1"}).code, 2);  // no wave in a static test
+  EXPECT_NE(run_shpb({"run", "--help"}).out.find("shpb scene defaults KIND"), std::string::npos);
+
+  const Outcome bad = run_shpb({"scene", "defaults", "static_uc"});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("shpb scene defaults: "), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("static_uc"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("static_ucs"), std::string::npos) << bad.err;
+  const Outcome scale = run_shpb({"scene", "defaults", "static_ucs", "--resolution-scale", "50"});
+  EXPECT_EQ(scale.code, 2);
+  EXPECT_NE(scale.err.find("/specimen/resolution_scale"), std::string::npos) << scale.err;
+  EXPECT_EQ(run_shpb({"scene", "defaults"}).code, 2);
 }

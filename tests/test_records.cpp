@@ -283,6 +283,14 @@ TEST(LabRecord, RecordDrivenRunComparesWithItsRecord) {
   const json pinned = resolve_scene(scene);
   ASSERT_TRUE(pinned["wave"].contains("record_content"));
   EXPECT_TRUE(validate_scene(pinned).empty());
+  // Planned once (plan_scene): the same resolved scene, a record's wave labelled "custom", and a
+  // static reference without the record (a static test has no bars).
+  const ScenePlan planned = plan_scene(scene, {}, CostLimits{});
+  ASSERT_TRUE(planned.errors.empty());
+  EXPECT_EQ(planned.resolved, pinned);
+  EXPECT_EQ(planned.labels["wave"], "custom");
+  EXPECT_FALSE(planned.static_reference.contains("wave"));
+  EXPECT_EQ(planned.static_reference, resolve_scene(static_reference_scene(pinned)));
   std::ofstream(dir / "out" / "measured_waves.csv", std::ios::app) << "\n";  // new bytes, same numbers
   EXPECT_NE(resolve_scene(scene)["wave"]["record_content"], pinned["wave"]["record_content"]);
   const auto changed = validate_scene(pinned);

@@ -92,10 +92,10 @@ int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err)
 
 struct ConvergenceFlags {
   std::string scene;
-  std::vector<double> scales{2.0, 1.5, 1.0};                              // particle size scales s
-  std::vector<double> dt_factors{1.0};                                    // time-step factors, each <= 1
-  std::vector<std::string> rate_velocities{"filtered", "instantaneous"};  // contact.rate_velocity of each series
-  std::string out = "convergence";                                        // folder of the table and figure
+  std::vector<double> scales{2.0, 1.5, 1.0};  // particle size scales s
+  std::vector<double> dt_factors{1.0};        // time-step factors, each <= 1
+  std::vector<std::string> rate_velocities;   // contact.rate_velocity of each series (declare_convergence: all)
+  std::string out = "convergence";            // folder of the table and figure
   std::string packing_cache;
   bool json = false;
   std::vector<int> seeds;  // specimen.seed of each run of a level (empty: the scene's own); means +- s.e.

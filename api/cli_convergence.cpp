@@ -39,14 +39,21 @@ json scaled_scene(const json& resolved, double s, double f) {
   return j;
 }
 
-// The scene with another rate velocity: its own filter keys go with the filtered law only.
+// The scene with another rate velocity: the keys of another law (the filter's) go with that law.
 json with_rate_velocity(const json& scene, const std::string& rate_velocity) {
   json j = scene;
   j["contact"]["rate_velocity"] = rate_velocity;
-  if (rate_velocity != "filtered") {
-    j["contact"].erase("rate_time_us");
-    j["contact"].erase("rate_filter_order");
-  }
+  const solver::LawStyle* chosen = nullptr;
+  for (const solver::RateVelocityChoice& rv : solver::rate_velocity_choices())
+    if (rate_velocity == rv.name) chosen = solver::find_law(rv.law);
+  for (const solver::LawStyle* law : solver::law_table())
+    if (law != chosen)
+      for (const solver::LawKey& key : law->keys) {
+        bool shared = false;
+        for (const solver::LawKey& own : chosen ? chosen->keys : std::vector<solver::LawKey>{})
+          shared |= own.name == key.name;
+        if (!shared) j["contact"].erase(key.name);
+      }
   return solver::resolve_scene(j);
 }
 
@@ -65,11 +72,17 @@ void declare_convergence(CLI::App& app, ConvergenceFlags& f) {
   add_number_list(app, "--dt-factors", f.dt_factors, 1.0, "would exceed the stable step",
                   "time-step factors (solver.dt_safety x f), each <= 1")
       ->default_str("1");
+  std::string all;  // the names of solver/laws/law_table.cpp, every one by default
+  f.rate_velocities.clear();
+  for (const solver::RateVelocityChoice& rv : solver::rate_velocity_choices()) {
+    f.rate_velocities.emplace_back(rv.name);
+    all += (all.empty() ? "" : ",") + std::string(rv.name);
+  }
   app.add_option("--rate-velocities", f.rate_velocities,
                  "contact.rate_velocity of each series (SHPB scenes of the paper's bond)")
       ->delimiter(',')
-      ->check(one_of({"filtered", "instantaneous"}))
-      ->default_str("filtered,instantaneous");
+      ->check(one_of(f.rate_velocities))
+      ->default_str(all);
   app.add_option("--out", f.out, "folder of the table and the figure")->type_name("DIR")->capture_default_str();
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   app.add_flag("--json", f.json, "print the rows as JSON instead of the Markdown table");

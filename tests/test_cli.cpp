@@ -250,6 +250,9 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   const ConvergenceFlags conv_defaults = received(declare_convergence, {"s.json", "--json"});
   EXPECT_EQ(conv_defaults.scales, (std::vector<double>{2.0, 1.5, 1.0}));
   EXPECT_EQ(conv_defaults.dt_factors, (std::vector<double>{1.0}));
+  EXPECT_EQ(conv_defaults.rate_velocities, (std::vector<std::string>{"filtered", "instantaneous"}));
+  EXPECT_EQ(received(declare_convergence, {"s.json", "--rate-velocities", "instantaneous"}).rate_velocities,
+            (std::vector<std::string>{"instantaneous"}));
   EXPECT_TRUE(conv_defaults.json);
 
   // An integer positional, a word from a list, and a switch.

@@ -72,7 +72,9 @@ struct CalibrateFlags {
   std::string strain = "gauge";    // from which strain: gauge (mid-height) | platen
   std::string tolerance;           // --tolerance E_GPa=0.02,... over the defaults (relative; nu absolute)
   int max_iterations = 10;
-  int jobs = 1;  // 2: the Brazilian test in a child `shpb run` beside the UCS
+  std::string search = "secant+cobyla";  // --search: secant|cobyla|bobyqa|sbplx, or secant+NLOPT
+  std::vector<int> seeds;                // --seeds: packings the --target objective averages over
+  int jobs = 1;                          // 2: the Brazilian test in a child `shpb run` beside the UCS
 };
 void declare_calibrate(CLI::App& app, CalibrateFlags& f);
 int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err);

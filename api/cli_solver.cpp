@@ -283,6 +283,18 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
       ->type_name("KEY=VALUE,...");
   add_integer(app, "--max-iterations", f.max_iterations, 1, 100, "points the --target search measures at most")
       ->default_str("10");
+  app.add_option("--search", f.search,
+                 "how the --target search moves: secant (the structured steps alone), cobyla, bobyqa or sbplx "
+                 "(NLopt's LN_ method alone, from the same start), or secant+cobyla etc. (the secant steps, then "
+                 "the NLopt method from the best point once they stall)")
+      ->check(one_of({"secant", "cobyla", "bobyqa", "sbplx", "secant+cobyla", "secant+bobyqa", "secant+sbplx"}))
+      ->default_str("secant+cobyla");
+  app.add_option("--seeds", f.seeds,
+                 "packing seeds the --target search measures at every point (specimen.seed of each; the targets "
+                 "are met by the means, as a study over these seeds reports them)")
+      ->delimiter(',')
+      ->check(CLI::Range(0, 1000000000))
+      ->type_name("1,2,3");
   add_integer(app, "--jobs", f.jobs, 1, 2,
               "1: the two static tests one after the other; 2: the Brazilian test in a child process beside the UCS "
               "(same numbers, about half the wall time on two cores)")
@@ -398,12 +410,41 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
   if (!std::isnan(o.targets[solver::kNu]) && !(o.targets[solver::kNu] > 0.0 && o.targets[solver::kNu] < 0.5))
     throw UsageError("--target: nu=" + fixed(o.targets[solver::kNu], 3) + ": expected 0 < nu < 0.5");
   o.moduli = moduli_of(f.moduli);
+  const auto method = [](const std::string& name) {
+    return name == "cobyla"   ? solver::Search::cobyla
+           : name == "bobyqa" ? solver::Search::bobyqa
+           : name == "sbplx"  ? solver::Search::sbplx
+                              : solver::Search::secant;
+  };
+  if (f.seeds.size() > 16)
+    throw UsageError("--seeds: " + std::to_string(f.seeds.size()) + " seeds: expected at most 16");
+  for (int seed : f.seeds) o.seeds.push_back(static_cast<std::uint64_t>(seed));
+  const std::size_t plus = f.search.find('+');
+  o.search = method(f.search.substr(0, plus));
+  o.after_stall = plus == std::string::npos ? solver::Search::secant : method(f.search.substr(plus + 1));
   o.strain = f.strain == "platen" ? solver::StrainMeasure::platen : solver::StrainMeasure::gauge;
   const auto t0 = std::chrono::steady_clock::now();
   int point = 0;
-  o.run_tests = [&](const json& s) { return static_tests(s, f, point++); };
+  // Every point runs on the same packings: without --packing-cache each is made once, in a folder
+  // of this search's own.
+  CalibrateFlags runs = f;
+  struct Scratch {
+    std::string dir;
+    ~Scratch() {
+      std::error_code ec;
+      if (!dir.empty()) std::filesystem::remove_all(dir, ec);
+    }
+  } scratch;
+  if (runs.packing_cache.empty()) {
+    std::string name = (std::filesystem::temp_directory_path() / "shpb-calibrate-packings-XXXXXX").string();
+    if (!mkdtemp(name.data()))
+      throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
+    scratch.dir = runs.packing_cache = name;
+  }
+  o.run_tests = [&](const json& s) { return static_tests(s, runs, point++); };
   // Out of the bonded model's reach: refused before anything is printed or run.
-  if (const std::string reach = solver::table_reach(solver::scaling_table(), o.targets, o.moduli, o.strain);
+  if (const std::string reach =
+          solver::table_reach(solver::scaling_table(), o.targets, o.moduli, o.strain, solver::scene_geometry(scene));
       !reach.empty())
     throw UsageError("--target: " + reach);
   std::size_t index = 0;
@@ -443,10 +484,10 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
                        {"errors", e},
                        {"distance", s.distance}});
     }
-    json j = {
-        {"converged", r.converged}, {"best", r.best},     {"points", r.steps.size()}, {"distance", best.distance},
-        {"moduli", f.moduli},       {"strain", f.strain}, {"steps", steps},           {"best_measures", r.best_tests},
-        {"block", r.block},         {"wall_s", wall}};
+    json j = {{"converged", r.converged},  {"best", r.best},     {"points", r.steps.size()},
+              {"distance", best.distance}, {"moduli", f.moduli}, {"strain", f.strain},
+              {"search", f.search},        {"steps", steps},     {"best_measures", r.best_tests},
+              {"block", r.block},          {"wall_s", wall}};
     if (!r.unreachable.empty()) j["unreachable"] = r.unreachable;
     out << j.dump(2) << "\n";
   } else {
@@ -473,6 +514,7 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
 int cmd_calibrate(const CalibrateFlags& f, std::ostream& out, std::ostream& err) {
   return guarded(err, "calibrate", [&] {
     if (f.target.empty() && !f.tolerance.empty()) throw UsageError("--tolerance needs --target");
+    if (f.target.empty() && !f.seeds.empty()) throw UsageError("--seeds needs --target");
     if (!f.target.empty()) {  // usage errors before any file is read or any test run
       const double nan = std::numeric_limits<double>::quiet_NaN();
       parse_properties("--target", f.target, {nan, nan, nan, nan}, false);

@@ -28,6 +28,7 @@ add_library(shpb_solver STATIC
   run_scene.cpp
   calibrate.cpp
   calibrate_start.cpp
+  calibrate_search.cpp
   bars/bar.cpp
   bars/wave.cpp
   scenes/analysis.cpp
@@ -38,10 +39,12 @@ add_library(shpb_solver STATIC
   records/record_analysis.cpp
   records/record_scene.cpp
 )
+# calibrate_search.cpp: NLopt for the derivative-free calibration search.
+find_package(NLopt REQUIRED)
 target_include_directories(shpb_solver PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(shpb_solver PRIVATE SHPB_SOLVER_VERSION="${SHPB_SOLVER_VERSION}")
 target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE HDF5::HDF5)
+  PRIVATE HDF5::HDF5 NLopt::nlopt)
 # `#pragma omp simd` in the bond and particle kernels: vectorisation hints only, no OpenMP runtime; no errno
 # from sqrt (nothing reads it), which would otherwise keep the loop scalar.
 set_source_files_properties(dem/bond_kernel.cpp dem/particle_kernel.cpp laws/law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")

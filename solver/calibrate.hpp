@@ -10,7 +10,9 @@
 // the strength level. The search is a bounded Broyden (multi-dimensional secant) iteration in
 // x = (log kn, log a, log nb, log r) for y = (log E, nu, strength level, log UCS/TS), whose first
 // point is the table's solution and whose first Jacobian is the table's slopes there; only the
-// entries the model's structure leaves unknown are learned (Schubert's sparse update). a and r stay
+// entries the model's structure leaves unknown are learned (Schubert's sparse update). Where those
+// steps stall (on a coarse packing the strengths are noisy), NLopt's COBYLA goes on from the best
+// point (calibrate_search.cpp; measured against NLopt alone in docs/calibration.md). a and r stay
 // inside the table's range (nu < 0.5, positive stiffnesses and strengths; friction is the scene's);
 // a target that needs a or r beyond its bound stops the search with a message that says which
 // target and by how much.
@@ -21,6 +23,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <string>
 #include <vector>
@@ -87,10 +90,22 @@ struct RatioBounds {
 // x = (log kn, log a, log nb, log r); row-major 4 x 4.
 using Slopes = std::array<double, 16>;
 
+// How the search moves: the structured secant steps (below), or one of NLopt's bounded
+// derivative-free methods (LN_COBYLA, LN_BOBYQA, LN_SBPLX) on the residuals scaled by their
+// tolerances. docs/calibration.md has the measured points of each.
+enum class Search { secant, cobyla, bobyqa, sbplx };
+const char* search_name(Search s);
+
 struct CalibrationSpec {
   Properties targets;       // NaN: not a target
   Properties tolerances;    // relative for E, UCS, TS; absolute for nu
   int max_iterations = 10;  // points measured at most
+  Search search = Search::secant;
+  // With search == secant: the NLopt method that goes on from the best point once the secant steps
+  // stall (no step left, or no better point in stall_points points); secant: none, the best stands.
+  Search after_stall = Search::cobyla;
+  int stall_points = 3;
+  double nlopt_step = 4.0;  // NLopt's first step in each variable: this many tolerances on the table's slopes
   RatioBounds bounds;
   // The first Jacobian at a point; empty: the analytic scalings (E ~ kn, the Voigt-type nu of a,
   // strengths ~ nb, UCS/TS ~ r^0.3).
@@ -130,6 +145,10 @@ struct CalibrationOptions {
   Moduli moduli = Moduli::elastic;
   StrainMeasure strain = StrainMeasure::gauge;
   int max_iterations = 10;
+  Search search = Search::secant, after_stall = Search::cobyla;
+  // The packings the objective averages over (specimen.seed of each; every property the mean over
+  // them); empty: the scene's one packing.
+  std::vector<std::uint64_t> seeds;
   std::function<StaticTests(const nlohmann::json& scene)> run_tests;
   std::function<void(const CalibrationStep&)> on_step;
 };

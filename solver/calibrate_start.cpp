@@ -178,15 +178,39 @@ bool given(double v) { return !std::isnan(v); }
 
 }  // namespace
 
+TableGeometry table_geometry(double diameter_m, double thickness_m, double r_mean_m, double scale) {
+  // The table's specimen: 12.7 x 12.7 mm, mean drawn radius 0.1875 mm x 3, 2,052 particles.
+  constexpr double kD = 12.7e-3, kT = 12.7e-3, kR = 0.1875e-3 * 3.0, kN = 2052.0;
+  TableGeometry g;
+  g.r_mean_m = r_mean_m;
+  g.scale = scale;
+  g.particles = kN * (diameter_m * diameter_m * thickness_m) / (kD * kD * kT) * std::pow(kR / r_mean_m, 3.0);
+  return g;
+}
+
+double nu_offset(StrainMeasure s, double particles) {
+  // Mean over packing seeds 1-3 of the elastic nu at ks/kn 0.02 and 0.1 less the table's there
+  // (studies/calibration/nu_reach.py): gauge +0.056 / +0.0245 / +0.001, platen -0.0195 / -0.010 /
+  // -0.004 at 256 / 608 / 2,052 particles.
+  const double n[3] = {256.0, 608.0, 2052.0};
+  const double gauge[3] = {0.056, 0.0245, 0.001}, platen[3] = {-0.0195, -0.010, -0.004};
+  const double* d = s == StrainMeasure::gauge ? gauge : platen;
+  if (!(particles > n[0])) return d[0];
+  if (particles >= n[2]) return d[2];
+  const std::size_t i = particles < n[1] ? 0 : 1;
+  const double w = std::log(particles / n[i]) / std::log(n[i + 1] / n[i]);
+  return (1.0 - w) * d[i] + w * d[i + 1];
+}
+
 ContactPoint table_start(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s,
                          const TableGeometry& g, const ContactPoint& from, const RatioBounds& b) {
   const std::string e_col = table_column(kE, m, s), nu_col = table_column(kNu, m, s);
+  const double nu_table = targets[kNu] - nu_offset(s, g.particles);  // the table's nu at that point
   double a = std::clamp(from.ks_MN_per_m / from.kn_MN_per_m, b.a_lo, b.a_hi);
   double r = std::clamp(from.sb_N / from.nb_N, b.r_lo, b.r_hi);
   const bool both = given(targets[kUcs]) && given(targets[kTs]);
   for (int pass = 0; pass < 3; ++pass) {  // a and r are coupled a little: solve them in turn
-    if (given(targets[kNu]))
-      a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], b.a_lo, b.a_hi);
+    if (given(targets[kNu])) a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -nu_table, b.a_lo, b.a_hi);
     if (both)
       r = solve_1d([&](double x) { return std::log(t.value("UCS_n", a, x) / t.value("TS_n", a, x)); },
                    std::log(targets[kUcs] / targets[kTs]), b.r_lo, b.r_hi);
@@ -226,14 +250,19 @@ Slopes table_slopes(const ScalingTable& t, Moduli m, StrainMeasure s, const Cont
   return d;
 }
 
-std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s) {
+std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s,
+                        const TableGeometry& g) {
+  const double offset = nu_offset(s, g.particles);
   if (given(targets[kNu])) {
-    const auto [lo, hi] = t.range(table_column(kNu, m, s));
+    auto [lo, hi] = t.range(table_column(kNu, m, s));
+    lo += offset;
+    hi += offset;
     const double v = targets[kNu];
     if (v > hi + 0.02 || v < lo - 0.02)
       return "nu=" + num(v) + " is out of the contact-bonded model's reach: its " + moduli_name(m) + " " +
              strain_name(s) + " nu spans " + num(lo) + "-" + num(hi) + " over ks/kn " + num(t.a().front(), 2) + "-" +
-             num(t.a().back(), 2) + " (" + num(v > hi ? v - hi : lo - v) + (v > hi ? " above" : " below") + " it)";
+             num(t.a().back(), 2) + " on about " + std::to_string(std::lround(g.particles)) + " particles (" +
+             num(v > hi ? v - hi : lo - v) + (v > hi ? " above" : " below") + " it)";
   }
   if (given(targets[kUcs]) && given(targets[kTs])) {
     auto [lo, hi] = t.ratio_range();
@@ -245,8 +274,8 @@ std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli
       hi = -1e300;
       for (int i = 0; i <= 60; ++i) {
         const double r = t.r().front() * std::pow(t.r().back() / t.r().front(), i / 60.0);
-        const double a =
-            solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -targets[kNu], t.a().front(), t.a().back());
+        const double a = solve_1d([&](double x) { return -t.value(nu_col, x, r); }, -(targets[kNu] - offset),
+                                  t.a().front(), t.a().back());
         const double q = t.value("UCS_n", a, r) / t.value("TS_n", a, r);
         lo = std::min(lo, q);
         hi = std::max(hi, q);

@@ -42,21 +42,32 @@ const char* scaling_table_csv();      // its text
 // The table's column of E (kE) or nu (kNu) in a measure (e.g. "E_elastic_gauge_n"), or of UCS / TS.
 std::string table_column(std::size_t k, Moduli m, StrainMeasure s);
 
-// What a scene's packing looks like to the table: the mean drawn radius (m) and the resolution
-// scale, from the resolved scene.
+// What a scene's packing looks like to the table: the mean drawn radius (m), the resolution scale
+// and the particle count it will have (estimated before the packing is made: the table's 2,052
+// particles times the specimen's volume over the table's, over (r_mean / the table's)^3).
 struct TableGeometry {
-  double r_mean_m = 0.0, scale = 1.0;
+  double r_mean_m = 0.0, scale = 1.0, particles = 2052.0;
 };
+TableGeometry table_geometry(double diameter_m, double thickness_m, double r_mean_m, double scale);
+TableGeometry scene_geometry(const nlohmann::json& scene);  // of a scene's specimen (calibrate.cpp)
 
-// The table's solution of the targets: a from nu, r from UCS / TS, kn from E, nb from TS (else
+// How far the specimen's nu lies above the table's (2,052 particles) at the same a and r: the
+// coarser the packing, the higher its mid-height gauge reads nu and the lower its platen nu
+// (measured at 256, 608 and 2,052 particles over three packing seeds, docs/calibration.md; linear
+// in log particles between, the end values beyond).
+double nu_offset(StrainMeasure s, double particles);
+
+// The table's solution of the targets (nu less the specimen's nu_offset): a from nu, r from UCS / TS, kn from E, nb from TS (else
 // UCS); parameters without a target keep `from`'s. The packing: genesis with the start's kn at
 // from's genesis overlap (from's pressure times kn / from's genesis kn).
 ContactPoint table_start(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s,
                          const TableGeometry& g, const ContactPoint& from, const RatioBounds& b);
 // d y / d x of the table at a point (calibrate.hpp Slopes).
 Slopes table_slopes(const ScalingTable& t, Moduli m, StrainMeasure s, const ContactPoint& p);
-// Empty when the targets lie in the table's reach (nu within 0.02, UCS / TS within 15 %), else the
-// message that names the target, the reach and the distance.
-std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s);
+// Empty when the targets lie in the table's reach at the specimen's particle count (nu within 0.02
+// of the table's range moved by nu_offset, UCS / TS within 15 %), else the message that names the
+// target, the reach and the distance.
+std::string table_reach(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s,
+                        const TableGeometry& g);
 
 }  // namespace shpb::solver

@@ -369,3 +369,129 @@ TEST(CalibrateJobs, TwoJobsGiveTheNumbersOfOne) {
   EXPECT_EQ(one, two);  // exact: the same runs, in two processes
   std::filesystem::remove_all(dir);
 }
+
+namespace {
+
+// The smooth model with a strength that answers nb 2.5 times as strongly as the secant's kept unit
+// slope says: its steps overshoot by 1.5x and never come nearer, so they stall.
+Properties steep_model(const ContactPoint& p) {
+  Properties m = model(p);
+  m[kUcs] = 12.0 * std::pow(p.nb_N, 2.5) * std::pow(p.sb_N / p.nb_N, 0.5);
+  return m;
+}
+
+}  // namespace
+
+// Where the secant steps stall, NLopt's COBYLA goes on from the best point and converges; the
+// secant alone does not in the same number of points.
+TEST(CalibrationSearch, NLoptGoesOnWhereTheSecantStalls) {
+  const ContactPoint start{7.0, 2.57, 0.95, 5.5};
+  CalibrationSpec spec;
+  spec.targets = {1.2 * model(start)[kE], NAN, 1.5 * steep_model(start)[kUcs], NAN};
+  spec.tolerances = default_tolerances();
+  spec.max_iterations = 25;
+  spec.after_stall = Search::secant;
+  const CalibrationResult alone = calibrate_search(start, spec, steep_model);
+  EXPECT_FALSE(alone.converged);
+  spec.after_stall = Search::cobyla;
+  int calls = 0;
+  const CalibrationResult r = calibrate_search(start, spec, [&](const ContactPoint& p) {
+    ++calls;
+    return steep_model(p);
+  });
+  ASSERT_TRUE(r.converged) << "distance " << r.steps[r.best].distance << " after " << r.steps.size();
+  EXPECT_TRUE(r.unreachable.empty());
+  EXPECT_EQ(calls, static_cast<int>(r.steps.size()));                          // the best point is not measured again
+  EXPECT_GT(r.steps.size(), static_cast<std::size_t>(spec.stall_points + 1));  // the secant's points, then NLopt's
+  EXPECT_LE(r.steps.size(), static_cast<std::size_t>(spec.max_iterations));
+  EXPECT_EQ(r.best, r.steps.size() - 1);
+  std::cout << "secant alone: distance " << alone.steps[alone.best].distance << " after " << alone.steps.size()
+            << " points; secant + COBYLA: converged after " << r.steps.size() << "\n";
+}
+
+// Each NLopt method alone reaches the smooth model's targets, and a bound that holds nu back stops
+// it with the secant's message.
+TEST(CalibrationSearch, NLoptAloneConvergesAndStopsOnABound) {
+  const ContactPoint start{7.0, 2.57, 0.95, 5.5};
+  for (Search s : {Search::cobyla, Search::bobyqa, Search::sbplx}) {
+    CalibrationSpec spec;
+    const Properties m0 = model(start);
+    spec.targets = {1.1 * m0[kE], m0[kNu] + 0.02, 0.9 * m0[kUcs], NAN};
+    spec.tolerances = default_tolerances();
+    spec.max_iterations = 60;
+    spec.search = s;
+    const CalibrationResult r = calibrate_search(start, spec, model);
+    EXPECT_TRUE(r.converged) << search_name(s) << ": distance " << r.steps[r.best].distance;
+    EXPECT_LE(r.steps.size(), 60u) << search_name(s);
+    std::cout << search_name(s) << ": " << r.steps.size() << " points\n";
+    spec.targets = {NAN, 0.35, NAN, NAN};
+    const CalibrationResult held = calibrate_search(start, spec, [](const ContactPoint& p) {
+      Properties m = model(p);
+      m[kNu] = 0.3 * (1.0 - p.ks_MN_per_m / p.kn_MN_per_m);  // at most 0.294 inside the bounds
+      return m;
+    });
+    EXPECT_FALSE(held.converged) << search_name(s);
+    EXPECT_NE(held.unreachable.find("nu=0.350"), std::string::npos) << search_name(s) << ": " << held.unreachable;
+    EXPECT_NE(held.unreachable.find("lower bound"), std::string::npos) << search_name(s) << ": " << held.unreachable;
+    for (const CalibrationStep& st : held.steps) EXPECT_GE(st.point.ks_MN_per_m / st.point.kn_MN_per_m, 0.02 - 1e-12);
+  }
+}
+
+// The reach in nu follows the specimen's particle count: a coarse gauge reads nu higher (0.30 is
+// in reach at 256 particles and refused at 2,052), and the geometry estimates the count.
+TEST(ScalingTable, NuReachFollowsTheParticleCount) {
+  const ScalingTable& t = scaling_table();
+  const double n = NAN;
+  const TableGeometry coarse = scene_geometry(coarse_scene(6.0)), fine = scene_geometry(coarse_scene(3.0));
+  EXPECT_NEAR(coarse.particles, 256.0, 8.0);  // measured 256
+  EXPECT_NEAR(fine.particles, 2052.0, 30.0);  // measured 2,052
+  EXPECT_NEAR(nu_offset(StrainMeasure::gauge, 256.0), 0.056, 1e-12);
+  EXPECT_NEAR(nu_offset(StrainMeasure::gauge, 1e5), 0.001, 1e-12);
+  EXPECT_NEAR(nu_offset(StrainMeasure::platen, 608.0), -0.010, 1e-12);
+  const Properties nu30 = {n, 0.30, n, n}, nu33 = {n, 0.33, n, n};
+  EXPECT_EQ(table_reach(t, nu30, Moduli::elastic, StrainMeasure::gauge, coarse), "");
+  EXPECT_EQ(table_reach(t, nu33, Moduli::elastic, StrainMeasure::gauge, coarse), "");
+  const std::string refused = table_reach(t, nu33, Moduli::elastic, StrainMeasure::gauge, fine);
+  EXPECT_NE(refused.find("nu=0.330 is out of the contact-bonded model's reach"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("on about 20"), std::string::npos) << refused;
+  // The start's ks/kn at 256 particles is the table's for the target less the offset (a higher a).
+  const ContactPoint from = contact_point(coarse_scene(6.0));
+  const ContactPoint a256 = table_start(t, nu30, Moduli::elastic, StrainMeasure::gauge, coarse, from, RatioBounds{});
+  const ContactPoint a2052 =
+      table_start(t, {n, 0.26, n, n}, Moduli::elastic, StrainMeasure::gauge, fine, from, RatioBounds{});
+  EXPECT_GT(a256.ks_MN_per_m / a256.kn_MN_per_m, a2052.ks_MN_per_m / a2052.kn_MN_per_m);
+}
+
+// Every exit of `shpb calibrate --target` on the 256-particle specimen, one or two points each:
+// 0 within tolerance, 1 not, 2 a bad flag, 3 held by a bound (the platen nu of this packing is at
+// most about 0.21: 0.235 is inside the table's reach but not this specimen's).
+TEST(CalibrateJobs, EveryExitOfTheTargetSearch) {
+  const std::filesystem::path dir =
+      std::filesystem::temp_directory_path() / ("shpb-cal-exits-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const json scene = {
+      {"type", "static_ucs"},
+      {"specimen", {{"preset", "paper"}, {"diameter_mm", 6.35}, {"thickness_mm", 6.35}, {"resolution_scale", 3.0}}},
+      {"loading", {{"platen_speed_m_per_s", 0.05}}}};
+  std::ofstream(dir / "small.json") << scene.dump();
+  auto calibrate = [&](const std::string& flags, std::string& err) {
+    const std::string cmd = std::string(SHPB_EXE) + " calibrate " + (dir / "small.json").string() + " " + flags +
+                            " > " + (dir / "out.txt").string() + " 2> " + (dir / "err.txt").string();
+    const int status = std::system(cmd.c_str());
+    std::ifstream in(dir / "err.txt");
+    err.assign((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  std::string err;
+  EXPECT_EQ(calibrate("--target E_GPa=25 --tolerance E_GPa=0.5 --max-iterations 1", err), 0) << err;
+  EXPECT_EQ(calibrate("--target E_GPa=25 --tolerance E_GPa=0.0001 --max-iterations 1", err), 1) << err;
+  EXPECT_EQ(calibrate("--target E_GPa=25 --search newton", err), 2) << err;
+  EXPECT_NE(err.find("--search"), std::string::npos) << err;
+  EXPECT_EQ(calibrate("--seeds 1,2", err), 2) << err;
+  EXPECT_NE(err.find("shpb calibrate: --seeds needs --target"), std::string::npos) << err;
+  EXPECT_EQ(calibrate("--target nu=0.235 --strain platen --max-iterations 4", err), 3) << err;
+  EXPECT_NE(err.find("shpb calibrate: nu=0.235 is out of the contact-bonded model's reach: at ks/kn = 0.020"),
+            std::string::npos)
+      << err;
+  std::filesystem::remove_all(dir);
+}

@@ -225,8 +225,8 @@ void calibrate_rock(const RockCase& rock, int max_points) {
 }  // namespace
 
 // Four rocks across the range, each from the defaults on a coarse specimen (published-style static
-// values; E and nu are the mid-height gauge's elastic moduli, the default). Three properties each:
-// UCS and TS together do not settle on specimens this small (docs/calibration.md).
+// values; E and nu are the mid-height gauge's elastic moduli, the default). Three properties each on
+// 256 particles: UCS and TS together do not settle on specimens this small (docs/calibration.md).
 TEST(CalibrateRocks, WeakSandstone) {
   const double n = NAN;
   calibrate_rock({"weak sandstone", {13.8, n, 52.0, n}, default_tolerances()}, 6);
@@ -247,6 +247,12 @@ TEST(CalibrateRocks, Limestone) {
 TEST(CalibrateRocks, StrongGranite) {
   const double n = NAN;
   calibrate_rock({"strong granite", {70.0, 0.22, 250.0, n}, default_tolerances()}, 8);
+}
+
+// All four targets: on 608 particles the Brazilian TS settles enough for UCS and TS together (on
+// 256 it does not, with any search or with seed means: docs/calibration.md).
+TEST(CalibrateRocks, SandstoneAllFourOn608Particles) {
+  calibrate_rock({"weak sandstone, all four", {13.8, 0.20, 52.0, 5.5}, default_tolerances(), 4.5}, 8);
 }
 
 // specimen.genesis_kn_MN_per_m keeps one packing while kn changes: the same particles and bonds,

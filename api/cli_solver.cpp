@@ -303,8 +303,9 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
       "Runs the static UCS and Brazilian tests of the scene's packing and prints E, nu, UCS and TS\n"
       "beside the paper's Table 4 (E and nu as tangent50, elastic and secant50). With --target it\n"
       "starts from the model's measured scalings (studies/calibration/scalings.csv), ties the genesis\n"
-      "pressure to kn, searches kn, ks/kn, nb, sb (bounded Broyden), prints every point it measured\n"
-      "and its errors, the best point in every measure, and ends with the scene's 'specimen' and\n"
+      "pressure to kn, searches kn, ks/kn, nb, sb (bounded secant steps, then NLopt COBYLA where they\n"
+      "stall; --search), prints every point it measured and its errors, the best point in every\n"
+      "measure, and ends with the scene's 'specimen' and\n"
       "'contact' blocks as JSON (every key the run needs); exit 0 within tolerance, 1 not, 2 for a\n"
       "bad flag or a target outside the bonded model's reach, 3 when the search meets a bound.");
 }

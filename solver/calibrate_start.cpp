@@ -190,7 +190,7 @@ TableGeometry table_geometry(double diameter_m, double thickness_m, double r_mea
 
 double nu_offset(StrainMeasure s, double particles) {
   // Mean over packing seeds 1-3 of the elastic nu at ks/kn 0.02 and 0.1 less the table's there
-  // (studies/calibration/nu_reach.py): gauge +0.056 / +0.0245 / +0.001, platen -0.0195 / -0.010 /
+  // (studies/calibration/nu_reach.py, docs/calibration.md): gauge +0.056 / +0.0245 / +0.001, platen -0.0195 / -0.010 /
   // -0.004 at 256 / 608 / 2,052 particles.
   const double n[3] = {256.0, 608.0, 2052.0};
   const double gauge[3] = {0.056, 0.0245, 0.001}, platen[3] = {-0.0195, -0.010, -0.004};

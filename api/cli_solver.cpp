@@ -419,7 +419,11 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
   };
   if (f.seeds.size() > 16)
     throw UsageError("--seeds: " + std::to_string(f.seeds.size()) + " seeds: expected at most 16");
-  for (int seed : f.seeds) o.seeds.push_back(static_cast<std::uint64_t>(seed));
+  for (int seed : f.seeds) {
+    if (std::find(o.seeds.begin(), o.seeds.end(), static_cast<std::uint64_t>(seed)) != o.seeds.end())
+      throw UsageError("--seeds: " + std::to_string(seed) + " is given twice: expected distinct seeds");
+    o.seeds.push_back(static_cast<std::uint64_t>(seed));
+  }
   const std::size_t plus = f.search.find('+');
   o.search = method(f.search.substr(0, plus));
   o.after_stall = plus == std::string::npos ? solver::Search::secant : method(f.search.substr(plus + 1));
@@ -453,7 +457,12 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
     out << "calibrating " << f.moduli << " " << f.strain << " E and nu; targets";
     for (std::size_t k = 0; k < 4; ++k)
       if (!std::isnan(o.targets[k])) out << " " << solver::kPropertyNames[k] << "=" << o.targets[k];
-    out << "; start from the scalings table, one packing (genesis at the start's kn, pressure in GPa); kn, ks in "
+    if (!o.seeds.empty()) {
+      out << "; the means over packing seeds";
+      for (std::size_t i = 0; i < o.seeds.size(); ++i) out << (i ? "," : " ") << o.seeds[i];
+    }
+    out << "; start from the scalings table, one packing" << (o.seeds.empty() ? "" : " per seed")
+        << " (genesis at the start's kn, pressure in GPa); kn, ks in "
            "MN/m, nb, sb in N at the scene's resolution scale\n";
     o.on_step = [&](const solver::CalibrationStep& s) {
       out << step_line(index++, s, o.targets) << "\n" << std::flush;

@@ -501,3 +501,32 @@ TEST(CalibrateJobs, EveryExitOfTheTargetSearch) {
       << err;
   std::filesystem::remove_all(dir);
 }
+
+// --seeds: every point runs each seed's packing, and the search meets the targets with the means
+// (a fake static test whose E is 2 kn plus a seed-dependent -1, 0, +1 GPa).
+TEST(CalibrationSearch, SeedMeansAreWhatTheTargetsMeet) {
+  CalibrationOptions o;
+  o.targets = {20.0, NAN, NAN, NAN};
+  o.seeds = {1, 2, 3};
+  std::vector<std::uint64_t> seen;
+  o.run_tests = [&](const json& s) {
+    const std::uint64_t seed = s.at("specimen").at("seed").get<std::uint64_t>();
+    seen.push_back(seed);
+    const double kn = s.at("contact").at("kn_MN_per_m").get<double>();
+    StaticTests t;
+    t.ucs = {{"E_elastic_gauge_GPa", 2.0 * kn + (static_cast<double>(seed) - 2.0)},
+             {"nu_elastic_gauge", 0.2},
+             {"peak_stress_MPa", 100.0 + static_cast<double>(seed)}};
+    t.brazilian = {{"peak_stress_MPa", 10.0}};
+    return t;
+  };
+  const CalibrationResult r = calibrate_to_target(coarse_scene(), o);
+  ASSERT_TRUE(r.converged) << r.steps[r.best].distance;
+  ASSERT_EQ(seen.size(), 3 * r.steps.size());
+  for (std::size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], i % 3 + 1);
+  const CalibrationStep& best = r.steps[r.best];
+  EXPECT_NEAR(best.measured[kE], 2.0 * best.point.kn_MN_per_m, 1e-9);  // the mean: the seed terms cancel
+  EXPECT_NEAR(r.best_tests.at("UCS_MPa").get<double>(), 102.0, 1e-9);
+  EXPECT_EQ(r.best_tests.at("seeds"), json({1, 2, 3}));
+  EXPECT_FALSE(r.block.at("specimen").contains("seed"));  // the block is for a study over the seeds
+}

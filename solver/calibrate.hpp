@@ -134,9 +134,10 @@ using MeasureFn = std::function<Properties(const ContactPoint&)>;
 CalibrationResult calibrate_search(const ContactPoint& start, const CalibrationSpec& spec, const MeasureFn& measure,
                                    const std::function<void(const CalibrationStep&)>& on_step = {});
 
-// The whole calibration of a scene: targets checked against the scalings table (out of reach:
-// CalibrationUnreachable before any run), the start from the table, one packing made at the
-// start's kn with the genesis pressure that keeps the scene's genesis overlap 4 sigma_0 r / kn, rock_modulus_GPa / rock_poisson set to the E / nu targets
+// The whole calibration of a scene: targets checked against the scalings table at the specimen's
+// particle count (out of reach: CalibrationUnreachable before any run), the start from the table,
+// one packing (per seed) made at the start's kn with the genesis pressure that keeps the scene's
+// genesis overlap 4 sigma_0 r / kn, rock_modulus_GPa / rock_poisson set to the E / nu targets
 // where the scene gives none, then calibrate_search. `run_tests` runs the static tests of a scene
 // (empty: run_static_tests in this process).
 struct CalibrationOptions {

@@ -57,9 +57,10 @@ TableGeometry scene_geometry(const nlohmann::json& scene);  // of a scene's spec
 // in log particles between, the end values beyond).
 double nu_offset(StrainMeasure s, double particles);
 
-// The table's solution of the targets (nu less the specimen's nu_offset): a from nu, r from UCS / TS, kn from E, nb from TS (else
-// UCS); parameters without a target keep `from`'s. The packing: genesis with the start's kn at
-// from's genesis overlap (from's pressure times kn / from's genesis kn).
+// The table's solution of the targets (nu less the specimen's nu_offset): a from nu, r from
+// UCS / TS, kn from E, nb from TS (else UCS); parameters without a target keep `from`'s. The
+// packing: genesis with the start's kn at from's genesis overlap (from's pressure times kn / from's
+// genesis kn).
 ContactPoint table_start(const ScalingTable& t, const Properties& targets, Moduli m, StrainMeasure s,
                          const TableGeometry& g, const ContactPoint& from, const RatioBounds& b);
 // d y / d x of the table at a point (calibrate.hpp Slopes).

@@ -83,7 +83,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
       {{"calibrate", "--jsn", "s.json"},
        "shpb calibrate: unknown flag --jsn (expected one of: --help, --json, --packing-cache, --out, --target, "
        "--moduli, "
-       "--strain, --tolerance, --max-iterations, --jobs)\n"},
+       "--strain, --tolerance, --max-iterations, --search, --seeds, --jobs)\n"},
   };
   for (const auto& [args, line] : cases) {
     const Outcome r = run_shpb(args);

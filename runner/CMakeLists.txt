@@ -23,11 +23,13 @@ add_library(shpb_runner STATIC
   export_latex.cpp
   export_json.cpp
   export_svg.cpp
-  fit.cpp
+  fit_spec.cpp
+  fit_search.cpp
+  fit_report.cpp
 )
 target_include_directories(shpb_runner PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(shpb_runner PUBLIC SQLite::SQLite3 PkgConfig::HTTPLIB nlohmann_json::nlohmann_json Threads::Threads)
-# fit.cpp: NLopt for the multi-parameter search, Eigen for its covariance.
+# fit_search.cpp: NLopt for the multi-parameter search, Eigen for its covariance.
 find_package(NLopt REQUIRED)
 target_link_libraries(shpb_runner PRIVATE NLopt::nlopt Eigen3::Eigen)
 add_subdirectory(figures)

@@ -1,5 +1,6 @@
-// runner/fit: fitting rate parameters (beta'_n, beta'_s tied or free, optionally tau) so that simulations
-// match measured targets, one study per iteration, through the queue.
+// runner/fit: fitting rate parameters (beta'_n, beta'_s tied or free, optionally tau) so that
+// simulations match measured targets, one study per iteration, through the queue. The fit file and
+// the studies are fit_spec.cpp, the search fit_search.cpp, the report fit_report.cpp.
 //
 // A fit file (JSON; every key but "base" and "targets" optional; unknown keys are errors):
 //   { "name": "wave2-dif",

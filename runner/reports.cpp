@@ -32,6 +32,7 @@ std::vector<TableRow> Reports::table_rows(int64_t study_id) {
       "r.strain_rate_2_per_s, r.strain_rate_3_per_s, r.loading_rate_GPa_per_s, r.equilibrium_error, "
       "r.equilibrium_ok, r.wall_s, r.energy_error, COALESCE(st.state, ''), "
       "CASE WHEN r.state='done' THEN json_extract(r.result, ?) END, "
+      "CASE WHEN r.state='done' THEN json_extract(r.result, ?) END, "
       "CASE WHEN r.state='done' THEN json_extract(r.result, ?) END "
       "FROM study_run sr JOIN run r ON r.id = sr.run_id LEFT JOIN run st ON st.id = sr.static_run_id "
       "WHERE sr.study_id=? AND sr.role='run' ORDER BY sr.position");
@@ -41,7 +42,10 @@ std::vector<TableRow> Reports::table_rows(int64_t study_id) {
     for (char c : key) p += c == '"' ? std::string("\"\"") : std::string(1, c);
     return key.empty() ? std::string("$.\"\"") : p + "\"";
   };
-  s.bind(1, path(results_.dif_lower_bound.key)).bind(2, path(results_.dif_bound_reason.key)).bind(3, study_id);
+  s.bind(1, path(results_.dif_lower_bound.key))
+      .bind(2, path(results_.dif_bound_reason.key))
+      .bind(3, path(results_.record_transmitted_rms.key))
+      .bind(4, study_id);
   std::vector<TableRow> rows;
   while (s.step()) {
     TableRow t;
@@ -64,6 +68,7 @@ std::vector<TableRow> Reports::table_rows(int64_t study_id) {
     t.static_state = s.text(16);
     if (!s.is_null(17)) t.dif_lower_bound = s.int64(17) != 0;  // JSON true/false read as 1/0
     if (!s.is_null(18)) t.dif_bound_reason = s.text(18);
+    t.record_transmitted_rms = s.opt_real(19);
     rows.push_back(std::move(t));
   }
   return rows;

@@ -29,7 +29,8 @@ struct TableRow {
   std::optional<bool> equilibrium_ok;
   std::optional<bool> dif_lower_bound;  // the strength is only a lower bound (dif_bound_reason says why)
   std::string dif_bound_reason;
-  std::string static_state;  // "" when the run has no reference
+  std::optional<double> record_transmitted_rms;  // record-driven runs: the transmitted wave's relative RMS
+  std::string static_state;                      // "" when the run has no reference
 };
 
 class Reports {

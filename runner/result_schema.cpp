@@ -36,6 +36,7 @@ const Slot kSlots[] = {
     {"energy_error", &ResultSchema::energy_error, "1"},
     {"dif_lower_bound", &ResultSchema::dif_lower_bound, "bool", -kInf, kInf, true},
     {"dif_bound_reason", &ResultSchema::dif_bound_reason, "text", -kInf, kInf, true},
+    {"record_transmitted_rms", &ResultSchema::record_transmitted_rms, "1", 0, kInf, true},
 };
 
 std::string show(const nlohmann::json& v) {
@@ -83,6 +84,7 @@ ResultSchema result_keys_schema() {
   r.energy_error = {K::kEnergyError, "1"};
   r.dif_lower_bound = {K::kDifIsLowerBound, "bool"};
   r.dif_bound_reason = {K::kDifBoundReason, "text"};
+  r.record_transmitted_rms = {K::kRecordTransmittedRms, "1"};
   return r;
 }
 

@@ -41,8 +41,9 @@ struct ResultSchema {
   ResultField wall_time;          // s, the run's computing time
   ResultField energy_error;       // 1
   // Optional (an empty key: the solver does not report it; the table's cell stays empty):
-  ResultField dif_lower_bound;   // bool: the strength (and so the DIF) is only a lower bound
-  ResultField dif_bound_reason;  // text: why, when it is
+  ResultField dif_lower_bound;         // bool: the strength (and so the DIF) is only a lower bound
+  ResultField dif_bound_reason;        // text: why, when it is
+  ResultField record_transmitted_rms;  // 1: a record-driven run's transmitted-wave RMS over the recorded peak
 };
 
 // The schema of the result keys named in solver/io/result_keys.hpp: what the solver writes, and the

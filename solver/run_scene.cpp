@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "solver/fnv1a.hpp"
+#include "solver/io/result_keys.hpp"
 #include "solver/input_file.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/io/packing_file.hpp"
@@ -172,8 +173,10 @@ json run_scene(const json& scene, const RunOptions& options) {
   result["cost_estimate"] = cost_estimate_json(estimate);
   result["threads"] = options.threads;
   // A run driven by a lab record carries its comparison with it (solver/records).
-  if (json comparison = records::record_comparison(rec, options.out_dir); !comparison.is_null())
+  if (json comparison = records::record_comparison(rec, options.out_dir); !comparison.is_null()) {
+    result[result_keys::kRecordTransmittedRms] = comparison["transmitted"]["rms_over_measured_peak"];
     result["record_comparison"] = std::move(comparison);
+  }
   if (!options.out_dir.empty()) {
     std::filesystem::create_directories(options.out_dir);
     write_run_h5(rec, result, options.out_dir / "run.h5");

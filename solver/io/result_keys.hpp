@@ -23,6 +23,11 @@ inline constexpr const char* kDifBoundReason = "dif_bound_reason";
 inline constexpr const char* kStaticStrength = "static_strength_MPa";
 inline constexpr const char* kDif = "DIF";
 
+// Record-driven runs (run_scene.cpp, from records/record_analysis.cpp's comparison): the RMS of the
+// simulated minus the recorded transmitted bar strain over the comparison window, on the record's
+// time base, over the recorded transmitted peak's magnitude (dimensionless).
+inline constexpr const char* kRecordTransmittedRms = "record_transmitted_rms";
+
 // Static kinds (scenes/platen_rig.cpp): the peak stress is the static strength of a reference run.
 inline constexpr const char* kPeakStress = "peak_stress_MPa";
 

@@ -327,6 +327,11 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
   j["window_us"] = {ta * 1e6, tb * 1e6};
   j["reflected"] = wave_comparison(sim.reflected, rec.faces.reflected, ta, tb, 1e6, "microstrain");
   j["transmitted"] = wave_comparison(sim.transmitted, rec.faces.transmitted, ta, tb, 1e6, "microstrain");
+  {  // the fit's objective term: on the record's samples, relative to the recorded peak
+    const double rms = rms_difference(rec.faces.transmitted, sim.transmitted, ta, tb).first;
+    const double peak = std::abs(extreme(rec.faces.transmitted, ta, tb).first);
+    j["transmitted"]["rms_over_measured_peak"] = peak > 0 ? rms / peak : 0.0;
+  }
   j["specimen_stress"] = wave_comparison(simulated.stress_Pa, meas.stress_Pa, ta, tb, 1e-6, "MPa");
   j["definitions"] = meas.fields["definitions"];
   j["options"] = meas.fields["options"];

@@ -16,11 +16,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/cli_record.hpp"
 #include "runner/fit.hpp"
 #include "runner/pool.hpp"
 #include "runner/store.hpp"
 #include "runner/study.hpp"
 #include "solver/input_file.hpp"
+#include "solver/records/record_analysis.hpp"
 
 namespace shpb::api {
 
@@ -103,6 +105,8 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
   runner::SceneOps ops = cli_ops;
   ops.policy.files_allowed = true;
   ops.policy.base_dir = fs::path(f.file).parent_path().string();
+  // Record targets: their records (relative to the fit file) read and analysed before anything is stored.
+  if (errors.empty()) rf::resolve_record_targets(spec, ops.policy.base_dir, read_record_target, errors);
   rf::FitOptions options;
   for (int h : f.hold_out) {
     if (static_cast<size_t>(h) >= spec.targets.size() && errors.empty())
@@ -221,6 +225,56 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
 }
 
 }  // namespace
+
+// A record target's record: its scene.json (beside record.json, as `shpb record import` wrote it)
+// and its strength analysed as `shpb record analyse` does, in the target's definitions.
+runner::fit::RecordData read_record_target(const std::string& record_json, const json& analysis) {
+  namespace rf = runner::fit;
+  namespace fs = std::filesystem;
+  namespace rec = solver::records;
+  const auto choice = [&](const char* key, std::initializer_list<const char*> allowed) -> std::string {
+    if (!analysis.contains(key)) return "";
+    std::string list;
+    for (const char* a : allowed) {
+      if (analysis[key] == a) return a;
+      list += (list.empty() ? "" : ", ") + std::string(a);
+    }
+    throw rf::RecordPathError(std::string("/analysis/") + key,
+                              "expected one of " + list + ", got " + analysis[key].dump().substr(0, 40));
+  };
+  const auto fraction = [&](const char* key) -> double {
+    if (!analysis.contains(key)) return 0.0;
+    const json& v = analysis[key];
+    if (!v.is_number() || !(v.get<double>() > 0) || !(v.get<double>() <= 1))
+      throw rf::RecordPathError(std::string("/analysis/") + key,
+                                "expected a fraction of the peak stress in (0, 1], got " + v.dump().substr(0, 40));
+    return v.get<double>();
+  };
+  const std::string definitions = choice("definitions", {"model", "isrm"});
+  const std::string stress = choice("stress", {"back", "front", "mean"});
+  const std::string strain_rate = choice("strain_rate", {"reflected", "three_wave"});
+  const std::string loading_rate = choice("loading_rate", {"rise", "linear_fit"});
+  const double from = fraction("rate_rise_from"), to = fraction("rate_rise_to");
+  const rec::StoredRecord r = rec::load_stored_record(record_json);
+  const rec::AnalysisOptions o = analysis_choices(r.options, definitions, stress, strain_rate, loading_rate, from, to);
+  if (!(o.rise_from < o.rise_to))
+    throw rf::RecordPathError("/analysis/rate_rise_from", "expected rate_rise_from < rate_rise_to, got " +
+                                                              std::to_string(o.rise_from) + " and " +
+                                                              std::to_string(o.rise_to));
+  const rec::WaveAnalysis a = rec::analyse_waves(r.faces, r.bars, r.specimen, o);
+  const fs::path scene_file = fs::path(record_json).parent_path() / "scene.json";
+  rf::RecordData d;
+  try {
+    d.scene = json::parse(solver::read_input_file(scene_file.string(), 1024 * 1024));
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("its scene.json (written by shpb record import beside record.json): " +
+                                std::string(e.what()));
+  }
+  d.strength_MPa = a.strength_Pa / 1e6;
+  d.strain_rate_2_per_s = a.strain_rate[1];
+  d.definitions = a.fields.value("definitions", json());
+  return d;
+}
 
 void add_fit_command(CLI::App& root, std::ostream& out, std::ostream& err, const runner::SceneOps& ops,
                      Chosen& chosen) {

@@ -109,19 +109,8 @@ int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
     std::filesystem::path file(f.dir);
     if (std::filesystem::is_directory(file)) file /= "record.json";
     const rec::StoredRecord r = rec::load_stored_record(file);
-    rec::AnalysisOptions o = r.options;  // the definitions chosen at import
-    if (!f.definitions.empty()) {
-      const double window = o.window_end_s, from = o.rise_from, to = o.rise_to;
-      o = f.definitions == "isrm" ? rec::isrm_options() : rec::AnalysisOptions{};
-      o.window_end_s = window;
-      o.rise_from = from;
-      o.rise_to = to;
-    }
-    if (f.rise_from > 0) o.rise_from = f.rise_from;
-    if (f.rise_to > 0) o.rise_to = f.rise_to;
-    if (!f.stress.empty()) o.stress = f.stress;
-    if (!f.strain_rate.empty()) o.strain_rate = f.strain_rate;
-    if (!f.loading_rate.empty()) o.loading_rate = f.loading_rate;
+    const rec::AnalysisOptions o =
+        analysis_choices(r.options, f.definitions, f.stress, f.strain_rate, f.loading_rate, f.rise_from, f.rise_to);
     json j = rec::analyse_waves(r.faces, r.bars, r.specimen, o).fields;
     j["definitions_set"] = o.definitions;
     j["record"] = r.summary.value("record", "");
@@ -134,6 +123,24 @@ int cmd_analyse(const AnalyseFlags& f, std::ostream& out, std::ostream& err) {
 }
 
 }  // namespace
+
+rec::AnalysisOptions analysis_choices(const rec::AnalysisOptions& imported, const std::string& definitions,
+                                      const std::string& stress, const std::string& strain_rate,
+                                      const std::string& loading_rate, double rise_from, double rise_to) {
+  rec::AnalysisOptions o = imported;
+  if (!definitions.empty()) {
+    o = definitions == "isrm" ? rec::isrm_options() : rec::AnalysisOptions{};
+    o.window_end_s = imported.window_end_s;
+    o.rise_from = imported.rise_from;
+    o.rise_to = imported.rise_to;
+  }
+  if (rise_from > 0) o.rise_from = rise_from;
+  if (rise_to > 0) o.rise_to = rise_to;
+  if (!stress.empty()) o.stress = stress;
+  if (!strain_rate.empty()) o.strain_rate = strain_rate;
+  if (!loading_rate.empty()) o.loading_rate = loading_rate;
+  return o;
+}
 
 void add_record_commands(CLI::App& root, std::ostream& out, std::ostream& err, Chosen& chosen) {
   CLI::App* group = add_group(root, "record", "lab records: import a gauge record, analyse its waves");

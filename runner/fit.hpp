@@ -18,6 +18,18 @@
 // "set": {"wave.preset": ...}. Targets with "hold_out" (or named by FitOptions::hold_out) are not
 // fitted: they are predicted at the fitted value and at the ends of its interval.
 //
+// A record target runs an imported lab record (`shpb record import`) as the record-driven scene:
+//   {"label": "lab test 1", "record": "DIR/record.json", "strength_MPa": 98.0 (optional),
+//    "analysis": {"definitions": "isrm", "stress": "mean", "strain_rate": "three_wave",
+//                 "loading_rate": "linear_fit", "rate_rise_from": 0.5, "rate_rise_to": 1},
+//    "transmitted_rms": 1.0, "sd": 3.0, "hold_out": false}
+// The record's scene.json (its kind, bars, gauges, specimen size, pulse) with the base's specimen and
+// contact keys over it (resolve_record_targets); the value is the record's own strength as `shpb
+// record analyse` gives it in the target's definitions (the record's own where it names none), unless
+// "strength_MPa" overrides it. "transmitted_rms": WEIGHT adds WEIGHT x (the seed mean of the run's
+// result_keys::kRecordTransmittedRms)^2 to the objective (the NLopt path): the RMS of simulated minus
+// recorded transmitted bar strain over the recorded peak. "record" resolves relative to the fit file.
+//
 // Each iteration is one study: candidates x targets (rows) x seeds (an axis), submitted through the
 // Evaluate callback, which returns the study's table rows once the study has finished. The store
 // computes identical runs once, so a fit that is run again (after a kill) replays its iterations from
@@ -38,9 +50,11 @@
 // Several: the covariance (J^T W J)^-1 of the linearised least squares (W = 1 / s.e.^2), the same t.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -65,6 +79,13 @@ struct Target {
   double value = 0;
   double sd = 0;  // standard error of the value itself
   bool hold_out = false;
+  // Record targets (empty record: a scene target).
+  std::string record;                                  // as the fit file gives it; resolved once read
+  nlohmann::json analysis = nlohmann::json::object();  // definitions the measured strength is analysed in
+  bool value_given = false;                            // "strength_MPa" overrides the record's own strength
+  double rms_weight = 0;                               // "transmitted_rms": the weight of the RMS term
+  double record_strain_rate_2 = NAN;                   // the record's strain rate (2) in those definitions, 1/s
+  nlohmann::json record_definitions;                   // what the record analysis names them (its "definitions")
 };
 
 struct FitSpec {
@@ -84,6 +105,25 @@ struct FitSpec {
 // Parses and checks a fit file; errors carry the path in the file ("/targets/1/dif").
 FitSpec parse_fit_spec(const nlohmann::json& j, std::vector<PathError>& errors);
 
+// What the solver side reads from an imported record for a target (api/cli_fit.cpp injects it).
+struct RecordData {
+  nlohmann::json scene;  // the record's scene.json (as `shpb record import` wrote it)
+  double strength_MPa = NAN, strain_rate_2_per_s = NAN;
+  nlohmann::json definitions;  // the analysis's names of the definitions used
+};
+// Reads the record at `record_json` (resolved) and analyses it in `analysis`; throws
+// std::invalid_argument naming what is wrong (RecordPathError for a bad analysis key's path).
+struct RecordPathError : std::invalid_argument {
+  std::string path;  // relative to the target ("/analysis/stress")
+  RecordPathError(std::string p, const std::string& what) : std::invalid_argument(what), path(std::move(p)) {}
+};
+using RecordReader = std::function<RecordData(const std::string& record_json, const nlohmann::json& analysis)>;
+// Reads every record target (its path relative to base_dir): the target's scene settings (the
+// record's scene, the base's specimen and contact keys kept) and its value. Errors at
+// /targets/K/record (or /targets/K/analysis/KEY), nothing else changed for a bad target.
+void resolve_record_targets(FitSpec& spec, const std::string& base_dir, const RecordReader& reader,
+                            std::vector<PathError>& errors);
+
 // One candidate on one target: the seed statistics of the target's quantity.
 struct PointStat {
   int n = 0;  // done runs with a value
@@ -91,6 +131,9 @@ struct PointStat {
   int n_lower_bound = 0;       // runs whose value is only a lower bound (the pulse set the peak)
   std::vector<double> values;  // per seed, in seed order
   double strain_rate_2 = NAN;  // seed mean of the strain rate by the paper's method (2), 1/s
+  // Record targets: the seed mean and standard error of the transmitted wave's relative RMS.
+  int rms_n = 0;
+  double rms_mean = NAN, rms_se = NAN;
 };
 
 struct Measured {

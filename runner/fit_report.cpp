@@ -27,7 +27,9 @@ json stat_json(const PointStat& s) {
           {"se", n(s.se)},
           {"n_lower_bound", s.n_lower_bound},
           {"values", s.values},
-          {"strain_rate_2_per_s", n(s.strain_rate_2)}};
+          {"strain_rate_2_per_s", n(s.strain_rate_2)},
+          {"transmitted_rms", n(s.rms_mean)},
+          {"transmitted_rms_se", n(s.rms_se)}};
 }
 
 std::string x_text(const FitSpec& spec, const std::vector<double>& x) {
@@ -72,6 +74,13 @@ json result_json(const FitSpec& spec, const FitResult& r) {
                 {"se", n(t.se)},
                 {"relative_residual", n(t.residual / g.value)}};
       if (t.predicted_low) j["at_interval_ends"] = {n(*t.predicted_low), n(*t.predicted_high)};
+      if (!g.record.empty()) {
+        j["record"] = g.record;
+        j["record_definitions"] = g.record_definitions;
+        j["record_strain_rate_2_per_s"] = n(g.record_strain_rate_2);
+        j["value_from"] = g.value_given ? "the fit file's strength_MPa" : "the record's analysis";
+        if (g.rms_weight > 0) j["transmitted_rms_weight"] = g.rms_weight;
+      }
       a.push_back(j);
     }
     return a;
@@ -117,7 +126,7 @@ std::string points_csv(const FitSpec& spec, const FitResult& r) {
   std::ostringstream o;
   o << "iteration,purpose,study";
   for (const auto& p : spec.parameters) o << "," << p.path;
-  o << ",override,target,label,quantity,target_value,n,mean,sd,se,n_lower_bound,residual\n";
+  o << ",override,target,label,quantity,target_value,n,mean,sd,se,n_lower_bound,residual,transmitted_rms\n";
   for (const auto& m : r.points)
     for (size_t k = 0; k < m.targets.size(); ++k) {
       const Target& t = spec.targets[m.targets[k]];
@@ -131,7 +140,7 @@ std::string points_csv(const FitSpec& spec, const FitResult& r) {
       for (char c : t.label) label += c == '"' ? std::string("\"\"") : std::string(1, c);
       o << ",\"" << q << "\"," << m.targets[k] << ",\"" << label << "\"," << t.quantity << "," << num(t.value) << ","
         << s.n << "," << num(s.mean) << "," << num(s.sd) << "," << num(s.se) << "," << s.n_lower_bound << ","
-        << num(s.mean - t.value) << "\n";
+        << num(s.mean - t.value) << "," << num(s.rms_mean) << "\n";
     }
   return o.str();
 }
@@ -177,12 +186,31 @@ std::string summary_markdown(const FitSpec& spec, const FitResult& r) {
       pred += " (" + num(*t.predicted_low, 4) + " to " + num(*t.predicted_high, 4) + " over the interval)";
     if (t.stat.n_lower_bound > 0)
       pred += " [" + std::to_string(t.stat.n_lower_bound) + " of " + std::to_string(t.stat.n) + " lower bounds]";
+    if (std::isfinite(t.stat.rms_mean))
+      pred += "; transmitted RMS " + pm(t.stat.rms_mean, t.stat.rms_se, 3) + " of the recorded peak";
     o << "| " << md(g.label) << " | " << g.quantity << " | " << num(g.value, 4) << " | " << pred << " | "
       << num(t.stat.strain_rate_2, 3) << " | " << num(t.residual, 3) << " (" << num(100 * t.residual / g.value, 3)
       << " %) | " << role << " |\n";
   };
   for (const auto& t : r.fitted) row(t, "fitted");
   for (const auto& t : r.held_out) row(t, "held out (predicted)");
+  bool records = false;
+  for (const auto& g : spec.targets) records |= !g.record.empty();
+  if (records) {
+    o << "\nrecord targets (the simulated strength is the run's own: the model's 1-wave, back-face stress):";
+    for (size_t i = 0; i < spec.targets.size(); ++i) {
+      const Target& g = spec.targets[i];
+      if (g.record.empty()) continue;
+      o << "\n- " << md(g.label) << ": " << md(g.record) << ", "
+        << (g.value_given ? "strength_MPa as given" : "its strength by the record's analysis");
+      if (g.record_definitions.is_object() && g.record_definitions.contains("stress"))
+        o << " (stress: " << md(g.record_definitions["stress"].get<std::string>()) << ")";
+      if (std::isfinite(g.record_strain_rate_2))
+        o << ", measured strain rate (2) " << num(g.record_strain_rate_2, 4) << " 1/s";
+      if (g.rms_weight > 0) o << ", transmitted RMS weight " << num(g.rms_weight, 4);
+    }
+    o << "\n";
+  }
   for (const auto& t : r.fitted)
     if (t.stat.n_lower_bound > 0)
       o << "\nwarning: at the answer " << t.stat.n_lower_bound << " of " << t.stat.n << " seeds of '"

@@ -66,7 +66,8 @@ class Fitter {
   }
 
   FitResult run() {
-    if (spec_.parameters.size() == 1 && fitted_.size() == 1) bracket_search();
+    if (spec_.parameters.size() == 1 && fitted_.size() == 1 && spec_.targets[fitted_[0]].rms_weight == 0)
+      bracket_search();
     else nlopt_search();
     finish();
     return std::move(r_);
@@ -80,6 +81,14 @@ class Fitter {
   std::optional<double> correct_at_;
   FitResult r_;
   int iteration_ = 0;
+
+  // The seed mean of a record target's transmitted-wave RMS (a run without it cannot be fitted on it).
+  double rms_of(const PointStat& s, size_t target) const {
+    if (!std::isfinite(s.rms_mean))
+      throw std::runtime_error("target '" + spec_.targets[target].label +
+                               "' weighs the transmitted RMS, but its runs report none (record-driven runs do)");
+    return s.rms_mean;
+  }
 
   double combined_se(const PointStat& s, size_t target) const {
     const double sd = spec_.targets[target].sd;
@@ -240,7 +249,12 @@ class Fitter {
   }
 
   void nlopt_search() {
-    r_.method = "NLopt LN_BOBYQA (bounded, derivative-free) on sum((mean - target) / target)^2";
+    bool any_rms = false;
+    for (size_t i : fitted_) any_rms |= spec_.targets[i].rms_weight > 0;
+    const std::string objective_text =
+        std::string("sum((mean - target) / target)^2") +
+        (any_rms ? " + sum(weight x (seed mean of the transmitted RMS / recorded peak)^2)" : "");
+    r_.method = "NLopt LN_BOBYQA (bounded, derivative-free) on " + objective_text;
     const size_t np = spec_.parameters.size();
     std::vector<double> u(np);
     for (size_t p = 0; p < np; ++p) {
@@ -260,6 +274,9 @@ class Fitter {
       for (size_t i = 0; i < fitted_.size(); ++i) {
         const double v = spec_.targets[fitted_[i]].value;
         s += std::pow((stats[i].mean - v) / v, 2);
+        s += spec_.targets[fitted_[i]].rms_weight > 0
+                 ? spec_.targets[fitted_[i]].rms_weight * std::pow(rms_of(stats[i], fitted_[i]), 2)
+                 : 0.0;
       }
       cache[x] = s;
       if (s < best) best = s, best_x = x;
@@ -267,8 +284,7 @@ class Fitter {
     };
     nlopt::opt opt(np == 1 ? nlopt::LN_COBYLA : nlopt::LN_BOBYQA, static_cast<unsigned>(np));
     if (np == 1)
-      r_.method =
-          "NLopt LN_COBYLA (bounded, derivative-free; BOBYQA needs 2 parameters) on sum((mean - target) / target)^2";
+      r_.method = "NLopt LN_COBYLA (bounded, derivative-free; BOBYQA needs 2 parameters) on " + objective_text;
     opt.set_lower_bounds(std::vector<double>(np, 0.0));
     opt.set_upper_bounds(std::vector<double>(np, 1.0));
     opt.set_initial_step(std::vector<double>(np, 0.15));
@@ -311,26 +327,59 @@ class Fitter {
     steps.insert(steps.begin(), best_x);
     const auto stats = measure("jacobian", steps, fitted_);
     const size_t nt = fitted_.size();
-    Eigen::MatrixXd J(nt, np);
-    Eigen::VectorXd w(nt);
+    // Rows: each fitted target's mean, then each transmitted-RMS term.
+    std::vector<size_t> rms_rows;
+    for (size_t i = 0; i < nt; ++i)
+      if (spec_.targets[fitted_[i]].rms_weight > 0) rms_rows.push_back(i);
+    const size_t nr = nt + rms_rows.size();
+    Eigen::MatrixXd J(nr, np);
+    Eigen::VectorXd w(nr), wo(nr), var(nr);
     for (size_t i = 0; i < nt; ++i) {
       for (size_t p = 0; p < np; ++p) J(i, p) = (stats[p + 1][i].mean - stats[0][i].mean) / dx[p];
       const double se = combined_se(stats[0][i], fitted_[i]);
       w(i) = std::isfinite(se) && se > 0 ? 1 / (se * se) : 0;
+      wo(i) = 1 / std::pow(spec_.targets[fitted_[i]].value, 2);
+      var(i) = std::isfinite(se) ? se * se : 0;
     }
-    const Eigen::MatrixXd A = J.transpose() * w.asDiagonal() * J;
+    for (size_t k = 0; k < rms_rows.size(); ++k) {
+      const size_t i = rms_rows[k], row = nt + k;
+      for (size_t p = 0; p < np; ++p)
+        J(row, p) = (rms_of(stats[p + 1][i], fitted_[i]) - rms_of(stats[0][i], fitted_[i])) / dx[p];
+      const double se = stats[0][i].rms_se;
+      w(row) = std::isfinite(se) && se > 0 ? 1 / (se * se) : 0;
+      wo(row) = spec_.targets[fitted_[i]].rms_weight;
+      var(row) = std::isfinite(se) ? se * se : 0;
+    }
     r_.t_quantile = student_or_one();
     r_.half_width.assign(np, NAN);
-    if (std::abs(A.determinant()) > 0) {
-      const Eigen::MatrixXd cov = A.inverse();
-      for (size_t p = 0; p < np; ++p) r_.half_width[p] = r_.t_quantile * std::sqrt(std::max(0.0, cov(p, p)));
+    if (rms_rows.empty()) {
+      const Eigen::MatrixXd A = J.transpose() * w.asDiagonal() * J;
+      if (std::abs(A.determinant()) > 0) {
+        const Eigen::MatrixXd cov = A.inverse();
+        for (size_t p = 0; p < np; ++p) r_.half_width[p] = r_.t_quantile * std::sqrt(std::max(0.0, cov(p, p)));
+      }
+    } else {
+      // The objective weighs its terms by 1 / target^2 and the RMS weights, not by their noise: the
+      // covariance of its minimiser is the sandwich A^-1 B A^-1 with the seed variances in B.
+      const Eigen::MatrixXd A = J.transpose() * wo.asDiagonal() * J;
+      const Eigen::MatrixXd B = J.transpose() * (wo.cwiseProduct(wo).cwiseProduct(var)).asDiagonal() * J;
+      if (std::abs(A.determinant()) > 0) {
+        const Eigen::MatrixXd cov = A.inverse() * B * A.inverse();
+        for (size_t p = 0; p < np; ++p) r_.half_width[p] = r_.t_quantile * std::sqrt(std::max(0.0, cov(p, p)));
+      }
     }
     r_.slope.clear();
     if (np == 1)
       for (size_t i = 0; i < nt; ++i) r_.slope.push_back(J(i, 0));
     r_.interval_method =
-        "t(" + num(spec_.confidence, 3) + ", n-1) = " + num(r_.t_quantile, 4) +
-        " x sqrt(diag((J^T W J)^-1)), J by one forward step of 5 % of each range, W = 1 / s.e.^2 of the seed means";
+        rms_rows.empty()
+            ? "t(" + num(spec_.confidence, 3) + ", n-1) = " + num(r_.t_quantile, 4) +
+                  " x sqrt(diag((J^T W J)^-1)), J by one forward step of 5 % of each range, W = 1 / s.e.^2 of the "
+                  "seed means"
+            : "t(" + num(spec_.confidence, 3) + ", n-1) = " + num(r_.t_quantile, 4) +
+                  " x sqrt(diag(A^-1 B A^-1)), A = J^T Wo J, B = J^T Wo S Wo J, J (strengths and transmitted RMS) by "
+                  "one forward step of 5 % of each range, Wo the objective's weights (1 / target^2, the RMS weights), "
+                  "S the seed means' s.e.^2";
   }
 
   void finish() {

@@ -1,6 +1,7 @@
 // runner/fit_spec: the fit file (parse_fit_spec and its checks), the study of one iteration
 // (iteration_study) and the seed statistics read back from its rows (read_study). See fit.hpp.
 #include <algorithm>
+#include <filesystem>
 #include <cmath>
 #include <map>
 #include <set>
@@ -116,7 +117,10 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
         errors.push_back({at, "expected an object such as {\"wave\": \"wave2\", \"dif\": 3.1}"});
         continue;
       }
-      check_keys(t, at, {"label", "wave", "set", "dif", "strength_MPa", "sd", "hold_out"}, errors);
+      check_keys(
+          t, at,
+          {"label", "wave", "set", "dif", "strength_MPa", "sd", "hold_out", "record", "analysis", "transmitted_rms"},
+          errors);
       Target q;
       q.label = t.value("label", json("target " + std::to_string(i))).is_string()
                     ? t.value("label", "target " + std::to_string(i))
@@ -131,13 +135,48 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
         else q.set["wave.preset"] = t["wave"];
       }
       const bool has_dif = t.contains("dif"), has_strength = t.contains("strength_MPa");
-      if (has_dif == has_strength) errors.push_back({at, "expected exactly one of \"dif\" and \"strength_MPa\""});
+      if (t.contains("record")) {
+        if (!t["record"].is_string() || t["record"].get<std::string>().empty())
+          errors.push_back({at + "/record", "expected the path of an imported record's record.json, got " +
+                                                t["record"].dump().substr(0, 60)});
+        else q.record = t["record"];
+        if (t.contains("wave"))
+          errors.push_back({at + "/wave", "a record target's pulse is the record's: give \"wave\" or \"record\""});
+        if (has_dif)
+          errors.push_back({at + "/dif",
+                            "a record target matches the record's strength: give \"strength_MPa\" (an override) "
+                            "or nothing (the record's own)"});
+        q.quantity = "strength_MPa";
+        q.value_given = has_strength;
+        if (t.contains("analysis")) {
+          if (!t["analysis"].is_object())
+            errors.push_back({at + "/analysis", "expected an object {\"definitions\": \"isrm\", \"stress\": ...}"});
+          else {
+            check_keys(t["analysis"], at + "/analysis",
+                       {"definitions", "stress", "strain_rate", "loading_rate", "rate_rise_from", "rate_rise_to"},
+                       errors);
+            q.analysis = t["analysis"];
+          }
+        }
+        if (t.contains("transmitted_rms")) {
+          if (!finite_number(t["transmitted_rms"]) || t["transmitted_rms"].get<double>() < 0 ||
+              t["transmitted_rms"].get<double>() > 1e6)
+            errors.push_back(
+                {at + "/transmitted_rms", "expected a weight in [0, 1e6], got " + t["transmitted_rms"].dump()});
+          else q.rms_weight = t["transmitted_rms"];
+        }
+      } else {
+        for (const char* k : {"analysis", "transmitted_rms"})
+          if (t.contains(k))
+            errors.push_back({at + "/" + k, std::string("\"") + k + "\" belongs to a record target (\"record\")"});
+        if (has_dif == has_strength) errors.push_back({at, "expected exactly one of \"dif\" and \"strength_MPa\""});
+      }
       const char* key = has_dif ? "dif" : "strength_MPa";
       if (has_dif || has_strength) {
         if (!finite_number(t[key]) || !(t[key].get<double>() > 0))
           errors.push_back({at + "/" + key, "expected a number > 0, got " + t[key].dump()});
         else q.value = t[key];
-        q.quantity = key;
+        if (q.record.empty()) q.quantity = key;
       }
       if (t.contains("sd")) {
         if (!finite_number(t["sd"]) || t["sd"].get<double>() < 0)
@@ -187,6 +226,58 @@ FitSpec parse_fit_spec(const json& j, std::vector<PathError>& errors) {
   return s;
 }
 
+void resolve_record_targets(FitSpec& spec, const std::string& base_dir, const RecordReader& reader,
+                            std::vector<PathError>& errors) {
+  namespace fs = std::filesystem;
+  for (size_t i = 0; i < spec.targets.size(); ++i) {
+    Target& t = spec.targets[i];
+    if (t.record.empty()) continue;
+    const std::string at = "/targets/" + std::to_string(i);
+    fs::path file(t.record);
+    if (file.is_relative() && !base_dir.empty()) file = fs::path(base_dir) / file;
+    if (fs::is_directory(file)) file /= "record.json";
+    file = fs::absolute(file).lexically_normal();
+    RecordData d;
+    try {
+      d = reader(file.string(), t.analysis);
+    } catch (const RecordPathError& e) {
+      errors.push_back({at + e.path, e.what()});
+      continue;
+    } catch (const std::exception& e) {
+      errors.push_back({at + "/record", file.string() + ": " + e.what()});
+      continue;
+    }
+    if (!d.scene.is_object()) {
+      errors.push_back({at + "/record", file.string() + ": the record's scene.json is not a scene"});
+      continue;
+    }
+    // The record's scene with the base's specimen and contact: the record fixes the kind, bars,
+    // gauges, specimen size and pulse; the base (the fit's resolution, packing, static block) the rest.
+    json set = json::object();
+    for (const auto& [k, v] : d.scene.items()) {
+      if ((k == "specimen" || k == "contact") && v.is_object()) {
+        const json base = spec.base.value(k, json::object());
+        for (const auto& [kk, vv] : v.items())
+          if (!base.is_object() || !base.contains(kk)) set[k + "." + kk] = vv;
+      } else if (k != "wave") {
+        set[k] = v;
+      }
+    }
+    set["wave"] = {{"record", file.string()}};
+    for (const auto& [k, v] : t.set.items()) set[k] = v;  // the target's own settings last
+    t.set = set;
+    t.record = file.string();
+    t.record_strain_rate_2 = d.strain_rate_2_per_s;
+    t.record_definitions = d.definitions;
+    if (!t.value_given) {
+      if (!(d.strength_MPa > 0) || !std::isfinite(d.strength_MPa))
+        errors.push_back({at + "/record", file.string() + ": the record's analysis gives no strength (" +
+                                              num(d.strength_MPa) + " MPa): give \"strength_MPa\""});
+      else t.value = d.strength_MPa;
+    }
+  }
+}
+
 json iteration_study(const FitSpec& spec, const std::string& label, const std::vector<std::vector<double>>& candidates,
                      const std::vector<size_t>& targets, const json& base_override) {
   json base = spec.base;
@@ -225,7 +316,7 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     index[point.dump()] = i;
   }
   std::string failure;
-  std::vector<std::vector<double>> rates(values.size());
+  std::vector<std::vector<double>> rates(values.size()), rms(values.size());
   for (const auto& r : rows) {
     json point = r.labels.value("point", json::object());
     if (!point.is_object()) continue;
@@ -245,6 +336,7 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     values[idx].push_back({seed.is_number_integer() ? seed.get<int64_t>() : 0, *v});
     if (r.dif_lower_bound.value_or(false)) ++out[c][t].n_lower_bound;
     if (r.strain_rate_2) rates[idx].push_back(*r.strain_rate_2);
+    if (r.record_transmitted_rms) rms[idx].push_back(*r.record_transmitted_rms);
   }
   for (size_t idx = 0; idx < values.size(); ++idx) {
     auto& vs = values[idx];
@@ -258,6 +350,15 @@ std::vector<std::vector<PointStat>> read_study(const FitSpec& spec, const std::v
     double sum = 0, rate = 0;
     for (double x : rates[idx]) rate += x;
     if (!rates[idx].empty()) s.strain_rate_2 = rate / static_cast<double>(rates[idx].size());
+    if (!rms[idx].empty()) {
+      s.rms_n = static_cast<int>(rms[idx].size());
+      double m = 0, ss = 0;
+      for (double x : rms[idx]) m += x;
+      m /= s.rms_n;
+      for (double x : rms[idx]) ss += (x - m) * (x - m);
+      s.rms_mean = m;
+      if (s.rms_n > 1) s.rms_se = std::sqrt(ss / (s.rms_n - 1) / s.rms_n);
+    }
     for (const auto& [seed, v] : vs) sum += v, s.values.push_back(v);
     s.mean = sum / s.n;
     if (s.n > 1) {

@@ -48,9 +48,12 @@ std::vector<runner::PathError> validate(const json& s) {
         e.push_back({std::string("/contact/") + k, "expected a number >= 0, got " + s["contact"][k].dump()});
   }
   if (s.contains("specimen")) {
-    check_keys(s["specimen"], "/specimen", {"seed"}, e);
+    check_keys(s["specimen"], "/specimen", {"seed", "resolution_scale"}, e);
     if (s["specimen"].contains("seed") && !s["specimen"]["seed"].is_number_integer())
       e.push_back({"/specimen/seed", "expected an integer"});
+    if (s["specimen"].contains("resolution_scale") &&
+        (!s["specimen"]["resolution_scale"].is_number() || !(s["specimen"]["resolution_scale"].get<double>() > 0)))
+      e.push_back({"/specimen/resolution_scale", "expected a number > 0"});
   }
   if (s.contains("fake"))
     check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file", "file_text"},
@@ -129,8 +132,11 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
   } else {
     const std::string w = s["wave"]["preset"];
     const double wave = w == "wave1" ? 1 : w == "wave2" ? 2 : 3;
-    r[K::kDynamicStrength] =
-        f.value("nan", false) ? std::nan("") : strength * (1 + s["contact"]["beta_n"].get<double>() / 1e6);
+    // A known resolution dependence: the rate term shrinks as 1 / (1 + 0.12 (4 - s)) at scale s (the
+    // same beta' gives a smaller DIF with finer particles; unit factor without a scale).
+    const double scale = s["specimen"].value("resolution_scale", 4.0);
+    const double rate_term = s["contact"]["beta_n"].get<double>() / 1e6 / (1 + 0.12 * (4 - scale));
+    r[K::kDynamicStrength] = f.value("nan", false) ? std::nan("") : strength * (1 + rate_term);
     r[K::kStrainRate1] = 10 * wave;
     r[K::kStrainRate2] = 20 * wave;
     r[K::kStrainRate3] = 30 * wave;

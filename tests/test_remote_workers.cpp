@@ -326,3 +326,39 @@ TEST(RemoteWorkers, AResultOutsideTheSchemaIsRefusedAndStoresNothing) {
   EXPECT_EQ(info["result"]["peak_stress_MPa"], 12.5);
   EXPECT_EQ(slurp(store.files().h5_path(info["hash"])), "bytes");
 }
+
+// `shpb fit --workers 0` on the server's data folder: the fit submits each iteration to the queue
+// and waits for the study's state while the remote HTTP workers compute it; the answer equals the
+// same fit's on local workers (the fake's DIF 2 (1 + beta_n / 1e6): 4.5e5 for DIF 2.9).
+TEST(RemoteWorkers, AFitWithWorkersZeroIsComputedByRemoteWorkersWithTheLocalAnswer) {
+  Remote r;
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  r.worker(1, "2");
+  r.worker(2, "2");
+  const nlohmann::json file = {
+      {"name", "remote"},
+      {"base", {{"type", "fake"}, {"fake", {{"sleep_s", 0.05}}}}},
+      {"targets", {{{"wave", "wave1"}, {"dif", 2.9}}}},
+      {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 3e6}, {"start", {1e5, 2e5}}}}},
+      {"seeds", {1, 2}}};
+  write_text(r.dir.path / "fit.json", file.dump());
+  const std::string path = (r.dir.path / "fit.json").string();
+  ASSERT_EQ(r.run({"fit", path, "--workers", "0", "--json"}, 120), 0) << slurp(r.dir.path / "cmd.err");
+  const nlohmann::json remote = nlohmann::json::parse(slurp(r.dir.path / "cmd.out"));
+  // Every run was computed by a remote worker's child: the fit itself started none.
+  shpb::runner::Store store(r.data(), fake_result_schema());
+  const int64_t runs = store.reports().count_runs();
+  EXPECT_EQ(store.reports().count_runs({"done"}), runs);
+  EXPECT_EQ(static_cast<int64_t>(r.executions().size()), runs);
+  EXPECT_EQ(remote["runs_computed"].get<int64_t>(), runs);
+
+  const pid_t local = spawn_fake({"fit", path, "--workers", "2", "--json", "--data", (r.dir.path / "local").string()},
+                                 r.dir.path / "local.out", r.dir.path / "local.err", {});
+  ASSERT_EQ(wait_exit(local, 120), 0) << slurp(r.dir.path / "local.err");
+  const nlohmann::json here = nlohmann::json::parse(slurp(r.dir.path / "local.out"));
+  EXPECT_NEAR(remote["parameters"][0]["value"].get<double>(), 4.5e5, 1.0);
+  EXPECT_EQ(remote["parameters"], here["parameters"]);
+  EXPECT_EQ(remote["fitted"], here["fitted"]);
+  EXPECT_EQ(remote["studies"], here["studies"]);
+  EXPECT_EQ(remote["block"], here["block"]);
+}

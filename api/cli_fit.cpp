@@ -193,6 +193,7 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
       err << " " << t.label << " " << t.quantity << " " << pm(m.stats[k].mean, m.stats[k].se) << " (target " << t.value
           << ", " << std::showpos << std::lround(100 * (m.stats[k].mean - t.value) / t.value) << std::noshowpos
           << " %)";
+      if (std::isfinite(m.stats[k].rms_mean)) err << " transmitted RMS " << pm(m.stats[k].rms_mean, m.stats[k].rms_se);
     }
     err << "\n";
   };

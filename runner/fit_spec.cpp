@@ -244,7 +244,9 @@ void resolve_record_targets(FitSpec& spec, const std::string& base_dir, const Re
       errors.push_back({at + e.path, e.what()});
       continue;
     } catch (const std::exception& e) {
-      errors.push_back({at + "/record", file.string() + ": " + e.what()});
+      const std::string what = e.what();  // named with its path once
+      errors.push_back(
+          {at + "/record", what.find(file.string()) != std::string::npos ? what : file.string() + ": " + what});
       continue;
     }
     if (!d.scene.is_object()) {

@@ -95,8 +95,9 @@ target_compile_definitions(test_store_hardening PRIVATE FAKE_SHPB="$<TARGET_FILE
 add_dependencies(test_store_hardening shpb_fake)
 
 # shpb fit: the search on a synthetic law in-process, closed loops with the real solver at resolution
-# scale 4.5 on DIF points and on a lab record (about 10 s of CPU each; all of test_fit about 28 s), a killed fit resumed and a
-# coarse fit corrected at a finer scale with real processes over the fake solver.
+# scale 4.5 on DIF points and on a lab record (about 10 s of CPU each; all of test_fit about 28 s),
+# a killed fit resumed and a coarse fit corrected at a finer scale with real processes over the fake
+# solver.
 shpb_add_test(test_fit SOURCES test_fit.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp LIBS shpb_api shpb_fake_ops LABELS fit)
 target_compile_definitions(test_fit PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_fit shpb_fake)

@@ -591,5 +591,13 @@ TEST(Fit, BadFitFileIsAUsageErrorAndStoresNothing) {
   EXPECT_NE(e.stderr_text().find("/base/wave/preset"), std::string::npos) << e.stderr_text();
   EXPECT_NE(e.stderr_text().find("shpb fit: "), std::string::npos);
   EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
+  // A record target's record resolves relative to the fit file: a missing one is named with its path.
+  const json missing = {{"base", {{"type", "fake"}}}, {"targets", {{{"record", "nowhere/record.json"}}}}};
+  EXPECT_EQ(e.run({"fit", e.study(missing, "missing.json").string()}), 2);
+  EXPECT_NE(
+      e.stderr_text().find("/targets/0/record: " + (e.dir.path / "nowhere" / "record.json").string() + ": cannot open"),
+      std::string::npos)
+      << e.stderr_text();
+  EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
 }
 #endif

@@ -1,4 +1,4 @@
-// `shpb fit FILE`: fits rate parameters to DIF or strength targets (runner/fit.hpp). Each iteration is
+// `shpb fit FILE`: fits rate parameters to DIF, strength or lab-record targets (runner/fit.hpp). Each iteration is
 // a study in the data folder's queue, computed by local workers (--workers N) or, with --workers 0,
 // by whatever workers serve that folder (shpb worker, shpb serve, a Slurm array); a fit run again
 // after a kill replays its iterations from the stored runs. Writes DIR/fit.json, fit-points.{csv,md},
@@ -62,9 +62,10 @@ void declare_fit(CLI::App& app, FitFlags& f) {
   app.add_flag("--json", f.json, "print fit.json instead of the summary");
   app.footer(
       "Fits the parameters (default contact.beta_n with contact.beta_s tied) so that the seed means of\n"
-      "the targets' DIF or strength match, one study per iteration (candidates x targets x seeds), and\n"
-      "reports the answer with its interval (the seed spread propagated), the residual of every target,\n"
-      "and the prediction of held-out targets. Running it again resumes from the stored runs.");
+      "the targets' DIF or strength match (a {\"record\": DIR} target: an imported lab record's own\n"
+      "strength, optionally its transmitted wave's RMS), one study per iteration (candidates x targets x\n"
+      "seeds), and reports the answer with its interval (the seed spread propagated), the residual of\n"
+      "every target, and the prediction of held-out targets. Running it again resumes from the stored runs.");
 }
 
 std::string read_text(const std::string& path) {
@@ -280,8 +281,8 @@ runner::fit::RecordData read_record_target(const std::string& record_json, const
 void add_fit_command(CLI::App& root, std::ostream& out, std::ostream& err, const runner::SceneOps& ops,
                      Chosen& chosen) {
   add_command(
-      root, "fit", "fit rate parameters (beta', tau) to DIF or strength targets through the study queue", declare_fit,
-      [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
+      root, "fit", "fit rate parameters (beta', tau) to DIF, strength or lab-record targets through the study queue",
+      declare_fit, [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
 }
 
 }  // namespace shpb::api

@@ -94,10 +94,12 @@ shpb_add_test(test_store_hardening SOURCES test_store_hardening.cpp LIBS shpb_ap
 target_compile_definitions(test_store_hardening PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_store_hardening shpb_fake)
 
-# shpb fit: the search on a synthetic law in-process, closed loops with the real solver at resolution
-# scale 4.5 on DIF points and on a lab record (about 10 s of CPU each; all of test_fit about 28 s),
-# a killed fit resumed and a coarse fit corrected at a finer scale with real processes over the fake
-# solver.
+# shpb fit: the search on a synthetic law in-process, a closed loop with the real solver at resolution
+# scale 4.5 (about 10 s of CPU), a killed fit resumed and a coarse fit corrected at a finer scale with
+# real processes over the fake solver.
 shpb_add_test(test_fit SOURCES test_fit.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp LIBS shpb_api shpb_fake_ops LABELS fit)
 target_compile_definitions(test_fit PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_fit shpb_fake)
+# shpb fit on lab records: a record's checks, the transmitted-RMS objective, the closed loop on a
+# record written from a simulation's gauges (about 10 s of CPU).
+shpb_add_test(test_fit_records SOURCES test_fit_records.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp LIBS shpb_api shpb_fake_ops LABELS fit)

@@ -264,19 +264,25 @@ class Fitter {
     std::map<std::vector<double>, double> cache;
     double best = INFINITY;
     std::vector<double> best_x;
+    std::string failure;  // what stopped the objective (a study without its runs, a missing RMS)
     const auto objective = [&](const std::vector<double>& uu) {
       std::vector<double> x(np);
       for (size_t p = 0; p < np; ++p) x[p] = round4(from_u(p, std::clamp(uu[p], 0.0, 1.0)));
       if (auto it = cache.find(x); it != cache.end()) return it->second;
       if (iteration_ >= spec_.max_iterations) throw nlopt::forced_stop();
-      const auto stats = measure("search", {x}, fitted_)[0];
       double s = 0;
-      for (size_t i = 0; i < fitted_.size(); ++i) {
-        const double v = spec_.targets[fitted_[i]].value;
-        s += std::pow((stats[i].mean - v) / v, 2);
-        s += spec_.targets[fitted_[i]].rms_weight > 0
-                 ? spec_.targets[fitted_[i]].rms_weight * std::pow(rms_of(stats[i], fitted_[i]), 2)
-                 : 0.0;
+      try {
+        const auto stats = measure("search", {x}, fitted_)[0];
+        for (size_t i = 0; i < fitted_.size(); ++i) {
+          const double v = spec_.targets[fitted_[i]].value;
+          s += std::pow((stats[i].mean - v) / v, 2);
+          s += spec_.targets[fitted_[i]].rms_weight > 0
+                   ? spec_.targets[fitted_[i]].rms_weight * std::pow(rms_of(stats[i], fitted_[i]), 2)
+                   : 0.0;
+        }
+      } catch (const std::exception& e) {  // NLopt would report it as "nlopt failure": kept, raised after
+        failure = e.what();
+        throw nlopt::forced_stop();
       }
       cache[x] = s;
       if (s < best) best = s, best_x = x;
@@ -306,6 +312,7 @@ class Fitter {
                            ? "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached"
                            : "NLopt stopped: code " + std::to_string(static_cast<int>(res));
     } catch (const nlopt::forced_stop&) {
+      if (!failure.empty()) throw std::runtime_error(failure);
       r_.stop_reason = "the iteration limit (" + std::to_string(spec_.max_iterations) + ") was reached";
     } catch (const nlopt::roundoff_limited&) {
       r_.stop_reason = "NLopt stopped at its round-off limit";

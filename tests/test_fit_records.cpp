@@ -75,6 +75,7 @@ TEST(FitRecords, BadRecordTargetsAreNamedByTheirPath) {
 TEST(FitRecords, TheTransmittedRmsTermIsMinimisedWithTheStrength) {
   struct Queue {
     int studies = 0;
+    bool report_rms = true;
     std::pair<int64_t, std::vector<TableRow>> operator()(const json& study) {
       const auto p = shpb::runner::plan_study(study, fake_scene_ops());
       std::vector<TableRow> rows;
@@ -85,7 +86,7 @@ TEST(FitRecords, TheTransmittedRmsTermIsMinimisedWithTheStrength) {
         t.state = "done";
         t.labels = r.labels;
         t.dynamic_strength_MPa = 10.0 * synthetic_dif(b, seed);
-        t.record_transmitted_rms = (std::abs(b - 3e5) / 1e6 + 0.05) * (1 + 0.02 * std::sin(2.3 * seed));
+        if (report_rms) t.record_transmitted_rms = (std::abs(b - 3e5) / 1e6 + 0.05) * (1 + 0.02 * std::sin(2.3 * seed));
         rows.push_back(t);
       }
       return {++studies, rows};
@@ -111,6 +112,16 @@ TEST(FitRecords, TheTransmittedRmsTermIsMinimisedWithTheStrength) {
   ASSERT_EQ(r.fitted.size(), 1u);
   EXPECT_NEAR(r.fitted[0].stat.rms_mean, 0.05, 0.05);
   EXPECT_NE(rf::summary_markdown(spec, r).find("transmitted RMS"), std::string::npos);
+  // Runs that report no RMS (not record-driven) stop the fit with the reason, not NLopt's "failure".
+  Queue none;
+  none.report_rms = false;
+  try {
+    rf::run_fit(spec, {}, std::ref(none));
+    ADD_FAILURE() << "a fit on an RMS its runs do not report went on";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("weighs the transmitted RMS, but its runs report none"), std::string::npos)
+        << e.what();
+  }
 }
 
 // Closed loop on a lab record: a record-driven-to-be Brazilian run at beta' = 1.5e5 on packing seed 1

@@ -201,7 +201,8 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
       {"scene", c->scene},
       {"timeout_s", c->timeout_s},
       {"lease_s", c->lease_s},
-      {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()}};
+      {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()},
+      {"kind", runner::run_kind_text(c->kind)}};
   return ok_response({{"claim", claim}, {"unfinished", true}});
 }
 
@@ -221,15 +222,6 @@ HttpResponse handle_queue_complete(ServiceContext& ctx, const std::string& id, c
   const json result = b.object("result");
   const bool with_h5 = b.flag("h5");
   if (!b.ok()) return errors_response(400, b.errors());
-  // The result schema before the lease: a refused result stores nothing and keeps the lease (the
-  // worker then records the attempt as failed).
-  if (const auto problems = runner::check_result(ctx.store.queue().schema(), result); !problems.empty()) {
-    json errors = json::array();
-    for (const auto& p : problems)
-      errors.push_back({{"path", "/result" + (p.key.empty() ? std::string() : "/" + runner::pointer_token(p.key))},
-                        {"message", p.message}});
-    return errors_response(422, errors);
-  }
   const Held h = find_held(ctx, id, token);
   const auto n = parse_positive(id);
   if (!h.claim) {
@@ -241,6 +233,16 @@ HttpResponse handle_queue_complete(ServiceContext& ctx, const std::string& id, c
     return error_response(400, "/h5",
                           "no HDF5 upload for run " + id + " under this token (PUT /api/queue/runs/" + id +
                               "/h5?token=TOKEN first, or send \"h5\": false)");
+  // The result schema under the run's kind (which strength it must report) before anything is stored: a
+  // refused result stores nothing and keeps the lease (the worker then records the attempt as failed).
+  if (const auto problems = runner::check_result(ctx.store.queue().schema(), result, h.claim->kind);
+      !problems.empty()) {
+    json errors = json::array();
+    for (const auto& p : problems)
+      errors.push_back({{"path", "/result" + (p.key.empty() ? std::string() : "/" + runner::pointer_token(p.key))},
+                        {"message", p.message}});
+    return errors_response(422, errors);
+  }
   if (!with_h5) remove_quietly(staged);
   const bool done = ctx.store.queue().complete(*h.claim, result, with_h5 ? staged : fs::path());
   if (!done) {

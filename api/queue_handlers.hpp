@@ -7,7 +7,8 @@
 // the offending body field; the bearer token of the rest of the API):
 //   POST /api/queue/claim                 {"owner", "lease_s"}
 //                                         200 {"claim": {"run_id", "token", "attempt", "hash", "scene",
-//                                              "timeout_s", "lease_s", "static_strength_MPa"|null}|null,
+//                                              "timeout_s", "lease_s", "static_strength_MPa"|null,
+//                                              "kind": "dynamic"|"static"}|null,
 //                                              "unfinished": bool}
 //   POST /api/queue/runs/{id}/heartbeat   {"token", "lease_s"}                   200 {"ok": true}
 //   PUT  /api/queue/runs/{id}/h5?token=T  the attempt's HDF5 file, raw bytes     200 {"bytes"}
@@ -17,8 +18,9 @@
 // Tokens are 32 hex digits, random per claim (runner/sqlite_queue.hpp) and valid on their own run only.
 // 409 (path "/token") is the queue's `false`: the token is not the run's current lease (another run's,
 // taken over after an expiry, finished, cancelled); a refused token is never echoed. 404 (path "id"):
-// no such run. 400: a bad body, nothing changed. 422 on complete: the result fails the result schema
-// (runner/result_schema.hpp: check_result), one error per field at "/result/KEY"; nothing stored, the
+// no such run. 400: a bad body, nothing changed. 422 on complete (after the token, 409 first): the
+// result fails the result schema under the run's kind (runner/result_schema.hpp: check_result; a
+// dynamic run without its strength, too), one error per field at "/result/KEY"; nothing stored, the
 // lease still held.
 //
 // The HDF5 upload is a request of its own, so that it can have its own, larger limit (--max-upload)

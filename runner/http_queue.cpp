@@ -184,6 +184,9 @@ std::optional<Claim> HttpQueue::claim(const std::string& owner, double lease_s) 
   c.lease_s = k.at("lease_s").get<double>();
   c.static_strength_MPa =
       k.at("static_strength_MPa").is_number() ? k["static_strength_MPa"].get<double>() : std::nan("");
+  // A server that does not name the kind leaves the strength check to its own complete (422).
+  c.kind =
+      k.contains("kind") && k["kind"].is_string() ? run_kind_from_text(k["kind"].get<std::string>()) : RunKind::unknown;
   return c;
 }
 

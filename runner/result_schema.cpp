@@ -20,12 +20,13 @@ struct Slot {
   const char* unit;
   double min = -kInf;
   double max = kInf;
-  bool optional = false;  // a solver that does not report it leaves its key empty
+  bool optional = false;                   // a solver that does not report it leaves its key empty
+  RunKind required_by = RunKind::unknown;  // a run of this kind must report it
 };
 
 const Slot kSlots[] = {
-    {"dynamic_strength", &ResultSchema::dynamic_strength, "MPa", 0},
-    {"static_strength", &ResultSchema::static_strength, "MPa", 0},
+    {"dynamic_strength", &ResultSchema::dynamic_strength, "MPa", 0, kInf, false, RunKind::dynamic},
+    {"static_strength", &ResultSchema::static_strength, "MPa", 0, kInf, false, RunKind::static_test},
     {"strain_rate_1", &ResultSchema::strain_rate_1, "1/s"},
     {"strain_rate_2", &ResultSchema::strain_rate_2, "1/s"},
     {"strain_rate_3", &ResultSchema::strain_rate_3, "1/s"},
@@ -69,6 +70,24 @@ std::string expectation(const Slot& slot) {
 
 }  // namespace
 
+RunKind run_kind_from_text(const std::string& text) {
+  if (text == "dynamic") return RunKind::dynamic;
+  if (text == "static") return RunKind::static_test;
+  return RunKind::unknown;
+}
+
+const char* run_kind_text(RunKind kind) {
+  switch (kind) {
+    case RunKind::dynamic:
+      return "dynamic";
+    case RunKind::static_test:
+      return "static";
+    case RunKind::unknown:
+      break;
+  }
+  return "";
+}
+
 ResultSchema result_keys_schema() {
   namespace K = solver::result_keys;
   ResultSchema r;
@@ -102,12 +121,19 @@ std::vector<std::string> check_result_schema(const ResultSchema& s) {
   return errors;
 }
 
-std::vector<ResultProblem> check_result(const ResultSchema& s, const nlohmann::json& result) {
+std::vector<ResultProblem> check_result(const ResultSchema& s, const nlohmann::json& result, RunKind kind) {
   if (!result.is_object()) return {{"", "expected a JSON object, got " + show(result)}};
   std::vector<ResultProblem> problems;
   for (const Slot& slot : kSlots) {
     const std::string& key = (s.*slot.field).key;
-    if (key.empty() || !result.contains(key)) continue;
+    if (key.empty()) continue;
+    if (!result.contains(key)) {
+      if (kind != RunKind::unknown && slot.required_by == kind)
+        problems.push_back({key, std::string("missing: a ") + run_kind_text(kind) + " run must report " +
+                                     expectation(slot) + " here (its " +
+                                     (kind == RunKind::dynamic ? "dynamic strength" : "static strength") + ")"});
+      continue;
+    }
     const nlohmann::json& v = result[key];
     bool ok = false;
     if (std::string(slot.unit) == "bool") {

@@ -11,8 +11,10 @@
 // check_result() is the gate of every completed result, whoever computed it (a local worker's child,
 // a remote worker's HTTP complete): each slot's key, when present, must hold its type (a JSON number,
 // a boolean for "bool", a string of at most 1000 characters for "text") with a finite value in the
-// slot's range (strengths and times >= 0); a key may be absent (a static run reports no strain rates).
-// Anything else refuses the whole result before a byte is stored. The slots are one table in
+// slot's range (strengths and times >= 0); a key may be absent (a static run reports no strain rates),
+// except the strength the run's kind exists for: a dynamic run (one with a static reference) must
+// report its dynamic strength and a static run its peak stress, or its DIF cell would stay empty under
+// a run stored as done. Anything else refuses the whole result before a byte is stored. The slots are one table in
 // result_schema.cpp (name, member, unit, range, optional): a new slot is one row there and one field
 // here. The lower-bound slots are optional: a solver that does not report them leaves their key empty.
 #pragma once
@@ -53,12 +55,19 @@ ResultSchema result_keys_schema();
 // One readable error per bad field ("dynamic_strength: unit is 'kPa', the store keeps MPa"); empty = ok.
 std::vector<std::string> check_result_schema(const ResultSchema& schema);
 
+// What the store knows of a run (its run.kind column): which strength its result must hold. unknown
+// (a claim from a server that does not say) requires none; the server's own check still does.
+enum class RunKind { unknown, dynamic, static_test };
+// "dynamic" and "static" (the store's words) to their kind; anything else is unknown.
+RunKind run_kind_from_text(const std::string& text);
+const char* run_kind_text(RunKind kind);  // "dynamic", "static", "" for unknown
+
 struct ResultProblem {
   std::string key;      // the result.json key ("dynamic_strength_MPa"), "" for the result itself
   std::string message;  // the value and what was expected
 };
-// The problems of a completed result under `schema` (empty = it may be stored).
-std::vector<ResultProblem> check_result(const ResultSchema& schema, const nlohmann::json& result);
+// The problems of a completed result of a run of `kind` under `schema` (empty = it may be stored).
+std::vector<ResultProblem> check_result(const ResultSchema& schema, const nlohmann::json& result, RunKind kind);
 // "dynamic_strength_MPa: expected a finite number of MPa >= 0, got string \"NaN\"; ..." (for logs).
 std::string describe(const std::vector<ResultProblem>& problems);
 

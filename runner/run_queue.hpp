@@ -23,6 +23,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "runner/result_schema.hpp"
+
 namespace shpb::runner {
 
 // The longest lease a queue grants (the HTTP queue refuses longer ones; `shpb slurm` and
@@ -36,8 +38,9 @@ struct Claim {
   std::string hash;
   nlohmann::json scene;  // resolved
   double timeout_s = 0;
-  double lease_s = 0;              // granted; heartbeat well within it
-  double static_strength_MPa = 0;  // NaN when the reference is not done
+  double lease_s = 0;               // granted; heartbeat well within it
+  double static_strength_MPa = 0;   // NaN when the reference is not done
+  RunKind kind = RunKind::unknown;  // which strength its result must report (check_result)
 };
 
 class QueueUnavailable : public std::runtime_error {

@@ -147,8 +147,9 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
     const double t = now_s();
     Tx tx(db_);
     requeue_expired_locked(t);
-    auto pick = db_.prepare(std::string("SELECT id, hash, scene, timeout_s FROM run WHERE state='queued' ORDER BY ") +
-                            claim_order() + " LIMIT 1");
+    auto pick =
+        db_.prepare(std::string("SELECT id, hash, scene, timeout_s, kind FROM run WHERE state='queued' ORDER BY ") +
+                    claim_order() + " LIMIT 1");
     if (!pick.step()) {
       tx.commit();
       return std::nullopt;
@@ -158,6 +159,7 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
     c.hash = pick.text(1);
     c.scene = json::parse(pick.text(2));
     c.timeout_s = pick.real(3);
+    c.kind = run_kind_from_text(pick.text(4));
     c.lease_s = lease_s;
     c.token = new_lease_token();
     db_.prepare(
@@ -185,7 +187,8 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
 std::optional<Claim> SqliteQueue::held(int64_t run_id, const std::string& token) {
   if (!looks_like_lease_token(token)) return std::nullopt;
   return guarded(files_, [&]() -> std::optional<Claim> {
-    auto s = db_.prepare("SELECT attempts, hash, timeout_s FROM run WHERE id=? AND lease_key=? AND state='running'");
+    auto s =
+        db_.prepare("SELECT attempts, hash, timeout_s, kind FROM run WHERE id=? AND lease_key=? AND state='running'");
     s.bind(1, run_id).bind(2, token);
     if (!s.step()) return std::nullopt;
     Claim c;
@@ -194,6 +197,7 @@ std::optional<Claim> SqliteQueue::held(int64_t run_id, const std::string& token)
     c.attempt = static_cast<int>(s.int64(0));
     c.hash = s.text(1);
     c.timeout_s = s.real(2);
+    c.kind = run_kind_from_text(s.text(3));
     return c;
   });
 }
@@ -207,8 +211,14 @@ bool SqliteQueue::heartbeat(const Claim& c, double lease_s) {
 }
 
 bool SqliteQueue::complete(const Claim& c, const json& r, const fs::path& tmp_h5) {
-  // Before the transaction: a refused result changes nothing, and the lease stays with its holder.
-  if (const auto problems = check_result(schema_, r); !problems.empty())
+  // Before the transaction: a refused result changes nothing, and the lease stays with its holder. The
+  // run's kind is read here, not taken from the claim: the store's own word on which strength it needs.
+  const RunKind kind = guarded(files_, [&] {
+    auto k = db_.prepare("SELECT kind FROM run WHERE id=?");
+    k.bind(1, c.run_id);
+    return k.step() ? run_kind_from_text(k.text(0)) : RunKind::unknown;
+  });
+  if (const auto problems = check_result(schema_, r, kind); !problems.empty())
     throw ResultRefused("result refused: " + describe(problems));
   return guarded(files_, [&] {
     Tx tx(db_);

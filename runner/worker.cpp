@@ -269,7 +269,7 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
     AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache());
     if (o.kind == AttemptOutcome::Kind::ok) {
       // A result the store would refuse is the run's failure (the solver wrote a bad value), not done.
-      if (const auto problems = check_result(ops.results, o.result); !problems.empty()) {
+      if (const auto problems = check_result(ops.results, o.result, claim->kind); !problems.empty()) {
         o.kind = AttemptOutcome::Kind::failed;
         o.error = "result refused: " + describe(problems);
       }

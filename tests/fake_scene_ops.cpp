@@ -56,8 +56,8 @@ std::vector<runner::PathError> validate(const json& s) {
       e.push_back({"/specimen/resolution_scale", "expected a number > 0"});
   }
   if (s.contains("fake"))
-    check_keys(s["fake"], "/fake", {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file", "file_text"},
-               e);
+    check_keys(s["fake"], "/fake",
+               {"sleep_s", "strength", "crash", "hang", "nan", "no_strength", "throw", "h5", "file", "file_text"}, e);
   return e;
 }
 
@@ -127,8 +127,10 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
             {K::kEnergyError, 0.01},
             {"lease_token", ctx.lease_token},
             {"attempt", ctx.attempt}};
+  // "no_strength": true leaves out the strength the run's kind exists for (a solver that forgot it).
+  const bool no_strength = f.value("no_strength", false);
   if (s["type"] == "fake_static") {
-    r[K::kPeakStress] = strength;
+    if (!no_strength) r[K::kPeakStress] = strength;
   } else {
     const std::string w = s["wave"]["preset"];
     const double wave = w == "wave1" ? 1 : w == "wave2" ? 2 : 3;
@@ -136,7 +138,7 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
     // same beta' gives a smaller DIF with finer particles; unit factor without a scale).
     const double scale = s["specimen"].value("resolution_scale", 4.0);
     const double rate_term = s["contact"]["beta_n"].get<double>() / 1e6 / (1 + 0.12 * (4 - scale));
-    r[K::kDynamicStrength] = f.value("nan", false) ? std::nan("") : strength * (1 + rate_term);
+    if (!no_strength) r[K::kDynamicStrength] = f.value("nan", false) ? std::nan("") : strength * (1 + rate_term);
     r[K::kStrainRate1] = 10 * wave;
     r[K::kStrainRate2] = 20 * wave;
     r[K::kStrainRate3] = 30 * wave;

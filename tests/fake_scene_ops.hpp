@@ -1,13 +1,15 @@
 // tests/fake_scene_ops: a stand-in solver for the service tests. It understands only
 //   {"type": "fake", "wave": {"preset"}, "contact": {"beta_n", "beta_s"}, "specimen": {"seed",
-//    "resolution_scale"}, "fake": {"sleep_s", "strength", "crash", "hang", "nan", "throw", "h5", "file"}}
+//    "resolution_scale"}, "fake": {"sleep_s", "strength", "crash", "hang", "nan", "no_strength", "throw",
+//    "h5", "file"}}
 // and its static reference {"type": "fake_static", "specimen": {"seed"}, "fake": {...}} (one per seed).
 // Its strength is strength x (1 + beta_n / 1e6 / (1 + 0.12 (4 - resolution_scale))) (DIF 2 (1 + beta_n
 // / 1e6) without a scale or at scale 4), so a fit's answer and its scale dependence are known.
 // compute() appends "run_id token attempt pid" to $SHPB_FAKE_LOG (O_APPEND, one write per line) so tests
-// can count executions, sleeps, then aborts / hangs / returns NaN / throws as asked, and writes
-// run.h5 containing "token TOKEN". admit() reads "fake.file" (relative to the policy's base folder, if
-// files are allowed) into "fake.file_text", so a run's hash covers that file's content like a wave CSV's.
+// can count executions, sleeps, then aborts / hangs / returns NaN / leaves its strength out / throws as
+// asked, and writes run.h5 containing "token TOKEN". admit() reads "fake.file" (relative to the
+// policy's base folder, if files are allowed) into "fake.file_text", so a run's hash covers that file's
+// content like a wave CSV's.
 #pragma once
 
 #include <gtest/gtest.h>

@@ -22,7 +22,7 @@ std::vector<double> claim_all(Store& store) {
   std::vector<double> order;
   while (auto c = store.queue().claim("t", 10)) {
     order.push_back(c->scene["type"] == "fake_static" ? -1.0 : c->scene["contact"]["beta_n"].get<double>());
-    EXPECT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 1.0}}, ""));
+    EXPECT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 1.0}, {"dynamic_strength_MPa", 2.0}}, ""));
   }
   return order;
 }
@@ -48,7 +48,7 @@ TEST(ClaimOrder, EqualCostsKeepTheQueueOrder) {
   while (auto c = store.queue().claim("t", 10)) {
     ids.push_back(c->run_id);
     seeds.push_back(c->scene["type"] == "fake_static" ? -1 : c->scene["specimen"]["seed"].get<std::int64_t>());
-    EXPECT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 1.0}}, ""));
+    EXPECT_TRUE(store.queue().complete(*c, {{"peak_stress_MPa", 1.0}, {"dynamic_strength_MPa", 2.0}}, ""));
   }
   ASSERT_EQ(seeds.size(), 6u);  // 3 dynamic runs and their 3 static references
   for (std::size_t k = 0; k < 3; ++k) EXPECT_EQ(seeds[k], -1) << k;

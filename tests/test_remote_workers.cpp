@@ -327,6 +327,68 @@ TEST(RemoteWorkers, AResultOutsideTheSchemaIsRefusedAndStoresNothing) {
   EXPECT_EQ(slurp(store.files().h5_path(info["hash"])), "bytes");
 }
 
+// The strength a run's kind exists for is required: over HTTP a static run's complete without
+// peak_stress_MPa and a dynamic run's without dynamic_strength_MPa get 422 at that key (the claim says
+// its kind), nothing stored, the lease kept. A remote worker whose solver leaves the strength out (the
+// fake's "no_strength") records failed attempts naming the key; the run is never done.
+TEST(RemoteWorkers, ARunWithoutTheStrengthOfItsKindIsRefusedAndNeverDone) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({json::object(), {{"no_strength", true}}}, /*max_attempts=*/2)), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  const auto refuse = [&](const json& c, const std::string& key) {
+    const std::string run = "/api/queue/runs/" + std::to_string(c["run_id"].get<int64_t>());
+    const auto refused =
+        r.post(run + "/complete",
+               {{"token", c["token"]}, {"result", {{"wall_s", 0.5}, {"energy_error", 0.01}}}, {"h5", false}});
+    ASSERT_EQ(refused.status, 422) << refused.body;
+    const json errors = json::parse(refused.body)["errors"];
+    ASSERT_EQ(errors.size(), 1u) << refused.body;
+    EXPECT_EQ(errors[0]["path"], "/result/" + key);
+    EXPECT_NE(errors[0]["message"].get<std::string>().find("missing: a " + c["kind"].get<std::string>() +
+                                                           " run must report a finite number of MPa >= 0"),
+              std::string::npos)
+        << refused.body;
+    const json info = *store.reports().run_info(c["run_id"]);
+    EXPECT_EQ(info["state"], "running");
+    EXPECT_TRUE(info["result"].is_null());
+    EXPECT_EQ(r.post(run + "/heartbeat", {{"token", c["token"]}, {"lease_s", 60}}).status, 200);  // still held
+    EXPECT_EQ(r.post(run + "/release", {{"token", c["token"]}}).status, 200);
+  };
+  const json st = json::parse(r.post("/api/queue/claim", {{"owner", "t"}, {"lease_s", 60}}).body)["claim"];
+  const json dyn = json::parse(r.post("/api/queue/claim", {{"owner", "t"}, {"lease_s", 60}}).body)["claim"];
+  ASSERT_EQ(st["kind"], "static") << st.dump();
+  ASSERT_EQ(dyn["kind"], "dynamic") << dyn.dump();
+  refuse(st, "peak_stress_MPa");
+  refuse(dyn, "dynamic_strength_MPa");
+  EXPECT_TRUE(fs::is_empty(store.files().root() / "runs"));
+  EXPECT_EQ(store.reports().count_runs({"queued"}), 3);  // released, the attempts not counted
+
+  // A remote worker computes all three; the static reference's and the first dynamic run's results
+  // are stored, the one without its strength fails both its attempts.
+  const pid_t w = r.worker(1, "10");
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return store.reports().count_runs({"queued", "running"}) == 0;
+      },
+      60))
+      << slurp(r.worker_err(1));
+  const auto rows = store.reports().table_rows(1);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_EQ(rows[0].state, "done");
+  ASSERT_TRUE(rows[0].dynamic_strength_MPa);
+  EXPECT_EQ(*rows[0].dynamic_strength_MPa, 20.0);
+  EXPECT_EQ(rows[1].state, "failed");
+  EXPECT_FALSE(rows[1].dynamic_strength_MPa);
+  EXPECT_EQ(rows[1].error,
+            "attempt 2: result refused: dynamic_strength_MPa: missing: a dynamic run must report a finite number of "
+            "MPa >= 0 here (its dynamic strength)");
+  EXPECT_EQ((*store.reports().run_info(rows[1].run_id))["attempts"], 2);
+  kill(w, SIGTERM);
+  EXPECT_EQ(wait_exit(w, 15), 0);
+  r.forget(w);
+}
+
 // `shpb fit --workers 0` on the server's data folder: the fit submits each iteration to the queue
 // and waits for the study's state while the remote HTTP workers compute it; the answer equals the
 // same fit's on local workers (the fake's DIF 2 (1 + beta_n / 1e6): 4.5e5 for DIF 2.9).

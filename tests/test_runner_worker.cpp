@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "runner/run_queue.hpp"
+#include "runner/store.hpp"
 #include "runner/worker.hpp"
 #include "tests/fake_scene_ops.hpp"
 #include "tests/service_test_util.hpp"
@@ -70,6 +71,7 @@ Claim fake_run(int64_t id, const json& fake) {
   c.scene = ops.resolve({{"type", "fake"}, {"fake", fake}});
   c.timeout_s = 5;
   c.static_strength_MPa = 10;
+  c.kind = RunKind::dynamic;
   return c;
 }
 
@@ -116,4 +118,52 @@ TEST(Worker, AResultOutsideTheSchemaIsAFailedAttempt) {
   EXPECT_EQ(q.failed[0].first,
             "result refused: dynamic_strength_MPa: expected a finite number of MPa >= 0, got string \"NaN\"; "
             "equilibrium_ok: expected true or false, got string \"yes\"");
+}
+
+// A dynamic run whose solver left its strength out (the fake's "no_strength") fails its attempt naming
+// the key, through the store's own queue (the kind is the store's run.kind): never done with an empty
+// DIF cell. The static reference of the same study still completes; the store's complete refuses such a
+// result itself too, and one with the strength is taken.
+TEST(Worker, ADynamicRunWithoutItsStrengthIsAFailedAttemptNamingTheKey) {
+  TempDir dir;
+  Store store(dir.path, shpb::testing::fake_result_schema());
+  const json study = {{"base", {{"type", "fake"}, {"fake", {{"no_strength", true}}}}}, {"max_attempts", 1}};
+  const int64_t id = store.catalog().submit(shpb::testing::plan_of(study)).study_id;
+  WorkerOptions o;
+  o.poll_s = 0.01;
+  o.exit_when_idle = true;
+  std::ostringstream log;
+  EXPECT_EQ(run_worker(store.queue(), DataDir(dir.path), shpb::testing::fake_scene_ops(), o, log), 0);
+  const auto rows = store.reports().table_rows(id);
+  ASSERT_EQ(rows.size(), 1u);
+  EXPECT_EQ(rows[0].state, "failed");
+  EXPECT_EQ(rows[0].error,
+            "attempt 1: result refused: dynamic_strength_MPa: missing: a dynamic run must report a finite number of "
+            "MPa >= 0 here (its dynamic strength)");
+  EXPECT_FALSE(rows[0].dynamic_strength_MPa);
+  ASSERT_TRUE(rows[0].static_strength_MPa);  // the reference reported its own
+  EXPECT_EQ(*rows[0].static_strength_MPa, 10.0);
+  EXPECT_EQ(store.reports().count_runs({"done"}), 1);
+
+  // The store's gate on its own: a second such study's dynamic run, completed directly.
+  const json other = {{"base", {{"type", "fake"}, {"specimen", {{"seed", 2}}}}}};
+  store.catalog().submit(shpb::testing::plan_of(other));
+  auto st = store.queue().claim("t", 10);  // its static reference first
+  ASSERT_TRUE(st);
+  ASSERT_EQ(st->kind, RunKind::static_test);
+  EXPECT_THROW(store.queue().complete(*st, {{"wall_s", 1.0}}, ""), ResultRefused);
+  EXPECT_TRUE(store.queue().complete(*st, {{"peak_stress_MPa", 10.0}}, ""));
+  auto dyn = store.queue().claim("t", 10);
+  ASSERT_TRUE(dyn);
+  ASSERT_EQ(dyn->kind, RunKind::dynamic);
+  try {
+    store.queue().complete(*dyn, {{"peak_stress_MPa", 10.0}}, "");
+    ADD_FAILURE() << "a dynamic result without dynamic_strength_MPa was stored";
+  } catch (const ResultRefused& e) {
+    EXPECT_NE(std::string(e.what()).find("dynamic_strength_MPa: missing"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(store.reports().run_state(dyn->run_id), "running");  // the lease stays with its holder
+  EXPECT_TRUE(store.queue().heartbeat(*dyn, 10));
+  EXPECT_TRUE(store.queue().complete(*dyn, {{"dynamic_strength_MPa", 21.0}}, ""));
+  EXPECT_EQ(store.reports().run_state(dyn->run_id), "done");
 }

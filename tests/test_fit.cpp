@@ -287,6 +287,59 @@ TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
               target, known, r.x[0], r.half_width[0], r.studies);
 }
 
+// Closed loop on tau (contact.rate_time_us, the filtered law's time constant) with beta' held at a
+// known 3e5: the target is seed 1's wave 2 strength at tau = 12 us (scale 4.5, 608 particles; no
+// static references, a strength target needs none); fitted on seeds 2-4 over [8, 20] us, where the
+// strength falls with tau (63 / 36 / 25 MPa at 8 / 12 / 16 us, seeds 1-4: docs/model.md has the
+// same peak near 8 us at scale 3), the interval must hold 12 us and be narrower than +-40 %.
+TEST(Fit, ClosedLoopWithTheSolverRecoversTauWithBetaHeld) {
+  SolverInProcess q;
+  q.statics = false;
+  const auto evaluate = std::ref(q);
+  const double known = 12.0;
+  json base = {{"type", "shpb_brazilian"},
+               {"specimen",
+                {{"diameter_mm", 12.7},
+                 {"thickness_mm", 12.7},
+                 {"radius_min_mm", 0.15},
+                 {"radius_max_mm", 0.225},
+                 {"resolution_scale", 4.5},
+                 {"seed", 1}}},
+               {"contact", {{"beta_n", 3e5}, {"beta_s", 3e5}}},
+               {"wave", {{"preset", "wave2"}}}};
+  std::vector<shpb::runner::PathError> errors;
+  const auto tau_only = [](double lo, double hi, const json& start) {
+    return json::array({{{"path", "contact.rate_time_us"}, {"min", lo}, {"max", hi}, {"start", start}}});
+  };
+  json make = {{"name", "target"}, {"base", base},          {"targets", {{{"wave", "wave2"}, {"strength_MPa", 1.0}}}},
+               {"seeds", {1}},     {"tied", json::array()}, {"parameters", tau_only(1, 40, {known})}};
+  const rf::FitSpec maker = rf::parse_fit_spec(make, errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  const auto target_rows = evaluate(rf::iteration_study(maker, "target", {{known}}, {0})).second;
+  const double target = rf::read_study(maker, target_rows, {{known}}, {0})[0][0].mean;
+  json file = {{"name", "closed-loop-tau"},
+               {"base", base},
+               {"targets", {{{"wave", "wave2"}, {"strength_MPa", target}, {"sd", 0.1 * target}}}},
+               {"tied", json::array()},
+               {"parameters", tau_only(8, 20, {9, 15})},
+               {"seeds", {2, 3, 4}},
+               {"max_iterations", 8}};
+  const rf::FitSpec spec = rf::parse_fit_spec(file, errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  const rf::FitResult r = rf::run_fit(spec, {}, evaluate);
+  EXPECT_TRUE(r.converged) << r.stop_reason;
+  EXPECT_LE(r.studies, 8);
+  ASSERT_EQ(r.x.size(), 1u);
+  EXPECT_GT(r.half_width[0], 0);
+  EXPECT_LT(r.half_width[0], 0.4 * known);  // an interval that says something
+  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0])
+      << "fitted " << r.x[0] << " +- " << r.half_width[0] << " us, target " << target << " MPa";
+  std::printf(
+      "tau closed loop: target %.4g MPa (seed 1, tau %.3g us, beta' 3e5); fitted on seeds 2-4: %.4g +- %.3g us in "
+      "%d studies, %d runs\n",
+      target, known, r.x[0], r.half_width[0], r.studies, q.runs);
+}
+
 #ifdef FAKE_SHPB
 // A fit killed (SIGKILL) once its second iteration's study is stored, then run again, answers as an
 // uninterrupted fit does, and no run that had finished is computed again.

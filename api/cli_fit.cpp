@@ -1,4 +1,4 @@
-// `shpb fit FILE`: fits rate parameters to DIF or strength targets (runner/fit.hpp). Each iteration is
+// `shpb fit FILE`: fits rate parameters to DIF, strength or lab-record targets (runner/fit.hpp). Each iteration is
 // a study in the data folder's queue, computed by local workers (--workers N) or, with --workers 0,
 // by whatever workers serve that folder (shpb worker, shpb serve, a Slurm array); a fit run again
 // after a kill replays its iterations from the stored runs. Writes DIR/fit.json, fit-points.{csv,md},
@@ -16,11 +16,13 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/cli_record.hpp"
 #include "runner/fit.hpp"
 #include "runner/pool.hpp"
 #include "runner/store.hpp"
 #include "runner/study.hpp"
 #include "solver/input_file.hpp"
+#include "solver/records/record_analysis.hpp"
 
 namespace shpb::api {
 
@@ -60,9 +62,10 @@ void declare_fit(CLI::App& app, FitFlags& f) {
   app.add_flag("--json", f.json, "print fit.json instead of the summary");
   app.footer(
       "Fits the parameters (default contact.beta_n with contact.beta_s tied) so that the seed means of\n"
-      "the targets' DIF or strength match, one study per iteration (candidates x targets x seeds), and\n"
-      "reports the answer with its interval (the seed spread propagated), the residual of every target,\n"
-      "and the prediction of held-out targets. Running it again resumes from the stored runs.");
+      "the targets' DIF or strength match (a {\"record\": DIR} target: an imported lab record's own\n"
+      "strength, optionally its transmitted wave's RMS), one study per iteration (candidates x targets x\n"
+      "seeds), and reports the answer with its interval (the seed spread propagated), the residual of\n"
+      "every target, and the prediction of held-out targets. Running it again resumes from the stored runs.");
 }
 
 std::string read_text(const std::string& path) {
@@ -103,6 +106,8 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
   runner::SceneOps ops = cli_ops;
   ops.policy.files_allowed = true;
   ops.policy.base_dir = fs::path(f.file).parent_path().string();
+  // Record targets: their records (relative to the fit file) read and analysed before anything is stored.
+  if (errors.empty()) rf::resolve_record_targets(spec, ops.policy.base_dir, read_record_target, errors);
   rf::FitOptions options;
   for (int h : f.hold_out) {
     if (static_cast<size_t>(h) >= spec.targets.size() && errors.empty())
@@ -189,6 +194,7 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
       err << " " << t.label << " " << t.quantity << " " << pm(m.stats[k].mean, m.stats[k].se) << " (target " << t.value
           << ", " << std::showpos << std::lround(100 * (m.stats[k].mean - t.value) / t.value) << std::noshowpos
           << " %)";
+      if (std::isfinite(m.stats[k].rms_mean)) err << " transmitted RMS " << pm(m.stats[k].rms_mean, m.stats[k].rms_se);
     }
     err << "\n";
   };
@@ -222,11 +228,61 @@ int cmd_fit(const FitFlags& f, std::ostream& out, std::ostream& err, const runne
 
 }  // namespace
 
+// A record target's record: its scene.json (beside record.json, as `shpb record import` wrote it)
+// and its strength analysed as `shpb record analyse` does, in the target's definitions.
+runner::fit::RecordData read_record_target(const std::string& record_json, const json& analysis) {
+  namespace rf = runner::fit;
+  namespace fs = std::filesystem;
+  namespace rec = solver::records;
+  const auto choice = [&](const char* key, std::initializer_list<const char*> allowed) -> std::string {
+    if (!analysis.contains(key)) return "";
+    std::string list;
+    for (const char* a : allowed) {
+      if (analysis[key] == a) return a;
+      list += (list.empty() ? "" : ", ") + std::string(a);
+    }
+    throw rf::RecordPathError(std::string("/analysis/") + key,
+                              "expected one of " + list + ", got " + analysis[key].dump().substr(0, 40));
+  };
+  const auto fraction = [&](const char* key) -> double {
+    if (!analysis.contains(key)) return 0.0;
+    const json& v = analysis[key];
+    if (!v.is_number() || !(v.get<double>() > 0) || !(v.get<double>() <= 1))
+      throw rf::RecordPathError(std::string("/analysis/") + key,
+                                "expected a fraction of the peak stress in (0, 1], got " + v.dump().substr(0, 40));
+    return v.get<double>();
+  };
+  const std::string definitions = choice("definitions", {"model", "isrm"});
+  const std::string stress = choice("stress", {"back", "front", "mean"});
+  const std::string strain_rate = choice("strain_rate", {"reflected", "three_wave"});
+  const std::string loading_rate = choice("loading_rate", {"rise", "linear_fit"});
+  const double from = fraction("rate_rise_from"), to = fraction("rate_rise_to");
+  const rec::StoredRecord r = rec::load_stored_record(record_json);
+  const rec::AnalysisOptions o = analysis_choices(r.options, definitions, stress, strain_rate, loading_rate, from, to);
+  if (!(o.rise_from < o.rise_to))
+    throw rf::RecordPathError("/analysis/rate_rise_from", "expected rate_rise_from < rate_rise_to, got " +
+                                                              std::to_string(o.rise_from) + " and " +
+                                                              std::to_string(o.rise_to));
+  const rec::WaveAnalysis a = rec::analyse_waves(r.faces, r.bars, r.specimen, o);
+  const fs::path scene_file = fs::path(record_json).parent_path() / "scene.json";
+  rf::RecordData d;
+  try {
+    d.scene = json::parse(solver::read_input_file(scene_file.string(), 1024 * 1024));
+  } catch (const std::exception& e) {
+    throw std::invalid_argument("its scene.json (written by shpb record import beside record.json): " +
+                                std::string(e.what()));
+  }
+  d.strength_MPa = a.strength_Pa / 1e6;
+  d.strain_rate_2_per_s = a.strain_rate[1];
+  d.definitions = a.fields.value("definitions", json());
+  return d;
+}
+
 void add_fit_command(CLI::App& root, std::ostream& out, std::ostream& err, const runner::SceneOps& ops,
                      Chosen& chosen) {
   add_command(
-      root, "fit", "fit rate parameters (beta', tau) to DIF or strength targets through the study queue", declare_fit,
-      [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
+      root, "fit", "fit rate parameters (beta', tau) to DIF, strength or lab-record targets through the study queue",
+      declare_fit, [&out, &err, &ops](const FitFlags& f) { return cmd_fit(f, out, err, ops); }, chosen);
 }
 
 }  // namespace shpb::api

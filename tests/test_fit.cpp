@@ -1,7 +1,9 @@
 // shpb fit (runner/fit.hpp, api/cli_fit.cpp): the fit file's checks, the Student t quantile, the
 // search on a synthetic noisy DIF law (closed loop: the known beta' recovered within the interval),
-// and with real processes over the fake solver: a fit killed after its first iteration and run again
-// gives the same answer without computing a finished run twice.
+// a closed loop with the real solver on DIF points (on lab records: test_fit_records.cpp), and with
+// real processes over the fake solver: a fit killed after its first iteration and run again gives the
+// same answer without computing a finished run twice, and a coarse fit corrected at a finer scale
+// lands on the direct fit there.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -15,18 +17,16 @@
 #include "runner/table_writer.hpp"
 #include "solver/scenes/bar_rig.hpp"
 #include "tests/fake_scene_ops.hpp"
+#include "tests/fit_test_util.hpp"
 #include "tests/service_test_util.hpp"
 
 using nlohmann::json;
 using namespace shpb::testing;
 namespace rf = shpb::runner::fit;
 using shpb::runner::TableRow;
+using namespace shpb::testing::fit_test;
 
 namespace {
-
-// A synthetic DIF law: DIF = 1.2 + 6e-6 beta' (x a seed's own +-5 % "cascade" factor).
-double seed_factor(int seed) { return 1.0 + 0.05 * std::sin(1.7 * seed + 0.3); }
-double synthetic_dif(double beta, int seed) { return (1.2 + 6e-6 * beta) * seed_factor(seed); }
 
 // Evaluates a fit's study in-process: plans it with the fake solver's ops and fills each run's row.
 struct SyntheticQueue {
@@ -49,14 +49,6 @@ struct SyntheticQueue {
     return {++studies, rows};
   }
 };
-
-json fit_file(const json& targets, const json& seeds) {
-  return {{"name", "synthetic"},
-          {"base", {{"type", "fake"}}},
-          {"targets", targets},
-          {"seeds", seeds},
-          {"max_iterations", 12}};
-}
 
 }  // namespace
 
@@ -253,37 +245,8 @@ TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
 // 6 %); fitted on seeds 2-4, the interval must hold 1.5e5. Runs in-process (no store): statics once
 // per packing.
 TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
-  const shpb::runner::SceneOps ops = shpb::api::solver_scene_ops();
-  TempDir dir;
-  std::map<std::string, double> statics;  // hash -> strength
-  int computed = 0;
-  const auto evaluate = [&](const json& study) -> std::pair<int64_t, std::vector<TableRow>> {
-    const auto p = shpb::runner::plan_study(study, ops);
-    EXPECT_TRUE(p.plan);
-    shpb::runner::ComputeContext ctx;
-    ctx.packing_cache = dir.path / "packings";
-    std::vector<TableRow> rows;
-    for (const auto& r : p.plan->runs) {
-      const auto& st = p.plan->statics[r.static_index];
-      if (!statics.count(st.hash)) {
-        ctx.out_dir = dir.path / ("s" + std::to_string(++computed));
-        fs::create_directories(ctx.out_dir);
-        statics[st.hash] = ops.compute(st.scene, ctx)["peak_stress_MPa"].get<double>();
-      }
-      ctx.out_dir = dir.path / ("r" + std::to_string(++computed));
-      fs::create_directories(ctx.out_dir);
-      ctx.static_strength_MPa = statics[st.hash];
-      const json res = ops.compute(r.scene, ctx);
-      TableRow t;
-      t.state = "done";
-      t.labels = r.labels;
-      t.static_strength_MPa = statics[st.hash];
-      t.dynamic_strength_MPa = res["dynamic_strength_MPa"].get<double>();
-      t.dif_lower_bound = res.value("dif_is_lower_bound", false);
-      rows.push_back(t);
-    }
-    return {computed, rows};
-  };
+  SolverInProcess q;
+  const auto evaluate = std::ref(q);
   json base = {{"type", "shpb_brazilian"},
                {"specimen",
                 {{"diameter_mm", 12.7},
@@ -322,6 +285,59 @@ TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
       << "fitted " << r.x[0] << " +- " << r.half_width[0] << ", target DIF " << target;
   std::printf("closed loop: target DIF %.4g (seed 1, beta' %.4g); fitted on seeds 2-4: %.4g +- %.3g in %d studies\n",
               target, known, r.x[0], r.half_width[0], r.studies);
+}
+
+// Closed loop on tau (contact.rate_time_us, the filtered law's time constant) with beta' held at a
+// known 3e5: the target is seed 1's wave 2 strength at tau = 12 us (scale 4.5, 608 particles; no
+// static references, a strength target needs none); fitted on seeds 2-4 over [8, 20] us, where the
+// strength falls with tau (63 / 36 / 25 MPa at 8 / 12 / 16 us, seeds 1-4: docs/model.md has the
+// same peak near 8 us at scale 3), the interval must hold 12 us and be narrower than +-40 %.
+TEST(Fit, ClosedLoopWithTheSolverRecoversTauWithBetaHeld) {
+  SolverInProcess q;
+  q.statics = false;
+  const auto evaluate = std::ref(q);
+  const double known = 12.0;
+  json base = {{"type", "shpb_brazilian"},
+               {"specimen",
+                {{"diameter_mm", 12.7},
+                 {"thickness_mm", 12.7},
+                 {"radius_min_mm", 0.15},
+                 {"radius_max_mm", 0.225},
+                 {"resolution_scale", 4.5},
+                 {"seed", 1}}},
+               {"contact", {{"beta_n", 3e5}, {"beta_s", 3e5}}},
+               {"wave", {{"preset", "wave2"}}}};
+  std::vector<shpb::runner::PathError> errors;
+  const auto tau_only = [](double lo, double hi, const json& start) {
+    return json::array({{{"path", "contact.rate_time_us"}, {"min", lo}, {"max", hi}, {"start", start}}});
+  };
+  json make = {{"name", "target"}, {"base", base},          {"targets", {{{"wave", "wave2"}, {"strength_MPa", 1.0}}}},
+               {"seeds", {1}},     {"tied", json::array()}, {"parameters", tau_only(1, 40, {known})}};
+  const rf::FitSpec maker = rf::parse_fit_spec(make, errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  const auto target_rows = evaluate(rf::iteration_study(maker, "target", {{known}}, {0})).second;
+  const double target = rf::read_study(maker, target_rows, {{known}}, {0})[0][0].mean;
+  json file = {{"name", "closed-loop-tau"},
+               {"base", base},
+               {"targets", {{{"wave", "wave2"}, {"strength_MPa", target}, {"sd", 0.1 * target}}}},
+               {"tied", json::array()},
+               {"parameters", tau_only(8, 20, {9, 15})},
+               {"seeds", {2, 3, 4}},
+               {"max_iterations", 8}};
+  const rf::FitSpec spec = rf::parse_fit_spec(file, errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  const rf::FitResult r = rf::run_fit(spec, {}, evaluate);
+  EXPECT_TRUE(r.converged) << r.stop_reason;
+  EXPECT_LE(r.studies, 8);
+  ASSERT_EQ(r.x.size(), 1u);
+  EXPECT_GT(r.half_width[0], 0);
+  EXPECT_LT(r.half_width[0], 0.4 * known);  // an interval that says something
+  EXPECT_LT(std::abs(r.x[0] - known), r.half_width[0])
+      << "fitted " << r.x[0] << " +- " << r.half_width[0] << " us, target " << target << " MPa";
+  std::printf(
+      "tau closed loop: target %.4g MPa (seed 1, tau %.3g us, beta' 3e5); fitted on seeds 2-4: %.4g +- %.3g us in "
+      "%d studies, %d runs\n",
+      target, known, r.x[0], r.half_width[0], r.studies, q.runs);
 }
 
 #ifdef FAKE_SHPB
@@ -373,6 +389,36 @@ TEST(Fit, KilledFitResumesFromTheStoreWithTheSameAnswer) {
   EXPECT_LT(resumed["runs_computed"].get<int>(), expected["runs_computed"].get<int>());
 }
 
+// Resolution: the fake's rate term falls with finer particles as 1 / (1 + 0.12 (4 - s)) (the size of
+// the measured change: beta' about 12 % higher at scale 3 than at 4 for the same DIF), so the
+// direct fit at scale 3 lies 12 % above the fit at scale 4. One --correct-at-scale 3 step from the
+// coarse fit (its slope, one measurement at scale 3, one step) lands within 2 % of the direct fit:
+// the step's error is the slope's change with the scale (here 1 - 1 / 1.12 of it).
+TEST(Fit, CorrectAtScaleLandsOnTheDirectFitAtThatScale) {
+  const auto file = [](double scale) {
+    return json{{"name", "scale-" + std::to_string(static_cast<int>(scale))},
+                {"base", {{"type", "fake"}, {"specimen", {{"resolution_scale", scale}}}}},
+                {"targets", {{{"wave", "wave1"}, {"dif", 2.9}}}},
+                {"parameters", {{{"path", "contact.beta_n"}, {"min", 0}, {"max", 3e6}, {"start", {1e5, 2e5}}}}},
+                {"seeds", {1, 2}}};
+  };
+  FakeEnv e;
+  e.fresh_output = true;
+  ASSERT_EQ(e.run({"fit", e.study(file(4), "coarse.json").string(), "--correct-at-scale", "3", "--json"}, 120), 0)
+      << e.stderr_text();
+  const json coarse = json::parse(e.stdout_text());
+  ASSERT_EQ(e.run({"fit", e.study(file(3), "direct.json").string(), "--json"}, 120), 0) << e.stderr_text();
+  const json direct = json::parse(e.stdout_text());
+  const double x4 = coarse["parameters"][0]["value"], x3 = direct["parameters"][0]["value"];
+  const double corrected = coarse["correction"]["x"][0];
+  EXPECT_NEAR(x4, 4.5e5, 1.0);        // DIF 2 (1 + beta / 1e6) = 2.9 at scale 4
+  EXPECT_NEAR(x3, 4.5e5 * 1.12, 60);  // and 1.12 x that at scale 3 (4 significant digits)
+  EXPECT_NEAR(corrected, x3, 0.02 * x3) << "coarse " << x4 << ", corrected " << corrected << ", direct " << x3;
+  EXPECT_GT(std::abs(x4 - x3), 0.1 * x3);  // the correction is needed
+  EXPECT_EQ(coarse["block"]["contact"]["beta_n"], corrected);
+  EXPECT_EQ(coarse["correction"]["resolution_scale"], 3.0);
+}
+
 TEST(Fit, BadFitFileIsAUsageErrorAndStoresNothing) {
   FakeEnv e;
   e.fresh_output = true;
@@ -380,6 +426,14 @@ TEST(Fit, BadFitFileIsAUsageErrorAndStoresNothing) {
   EXPECT_EQ(e.run({"fit", e.study(bad, "bad.json").string()}), 2);
   EXPECT_NE(e.stderr_text().find("/base/wave/preset"), std::string::npos) << e.stderr_text();
   EXPECT_NE(e.stderr_text().find("shpb fit: "), std::string::npos);
+  EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
+  // A record target's record resolves relative to the fit file: a missing one is named with its path.
+  const json missing = {{"base", {{"type", "fake"}}}, {"targets", {{{"record", "nowhere/record.json"}}}}};
+  EXPECT_EQ(e.run({"fit", e.study(missing, "missing.json").string()}), 2);
+  EXPECT_NE(
+      e.stderr_text().find("/targets/0/record: " + (e.dir.path / "nowhere" / "record.json").string() + ": cannot open"),
+      std::string::npos)
+      << e.stderr_text();
   EXPECT_FALSE(fs::exists(e.data() / "shpb.sqlite"));
 }
 #endif

@@ -1,6 +1,6 @@
 # shpb_api: the command line (CLI11) and the HTTP server; `shpb` is its thin executable.
 # cli_flags.cpp: the parse and the flag helpers; cli.cpp: the command tree; the subcommands' flags and
-# bodies: cli_solver.cpp (pack, run, scene defaults, calibrate), cli_convergence.cpp, cli_bench.cpp, service_cli.cpp.
+# bodies: cli_solver.cpp (pack, run, scene defaults), cli_calibrate.cpp, cli_convergence.cpp, cli_bench.cpp, service_cli.cpp.
 # solver_ops.cpp (the real solver behind runner::SceneOps) goes into the executable only, so the
 # service tests link shpb_api with a fake solver.
 find_package(CLI11 2 REQUIRED)
@@ -13,6 +13,7 @@ add_library(shpb_api STATIC
   cli.cpp
   cli_flags.cpp
   cli_solver.cpp
+  cli_calibrate.cpp
   cli_convergence.cpp
   cli_bench.cpp
   service_cli.cpp

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <iosfwd>
 #include <limits>
 #include <map>
@@ -40,8 +41,11 @@ int run_cli(const Args& args, std::ostream& out, std::ostream& err, const runner
 // the file otherwise); its relative wave and record paths resolve from its folder.
 nlohmann::json read_json_file(const std::string& path);
 solver::FileAccess scene_file_access(const std::string& scene_path);
+// Runs a solver-facing command's body; an invalid scene (solver::SceneError) is an input error, exit 2,
+// "shpb NAME: invalid scene: POINTER: MESSAGE; ..." on `err`.
+int guarded(std::ostream& err, const std::string& name, const std::function<int()>& body);
 
-// --- solver-facing subcommands (api/cli_solver.cpp) ---
+// --- solver-facing subcommands (api/cli_solver.cpp; calibrate in api/cli_calibrate.cpp) ---
 
 struct PackFlags {
   std::string scene;   // SCENE.json, or

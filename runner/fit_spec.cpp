@@ -255,12 +255,30 @@ void resolve_record_targets(FitSpec& spec, const std::string& base_dir, const Re
     }
     // The record's scene with the base's specimen and contact: the record fixes the kind, bars,
     // gauges, specimen size and pulse; the base (the fit's resolution, packing, static block) the rest.
+    // The resolution is the fit's: a record target runs at the base's specimen.resolution_scale like
+    // every other target (and --correct-at-scale moves them all). A base that leaves it to its default
+    // (1, the paper's resolution) while the record was imported at another scale is refused rather than
+    // run at a resolution nobody chose.
+    const json base_specimen = spec.base.value("specimen", json::object());
+    const json record_scale = d.scene.contains("specimen") && d.scene["specimen"].is_object()
+                                  ? d.scene["specimen"].value("resolution_scale", json(1.0))
+                                  : json(1.0);
+    if (!(base_specimen.is_object() && base_specimen.contains("resolution_scale")) && record_scale.is_number() &&
+        record_scale.get<double>() != 1.0) {
+      errors.push_back({at + "/record", file.string() + ": the record's scene is at specimen.resolution_scale " +
+                                            num(record_scale.get<double>()) +
+                                            " and the base leaves it to its default 1 (the paper's resolution): "
+                                            "expected base.specimen.resolution_scale (e.g. " +
+                                            num(record_scale.get<double>()) + ")"});
+      continue;
+    }
     json set = json::object();
     for (const auto& [k, v] : d.scene.items()) {
       if ((k == "specimen" || k == "contact") && v.is_object()) {
         const json base = spec.base.value(k, json::object());
         for (const auto& [kk, vv] : v.items())
-          if (!base.is_object() || !base.contains(kk)) set[k + "." + kk] = vv;
+          if ((!base.is_object() || !base.contains(kk)) && !(k == "specimen" && kk == "resolution_scale"))
+            set[k + "." + kk] = vv;
       } else if (k != "wave") {
         set[k] = v;
       }
@@ -290,6 +308,10 @@ json iteration_study(const FitSpec& spec, const std::string& label, const std::v
     for (size_t t : targets) {
       json row = json::object();
       for (const auto& [k, v] : spec.targets[t].set.items()) row[k] = v;
+      // The override (the correction step's resolution scale) wins over a target's own setting.
+      if (base_override.is_object())
+        for (const auto& [k, v] : base_override.items())
+          if (row.contains(k)) row[k] = v;
       for (size_t p = 0; p < spec.parameters.size(); ++p) row[spec.parameters[p].path] = x[p];
       for (const auto& tied : spec.tied) row[tied] = x[0];
       rows.push_back(row);

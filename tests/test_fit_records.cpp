@@ -190,3 +190,42 @@ TEST(FitRecords, ClosedLoopOnALabRecordRecoversBetaOnOtherSeeds) {
       "studies, %d runs; transmitted RMS at the answer %.3g of the recorded peak\n",
       measured.strength_MPa, known, r.x[0], r.half_width[0], r.studies, q.runs, r.fitted[0].stat.rms_mean);
 }
+
+// The resolution is the fit's: a record target runs at the base's specimen.resolution_scale (the
+// record's own scale, from its import, is not copied), a base that leaves the scale to its default 1
+// while the record was imported at 4.5 is refused at /targets/0/record naming both, and the correction
+// step's scale overrides a target's own setting in every row.
+TEST(FitRecords, ARecordTargetRunsAtTheFitsResolution) {
+  const rf::RecordReader reader = [](const std::string&, const json&) {
+    rf::RecordData d;
+    d.scene = {{"type", "shpb_brazilian"}, {"specimen", {{"diameter_mm", 12.7}, {"resolution_scale", 4.5}}}};
+    d.strength_MPa = 20.0;
+    d.strain_rate_2_per_s = 30.0;
+    return d;
+  };
+  const auto spec_with = [&](const json& base, std::vector<shpb::runner::PathError>& errors) {
+    json file = {{"base", base}, {"targets", {{{"label", "lab"}, {"record", "lab1"}}}}};
+    rf::FitSpec spec = rf::parse_fit_spec(file, errors);
+    rf::resolve_record_targets(spec, "/tmp", reader, errors);
+    return spec;
+  };
+  std::vector<shpb::runner::PathError> errors;
+  spec_with({{"type", "shpb_brazilian"}}, errors);
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0].path, "/targets/0/record");
+  EXPECT_NE(errors[0].message.find("specimen.resolution_scale 4.5"), std::string::npos) << errors[0].message;
+  EXPECT_NE(errors[0].message.find("default 1"), std::string::npos) << errors[0].message;
+
+  errors.clear();
+  rf::FitSpec spec = spec_with({{"type", "shpb_brazilian"}, {"specimen", {{"resolution_scale", 6.0}}}}, errors);
+  ASSERT_TRUE(errors.empty()) << errors[0].path << ": " << errors[0].message;
+  EXPECT_FALSE(spec.targets[0].set.contains("specimen.resolution_scale"));
+  EXPECT_EQ(spec.targets[0].set["specimen.diameter_mm"], 12.7);  // the record's size, the base's scale
+  EXPECT_EQ(spec.targets[0].value, 20.0);
+
+  spec.targets[0].set["specimen.resolution_scale"] = 5.0;  // a target's own setting
+  const json study = rf::iteration_study(spec, "correction", {{1e5}}, {0}, {{"specimen.resolution_scale", 3.0}});
+  EXPECT_EQ(study["base"]["specimen"]["resolution_scale"], 3.0);
+  ASSERT_EQ(study["rows"].size(), 1u);
+  EXPECT_EQ(study["rows"][0]["specimen.resolution_scale"], 3.0);
+}

@@ -168,6 +168,9 @@ CalibrationResult calibrate_to_target(const json& scene_in, const CalibrationOpt
   specimen["genesis_pressure_GPa"] = best.genesis_pressure_GPa;
   specimen["genesis_kn_MN_per_m"] = best.genesis_kn_MN_per_m;
   specimen["resolution_scale"] = g.scale;
+  // Met by the means over several packings: the block is for a study over those seeds, so it names
+  // none (the scene's own seed would pick one packing the means never stood for).
+  if (!o.seeds.empty()) specimen.erase("seed");
   json contact = final_scene.at("contact");
   contact["friction"] = resolved.at("contact").at("friction");
   r.block = {{"specimen", specimen}, {"contact", contact}};

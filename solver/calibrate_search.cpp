@@ -319,7 +319,7 @@ class Searcher {
 
   // NLopt from x_from on the residuals scaled by their tolerances, sum over the targets of
   // (log(measured / target) / tolerance)^2 (nu: (measured - target) / tolerance), in variables
-  // scaled so that a unit step moves each row by about two tolerances on the table's slopes. kn and
+  // scaled so that a unit step moves each row by about nlopt_step (4) tolerances on the table's slopes. kn and
   // nb stay within x16 of x_from. Ends at the first point within tolerance or when the points run
   // out; then, not converged, the best point on a bound that holds its target back says so.
   void nlopt_phase(Search method, const X& x_from) {
@@ -334,8 +334,10 @@ class Searcher {
       h[j] = std::min(spec_.nlopt_step * row_tolerance(rows_[j], t_, spec_.tolerances) / slope, cap);
       const double l = v == vKn || v == vNb ? x_from[v] - std::log(16.0) : lo_[v];
       const double hgh = v == vKn || v == vNb ? x_from[v] + std::log(16.0) : hi_[v];
-      u_lo[j] = (l - x_from[v]) / h[j];
-      u_hi[j] = (hgh - x_from[v]) / h[j];
+      // The start inside its own bounds: x_from comes through the exp/log of a ContactPoint and may lie
+      // an ulp outside lo_/hi_ (a point on the ks/kn bound), and NLopt refuses a start outside them.
+      u_lo[j] = std::min(0.0, (l - x_from[v]) / h[j]);
+      u_hi[j] = std::max(0.0, (hgh - x_from[v]) / h[j]);
     }
     std::map<std::vector<double>, double> cache;  // NLopt may ask for a point again (its start)
     std::exception_ptr failure;

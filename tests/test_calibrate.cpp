@@ -520,7 +520,9 @@ TEST(CalibrationSearch, SeedMeansAreWhatTheTargetsMeet) {
     t.brazilian = {{"peak_stress_MPa", 10.0}};
     return t;
   };
-  const CalibrationResult r = calibrate_to_target(coarse_scene(), o);
+  json scene = coarse_scene();
+  scene["specimen"]["seed"] = 5;  // a scene's own seed does not reach the block either
+  const CalibrationResult r = calibrate_to_target(scene, o);
   ASSERT_TRUE(r.converged) << r.steps[r.best].distance;
   ASSERT_EQ(seen.size(), 3 * r.steps.size());
   for (std::size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], i % 3 + 1);

@@ -231,7 +231,8 @@ json run_scene(const Scene& requested, const RunOptions& options) {
   result["threads"] = options.threads;
   // A run driven by a lab record carries its comparison with it (solver/records).
   if (json comparison = records::record_comparison(rec, options.out_dir); !comparison.is_null()) {
-    result[result_keys::kRecordTransmittedRms] = comparison["transmitted"]["rms_over_measured_peak"];
+    if (const json& rms = comparison["transmitted"]["rms_over_measured_peak"]; rms.is_number())
+      result[result_keys::kRecordTransmittedRms] = rms;
     result["record_comparison"] = std::move(comparison);
   }
   if (!options.out_dir.empty()) {

@@ -330,7 +330,9 @@ json compare_with_record(const SimulatedWaves& sim, const std::filesystem::path&
   {  // the fit's objective term: on the record's samples, relative to the recorded peak
     const double rms = rms_difference(rec.faces.transmitted, sim.transmitted, ta, tb).first;
     const double peak = std::abs(extreme(rec.faces.transmitted, ta, tb).first);
-    j["transmitted"]["rms_over_measured_peak"] = peak > 0 ? rms / peak : 0.0;
+    // No recorded peak in the window (a dead gauge, a window off the wave): no measure at all, not
+    // a perfect 0 that a fit would take for a match.
+    j["transmitted"]["rms_over_measured_peak"] = peak > 0 ? json(rms / peak) : json();
   }
   j["specimen_stress"] = wave_comparison(simulated.stress_Pa, meas.stress_Pa, ta, tb, 1e-6, "MPa");
   j["definitions"] = meas.fields["definitions"];

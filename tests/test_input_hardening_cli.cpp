@@ -17,6 +17,7 @@
 #include "api/handlers.hpp"
 #include "api/service_cli.hpp"
 #include "runner/store.hpp"
+#include "runner/study.hpp"
 
 using nlohmann::json;
 namespace fs = std::filesystem;
@@ -218,4 +219,22 @@ TEST(ServeInputs, OutOfRangeNumberAndDuplicateKeyAre400NamingTheKey) {
     EXPECT_EQ(json::parse(r.body)["errors"][0]["path"], path) << r.body;
   }
   EXPECT_EQ(store.catalog().list().size(), 0u) << "nothing stored";
+}
+
+// The run identity of a planned scene is pinned: an SHPB Brazilian run at scale 3, beta' 12.7e4, and
+// its static reference hash as they did before the scene was planned with one parse (the hashes the
+// store holds must keep naming the same runs). A change of a default, of the resolved form or of the
+// solver version moves them, and must then say so here.
+TEST(RunIdentity, APlannedScenesHashesArePinned) {
+  const nlohmann::json study = {{"name", "h"},
+                                {"base",
+                                 {{"type", "shpb_brazilian"},
+                                  {"specimen", {{"resolution_scale", 3}}},
+                                  {"contact", {{"beta_n", 127000}, {"beta_s", 127000}}}}}};
+  const shpb::runner::StudyParse p = shpb::runner::plan_study(study, shpb::api::solver_scene_ops());
+  ASSERT_TRUE(p.plan) << (p.errors.empty() ? "" : p.errors[0].path + ": " + p.errors[0].message);
+  ASSERT_EQ(p.plan->runs.size(), 1u);
+  ASSERT_EQ(p.plan->statics.size(), 1u);
+  EXPECT_EQ(p.plan->runs[0].hash, "dccc7d85ac45a28a");
+  EXPECT_EQ(p.plan->statics[0].hash, "0158bcdf9516d172");
 }

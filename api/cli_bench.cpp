@@ -9,8 +9,12 @@
 // genesis' own first estimate for the paper radii (0.70 solid fraction), so N is approximate. The
 // run: Table 2 contact parameters, beta' = 0, no damping, a small random velocity field from a fixed
 // seed (0.01 m/s per component: it vibrates, nothing breaks), dt = 0.8 dt_crit, single thread.
+// --packing FILE keeps the genesis packing in FILE (made if missing, loaded if there), so that
+// repeated timings do not each spend a minute and a half on genesis.
 // Its flags: BenchOptions (api/cli.hpp), declared by declare_bench.
+#include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <cmath>
 #include <cstdint>
 #include <fstream>
@@ -27,6 +31,7 @@
 #include "solver/dem/packing.hpp"
 #include "solver/dem/timestep.hpp"
 #include "solver/dem/world.hpp"
+#include "solver/io/packing_file.hpp"
 
 namespace shpb::api {
 
@@ -80,6 +85,10 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
   add_integer(app, "--threads", o.threads, 1, 256,
               "threads for the bond kernel (OpenMP builds; the results do not change)")
       ->default_str("1");
+  app.add_option("--packing", o.packing,
+                 "HDF5 file of the genesis packing: made if missing, loaded if there (its radii and seed "
+                 "must match the other flags: the file is not checked against them)")
+      ->type_name("FILE");
   app.add_flag("--json", o.json, "print the figures as JSON");
   app.footer(
       "Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm), shakes it\n"
@@ -103,7 +112,17 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
     spec.radius_max *= f;
   }
   solver::PackingStats stats;
-  solver::Packing packing = solver::generate_packing(spec, solver::kTable2Kn, &stats);
+  solver::Packing packing;
+  if (!o.packing.empty() && std::filesystem::exists(o.packing)) {
+    packing = solver::load_packing_h5(o.packing);
+    if (packing.radius.empty()) throw UsageError("--packing: " + o.packing + " holds no particles");
+    const auto [lo, hi] = std::minmax_element(packing.radius.begin(), packing.radius.end());
+    stats.radius_scale = *hi / spec.radius_max;  // what genesis scaled the drawn radii by (about)
+    spec.radius_min = *lo / stats.radius_scale;
+  } else {
+    packing = solver::generate_packing(spec, solver::kTable2Kn, &stats);
+    if (!o.packing.empty()) solver::save_packing_h5(packing, spec, o.packing);
+  }
   if (o.tile > 1) {
     // Copies spaced by the specimen's size plus 4 r_max: they never touch, and each keeps the
     // genesis packing's order (spatially sorted), so memory locality is that of one specimen.

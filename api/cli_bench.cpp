@@ -85,6 +85,9 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
   add_integer(app, "--threads", o.threads, 1, 256,
               "threads for the bond kernel (OpenMP builds; the results do not change)")
       ->default_str("1");
+  add_integer(app, "--segments", o.segments, 0, 100000,
+              "segments of the threaded contact pass (0: one per thread; the results do not change)")
+      ->default_str("0");
   app.add_option("--packing", o.packing,
                  "HDF5 file of the genesis packing: made if missing, loaded if there (its radii and seed "
                  "must match the other flags: the file is not checked against them)")
@@ -147,6 +150,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
   wp.density = spec.density;
   wp.damping = 0.0;
   wp.threads = static_cast<int>(o.threads);
+  wp.segments = static_cast<int>(o.segments);
   solver::World world = solver::bonded_world(packing, spec, wp);
   solver::measure_packing(world, spec, stats);
 
@@ -207,6 +211,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
         {"walls", fraction(pr.walls)}}},
       {"seed", o.seed},
       {"threads", o.threads},
+      {"segments", o.segments},
       {"tile", o.tile},
   };
   if (o.json) {

@@ -6,6 +6,7 @@ add_library(shpb_solver STATIC
   dem/neighbor.cpp
   dem/walls.cpp
   dem/world.cpp
+  dem/task_pool.cpp
   dem/bond_kernel.cpp
   dem/particle_kernel.cpp
   laws/law_table.cpp

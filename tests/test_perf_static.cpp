@@ -117,7 +117,7 @@ TEST(PackingCache, TwoRunsOfOnePackingMakeItOnce) {
   EXPECT_EQ(h5, 1);
 }
 
-TEST(WorldMemory, TwoThreadScratchIsTwoChunksNotOneEntryPerBond) {
+TEST(WorldMemory, TwoThreadScratchIsTwoBlocksAndTheBordersNotOneEntryPerBond) {
   if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
   std::vector<InputError> errors;
   const Scene s = effective(parse_scene(coarse_brazilian(4.0), errors));
@@ -128,7 +128,6 @@ TEST(WorldMemory, TwoThreadScratchIsTwoChunksNotOneEntryPerBond) {
   for (int threads : {1, 2}) {
     World w = scene_world(s, packing);
     w.params.threads = threads;
-    w.params.chunk_blocks = 1;  // 128 bonds per chunk: dozens of chunks on this specimen
     w.start();
     w.params.dt = choose_time_step(w, 0.8, 0.0).chosen_s;
     for (int k = 0; k < 3; ++k) w.step();
@@ -138,6 +137,8 @@ TEST(WorldMemory, TwoThreadScratchIsTwoChunksNotOneEntryPerBond) {
   ASSERT_GT(bonds, 20u * 128u);
   // The state holds at least the particle arrays and the bond records.
   EXPECT_GT(bytes[0], bonds * sizeof(Contact));
-  // Two threads add two 128-bond slots (at most 145 B per entry), not one entry per bond.
-  EXPECT_LE(bytes[1], bytes[0] + 2 * 128 * 145);
+  // Two threads add a 128-bond block each (at most 145 B per entry) and the segments' borders (a
+  // force and a torque for each bond or contact that reaches into a later segment: on this small
+  // specimen a larger share than at the paper's size), well below one 145 B entry per bond.
+  EXPECT_LE(bytes[1], bytes[0] + 2 * 128 * 145 + bonds * 145 / 3) << bytes[0] << " " << bonds;
 }

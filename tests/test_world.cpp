@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <cstdint>
@@ -14,6 +15,7 @@
 #include <string>
 
 #include "solver/dem/packing.hpp"
+#include "solver/dem/task_pool.hpp"
 #include "solver/dem/particle_kernel.hpp"
 #include "solver/laws/linear_bond.hpp"
 #include "solver/run_scene.hpp"
@@ -432,11 +434,11 @@ TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
 namespace {
 
 // 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
-World breaking_run(bool fast_bonds, int threads) {
+World breaking_run(bool fast_bonds, int threads, int segments = 0) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   w.params.fast_bonds = fast_bonds;
   w.params.threads = threads;
-  w.params.chunk_blocks = 2;  // many chunks on this small specimen: the pipeline's hand-overs are exercised
+  w.params.segments = segments;  // many segments on this small specimen: their borders are exercised
   shake(w, 0.25, 11);
   start_with_step(w, 0.8);
   for (int s = 0; s < 400; ++s) w.step();
@@ -603,15 +605,50 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
   EXPECT_EQ(none.front(0), 0u);
 }
 
-// The OpenMP path: threads fill the per-bond buffer and move the particles, one thread scatters the
-// forces in bond order, so a run on two threads is bit-identical to a run on one, breaks included.
+// The OpenMP path: each segment of particles sums its own forces in the serial loop's order, so a
+// run on two or three threads, cut into any number of segments, is bit-identical to a run on one,
+// breaks, events and the ledger's sums included.
 TEST(Threads, TwoThreadsGiveTheStateOfOne) {
   if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
-  const World one = breaking_run(true, 1), two = breaking_run(true, 2);
+  const World one = breaking_run(true, 1);
   ASSERT_GT(one.broken_tension + one.broken_shear, 20);
-  EXPECT_EQ(two.broken_tension, one.broken_tension);
-  EXPECT_EQ(two.broken_shear, one.broken_shear);
-  EXPECT_EQ(two.state_hash(), one.state_hash());
-  EXPECT_EQ(two.energy.released, one.energy.released);
-  EXPECT_EQ(two.energy.friction, one.energy.friction);
+  ASSERT_GT(one.rate_held, 0);
+  for (const auto& [threads, segments] : {std::pair{2, 0}, std::pair{2, 7}, std::pair{3, 5}, std::pair{2, 31}}) {
+    const World two = breaking_run(true, threads, segments);
+    SCOPED_TRACE(testing::Message() << threads << " threads, " << segments << " segments");
+    EXPECT_EQ(two.broken_tension, one.broken_tension);
+    EXPECT_EQ(two.broken_shear, one.broken_shear);
+    EXPECT_EQ(two.rate_held, one.rate_held);
+    EXPECT_EQ(two.exponent_bounded, one.exponent_bounded);
+    EXPECT_EQ(two.state_hash(), one.state_hash());
+    EXPECT_EQ(two.energy.released, one.energy.released);
+    EXPECT_EQ(two.energy.friction, one.energy.friction);
+    ASSERT_EQ(two.events.size(), one.events.size());
+    for (std::size_t e = 0; e < one.events.size(); ++e) {
+      EXPECT_EQ(two.events[e].bond, one.events[e].bond);
+      EXPECT_EQ(two.events[e].time, one.events[e].time);
+    }
+  }
+}
+
+// The threaded pass's pool: every task of every run exactly once, on workers in range, run after
+// run (a helper that wakes late must not take a task of the next run or run one twice), including
+// more workers than this machine has cores.
+TEST(TaskPool, EveryTaskOnceEveryRun) {
+  for (int workers : {1, 2, 5}) {
+    TaskPool pool(workers);
+    EXPECT_EQ(pool.workers(), workers);
+    std::vector<std::atomic<int>> hits(64);
+    std::atomic<int> bad_worker{0};
+    for (int run = 0; run < 300; ++run) {
+      const std::size_t count = 1 + static_cast<std::size_t>(run % 64);
+      for (auto& h : hits) h.store(0);
+      pool.run(count, [&](std::size_t k, int w) {
+        hits[k].fetch_add(1);
+        if (w < 0 || w >= workers) bad_worker.fetch_add(1);
+      });
+      for (std::size_t k = 0; k < hits.size(); ++k) ASSERT_EQ(hits[k].load(), k < count ? 1 : 0) << run << " " << k;
+    }
+    EXPECT_EQ(bad_worker.load(), 0);
+  }
 }

@@ -34,16 +34,18 @@ void BondScratch::resize(std::size_t n, bool speeds) {
 std::size_t BondScratch::bytes() const {
   const auto of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   std::size_t n = of(simple) + of(normal) + of(index_i) + of(index_j) + of(bond) + of(delta0) + of(speed_n) +
-                  of(pending) + of(pending_state) + of(block_entries);
+                  of(pending) + of(pending_state);
   for (int d = 0; d < 3; ++d) n += of(force[d]) + of(torque_i[d]) + of(torque_j[d]) + of(shear[d]) + of(speed_t[d]);
   return n;
 }
 
 namespace {
 
-template <bool kRotation, bool kSpeeds, bool kCertify>
+// kListed: bonds list[begin], ..., list[end - 1] instead of bonds begin, ..., end - 1.
+template <bool kRotation, bool kSpeeds, bool kCertify, bool kListed = false>
 std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                                    std::size_t end, double dt, BondScratch& s, std::size_t offset) {
+                                    std::size_t end, double dt, BondScratch& s, std::size_t offset,
+                                    const std::int32_t* list) {
   const double* X = p.x.data()->data();
   const double* V = p.v.data()->data();
   const double* W = p.omega.data()->data();
@@ -72,7 +74,9 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   std::int32_t* Bi = s.bond.data() + offset;
   double* D0 = at(s.delta0);
   std::ptrdiff_t n = 0;
-  for (std::size_t b = begin; b < end; ++b) {
+  for (std::size_t t = begin; t < end; ++t) {
+    std::size_t b = t;
+    if constexpr (kListed) b = static_cast<std::size_t>(list[t]);
     const Contact& c = bonds[b];
     if (!c.h.bonded) continue;
     if constexpr (kCertify) Bi[n] = static_cast<std::int32_t>(b);
@@ -153,14 +157,21 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
                                std::size_t end, double dt, bool rotation, bool speeds, bool certify,
                                BondScratch& scratch, std::size_t offset) {
   using Impl = std::size_t (*)(const ContactLaw&, const Particles&, const Contact*, std::size_t, std::size_t, double,
-                               BondScratch&, std::size_t);
+                               BondScratch&, std::size_t, const std::int32_t*);
   static constexpr Impl kImpl[8] = {
       intact_bond_forces_impl<false, false, false>, intact_bond_forces_impl<false, false, true>,
       intact_bond_forces_impl<false, true, false>,  intact_bond_forces_impl<false, true, true>,
       intact_bond_forces_impl<true, false, false>,  intact_bond_forces_impl<true, false, true>,
       intact_bond_forces_impl<true, true, false>,   intact_bond_forces_impl<true, true, true>};
   const int variant = (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
-  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset);
+  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset, nullptr);
+}
+
+std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,
+                                      const std::int32_t* list, std::size_t count, double dt, bool rotation,
+                                      BondScratch& scratch) {
+  return rotation ? intact_bond_forces_impl<true, false, false, true>(law, p, bonds, 0, count, dt, scratch, 0, list)
+                  : intact_bond_forces_impl<false, false, false, true>(law, p, bonds, 0, count, dt, scratch, 0, list);
 }
 
 namespace {

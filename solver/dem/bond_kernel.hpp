@@ -11,7 +11,7 @@
 // also hands back each bond's normal and tangential relative speeds (`speeds`), with which the
 // scatter advances the state. The arithmetic per bond is the full law's, operation for operation,
 // so which path a bond takes does not change its numbers; the scatter order is the serial loop's,
-// so results do not depend on the block size or on the number of threads that filled the buffer.
+// so results do not depend on the block size or on the number of threads (contact_loop.hpp).
 #pragma once
 
 #include <cstddef>
@@ -39,7 +39,6 @@ struct BondScratch {
   std::vector<double> speed_n, speed_t[3];  // relative speeds (m/s), only when asked for
   std::vector<std::int32_t> pending;        // the contact loop's list of entries to certify (+ kCertifyLanes)
   std::vector<double> pending_state;        // and their law state, by component
-  std::vector<std::size_t> block_entries;   // the threaded pipeline's entries per block
 
   void resize(std::size_t n, bool speeds = false);
   std::size_t size() const { return simple.size(); }
@@ -54,6 +53,11 @@ struct BondScratch {
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                                std::size_t end, double dt, bool rotation, bool speeds, bool certify,
                                BondScratch& scratch, std::size_t offset);
+
+// The same for bonds list[0], ..., list[count - 1] into entries 0, 1, ... (no speeds, no certificate).
+std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,
+                                      const std::int32_t* list, std::size_t count, double dt, bool rotation,
+                                      BondScratch& scratch);
 
 // Asks the memory system ahead of time for the particles that the next blocks of bonds will touch,
 // and for the bond records of the block after the next.

@@ -10,13 +10,12 @@
 #pragma once
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
-
-#if defined(SHPB_OPENMP)
-#include <omp.h>
-#endif
+#include <cstdint>
 
 #include "solver/dem/bond_kernel.hpp"
+#include "solver/dem/task_pool.hpp"
 #include "solver/dem/world.hpp"
 
 namespace shpb::solver {
@@ -25,44 +24,82 @@ namespace loop {
 
 constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
 
-// Evaluates one particle-particle contact through law L and scatters its force and torques.
-// Returns the break mode for the caller to record as an event. Always inlined into the contact
-// loop (see spring_bond_step()). `state`: the bond's law state (null for a non-bond contact).
+// What one particle-particle contact through law L gives its two particles (contact_evaluate).
+struct ContactOutcome {
+  Vec3 n, force, nxfs;  // the normal (i to j), the force on j, n x fs (the torques' direction)
+  double ai = 0.0, aj = 0.0;
+  ContactResult r;
+};
+
+// Evaluates one particle-particle contact through law L on history h and law state `state` (null
+// for a non-bond contact), which it advances; writes no particle. False: the pair is open and
+// carries nothing (o untouched). Always inlined (see spring_bond_step()).
 template <class L>
-[[gnu::always_inline]] inline BreakMode contact_force(const typename L::Params& law, Particles& p, Contact& c,
-                                                      double* state, double dt, bool rotation, LoopTotals& totals,
-                                                      Vec3& point) {
+[[gnu::always_inline]] inline bool contact_evaluate(const typename L::Params& law, const Particles& p, const Contact& c,
+                                                    ContactHistory& h, double* state, double dt, bool rotation,
+                                                    ContactOutcome& o) {
   const Vec3 d = p.x[c.j] - p.x[c.i];
   const double dist2 = d.squaredNorm();
   const double ri = p.radius[c.i], rj = p.radius[c.j];
-  const double reach = ri + rj - c.h.delta0;
+  const double reach = ri + rj - h.delta0;
   // Open and unbonded with no shear memory: nothing to do.
-  if (!c.h.bonded && dist2 >= reach * reach && c.h.fs.squaredNorm() == 0.0) return BreakMode::none;
+  if (!h.bonded && dist2 >= reach * reach && h.fs.squaredNorm() == 0.0) return false;
 
   const double dist = std::sqrt(dist2);
-  const Vec3 n = d * (1.0 / dist);  // one division, not three
+  o.n = d * (1.0 / dist);  // one division, not three
+  const Vec3& n = o.n;
   const double delta = ri + rj - dist;
-  const double ai = ri - 0.5 * delta, aj = rj - 0.5 * delta;  // lever arms to the contact point
+  o.ai = ri - 0.5 * delta;  // lever arms to the contact point
+  o.aj = rj - 0.5 * delta;
 
   // Contact-point velocity of j relative to i: v_j - v_i - (aj w_j + ai w_i) x n (one cross product).
   Vec3 v_rel = p.v[c.j] - p.v[c.i];
-  if (rotation) v_rel -= (aj * p.omega[c.j] + ai * p.omega[c.i]).cross(n);
+  if (rotation) v_rel -= (o.aj * p.omega[c.j] + o.ai * p.omega[c.i]).cross(n);
 
-  const ContactResult r = L::evaluate(law, ContactKinematics{n, delta, v_rel, dt}, c.h, state);
-  totals.friction += r.dissipated;
-  totals.released += r.released;
-  totals.bounded += r.exponent_bounded ? 1 : 0;
+  o.r = L::evaluate(law, ContactKinematics{n, delta, v_rel, dt}, h, state);
+  o.force = o.r.fn * n + h.fs;  // on j
+  if (rotation) o.nxfs = n.cross(h.fs);
+  return true;
+}
 
-  const Vec3 force = r.fn * n + c.h.fs;  // on j
-  p.f[c.j] += force;
-  p.f[c.i] -= force;
+// Evaluates one particle-particle contact through law L and scatters its force and torques (to j
+// only where `to_j`; i is always the caller's). Returns the break mode for the caller to record as
+// an event. Always inlined into the contact loop. `state`: the bond's law state (null for a
+// non-bond contact).
+template <class L>
+[[gnu::always_inline]] inline BreakMode contact_force(const typename L::Params& law, Particles& p, Contact& c,
+                                                      double* state, double dt, bool rotation, LoopTotals& totals,
+                                                      Vec3& point, bool to_j = true) {
+  ContactOutcome o;
+  if (!contact_evaluate<L>(law, p, c, c.h, state, dt, rotation, o)) return BreakMode::none;
+  totals.add(o.r);
+  if (to_j) p.f[c.j] += o.force;
+  p.f[c.i] -= o.force;
   if (rotation) {
-    const Vec3 nxfs = n.cross(c.h.fs);
-    p.torque[c.i] -= ai * nxfs;
-    p.torque[c.j] -= aj * nxfs;
+    p.torque[c.i] -= o.ai * o.nxfs;
+    if (to_j) p.torque[c.j] -= o.aj * o.nxfs;
   }
-  if (r.broke != BreakMode::none) point = p.x[c.i] + ai * n;
-  return r.broke;
+  if (o.r.broke != BreakMode::none) point = p.x[c.i] + o.ai * o.n;
+  return o.r.broke;
+}
+
+// What contact c would add to particle j this step, evaluated on copies of its history and law
+// state (nothing is written): the numbers contact_force gives j, for a thread that owns j but not
+// the contact (World::segmented_pass). False: the pair carries nothing.
+template <class L>
+[[gnu::always_inline]] inline bool contact_force_on_j(const typename L::Params& law, const Particles& p,
+                                                      const Contact& c, const double* state, double dt, bool rotation,
+                                                      JSideForce& out) {
+  ContactHistory h = c.h;
+  double copy[L::kBondState > 0 ? L::kBondState : 1] = {};
+  if (state)
+    for (std::size_t k = 0; k < L::kBondState; ++k) copy[k] = state[k];
+  ContactOutcome o;
+  if (!contact_evaluate<L>(law, p, c, h, state ? copy : nullptr, dt, rotation, o)) return false;
+  out.j = c.j;
+  out.force = o.force;
+  out.torque = rotation ? Vec3(o.aj * o.nxfs) : Vec3::Zero();
+  return true;
 }
 
 // Whether law L has a per-bond state that this pass advances (L::state_moves): then the scatter
@@ -90,12 +127,15 @@ void World::contact_pass() {
   const double dt = params.dt;
   const bool rotation = params.rotation;
   LoopTotals totals;
+  totals.events = &events;
   Vec3 point;
   const std::size_t n = bonds.size();
-  if (!params.fast_bonds || !L::kFastPath) {
+  const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && openmp_available();
+  if (threaded) plan_segments(static_cast<std::size_t>(params.segments > 0 ? params.segments : params.threads));
+  if (threaded && segments_.usable) {
+    segmented_pass<L>(law, totals);
+  } else if (!params.fast_bonds || !L::kFastPath) {
     for (std::size_t b = 0; b < n; ++b) full_law_bond<L>(b, law, totals);
-  } else if (params.threads > 1 && openmp_available()) {
-    pipelined_bond_forces<L>(law, totals);
   } else {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
@@ -114,76 +154,133 @@ void World::contact_pass() {
           for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
       const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds,
                                                     certify, bond_scratch_, 0);
-      if (certify) certify_rate_holds<L>(0, intact, law, totals);
-      scatter_bonds<L>(b0, b1, 0, law, totals);
+      if (certify) certify_rate_holds<L>(0, intact, law, totals, bond_scratch_);
+      scatter_bonds<L, false>(b0, b1, 0, law, totals, bond_scratch_, 0);
     }
   }
-  for (auto& c : contacts) loop::contact_force<L>(law, particles, c, nullptr, dt, rotation, totals, point);
+  if (!(threaded && segments_.usable))
+    for (auto& c : contacts) loop::contact_force<L>(law, particles, c, nullptr, dt, rotation, totals, point);
   energy.friction += totals.friction;
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
+  rate_held += totals.held;
+  broken_tension += totals.tension;
+  broken_shear += totals.shear;
 }
 
-// A pipeline over chunks of blocks: thread 0 scatters chunk c - 1 in bond order while the others
-// evaluate chunk c (a pure function of the state: it reads positions and velocities and the
-// chunk's own bonds, none of which the scatter writes). The order of every sum is the serial
-// loop's, so the result is bit-identical to one thread; chunks are small enough that a chunk's
-// buffer is still in cache when it is scattered. Scratch entries: two slots of one chunk each.
+// The contact pass on threads, one task per segment of particles (PassSegments): a task sums every
+// force and torque on its own particles, in the serial loop's order, and on no other particle; it
+// alone writes its own bonds and contacts (those whose i is in it). So each particle's sums are
+// the serial loop's, bit for bit, whatever the threads or the segments, with no barrier between
+// tasks but one: first every task evaluates, on copies, the earlier segments' bonds and contacts
+// that reach its particles as j (the border, a few per cent of the bonds), then, once all have,
+// each applies those and runs its own bonds and contacts. The events and the friction and release
+// terms are joined in segment order afterwards: the serial loop's order.
 template <class L>
-void World::pipelined_bond_forces([[maybe_unused]] const typename L::Params& law, [[maybe_unused]] LoopTotals& totals) {
-#if defined(SHPB_OPENMP)
+void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   using loop::kBondBlock;
   const bool certify = rate_certificate<L>();
   const bool speeds = loop::fast_path_speeds<L>(law, certify);
-  const std::size_t n = bonds.size();
-  const std::size_t blocks = (n + kBondBlock - 1) / kBondBlock;
-  const auto chunk_blocks = static_cast<std::size_t>(std::max(1, params.chunk_blocks));
-  const std::size_t chunks = (blocks + chunk_blocks - 1) / chunk_blocks;
-  // Two chunk-sized slots, used in turn (chunk c in slot c % 2): the helpers fill one while thread 0
-  // scatters the other. A buffer of one entry per bond (43 MB at the paper's 296k bonds) would not
-  // fit the cache: every chunk would be written to memory and read back from it.
-  const std::size_t slot = chunk_blocks * kBondBlock;
-  const std::size_t needed = chunks > 1 ? 2 * slot : n;
-  reserve_bond_scratch(needed, speeds);
-  std::vector<std::size_t>& intact = bond_scratch_.block_entries;  // each block's number of scratch entries
-  if (intact.size() < blocks) intact.resize(blocks);
-  auto entry = [&](std::size_t blk) {
-    const std::size_t c = blk / chunk_blocks;
-    return (c % 2) * slot + (blk - c * chunk_blocks) * kBondBlock;
-  };
-  auto evaluate = [&](std::size_t blk) {
-    const std::size_t b0 = blk * kBondBlock;
-    intact[blk] = intact_bond_forces(params.law, particles, bonds.data(), b0, std::min(n, b0 + kBondBlock), params.dt,
-                                     params.rotation, speeds, certify, bond_scratch_, entry(blk));
-  };
-  auto scatter = [&](std::size_t blk) {
-    const std::size_t b0 = blk * kBondBlock;
-    if (certify) certify_rate_holds<L>(entry(blk), intact[blk], law, totals);
-    scatter_bonds<L>(b0, std::min(n, b0 + kBondBlock), entry(blk), law, totals);
-  };
-  auto chunk_end = [&](std::size_t c) { return std::min(blocks, (c + 1) * chunk_blocks); };
-#pragma omp parallel num_threads(params.threads)
-  {
-    const auto tid = static_cast<std::size_t>(omp_get_thread_num());
-    const auto helpers = static_cast<std::size_t>(omp_get_num_threads()) - 1;
-    if (helpers == 0) {  // the runtime gave a team of one
-      for (std::size_t blk = 0; blk < blocks; ++blk) {
-        evaluate(blk);
-        scatter(blk);
-      }
-    } else {
-      for (std::size_t c = 0; c <= chunks; ++c) {
-        if (tid == 0) {
-          if (c > 0)
-            for (std::size_t blk = (c - 1) * chunk_blocks; blk < chunk_end(c - 1); ++blk) scatter(blk);
-        } else if (c < chunks) {
-          for (std::size_t blk = c * chunk_blocks + (tid - 1); blk < chunk_end(c); blk += helpers) evaluate(blk);
+  const double dt = params.dt;
+  const bool rotation = params.rotation;
+  const std::size_t count = segments_.work.size();
+  TaskPool& pool = task_pool();
+  const auto threads = static_cast<std::size_t>(pool.workers());
+  if (thread_scratch_.size() < threads) thread_scratch_.resize(threads);
+  for (auto& sc : thread_scratch_)
+    if (sc.size() < kBondBlock || (speeds && sc.speed_n.size() < kBondBlock)) sc.resize(kBondBlock, speeds);
+  const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
+  // The border: earlier segments' bonds and contacts on this segment's particles, on copies.
+  pool.run(count, [&](std::size_t s, int worker) {
+    BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
+    PassSegments::Work& w = segments_.work[s];
+    w.bond_j.clear();
+    w.contact_j.clear();
+    JSideForce js;
+    const std::vector<std::int32_t>& border = segments_.bond_border[s];
+    for (std::size_t t0 = 0; t0 < border.size(); t0 += kBondBlock) {
+      const std::size_t t1 = std::min(border.size(), t0 + kBondBlock);
+      intact_bond_forces_listed(params.law, particles, bonds.data(), border.data() + t0, t1 - t0, dt, rotation,
+                                scratch);
+      std::size_t e = 0;  // broken bonds have no scratch entry; each intact one takes the next
+      for (std::size_t t = t0; t < t1; ++t) {
+        const auto b = static_cast<std::size_t>(border[t]);
+        const Contact& c = bonds[b];
+        if (c.h.bonded && scratch.simple[e]) {
+          js.j = c.j;
+          js.force = Vec3(scratch.force[0][e], scratch.force[1][e], scratch.force[2][e]);
+          js.torque =
+              rotation ? Vec3(scratch.torque_j[0][e], scratch.torque_j[1][e], scratch.torque_j[2][e]) : Vec3::Zero();
+          w.bond_j.push_back(js);
+          ++e;
+          continue;
         }
-#pragma omp barrier
+        e += c.h.bonded ? 1 : 0;
+        if (!c.h.bonded && dormant && dormant[b]) continue;
+        const double* state = L::kBondState > 0 ? &bond_state[b * L::kBondState] : nullptr;
+        if (loop::contact_force_on_j<L>(law, particles, c, state, dt, rotation, js)) w.bond_j.push_back(js);
       }
     }
+    for (const std::int32_t m : segments_.contact_border[s])
+      if (loop::contact_force_on_j<L>(law, particles, contacts[static_cast<std::size_t>(m)], nullptr, dt, rotation, js))
+        w.contact_j.push_back(js);
+  });
+  // Each segment's own bonds and contacts (every border is read: run() returned).
+  pool.run(count, [&](std::size_t s, int worker) {
+    BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
+    PassSegments::Work& w = segments_.work[s];
+    const std::int32_t hi = segments_.particle_begin[s + 1];
+    w.events.clear();
+    w.bond_terms.clear();
+    w.contact_terms.clear();
+    w.totals = LoopTotals{};
+    w.totals.events = &w.events;
+    w.totals.terms = &w.bond_terms;
+    Vec3* const f = particles.f.data();
+    Vec3* const torque = particles.torque.data();
+    for (const JSideForce& e : w.bond_j) {
+      f[e.j] += e.force;
+      if (rotation) torque[e.j] -= e.torque;
+    }
+    const std::size_t end = segments_.bond_begin[s + 1];
+    for (std::size_t b0 = segments_.bond_begin[s]; b0 < end; b0 += kBondBlock) {
+      const std::size_t b1 = std::min(end, b0 + kBondBlock);
+      if constexpr (L::kBondState > 0)
+        if (certify)
+          for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
+      const std::size_t intact =
+          intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds, certify, scratch, 0);
+      if (certify) certify_rate_holds<L>(0, intact, law, w.totals, scratch);
+      scatter_bonds<L, true>(b0, b1, 0, law, w.totals, scratch, hi);
+    }
+    w.totals.terms = &w.contact_terms;
+    for (const JSideForce& e : w.contact_j) {
+      f[e.j] += e.force;
+      if (rotation) torque[e.j] -= e.torque;
+    }
+    Vec3 point;
+    for (std::size_t m = segments_.contact_begin[s]; m < segments_.contact_begin[s + 1]; ++m) {
+      Contact& c = contacts[m];
+      loop::contact_force<L>(law, particles, c, nullptr, dt, rotation, w.totals, point, c.j < hi);
+    }
+  });
+  // The serial loop's order: every bond's terms, segment by segment, then every contact's.
+  for (const auto& w : segments_.work)
+    for (const auto& [friction, released] : w.bond_terms) {
+      totals.friction += friction;
+      totals.released += released;
+    }
+  for (const auto& w : segments_.work) {
+    for (const auto& [friction, released] : w.contact_terms) {
+      totals.friction += friction;
+      totals.released += released;
+    }
+    totals.bounded += w.totals.bounded;
+    totals.held += w.totals.held;
+    totals.tension += w.totals.tension;
+    totals.shear += w.totals.shear;
+    events.insert(events.end(), w.events.begin(), w.events.end());
   }
-#endif
 }
 
 // Whether the contact pass of law L certifies rate holds (certify_rate_holds): the law allows it
@@ -204,11 +301,10 @@ bool World::rate_certificate() const {
 // law's; only the path changes. Reads the scratch and the bond state, writes `simple`.
 template <class L>
 void World::certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law_in,
-                               LoopTotals& totals) {
+                               LoopTotals& totals, BondScratch& s) {
   // A local copy: the list's int stores could alias the law's fields as far as the compiler knows,
   // and a reload inside the loop keeps it scalar.
   const typename L::Params law = law_in;
-  BondScratch& s = bond_scratch_;
   std::uint8_t* const simple = s.simple.data();
   std::int32_t* const pending = s.pending.data() + first;
   std::size_t m = 0;
@@ -258,7 +354,7 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
   for (std::size_t t = 0; t < m; ++t)
     if (pending[t] >= 0) simple[pending[t]] = 1;
   totals.bounded += bounded;
-  rate_held += held;
+  totals.held += held;
 }
 
 // Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,
@@ -272,12 +368,11 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
 // in the same order as p.f[i] -= force bond by bond, hence bit-identical, without the store and
 // reload through memory that chained one bond's update to the next. No bond of the run has i as its
 // j (j != i), and the registers go back to memory before any full-law bond and at the end.
-template <class L>
+template <class L, bool kSegment>
 void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
-                          LoopTotals& totals) {
+                          LoopTotals& totals, const BondScratch& s, std::int32_t j_end) {
   // Raw pointers in locals: through the vectors' members the compiler would reload every data
   // pointer after each store of a force, since a double store might alias them.
-  const BondScratch& s = bond_scratch_;
   const double *F0 = s.force[0].data(), *F1 = s.force[1].data(), *F2 = s.force[2].data();
   const double *A0 = s.torque_i[0].data(), *A1 = s.torque_i[1].data(), *A2 = s.torque_i[2].data();
   const double *B0 = s.torque_j[0].data(), *B1 = s.torque_j[1].data(), *B2 = s.torque_j[2].data();
@@ -312,7 +407,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
     if (!c.h.bonded && dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
     if (!c.h.bonded || !simple[k]) {
       flush();
-      full_law_bond<L>(b, law, totals);
+      full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);
       continue;
     }
     if constexpr (L::kBondState > 0)
@@ -325,11 +420,12 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
       if (rotation) ti = torque[run_i];
     }
     const Vec3 force(F0[k], F1[k], F2[k]);
-    f[c.j] += force;
+    const bool to_j = !kSegment || c.j < j_end;
+    if (to_j) f[c.j] += force;
     fi -= force;
     if (rotation) {
       ti -= Vec3(A0[k], A1[k], A2[k]);
-      torque[c.j] -= Vec3(B0[k], B1[k], B2[k]);
+      if (to_j) torque[c.j] -= Vec3(B0[k], B1[k], B2[k]);
     }
   }
   flush();
@@ -338,14 +434,14 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
 // bonds[b] through the full law, its break (if any) recorded as an event. `law` is the caller's
 // local copy (see contact_pass).
 template <class L>
-void World::full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals) {
+void World::full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals, bool to_j) {
   Vec3 point;
   double* state = L::kBondState > 0 ? &bond_state[b * L::kBondState] : nullptr;
   const BreakMode mode =
-      loop::contact_force<L>(law, particles, bonds[b], state, params.dt, params.rotation, totals, point);
+      loop::contact_force<L>(law, particles, bonds[b], state, params.dt, params.rotation, totals, point, to_j);
   if (mode == BreakMode::none) return;
-  events.push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
-  (mode == BreakMode::tension ? broken_tension : broken_shear) += 1;
+  totals.events->push_back(BreakEvent{time, point, mode, static_cast<std::int32_t>(b)});
+  (mode == BreakMode::tension ? totals.tension : totals.shear) += 1;
 }
 
 }  // namespace shpb::solver

@@ -11,6 +11,7 @@
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
 #include "solver/dem/particle_kernel.hpp"
+#include "solver/dem/task_pool.hpp"
 
 namespace shpb::solver {
 
@@ -112,15 +113,15 @@ void World::end_step() {
 void World::kick_drift(double dt) {
   const std::size_t n = particles.size();
   constexpr std::size_t kChunk = 1024;  // particles per task
-  const auto chunks = static_cast<std::ptrdiff_t>((n + kChunk - 1) / kChunk);
+  const std::size_t chunks = (n + kChunk - 1) / kChunk;
   // Each particle on its own: threads change nothing but the time.
-#if defined(SHPB_OPENMP)
-#pragma omp parallel for num_threads(params.threads) schedule(static) if (params.threads > 1)
-#endif
-  for (std::ptrdiff_t c = 0; c < chunks; ++c) {
-    const auto b = static_cast<std::size_t>(c) * kChunk;
+  auto chunk = [&](std::size_t c, int) {
+    const std::size_t b = c * kChunk;
     kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
-  }
+  };
+  if (params.threads > 1 && openmp_available()) task_pool().run(chunks, chunk);
+  else
+    for (std::size_t c = 0; c < chunks; ++c) chunk(c, 0);
   for (auto& w : walls) w.point += dt * w.velocity;
 }
 
@@ -193,6 +194,81 @@ void World::compute_contact_forces() { params.law_style->contact_pass(*this); }
 void World::reserve_bond_scratch(std::size_t entries, bool speeds) {
   if (bond_scratch_.size() < entries || (speeds && bond_scratch_.speed_n.size() < entries))
     bond_scratch_.resize(std::max(entries, bond_scratch_.size()), speeds);
+}
+
+// Cuts the particles into `count` contiguous segments of about equal bond counts and finds each
+// segment's own bonds and contacts and its border (PassSegments). Made again at every neighbour
+// build (the contacts change) and whenever the arrays it was made for change.
+void World::plan_segments(std::size_t count) {
+  PassSegments& g = segments_;
+  if (g.builds == neighbour_builds && g.bonds == bonds.data() && g.n_bonds == bonds.size() &&
+      g.contacts == contacts.data() && g.n_contacts == contacts.size() && g.particles == particles.size() &&
+      g.count == count)
+    return;
+  g.builds = neighbour_builds;
+  g.bonds = bonds.data();
+  g.n_bonds = bonds.size();
+  g.contacts = contacts.data();
+  g.n_contacts = contacts.size();
+  g.particles = particles.size();
+  g.count = count;
+  // The plan needs i < j and the arrays sorted by i (find_pairs and genesis make them so).
+  auto sorted = [](const std::vector<Contact>& list) {
+    for (std::size_t k = 0; k < list.size(); ++k)
+      if (list[k].j <= list[k].i || (k > 0 && list[k].i < list[k - 1].i)) return false;
+    return true;
+  };
+  g.usable = count > 1 && !bonds.empty() && sorted(bonds) && sorted(contacts);
+  if (!g.usable) return;
+  const auto n = static_cast<std::int32_t>(particles.size());
+  g.particle_begin.assign(1, 0);
+  for (std::size_t s = 1; s < count; ++s) {
+    const std::int32_t first = bonds[s * bonds.size() / count].i;
+    if (first > g.particle_begin.back()) g.particle_begin.push_back(first);
+  }
+  g.particle_begin.push_back(n);
+  const std::size_t segs = g.particle_begin.size() - 1;
+  auto segment_of = [&](std::int32_t particle) {
+    return static_cast<std::size_t>(std::upper_bound(g.particle_begin.begin(), g.particle_begin.end(), particle) -
+                                    g.particle_begin.begin()) -
+           1;
+  };
+  auto split = [&](const std::vector<Contact>& list, std::vector<std::size_t>& begin,
+                   std::vector<std::vector<std::int32_t>>& border) {
+    begin.assign(segs + 1, list.size());
+    border.resize(segs);
+    for (std::size_t s = 0; s < segs; ++s) {
+      const std::int32_t lo = g.particle_begin[s];
+      begin[s] = static_cast<std::size_t>(
+          std::lower_bound(list.begin(), list.end(), lo, [](const Contact& c, std::int32_t v) { return c.i < v; }) -
+          list.begin());
+      border[s].clear();
+    }
+    for (std::size_t k = 0; k < list.size(); ++k) {
+      const std::size_t sj = segment_of(list[k].j);
+      if (k < begin[sj]) border[sj].push_back(static_cast<std::int32_t>(k));
+    }
+  };
+  split(bonds, g.bond_begin, g.bond_border);
+  split(contacts, g.contact_begin, g.contact_border);
+  g.work.resize(segs);
+}
+
+TaskPool& World::task_pool() {
+  const int workers = std::max(1, params.threads);
+  if (!pool_ || pool_->workers() != workers) pool_ = std::make_unique<TaskPool>(workers);
+  return *pool_;
+}
+
+std::size_t PassSegments::bytes() const {
+  const auto of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  std::size_t n =
+      of(particle_begin) + of(bond_begin) + of(contact_begin) + of(bond_border) + of(contact_border) + of(work);
+  for (const auto& v : bond_border) n += of(v);
+  for (const auto& v : contact_border) n += of(v);
+  for (const Work& w : work)
+    n += of(w.bond_j) + of(w.contact_j) + of(w.events) + of(w.bond_terms) + of(w.contact_terms);
+  return n;
 }
 
 void World::compute_wall_forces() {
@@ -283,7 +359,8 @@ std::size_t World::state_bytes() const {
                   bytes(p.wall_radius) + bytes(p.mass) + bytes(p.inv_mass) + bytes(p.inv_inertia);
   n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(events) +
        verlet_.bytes();
-  return n + bond_scratch_.bytes() + bond_front_.bytes();
+  for (const auto& sc : thread_scratch_) n += sc.bytes();
+  return n + bond_scratch_.bytes() + bond_front_.bytes() + segments_.bytes();
 }
 
 std::uint64_t World::state_hash() const {

@@ -19,6 +19,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "solver/dem/bond_kernel.hpp"
@@ -30,11 +31,37 @@
 
 namespace shpb::solver {
 
-// Sums of one contact-loop pass, booked into the ledger at its end.
+struct BreakEvent;
+class TaskPool;
+
+// Sums of one contact-loop pass, booked into the ledger at its end. A segment of the threaded pass
+// (World::segmented_pass) keeps each nonzero friction and release term in `terms` instead, in the
+// loop's order, and the pass adds them up afterwards in the serial loop's order: the same sums, bit
+// for bit, whatever the threads.
 struct LoopTotals {
   double friction = 0.0;
   double released = 0.0;
   std::int64_t bounded = 0;
+  std::int64_t held = 0;                                    // rate-certified bond-steps (World::rate_held)
+  std::int64_t tension = 0, shear = 0;                      // bonds broken in this pass
+  std::vector<BreakEvent>* events = nullptr;                // where breaks are recorded (never null in a pass)
+  std::vector<std::pair<double, double>>* terms = nullptr;  // (friction, released); null: summed here
+
+  void add(const ContactResult& r) {
+    bounded += r.exponent_bounded ? 1 : 0;
+    if (terms) {
+      if (r.dissipated != 0.0 || r.released != 0.0) terms->emplace_back(r.dissipated, r.released);
+    } else {
+      friction += r.dissipated;
+      released += r.released;
+    }
+  }
+};
+
+// A contact's force on j and the torque subtracted from j, for the particle's own segment.
+struct JSideForce {
+  std::int32_t j = 0;
+  Vec3 force, torque;
 };
 
 struct BreakEvent {
@@ -42,6 +69,30 @@ struct BreakEvent {
   Vec3 position;      // contact point (m)
   BreakMode mode = BreakMode::none;
   std::int32_t bond = 0;  // index into World::bonds
+};
+
+// The threaded contact pass's plan (World::plan_segments): the particles cut into contiguous
+// segments of about equal bond counts, each one task. Bonds and contacts are sorted by (i, j) with
+// i < j, so segment s owns bonds [bond_begin[s], bond_begin[s + 1]) (those whose i is in it), and
+// the earlier segments' bonds that reach one of its particles as j, its border, are listed in
+// bond_border[s] in bond order; contacts likewise.
+struct PassSegments {
+  struct Work {                                 // one segment's outputs of one pass
+    std::vector<JSideForce> bond_j, contact_j;  // earlier segments' bonds and contacts on its particles, in order
+    std::vector<BreakEvent> events;
+    std::vector<std::pair<double, double>> bond_terms, contact_terms;  // LoopTotals::terms
+    LoopTotals totals;
+  };
+  std::vector<std::int32_t> particle_begin;                            // segments + 1
+  std::vector<std::size_t> bond_begin, contact_begin;                  // segments + 1
+  std::vector<std::vector<std::int32_t>> bond_border, contact_border;  // segments
+  std::vector<Work> work;                                              // segments
+  bool usable = false;  // false: the bonds or contacts are not sorted so, and the serial pass runs
+  // What the plan was made for.
+  std::int64_t builds = -1;
+  const Contact *bonds = nullptr, *contacts = nullptr;
+  std::size_t n_bonds = 0, n_contacts = 0, particles = 0, count = 0;
+  std::size_t bytes() const;
 };
 
 // Energies (J). Closed when initial + wall_work + coupled_input = kinetic + elastic + dissipated +
@@ -82,11 +133,13 @@ struct WorldParams {
   // Intact bonds below their static strengths go through the SIMD fast path (bond_kernel.hpp);
   // false sends every bond through the full law (the reference the fast path is tested against).
   bool fast_bonds = true;
-  // Threads for the bond evaluation and the particle drift (builds with SHPB_OPENMP only; else 1).
-  // Results do not depend on it: threads fill the per-bond buffer, one thread scatters it in order.
+  // Threads for the contact pass and the particle drift (builds with SHPB_OPENMP only; else 1).
+  // Results do not depend on it: each particle's forces are summed in the serial loop's order.
   int threads = 1;
-  int chunk_blocks =
-      32;  // 128-bond blocks per chunk of the threaded pipeline (32: two slots of 4,096 bonds, 0.9-1.2 MB of scratch)
+  // Segments of the threaded contact pass (contiguous particle ranges, each one task); 0: one per
+  // thread (each border costs about 1.5 % of the bonds again at the paper's size; docs/performance.md).
+  // Results do not depend on it either.
+  int segments = 0;
 };
 
 // True in builds with the OpenMP path (SHPB_OPENMP): WorldParams::threads > 1 takes effect.
@@ -168,22 +221,28 @@ class World {
 
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
-  void pipelined_bond_forces(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (OpenMP)
-  template <class L>
+  void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (OpenMP)
+  template <class L, bool kSegment>  // kSegment: particle j only below j_end (segmented_pass)
   void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
-                     LoopTotals& totals);
+                     LoopTotals& totals, const BondScratch& s, std::int32_t j_end);
   template <class L>
-  void full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals);
+  void full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals, bool to_j = true);
   template <class L>
   bool rate_certificate() const;
   template <class L>
-  void certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law, LoopTotals& totals);
+  void certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law, LoopTotals& totals,
+                          BondScratch& s);
+  void plan_segments(std::size_t count);  // segments_ for the current bonds and contacts
+  TaskPool& task_pool();                  // params.threads workers, made on first use
   void reserve_bond_scratch(std::size_t entries, bool speeds);
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;
-  BondFrontPrefetch bond_front_;          // the single-thread contact pass's hints (bond_kernel.hpp)
-  std::vector<std::uint64_t> bond_keys_;  // sorted (i << 32 | j) of bonds, to exclude from contacts
+  std::vector<BondScratch> thread_scratch_;  // the threaded pass's, one block per thread
+  PassSegments segments_;                    // the threaded pass's plan and per-segment buffers
+  std::unique_ptr<TaskPool> pool_;           // the threaded pass's helpers (null: none yet)
+  BondFrontPrefetch bond_front_;             // the single-thread contact pass's hints (bond_kernel.hpp)
+  std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.
   std::vector<std::uint8_t> bond_dormant_;

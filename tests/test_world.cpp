@@ -373,19 +373,24 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
 }
 
 TEST(Diagnostics, NanVelocityStopsTheStepNamingParticleAndStep) {
-  World w = specimen(table2_law());
-  shake(w, 0.05, 5);
-  start_with_step(w, 0.8);
-  for (int s = 0; s < 10; ++s) w.step();
-  const std::size_t victim = w.particles.size() / 2;
-  w.particles.v[victim].y() = std::numeric_limits<double>::quiet_NaN();
-  try {
-    w.step();
-    FAIL() << "a NaN velocity must stop the run";
-  } catch (const NumericalError& e) {
-    const std::string msg = e.what();
-    EXPECT_TRUE(std::regex_search(msg, std::regex("particle " + std::to_string(victim) + "([^0-9]|$)"))) << msg;
-    EXPECT_TRUE(std::regex_search(msg, std::regex("step 1[01]([^0-9]|$)"))) << msg;
+  // On one thread and on two (the end-of-step check then runs in chunks on the pool).
+  for (int threads : {1, 2}) {
+    if (threads > 1 && !openmp_available()) continue;
+    World w = specimen(table2_law());
+    w.params.threads = threads;
+    shake(w, 0.05, 5);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 10; ++s) w.step();
+    const std::size_t victim = w.particles.size() / 2;
+    w.particles.v[victim].y() = std::numeric_limits<double>::quiet_NaN();
+    try {
+      w.step();
+      FAIL() << "a NaN velocity must stop the run (" << threads << " threads)";
+    } catch (const NumericalError& e) {
+      const std::string msg = e.what();
+      EXPECT_TRUE(std::regex_search(msg, std::regex("particle " + std::to_string(victim) + "([^0-9]|$)"))) << msg;
+      EXPECT_TRUE(std::regex_search(msg, std::regex("step 1[01]([^0-9]|$)"))) << msg;
+    }
   }
 }
 

@@ -18,8 +18,8 @@ namespace {
 constexpr std::size_t kBlock = 64;  // particles per block: 64 x 6 terms, 3 kB of buffer
 
 template <bool kDamp, bool kRotation>
-KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
-  if (p.size() == 0) return KickTotals{};
+KickTotals pass(Particles& p, double alpha, double dt, double half_dt, std::size_t begin, std::size_t n) {
+  if (begin >= n) return KickTotals{};
   double* const F = p.f.data()->data();
   double* const T = p.torque.data()->data();
   double* const V = p.v.data()->data();
@@ -27,11 +27,10 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt) {
   const double* const X = p.x.data()->data();
   const double* const inv_mass = p.inv_mass.data();
   const double* const inv_inertia = p.inv_inertia.data();
-  const std::size_t n = p.size();
   constexpr int kTerms = kRotation ? 6 : 3;
   double term[kTerms][kBlock];
   double check = 0.0, lost = 0.0;
-  for (std::size_t b0 = 0; b0 < n; b0 += kBlock) {
+  for (std::size_t b0 = begin; b0 < n; b0 += kBlock) {
     const std::ptrdiff_t m = static_cast<std::ptrdiff_t>(std::min(kBlock, n - b0));
 #pragma omp simd reduction(+ : check)
     for (std::ptrdiff_t k = 0; k < m; ++k) {
@@ -114,9 +113,16 @@ void kick_drift_range(Particles& p, std::size_t begin, std::size_t end, double d
 }
 
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation) {
+  const std::size_t n = p.size();
   const bool damp = alpha > 0.0;
-  if (damp) return rotation ? pass<true, true>(p, alpha, dt, half_dt) : pass<true, false>(p, alpha, dt, half_dt);
-  return rotation ? pass<false, true>(p, alpha, dt, half_dt) : pass<false, false>(p, alpha, dt, half_dt);
+  if (damp)
+    return rotation ? pass<true, true>(p, alpha, dt, half_dt, 0, n) : pass<true, false>(p, alpha, dt, half_dt, 0, n);
+  return kick_check_range(p, half_dt, rotation, 0, n);
+}
+
+KickTotals kick_check_range(Particles& p, double half_dt, bool rotation, std::size_t begin, std::size_t end) {
+  return rotation ? pass<false, true>(p, 0.0, 0.0, half_dt, begin, end)
+                  : pass<false, false>(p, 0.0, 0.0, half_dt, begin, end);
 }
 
 }  // namespace shpb::solver

@@ -20,6 +20,10 @@ struct KickTotals {
 // tests/test_world.cpp (ParticlePass) keeps the scalar loop it replaced as the reference.
 KickTotals damp_kick_check(Particles& p, double alpha, double dt, double half_dt, bool rotation);
 
+// The same without damping (alpha = 0: `lost` is 0) for particles [begin, end) only: ranges can run
+// on different threads, their checks added in any order (only whether the sum is finite counts).
+KickTotals kick_check_range(Particles& p, double half_dt, bool rotation, std::size_t begin, std::size_t end);
+
 // Particles [begin, end): v += (dt/2 / m) f, omega += (dt/2 / I) torque (rotation), x += dt v, then
 // f and torque cleared for the next step's forces.
 void kick_drift_range(Particles& p, std::size_t begin, std::size_t end, double dt, bool rotation);

@@ -128,7 +128,20 @@ void World::kick_drift(double dt) {
 // Damping, the second half kick and the finite check in one pass over the particles
 // (particle_kernel.hpp: SIMD lanes, the damping work summed in particle order).
 void World::damp_kick_and_check(double half_dt) {
-  const KickTotals t = damp_kick_check(particles, params.damping, params.dt, half_dt, params.rotation);
+  KickTotals t;
+  if (params.threads > 1 && openmp_available() && params.damping == 0.0) {
+    // Without damping nothing is summed but the check: chunks on threads, as the drift.
+    constexpr std::size_t kChunk = 1024;
+    const std::size_t n = particles.size(), chunks = (n + kChunk - 1) / kChunk;
+    kick_checks_.assign(chunks, 0.0);
+    task_pool().run(chunks, [&](std::size_t c, int) {
+      kick_checks_[c] =
+          kick_check_range(particles, half_dt, params.rotation, c * kChunk, std::min(n, (c + 1) * kChunk)).check;
+    });
+    for (const double c : kick_checks_) t.check += c;
+  } else {
+    t = damp_kick_check(particles, params.damping, params.dt, half_dt, params.rotation);
+  }
   energy.damping += t.lost;  // exactly 0 without damping
   // NaN or infinity anywhere makes the sum non-finite; then find and name the culprit.
   if (!std::isfinite(t.check)) report_non_finite();
@@ -360,6 +373,7 @@ std::size_t World::state_bytes() const {
   n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(events) +
        verlet_.bytes();
   for (const auto& sc : thread_scratch_) n += sc.bytes();
+  n += bytes(kick_checks_);
   return n + bond_scratch_.bytes() + bond_front_.bytes() + segments_.bytes();
 }
 

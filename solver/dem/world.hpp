@@ -241,6 +241,7 @@ class World {
   std::vector<BondScratch> thread_scratch_;  // the threaded pass's, one block per thread
   PassSegments segments_;                    // the threaded pass's plan and per-segment buffers
   std::unique_ptr<TaskPool> pool_;           // the threaded pass's helpers (null: none yet)
+  std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   BondFrontPrefetch bond_front_;             // the single-thread contact pass's hints (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the

@@ -22,6 +22,7 @@
 #include <numbers>
 #include <ostream>
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -117,7 +118,11 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
   solver::PackingStats stats;
   solver::Packing packing;
   if (!o.packing.empty() && std::filesystem::exists(o.packing)) {
-    packing = solver::load_packing_h5(o.packing);
+    try {
+      packing = solver::load_packing_h5(o.packing);
+    } catch (const std::exception& e) {
+      throw UsageError("--packing: " + o.packing + " is not a packing file (" + e.what() + ")");
+    }
     if (packing.radius.empty()) throw UsageError("--packing: " + o.packing + " holds no particles");
     const auto [lo, hi] = std::minmax_element(packing.radius.begin(), packing.radius.end());
     stats.radius_scale = *hi / spec.radius_max;  // what genesis scaled the drawn radii by (about)

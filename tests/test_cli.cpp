@@ -75,7 +75,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--limits)\n"},
       {{"bench", "--tiles", "2"},
        "shpb bench: unknown flag --tiles (expected one of: --help, --particles, --steps, --genesis-pressure-GPa, "
-       "--seed, --tile, --threads, --json)\n"},
+       "--seed, --tile, --threads, --segments, --packing, --json)\n"},
       {{"convergence", "s.json", "--scale", "1"},
        "shpb convergence: unknown flag --scale (expected one of: --help, --scales, --dt-factors, "
        "--rate-velocities, --out, --packing-cache, --json, --seeds)\n"},

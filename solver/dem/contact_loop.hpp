@@ -4,8 +4,9 @@
 // over the law type L (contact_law.hpp), instantiated once per law by its table entry
 // (law_style.hpp): the law's evaluate is inlined into the loop, no call per contact.
 //
-// Determinism: every sum is taken in bond order, then contact order, whatever the path, block size
-// or thread count. Pairs that carry nothing (open, unbonded, no shear history) are skipped after
+// Determinism: every particle's sums are taken in bond order, then contact order, whatever the
+// path, block size or thread count (with threads, each segment of particles sums its own in that
+// order: segmented_pass). Pairs that carry nothing (open, unbonded, no shear history) are skipped after
 // the distance test.
 #pragma once
 

@@ -655,5 +655,17 @@ TEST(TaskPool, EveryTaskOnceEveryRun) {
       for (std::size_t k = 0; k < hits.size(); ++k) ASSERT_EQ(hits[k].load(), k < count ? 1 : 0) << run << " " << k;
     }
     EXPECT_EQ(bad_worker.load(), 0);
+    // A task that throws: the others still run, the caller gets the exception, the pool goes on.
+    std::atomic<int> ran{0};
+    EXPECT_THROW(pool.run(8,
+                          [&](std::size_t k, int) {
+                            ran.fetch_add(1);
+                            if (k == 5) throw std::runtime_error("task 5");
+                          }),
+                 std::runtime_error);
+    EXPECT_EQ(ran.load(), 8);
+    ran.store(0);
+    pool.run(3, [&](std::size_t, int) { ran.fetch_add(1); });
+    EXPECT_EQ(ran.load(), 3);
   }
 }

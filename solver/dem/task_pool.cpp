@@ -1,7 +1,9 @@
 // TaskPool: claims by compare-and-swap on a generation-tagged ticket, completion by a counter.
 #include "solver/dem/task_pool.hpp"
 
+#include <mutex>
 #include <stdexcept>
+#include <utility>
 
 namespace shpb::solver {
 
@@ -37,7 +39,13 @@ bool TaskPool::take_one(std::uint64_t generation, int worker) {
     if ((t >> 32) != generation || next >= count) return false;
     if (ticket_.compare_exchange_weak(t, t + 1, std::memory_order_acq_rel, std::memory_order_acquire)) {
       // The claim holds the run open (the caller waits for every claimed task), so task_ is this run's.
-      (*task_)(next, worker);
+      // A task's exception is kept for the caller (the first one), not let out of a helper.
+      try {
+        (*task_)(next, worker);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex_);
+        if (!error_) error_ = std::current_exception();
+      }
       if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == count) done_.notify_all();
       return true;
     }
@@ -48,7 +56,15 @@ void TaskPool::run(std::size_t count, const Task& task) {
   if (count == 0) return;
   if (count > 0xffffu) throw std::invalid_argument("TaskPool::run: at most 65,535 tasks a run");
   if (helpers_.empty() || count == 1) {
-    for (std::size_t k = 0; k < count; ++k) task(k, 0);
+    std::exception_ptr first;
+    for (std::size_t k = 0; k < count; ++k) {
+      try {
+        task(k, 0);
+      } catch (...) {
+        if (!first) first = std::current_exception();
+      }
+    }
+    if (first) std::rethrow_exception(first);
     return;
   }
   // No helper is inside a task now (the last run waited for all of its tasks), so these plain
@@ -67,6 +83,10 @@ void TaskPool::run(std::size_t count, const Task& task) {
     }
     const std::uint32_t d = done_.load(std::memory_order_acquire);
     if (d != count_) done_.wait(d, std::memory_order_acquire);
+  }
+  if (error_) {
+    std::exception_ptr e = std::exchange(error_, nullptr);
+    std::rethrow_exception(e);
   }
 }
 

@@ -10,7 +10,9 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <exception>
 #include <functional>
+#include <mutex>
 #include <thread>
 #include <vector>
 
@@ -27,7 +29,8 @@ class TaskPool {
 
   int workers() const { return static_cast<int>(helpers_.size()) + 1; }
   // Runs every task once (count < 65,536); the order among them is not fixed, so tasks must not
-  // depend on it.
+  // depend on it. If tasks throw, every task still runs to its end and the first exception is
+  // rethrown here.
   void run(std::size_t count, const Task& task);
 
  private:
@@ -42,6 +45,8 @@ class TaskPool {
   std::atomic<bool> stop_{false};
   const Task* task_ = nullptr;  // set before the generation is published
   std::uint32_t count_ = 0;     // the caller's copy
+  std::mutex error_mutex_;
+  std::exception_ptr error_;  // a task's exception, for run() to rethrow
   std::vector<std::thread> helpers_;
 };
 

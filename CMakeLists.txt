@@ -17,9 +17,9 @@ option(SHPB_BUILD_BENCHMARKS "Build the Google Benchmark cases" ON)
 # AVX-512 where the CPU has them; 1.7x faster here). Off: a binary for any x86-64 (SSE2). Both give
 # bit-identical results (see -ffp-contract=off below).
 option(SHPB_NATIVE "Compile for the build machine's CPU (-march=native)" ON)
-# Threads inside one run (`shpb run --threads T`, GCC's libgomp); runs and workers use one thread
-# unless asked, and the results do not depend on the count.
-option(SHPB_OPENMP "Build the OpenMP path for threads inside one run" ON)
+# Threads inside one run (`shpb run --threads T`, a task pool on std::thread); runs and workers use
+# one thread unless asked, and the results do not depend on the count.
+option(SHPB_THREADS "Build the threads inside one run" ON)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SQLite3 REQUIRED)

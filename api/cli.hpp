@@ -117,7 +117,7 @@ struct BenchOptions {
   double genesis_pressure = solver::paper_specimen().genesis_pressure;  // Pa (the flag is in GPa)
   std::uint64_t seed = 1;
   std::int64_t tile = 1;     // K: K x K x K copies of the specimen, side by side (K^3 the particles)
-  std::int64_t threads = 1;  // bond-kernel threads (SHPB_OPENMP builds)
+  std::int64_t threads = 1;  // bond-kernel threads (SHPB_THREADS builds)
   std::int64_t segments = 0;  // the threaded pass's segments (0: its default)
   std::string packing;       // "" = genesis every time; else the packing's HDF5 file, made once
   bool json = false;

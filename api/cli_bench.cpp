@@ -84,7 +84,7 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
       ->type_name("K")
       ->default_str("1");
   add_integer(app, "--threads", o.threads, 1, 256,
-              "threads for the bond kernel (OpenMP builds; the results do not change)")
+              "threads for the bond kernel (SHPB_THREADS builds; the results do not change)")
       ->default_str("1");
   add_integer(app, "--segments", o.segments, 0, 100000,
               "segments of the threaded contact pass (0: one per thread; the results do not change)")
@@ -101,9 +101,9 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
 }
 
 int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: nothing to report*/) {
-  if (o.threads > 1 && !solver::openmp_available())
+  if (o.threads > 1 && !solver::threads_available())
     throw UsageError("--threads: " + std::to_string(o.threads) +
-                     ", this build has no OpenMP path (configure with -DSHPB_OPENMP=ON); expected 1");
+                     ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");
   using Clock = std::chrono::steady_clock;
 
   solver::SpecimenSpec spec = solver::paper_specimen();

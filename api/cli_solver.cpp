@@ -179,7 +179,7 @@ void declare_run(CLI::App& app, RunFlags& f) {
              "static strength of the same packing: the DIF denominator of an SHPB scene");
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   add_integer(app, "--threads", f.threads, 1, 256,
-              "threads for the bond kernel and the drift (-DSHPB_OPENMP=ON builds); the results do not change")
+              "threads for the bond kernel and the drift (-DSHPB_THREADS=ON builds); the results do not change")
       ->default_str("1");
   add_limits(app, f.limits);
   std::string kinds;
@@ -199,9 +199,9 @@ int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
     options.out_dir = f.out;
     options.static_strength_MPa = f.static_strength_MPa;
     options.packing_cache = f.packing_cache;
-    if (f.threads > 1 && !solver::openmp_available())
+    if (f.threads > 1 && !solver::threads_available())
       throw UsageError("--threads: " + std::to_string(f.threads) +
-                       ", this build has no OpenMP path (configure with -DSHPB_OPENMP=ON); expected 1");
+                       ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");
     options.threads = f.threads;
     options.files = scene_file_access(f.scene);
     options.limits = cost_limits(f.limits);

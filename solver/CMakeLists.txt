@@ -49,8 +49,9 @@ target_link_libraries(shpb_solver PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_j
 # `#pragma omp simd` in the bond and particle kernels: vectorisation hints only, no OpenMP runtime; no errno
 # from sqrt (nothing reads it), which would otherwise keep the loop scalar.
 set_source_files_properties(dem/bond_kernel.cpp dem/particle_kernel.cpp laws/law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
-if(SHPB_OPENMP)
-  find_package(OpenMP REQUIRED COMPONENTS CXX)
-  target_link_libraries(shpb_solver PUBLIC OpenMP::OpenMP_CXX)
-  target_compile_definitions(shpb_solver PUBLIC SHPB_OPENMP=1)
+# Threads inside one run: the solver's own task pool (dem/task_pool.hpp) on std::thread.
+if(SHPB_THREADS)
+  find_package(Threads REQUIRED)
+  target_link_libraries(shpb_solver PUBLIC Threads::Threads)
+  target_compile_definitions(shpb_solver PUBLIC SHPB_THREADS=1)
 endif()

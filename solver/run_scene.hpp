@@ -64,7 +64,7 @@ struct RunOptions {
   std::filesystem::path out_dir;        // result.json and run.h5 go here (created if missing)
   std::filesystem::path packing_cache;  // folder of shared packings ("" = no cache)
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
-  int threads = 1;   // threads inside the run (OpenMP builds); the results do not depend on it
+  int threads = 1;   // threads inside the run (SHPB_THREADS builds); the results do not depend on it
   FileAccess files;  // what the scene's wave file may be
   // Checked before any work when set (`shpb run`); a queued run was checked when its study was planned.
   std::optional<CostLimits> limits;

@@ -118,7 +118,7 @@ TEST(PackingCache, TwoRunsOfOnePackingMakeItOnce) {
 }
 
 TEST(WorldMemory, TwoThreadScratchIsTwoBlocksAndTheBordersNotOneEntryPerBond) {
-  if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
+  if (!threads_available()) GTEST_SKIP() << "built without SHPB_THREADS";
   std::vector<InputError> errors;
   const Scene s = effective(parse_scene(coarse_brazilian(4.0), errors));
   ASSERT_TRUE(errors.empty());

@@ -377,7 +377,7 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
 TEST(Diagnostics, NanVelocityStopsTheStepNamingParticleAndStep) {
   // On one thread and on two (the end-of-step check then runs in chunks on the pool).
   for (int threads : {1, 2}) {
-    if (threads > 1 && !openmp_available()) continue;
+    if (threads > 1 && !threads_available()) continue;
     World w = specimen(table2_law());
     w.params.threads = threads;
     shake(w, 0.05, 5);
@@ -612,11 +612,11 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
   EXPECT_EQ(none.front(0), 0u);
 }
 
-// The OpenMP path: each segment of particles sums its own forces in the serial loop's order, so a
+// The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a
 // run on two or three threads, cut into any number of segments, is bit-identical to a run on one,
 // breaks, events and the ledger's sums included.
 TEST(Threads, TwoThreadsGiveTheStateOfOne) {
-  if (!openmp_available()) GTEST_SKIP() << "built without SHPB_OPENMP";
+  if (!threads_available()) GTEST_SKIP() << "built without SHPB_THREADS";
   const World one = breaking_run(true, 1);
   ASSERT_GT(one.broken_tension + one.broken_shear, 20);
   ASSERT_GT(one.rate_held, 0);

@@ -27,8 +27,8 @@ std::uint64_t pair_key(std::int32_t i, std::int32_t j) {
 
 }  // namespace
 
-bool openmp_available() {
-#if defined(SHPB_OPENMP)
+bool threads_available() {
+#if defined(SHPB_THREADS)
   return true;
 #else
   return false;
@@ -119,7 +119,7 @@ void World::kick_drift(double dt) {
     const std::size_t b = c * kChunk;
     kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
   };
-  if (params.threads > 1 && openmp_available()) task_pool().run(chunks, chunk);
+  if (params.threads > 1 && threads_available()) task_pool().run(chunks, chunk);
   else
     for (std::size_t c = 0; c < chunks; ++c) chunk(c, 0);
   for (auto& w : walls) w.point += dt * w.velocity;
@@ -129,7 +129,7 @@ void World::kick_drift(double dt) {
 // (particle_kernel.hpp: SIMD lanes, the damping work summed in particle order).
 void World::damp_kick_and_check(double half_dt) {
   KickTotals t;
-  if (params.threads > 1 && openmp_available() && params.damping == 0.0) {
+  if (params.threads > 1 && threads_available() && params.damping == 0.0) {
     // Without damping nothing is summed but the check: chunks on threads, as the drift.
     constexpr std::size_t kChunk = 1024;
     const std::size_t n = particles.size(), chunks = (n + kChunk - 1) / kChunk;

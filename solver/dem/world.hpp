@@ -133,7 +133,7 @@ struct WorldParams {
   // Intact bonds below their static strengths go through the SIMD fast path (bond_kernel.hpp);
   // false sends every bond through the full law (the reference the fast path is tested against).
   bool fast_bonds = true;
-  // Threads for the contact pass and the particle drift (builds with SHPB_OPENMP only; else 1).
+  // Threads for the contact pass and the particle drift (builds with SHPB_THREADS only; else 1).
   // Results do not depend on it: each particle's forces are summed in the serial loop's order.
   int threads = 1;
   // Segments of the threaded contact pass (contiguous particle ranges, each one task); 0: one per
@@ -142,8 +142,8 @@ struct WorldParams {
   int segments = 0;
 };
 
-// True in builds with the OpenMP path (SHPB_OPENMP): WorldParams::threads > 1 takes effect.
-bool openmp_available();
+// True in builds with threads (SHPB_THREADS): WorldParams::threads > 1 takes effect.
+bool threads_available();
 
 class World {
  public:
@@ -221,7 +221,7 @@ class World {
 
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
-  void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (OpenMP)
+  void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
   template <class L, bool kSegment>  // kSegment: particle j only below j_end (segmented_pass)
   void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
                      LoopTotals& totals, const BondScratch& s, std::int32_t j_end);

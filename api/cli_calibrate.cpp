@@ -132,12 +132,9 @@ void declare_calibrate(CLI::App& app, CalibrateFlags& f) {
                  "the NLopt method from the best point once they stall)")
       ->check(one_of({"secant", "cobyla", "bobyqa", "sbplx", "secant+cobyla", "secant+bobyqa", "secant+sbplx"}))
       ->default_str("secant+cobyla");
-  app.add_option("--seeds", f.seeds,
-                 "packing seeds the --target search measures at every point (specimen.seed of each; the targets "
-                 "are met by the means, as a study over these seeds reports them)")
-      ->delimiter(',')
-      ->check(CLI::Range(0, 1000000000))
-      ->type_name("1,2,3");
+  add_seeds(app, f.seeds,
+            "packing seeds the --target search measures at every point (specimen.seed of each; the targets "
+            "are met by the means, as a study over these seeds reports them)");
   add_integer(app, "--jobs", f.jobs, 1, 2,
               "1: the two static tests one after the other; 2: the Brazilian test in a child process beside the UCS "
               "(same numbers, about half the wall time on two cores)")

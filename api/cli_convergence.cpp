@@ -86,12 +86,9 @@ void declare_convergence(CLI::App& app, ConvergenceFlags& f) {
   app.add_option("--out", f.out, "folder of the table and the figure")->type_name("DIR")->capture_default_str();
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   app.add_flag("--json", f.json, "print the rows as JSON instead of the Markdown table");
-  app.add_option("--seeds", f.seeds,
-                 "packing seeds run at every level: the quantities are seed means, with their "
-                 "standard errors (QUANTITY_se) and the static reference per seed")
-      ->delimiter(',')
-      ->check(CLI::Range(0, 1000000000))
-      ->type_name("1,2,3");
+  add_seeds(app, f.seeds,
+            "packing seeds run at every level: the quantities are seed means, with their "
+            "standard errors (QUANTITY_se) and the static reference per seed");
   app.footer(
       "Runs the scene at each particle size scale and time-step factor and writes DIR/convergence.csv,\n"
       "DIR/convergence.md and DIR/convergence.svg: particles, steps, run time and the quantities of\n"

@@ -141,6 +141,10 @@ CLI::Option* add_limits(CLI::App& app, std::map<std::string, double>& target) {
           ""));
 }
 
+CLI::Option* add_seeds(CLI::App& app, std::vector<int>& target, const std::string& help) {
+  return app.add_option("--seeds", target, help)->delimiter(',')->check(CLI::Range(0, 1000000000))->type_name("1,2,3");
+}
+
 CLI::Option* add_number_list(CLI::App& app, const std::string& name, std::vector<double>& target, double max,
                              const std::string& max_reason, const std::string& help) {
   // The items of a valid list, or the reason it is not one.

@@ -55,6 +55,8 @@ CLI::Option* add_number(CLI::App& app, const std::string& name, std::function<vo
 // "2,1.5,1": comma-separated numbers, each > 0 and <= max.
 CLI::Option* add_number_list(CLI::App& app, const std::string& name, std::vector<double>& target, double max,
                              const std::string& max_reason, const std::string& help);
+// --seeds 1,2,3: packing seeds (specimen.seed values, 0 to 1e9), comma-separated.
+CLI::Option* add_seeds(CLI::App& app, std::vector<int>& target, const std::string& help);
 // --limits NAME=N,...: raised cost limits of the runs a command admits (docs/scenes.md, "Input limits
 // and trust"); NAME one of kCostLimitNames (the solver's CostLimits), N a positive number.
 extern const std::vector<std::string> kCostLimitNames;

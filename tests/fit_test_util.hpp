@@ -28,6 +28,18 @@ inline double seed_factor(int seed) { return 1.0 + 0.05 * std::sin(1.7 * seed + 
 inline double synthetic_dif(double beta, int seed) { return (1.2 + 6e-6 * beta) * seed_factor(seed); }
 
 // A fit file over the fake solver: these targets on these seeds.
+// The closed loops' specimen: the Brazilian disk of the worked examples at resolution scale 4.5
+// (608 particles), seed 1 unless `seed` is null.
+inline json small_specimen(const json& seed = 1) {
+  json s = {{"diameter_mm", 12.7},
+            {"thickness_mm", 12.7},
+            {"radius_min_mm", 0.15},
+            {"radius_max_mm", 0.225},
+            {"resolution_scale", 4.5}};
+  if (!seed.is_null()) s["seed"] = seed;
+  return s;
+}
+
 inline json fit_file(const json& targets, const json& seeds) {
   return {{"name", "synthetic"},
           {"base", {{"type", "fake"}}},

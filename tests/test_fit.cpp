@@ -247,15 +247,7 @@ TEST(DifBound, TheTableCarriesTheFlagInEveryFormat) {
 TEST(Fit, ClosedLoopWithTheSolverRecoversBetaOnOtherSeeds) {
   SolverInProcess q;
   const auto evaluate = std::ref(q);
-  json base = {{"type", "shpb_brazilian"},
-               {"specimen",
-                {{"diameter_mm", 12.7},
-                 {"thickness_mm", 12.7},
-                 {"radius_min_mm", 0.15},
-                 {"radius_max_mm", 0.225},
-                 {"resolution_scale", 4.5},
-                 {"seed", 1}}},
-               {"wave", {{"preset", "wave2"}}}};
+  json base = {{"type", "shpb_brazilian"}, {"specimen", small_specimen()}, {"wave", {{"preset", "wave2"}}}};
   const double known = 1.5e5;
   std::vector<shpb::runner::PathError> errors;
   json make = {{"name", "target"},
@@ -298,13 +290,7 @@ TEST(Fit, ClosedLoopWithTheSolverRecoversTauWithBetaHeld) {
   const auto evaluate = std::ref(q);
   const double known = 12.0;
   json base = {{"type", "shpb_brazilian"},
-               {"specimen",
-                {{"diameter_mm", 12.7},
-                 {"thickness_mm", 12.7},
-                 {"radius_min_mm", 0.15},
-                 {"radius_max_mm", 0.225},
-                 {"resolution_scale", 4.5},
-                 {"seed", 1}}},
+               {"specimen", small_specimen()},
                {"contact", {{"beta_n", 3e5}, {"beta_s", 3e5}}},
                {"wave", {{"preset", "wave2"}}}};
   std::vector<shpb::runner::PathError> errors;

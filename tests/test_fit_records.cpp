@@ -134,11 +134,7 @@ TEST(FitRecords, TheTransmittedRmsTermIsMinimisedWithTheStrength) {
 TEST(FitRecords, ClosedLoopOnALabRecordRecoversBetaOnOtherSeeds) {
   namespace rec = shpb::solver::records;
   const double known = 1.5e5;
-  const json specimen = {{"diameter_mm", 12.7},
-                         {"thickness_mm", 12.7},
-                         {"radius_min_mm", 0.15},
-                         {"radius_max_mm", 0.225},
-                         {"resolution_scale", 4.5}};
+  const json specimen = small_specimen(nullptr);
   json lab = {{"type", "shpb_brazilian"},
               {"specimen", specimen},
               {"contact", {{"beta_n", known}, {"beta_s", known}}},

@@ -131,7 +131,7 @@ void World::contact_pass() {
   totals.events = &events;
   Vec3 point;
   const std::size_t n = bonds.size();
-  const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && openmp_available();
+  const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && threads_available();
   if (threaded) plan_segments(static_cast<std::size_t>(params.segments > 0 ? params.segments : params.threads));
   if (threaded && segments_.usable) {
     segmented_pass<L>(law, totals);

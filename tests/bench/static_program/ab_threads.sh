@@ -1,8 +1,8 @@
 #!/bin/bash
-# Alternating A/B of the threaded pipeline: BASE (an older shpb) against SHPB, 2 threads then 1,
-# 200 steps on the ~1/8 specimen tiled 2 x 2 x 2 (50,864 particles), ROUNDS rounds; passive
-# OpenMP waits unless OMP_WAIT_POLICY is set (on an oversubscribed machine spinning waits
-# collapse the barrier pipeline).
+# Alternating A/B of the threads inside one run: BASE (another shpb build) against SHPB, 2 threads
+# then 1, 200 steps on the ~1/8 specimen tiled 2 x 2 x 2 (50,864 particles), ROUNDS rounds.
+# OMP_WAIT_POLICY (passive unless set) matters only to a BASE built with OpenMP threads (before the
+# task pool): on an oversubscribed machine its spinning waits collapse.
 SHPB=${SHPB:-build/api/shpb}; BASE=${BASE:?set BASE to the binary to compare with}
 export OMP_WAIT_POLICY=${OMP_WAIT_POLICY:-passive}
 for rep in $(seq 1 ${ROUNDS:-2}); do

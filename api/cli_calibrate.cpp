@@ -13,6 +13,7 @@
 #include <iomanip>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <sstream>
 
 #include <spawn.h>
@@ -23,6 +24,7 @@
 
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
+#include "runner/scratch_dir.hpp"
 #include "solver/calibrate.hpp"
 #include "solver/calibrate_start.hpp"
 #include "solver/input_file.hpp"
@@ -216,25 +218,14 @@ solver::StaticTests static_tests(const json& scene, const CalibrateFlags& f, int
   }
   if (f.jobs == 1) return solver::run_static_tests(scene, ucs, bz);
   const solver::StaticTests scenes = solver::static_test_scenes(scene);
-  std::filesystem::path dir = f.out.empty() ? std::filesystem::path() : std::filesystem::path(f.out) / "brazilian";
-  std::string scratch;
-  if (dir.empty()) {
-    std::string name = (std::filesystem::temp_directory_path() / "shpb-calibrate-XXXXXX").string();
-    if (!mkdtemp(name.data()))
-      throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
-    scratch = name;
-    dir = std::filesystem::path(name) / ("point-" + std::to_string(point));
-  }
+  std::optional<runner::ScratchDir> scratch;  // the child's folder when --out keeps none
+  if (f.out.empty()) scratch.emplace("shpb-calibrate");
+  const std::filesystem::path dir =
+      scratch ? scratch->path() / ("point-" + std::to_string(point)) : std::filesystem::path(f.out) / "brazilian";
   solver::StaticTests t;
-  try {
-    ChildRun child(scenes.brazilian, dir, f.packing_cache);
-    t.ucs = solver::run_scene(scenes.ucs, ucs);
-    t.brazilian = child.result();
-  } catch (...) {
-    if (!scratch.empty()) std::filesystem::remove_all(scratch);
-    throw;
-  }
-  if (!scratch.empty()) std::filesystem::remove_all(scratch);
+  ChildRun child(scenes.brazilian, dir, f.packing_cache);
+  t.ucs = solver::run_scene(scenes.ucs, ucs);
+  t.brazilian = child.result();
   return t;
 }
 
@@ -273,18 +264,10 @@ int calibrate_search(const CalibrateFlags& f, const json& scene, std::ostream& o
   // Every point runs on the same packings: without --packing-cache each is made once, in a folder
   // of this search's own.
   CalibrateFlags runs = f;
-  struct Scratch {
-    std::string dir;
-    ~Scratch() {
-      std::error_code ec;
-      if (!dir.empty()) std::filesystem::remove_all(dir, ec);
-    }
-  } scratch;
+  std::optional<runner::ScratchDir> packings;
   if (runs.packing_cache.empty()) {
-    std::string name = (std::filesystem::temp_directory_path() / "shpb-calibrate-packings-XXXXXX").string();
-    if (!mkdtemp(name.data()))
-      throw std::runtime_error("cannot make a temporary folder: " + std::string(std::strerror(errno)));
-    scratch.dir = runs.packing_cache = name;
+    packings.emplace("shpb-calibrate-packings");
+    runs.packing_cache = packings->path().string();
   }
   o.run_tests = [&](const json& s) { return static_tests(s, runs, point++); };
   // Out of the bonded model's reach: refused before anything is printed or run.

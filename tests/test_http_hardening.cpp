@@ -548,22 +548,29 @@ TEST(HttpServer, OddMethodsAndBadPathsGetPlainAnswers) {
   EXPECT_TRUE(head.body.empty());
 }
 
-// A stored run.h5 of these bytes (a study of one run, claimed, uploaded and completed over HTTP): its run id.
-std::string store_h5(const Serve& srv, const std::string& bytes) {
-  auto c = srv.client();
-  const auto submitted = c.Post("/api/studies", R"({"name": "h5", "base": {"type": "fake"}})", "application/json");
+// A study of one run submitted, its run claimed, `bytes` uploaded as its run.h5 and the run completed
+// over HTTP, as a worker would: the run's id, "" on failure.
+std::string complete_with_h5(httplib::Client& c, const json& study, const std::string& bytes) {
+  const auto submitted = c.Post("/api/studies", study.dump(), "application/json");
   if (!submitted || submitted->status != 201) return "";
   const auto claimed = c.Post("/api/queue/claim", R"({"owner": "test", "lease_s": 60})", "application/json");
   if (!claimed || claimed->status != 200) return "";
   const json claim = json::parse(claimed->body)["claim"];
   if (!claim.is_object()) return "";
-  const std::string id = std::to_string(claim["run_id"].get<int64_t>()), token = claim["token"].get<std::string>();
+  const std::string id = std::to_string(claim["run_id"].get<int64_t>());
+  const std::string token = claim["token"].is_string() ? claim["token"].get<std::string>() : claim["token"].dump();
   const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
   if (!put || put->status != 200) return "";
   const json done = {
       {"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
   const auto completed = c.Post(("/api/queue/runs/" + id + "/complete").c_str(), done.dump(), "application/json");
   return completed && completed->status == 200 ? id : "";
+}
+
+// A stored run.h5 of these bytes (a study of one run, claimed, uploaded and completed over HTTP): its run id.
+std::string store_h5(const Serve& srv, const std::string& bytes) {
+  auto c = srv.client();
+  return complete_with_h5(c, {{"name", "h5"}, {"base", {{"type", "fake"}}}}, bytes);
 }
 
 std::string random_bytes(std::size_t n) {
@@ -619,21 +626,7 @@ TEST(HttpServer, AClientThatReadsNothingIsDroppedAfterTheWriteTimeout) {
 // A run.h5 uploaded as a worker would, for a run of a new study (of specimen seed `seed`); the run's id,
 // "" on failure.
 std::string upload_run_h5(httplib::Client& c, int seed, const std::string& bytes) {
-  const json study = {{"name", "upload"}, {"base", {{"type", "fake"}, {"specimen", {{"seed", seed}}}}}};
-  const auto submitted = c.Post("/api/studies", study.dump(), "application/json");
-  if (!submitted || submitted->status != 201) return "";
-  const auto claimed = c.Post("/api/queue/claim", R"({"owner": "test", "lease_s": 60})", "application/json");
-  if (!claimed || claimed->status != 200) return "";
-  const json claim = json::parse(claimed->body)["claim"];
-  if (!claim.is_object()) return "";
-  const std::string id = std::to_string(claim["run_id"].get<int64_t>());
-  const std::string token = claim["token"].is_string() ? claim["token"].get<std::string>() : claim["token"].dump();
-  const auto put = c.Put(("/api/queue/runs/" + id + "/h5?token=" + token).c_str(), bytes, "application/x-hdf5");
-  if (!put || put->status != 200) return "";
-  const json done = {
-      {"token", claim["token"]}, {"result", {{"peak_stress_MPa", 9.5}, {"dynamic_strength_MPa", 12.0}}}, {"h5", true}};
-  const auto completed = c.Post(("/api/queue/runs/" + id + "/complete").c_str(), done.dump(), "application/json");
-  return completed && completed->status == 200 ? id : "";
+  return complete_with_h5(c, {{"name", "upload"}, {"base", {{"type", "fake"}, {"specimen", {{"seed", seed}}}}}}, bytes);
 }
 
 // A worker-uploaded hostile run.h5 (a few KB declaring 2^33 doubles) is refused at once by a message

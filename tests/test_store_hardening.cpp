@@ -81,6 +81,11 @@ bool alive(pid_t pid) {
   const std::string state = stat_of(pid).first;
   return !state.empty() && state != "Z" && state != "X";
 }
+// Whether every process of `pids` has gone (waited for by the tests: workers die with their parent).
+template <class Pids>
+bool none_alive(const Pids& pids) {
+  return std::none_of(pids.begin(), pids.end(), [](pid_t p) { return alive(p); });
+}
 
 // Live processes whose parent is `pid` (the coordinator's workers).
 std::set<pid_t> children_of(pid_t pid) {
@@ -246,13 +251,7 @@ TEST(Coordinator, KilledStudyRunTakesItsWorkersWithIt) {
   std::set<pid_t> workers;
   ASSERT_TRUE(wait_until([&] { return (workers = children_of(run)).size() == 2; }, 20));
   kill_and_reap(run);
-  EXPECT_TRUE(wait_until(
-      [&] {
-        for (pid_t w : workers)
-          if (alive(w)) return false;
-        return true;
-      },
-      15));
+  EXPECT_TRUE(wait_until([&] { return none_alive(workers); }, 15));
 }
 
 // --- item: serve keeps its workers, with backoff, and /api/health tells ---
@@ -321,13 +320,7 @@ TEST(Supervisor, KilledServeTakesItsWorkersWithIt) {
   const std::vector<pid_t> workers = h["workers"]["pids"];
   kill_and_reap(s.pid);
   s.pid = -1;
-  EXPECT_TRUE(wait_until(
-      [&] {
-        for (pid_t w : workers)
-          if (alive(w)) return false;
-        return true;
-      },
-      15));
+  EXPECT_TRUE(wait_until([&] { return none_alive(workers); }, 15));
 }
 
 // --- item: identical submissions, study list ---

@@ -202,7 +202,8 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
       {"timeout_s", c->timeout_s},
       {"lease_s", c->lease_s},
       {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()},
-      {"kind", runner::run_kind_text(c->kind)}};
+      {"kind", runner::run_kind_text(c->kind)},
+      {"queued_after", c->queued_after}};
   return ok_response({{"claim", claim}, {"unfinished", true}});
 }
 

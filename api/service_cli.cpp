@@ -4,8 +4,10 @@
 // store or disk; every failure ends with a one-line reason on stderr.
 #include "api/service_cli.hpp"
 
+#include <sched.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +15,7 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+#include <thread>
 
 #include "api/cli_flags.hpp"
 #include "api/server.hpp"
@@ -22,6 +25,7 @@
 #include "runner/study.hpp"
 #include "runner/table_writer.hpp"
 #include "runner/worker.hpp"
+#include "solver/dem/world.hpp"
 #include "solver/input_file.hpp"
 
 namespace shpb::api {
@@ -306,6 +310,9 @@ void declare_worker(CLI::App& app, WorkerFlags& f) {
       ->type_name("URL");
   app.add_option("--token-file", f.token_file, "with --server: bearer token file (else $SHPB_TOKEN)")
       ->type_name("FILE");
+  add_integer(app, "--tail-threads", f.tail_threads, 0, 256,
+              "threads for a run claimed when no other run is queued (0: the CPUs this process may use; 1: off)")
+      ->default_str("0");
   app.footer(
       "Claims queued runs one at a time and runs each in a child process. SIGTERM gives the current\n"
       "run back and exits. With --server, --data is local scratch (attempt folders, packing cache);\n"
@@ -462,9 +469,21 @@ int serve_command(const ServeFlags& f, std::ostream& out, std::ostream& err, con
   return run_server(o, served, out, err);
 }
 
+// The CPUs this process may run on (its affinity mask: a Slurm task's, a taskset's), at least 1.
+static int usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1u, std::thread::hardware_concurrency());
+}
+
 int worker_command(const WorkerFlags& f, std::ostream& /*out*/, std::ostream& err, const runner::SceneOps& ops) {
   runner::WorkerOptions o = f.options;
   o.owner = worker_owner();
+  if (f.tail_threads > 1 && !solver::threads_available())
+    throw UsageError("--tail-threads: " + std::to_string(f.tail_threads) +
+                     " needs a build with threads (cmake -DSHPB_THREADS=ON); this one runs each run on one thread");
+  o.tail_threads = !solver::threads_available() ? 1 : f.tail_threads > 0 ? static_cast<int>(f.tail_threads) : usable_cpus();
   if (!f.server.empty()) return http_worker(f, o, err, ops);
   if (!f.token_file.empty()) throw UsageError("--token-file is for a worker with --server URL");
   runner::Store store(runner::resolve_data_dir(f.data), ops.results);

@@ -70,6 +70,7 @@ struct WorkerFlags {
   runner::WorkerOptions options;
   std::string server;      // --server URL: claim over HTTP from `shpb serve` (runner/http_queue.hpp)
   std::string token_file;  // with --server: the bearer token ("" = $SHPB_TOKEN, else none)
+  std::int64_t tail_threads = 0;  // --tail-threads (0: the CPUs this process may run on)
 };
 void declare_worker(CLI::App& app, WorkerFlags& f);
 int worker_command(const WorkerFlags& f, std::ostream& out, std::ostream& err, const runner::SceneOps& ops);

@@ -3,6 +3,7 @@
 // solver-facing commands, cli_solver.cpp, cli_convergence.cpp and cli_bench.cpp, call the solver
 // directly and are part of shpb_api.)
 #include "api/service_cli.hpp"
+#include "solver/dem/world.hpp"
 #include "solver/io/result_keys.hpp"
 #include "solver/run_scene.hpp"
 
@@ -46,6 +47,7 @@ runner::SceneOps solver_scene_ops() {
     o.out_dir = ctx.out_dir;
     o.packing_cache = ctx.packing_cache;
     o.static_strength_MPa = ctx.static_strength_MPa;
+    o.threads = solver::threads_available() ? ctx.threads : 1;
     return solver::run_scene(scene, o);
   };
   ops.results = runner::result_keys_schema();

@@ -187,6 +187,9 @@ std::optional<Claim> HttpQueue::claim(const std::string& owner, double lease_s) 
   // A server that does not name the kind leaves the strength check to its own complete (422).
   c.kind =
       k.contains("kind") && k["kind"].is_string() ? run_kind_from_text(k["kind"].get<std::string>()) : RunKind::unknown;
+  // A server that does not say how many runs are left gets no tail threads (-1).
+  if (k.contains("queued_after") && k["queued_after"].is_number_integer())
+    c.queued_after = std::max<int64_t>(-1, k["queued_after"].get<int64_t>());
   return c;
 }
 

@@ -41,6 +41,9 @@ struct Claim {
   double lease_s = 0;               // granted; heartbeat well within it
   double static_strength_MPa = 0;   // NaN when the reference is not done
   RunKind kind = RunKind::unknown;  // which strength its result must report (check_result)
+  // Runs still queued once this one was claimed (-1: the queue does not say). 0: nothing waits for
+  // a worker, so this run may take the cores that the other workers leave idle (WorkerOptions::tail_threads).
+  int64_t queued_after = -1;
 };
 
 class QueueUnavailable : public std::runtime_error {

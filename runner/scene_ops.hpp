@@ -50,6 +50,7 @@ struct ComputeContext {
   int64_t run_id = 0;
   std::string lease_token;  // the claim's lease token (Claim::token)
   int attempt = 0;
+  int threads = 1;  // threads inside the run (the run's results do not depend on them)
 };
 
 // A scene planned once by SceneOps::plan: admitted (its files read in, its cost checked), parsed

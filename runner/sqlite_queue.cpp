@@ -179,6 +179,9 @@ std::optional<Claim> SqliteQueue::claim(const std::string& owner, double lease_s
         "WHERE sr.run_id=? AND s.state='done' AND s.peak_stress_MPa IS NOT NULL LIMIT 1");
     ref.bind(1, c.run_id);
     c.static_strength_MPa = ref.step() ? ref.real(0) : std::nan("");
+    auto left = db_.prepare("SELECT count(*) FROM run WHERE state='queued'");
+    left.step();
+    c.queued_after = left.int64(0);
     tx.commit();
     return c;
   });

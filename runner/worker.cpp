@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -107,9 +108,14 @@ std::optional<std::string> find_non_finite(const json& j, const std::string& pat
   return std::nullopt;
 }
 
+int run_threads(const Claim& claim, const WorkerOptions& options) {
+  return claim.queued_after == 0 ? std::max(1, options.tail_threads) : 1;
+}
+
 AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& ops, const fs::path& out_dir,
-                           const fs::path& packing_cache) {
+                           const fs::path& packing_cache, int threads) {
   ComputeContext ctx;
+  ctx.threads = std::max(1, threads);
   ctx.out_dir = out_dir;
   ctx.packing_cache = packing_cache;
   ctx.static_strength_MPa = claim.static_strength_MPa;
@@ -266,7 +272,7 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
       return stop("cannot make the attempt folder " + out_dir.string() + ": " + ec.message() +
                   " (is the disk holding " + local.root().string() + " full or read-only?)");
     }
-    AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache());
+    AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache(), run_threads(*claim, options));
     if (o.kind == AttemptOutcome::Kind::ok) {
       // A result the store would refuse is the run's failure (the solver wrote a bad value), not done.
       if (const auto problems = check_result(ops.results, o.result, claim->kind); !problems.empty()) {

@@ -53,6 +53,10 @@ struct WorkerOptions {
   std::string owner;               // lease owner shown by `study status` ("" = "pid N")
   double unavailable_limit_s = 0;  // stop after the queue was unavailable this long in a row (0: never)
   int parent_pid = 0;              // the coordinator's pid (0: none; see above)
+  // Threads for a run claimed when no other run is queued (Claim::queued_after == 0): the end of a
+  // study, where the other workers finish their last runs and then idle, a single run, and each
+  // small iteration of a fit. Every other run takes one thread: the workers fill the cores.
+  int tail_threads = 1;
 };
 
 struct AttemptOutcome {
@@ -64,7 +68,11 @@ struct AttemptOutcome {
 
 // Runs one claimed attempt in a child process. Exposed for tests.
 AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& ops,
-                           const std::filesystem::path& out_dir, const std::filesystem::path& packing_cache);
+                           const std::filesystem::path& out_dir, const std::filesystem::path& packing_cache,
+                           int threads = 1);
+
+// The threads a worker gives the run it claimed: tail_threads when nothing else is queued, else 1.
+int run_threads(const Claim& claim, const WorkerOptions& options);
 
 // The whole worker: returns the process exit code.
 // `local` holds the attempt folders and the packing cache.

@@ -63,7 +63,8 @@ target_compile_definitions(test_service_processes PRIVATE FAKE_SHPB="$<TARGET_FI
 add_dependencies(test_service_processes shpb_fake)
 # The HTTP queue with real processes: shpb_fake serve and remote shpb_fake worker --server.
 shpb_add_test(test_remote_workers SOURCES test_remote_workers.cpp LIBS shpb_runner shpb_fake_ops LABELS service)
-target_compile_definitions(test_remote_workers PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
+target_compile_definitions(test_remote_workers PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>"
+                                                   TAIL_THREADS=$<IF:$<BOOL:${SHPB_THREADS}>,3,1>)
 add_dependencies(test_remote_workers shpb_fake)
 # The HTTP server against hostile or careless clients: the request screen, and a real shpb_fake serve.
 shpb_add_test(test_http_hardening SOURCES test_http_hardening.cpp LIBS shpb_api shpb_fake_ops PkgConfig::HTTPLIB LABELS service)

@@ -126,7 +126,8 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
             {K::kWallTime, 0.5},
             {K::kEnergyError, 0.01},
             {"lease_token", ctx.lease_token},
-            {"attempt", ctx.attempt}};
+            {"attempt", ctx.attempt},
+            {"threads", ctx.threads}};
   // "no_strength": true leaves out the strength the run's kind exists for (a solver that forgot it).
   const bool no_strength = f.value("no_strength", false);
   if (s["type"] == "fake_static") {

@@ -69,7 +69,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--data)\n"},
       {{"worker", "--exit-when-idel"},
        "shpb worker: unknown flag --exit-when-idel (expected one of: --help, --data, --lease, --poll, --max-runs, "
-       "--exit-when-idle, --parent, --server, --token-file)\n"},
+       "--exit-when-idle, --parent, --server, --token-file, --tail-threads)\n"},
       {{"serve", "--prot=80"},
        "shpb serve: unknown flag --prot (expected one of: --help, --port, --bind, --workers, --token-file, "
        "--max-body, --max-upload, --lease, --allow-host, --http-threads, --http-timeout, --data, --input-dir, "
@@ -149,6 +149,7 @@ TEST(CommandLine, MalformedNumberNamesTheFlagAndTheValue) {
       {{"serve", "--port", "99999"}, "shpb serve: --port: '99999' is not an integer in [1, 65535]\n"},
       {{"worker", "--poll", "soon"}, "shpb worker: --poll: 'soon' is not a positive number of seconds (below 1e7)\n"},
       {{"worker", "--max-runs", "-3"}, "shpb worker: --max-runs: '-3' is not an integer in [1, 1073741824]\n"},
+      {{"worker", "--tail-threads", "-1"}, "shpb worker: --tail-threads: '-1' is not an integer in [0, 256]\n"},
       {{"pack", "--preset", "table2"}, "shpb pack: --preset: 'table2' is not one of: paper\n"},
   };
   for (const auto& [args, line] : cases) {
@@ -231,16 +232,19 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
 
   // Switch and seconds.
   const WorkerFlags worker = received(
-      declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05", "--max-runs", "7", "--data", "/tmp/d"});
+      declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05", "--max-runs", "7", "--data", "/tmp/d",
+                       "--tail-threads", "4"});
   EXPECT_TRUE(worker.options.exit_when_idle);
   EXPECT_EQ(worker.options.lease_s, 2.5);
   EXPECT_EQ(worker.options.poll_s, 0.05);
   EXPECT_EQ(worker.options.max_runs, 7);
   EXPECT_EQ(worker.data, "/tmp/d");
+  EXPECT_EQ(worker.tail_threads, 4);
   const WorkerFlags worker_defaults = received(declare_worker, {});
   EXPECT_FALSE(worker_defaults.options.exit_when_idle);
   EXPECT_EQ(worker_defaults.options.lease_s, 30.0);
   EXPECT_EQ(worker_defaults.options.max_runs, -1);
+  EXPECT_EQ(worker_defaults.tail_threads, 0);  // the CPUs the worker may use
 
   // Lists.
   const ConvergenceFlags conv = received(declare_convergence, {"s.json", "--scales", "3,1.5", "--dt-factors", "0.5,1"});

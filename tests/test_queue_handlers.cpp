@@ -72,6 +72,7 @@ TEST(HttpQueue, ClaimUploadCompleteStoresTheResultAndTheFile) {
   EXPECT_EQ(c["lease_s"], 30.0);
   EXPECT_TRUE(c["static_strength_MPa"].is_null());
   EXPECT_EQ(c["scene"]["type"], "fake_static");
+  EXPECT_EQ(c["queued_after"], 1);  // the dynamic run still waits: no tail threads for this one
   EXPECT_EQ(api.post(api.run(c, "heartbeat"), {{"token", c["token"]}, {"lease_s", 30}}).status, 200);
   EXPECT_EQ(api.upload(c, "HDF bytes").status, 200);
   const HttpResponse done =
@@ -85,6 +86,7 @@ TEST(HttpQueue, ClaimUploadCompleteStoresTheResultAndTheFile) {
   // The dynamic run now knows its reference's strength; a second complete of the done run is refused.
   const json c2 = api.claim()["claim"];
   EXPECT_EQ(c2["static_strength_MPa"], 9.5);
+  EXPECT_EQ(c2["queued_after"], 0);
   EXPECT_EQ(api.post(api.run(c, "complete"), {{"token", c["token"]}, {"result", json::object()}}).status, 409);
   EXPECT_EQ(api.info(1)["result"]["peak_stress_MPa"], 9.5);
   // Nothing left to claim: null, and unfinished while run 2 is held.

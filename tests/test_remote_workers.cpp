@@ -57,11 +57,14 @@ TEST(RemoteWorkers, KilledMidRunTheRunIsRequeuedAndFinishedByAnother) {
   kill_and_reap(w1);
   r.forget(w1);
   EXPECT_EQ(store.reports().run_state(2), "running");  // still leased to the dead worker
-  r.worker(2, "1");
+  // Run 2, requeued, is then the only queued run: the server says so (queued_after 0) and the
+  // worker gives it its tail threads.
+  r.worker(2, "1", {"--tail-threads", std::to_string(TAIL_THREADS)});  // 1 in a build without threads
   ASSERT_TRUE(wait_until([&] { return store.reports().run_state(2) == "done"; }, 30)) << slurp(r.worker_err(2));
   const json info = *store.reports().run_info(2);
   EXPECT_EQ(info["attempts"], 2);
   EXPECT_EQ(info["result"]["attempt"], 2);
+  EXPECT_EQ(info["result"]["threads"], TAIL_THREADS);
   EXPECT_EQ(r.executions()[2], 2);
   EXPECT_EQ(slurp(store.files().h5_path(info["hash"])),
             "token " + info["result"]["lease_token"].get<std::string>() + "\n");

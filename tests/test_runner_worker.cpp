@@ -29,6 +29,7 @@ class MemoryQueue : public RunQueue {
     if (queued.empty()) return std::nullopt;
     Claim c = queued.front();
     queued.pop_front();
+    c.queued_after = static_cast<int64_t>(queued.size());
     c.token = "t" + std::to_string(++tokens_);
     c.attempt = 1;
     c.lease_s = lease_s;
@@ -166,4 +167,56 @@ TEST(Worker, ADynamicRunWithoutItsStrengthIsAFailedAttemptNamingTheKey) {
   EXPECT_TRUE(store.queue().heartbeat(*dyn, 10));
   EXPECT_TRUE(store.queue().complete(*dyn, {{"dynamic_strength_MPa", 21.0}}, ""));
   EXPECT_EQ(store.reports().run_state(dyn->run_id), "done");
+}
+
+// The run claimed when nothing else is queued takes the tail threads and every other run one thread:
+// the workers fill the cores until the queue runs dry, then the last run takes the cores they leave.
+// A queue that does not say how many runs are left (-1) gets one thread.
+TEST(Worker, TheRunClaimedWithNothingElseQueuedTakesTheTailThreads) {
+  WorkerOptions o;
+  o.poll_s = 0.01;
+  o.exit_when_idle = true;
+  o.tail_threads = 3;
+  Claim c;
+  for (const auto& [left, threads] : {std::pair{0, 3}, std::pair{1, 1}, std::pair{5, 1}, std::pair{-1, 1}}) {
+    c.queued_after = left;
+    EXPECT_EQ(run_threads(c, o), threads) << left << " runs left";
+  }
+  o.tail_threads = 0;
+  c.queued_after = 0;
+  EXPECT_EQ(run_threads(c, o), 1);  // never fewer than one
+
+  TempDir dir;
+  MemoryQueue q;
+  q.queued = {fake_run(1, json::object()), fake_run(2, json::object()), fake_run(3, json::object())};
+  o.tail_threads = 3;
+  std::ostringstream log;
+  EXPECT_EQ(run_worker(q, shpb::runner::DataDir(dir.path), shpb::testing::fake_scene_ops(), o, log), 0);
+  ASSERT_EQ(q.completed.size(), 3u);
+  EXPECT_EQ(q.completed[0].first["threads"], 1);
+  EXPECT_EQ(q.completed[1].first["threads"], 1);
+  EXPECT_EQ(q.completed[2].first["threads"], 3);
+}
+
+// The store's queue says how many runs are still queued after each claim: a study of a static
+// reference and two dynamic runs gives 2, 1, 0, and a claim of a run that was queued again after an
+// attempt failed counts what is queued then.
+TEST(Worker, TheStoresClaimCountsTheRunsStillQueued) {
+  TempDir dir;
+  Store store(dir.path, shpb::testing::fake_result_schema());
+  const json study = {{"base", {{"type", "fake"}}}, {"rows", {{{"contact.beta_n", 0}}, {{"contact.beta_n", 5}}}}};
+  store.catalog().submit(shpb::testing::plan_of(study));
+  std::vector<int64_t> left;
+  std::vector<Claim> claims;
+  while (auto c = store.queue().claim("test", 30)) {
+    left.push_back(c->queued_after);
+    claims.push_back(*c);
+  }
+  EXPECT_EQ(left, (std::vector<int64_t>{2, 1, 0}));
+  ASSERT_EQ(claims.size(), 3u);
+  ASSERT_TRUE(store.queue().fail(claims[1], "again", std::nullopt));
+  const auto again = store.queue().claim("test", 30);
+  ASSERT_TRUE(again.has_value());
+  EXPECT_EQ(again->run_id, claims[1].run_id);
+  EXPECT_EQ(again->queued_after, 0);
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <cstdint>
@@ -669,5 +670,30 @@ TEST(TaskPool, EveryTaskOnceEveryRun) {
     ran.store(0);
     pool.run(3, [&](std::size_t, int) { ran.fetch_add(1); });
     EXPECT_EQ(ran.load(), 3);
+  }
+}
+
+// Each worker takes its own tasks first (task k belongs to worker k % workers): two tasks that
+// each wait for the other to start run on workers 0 and 1, run after run. The caller, stuck in
+// task 0 until task 1 starts, cannot take task 1, so the helper's claim is the only way on.
+TEST(TaskPool, EachWorkerTakesItsOwnTaskFirst) {
+  TaskPool pool(2);
+  for (int run = 0; run < 50; ++run) {
+    std::atomic<int> started{0};
+    std::atomic<bool> timed_out{false};
+    int on[2] = {-1, -1};
+    pool.run(2, [&](std::size_t k, int worker) {
+      on[k] = worker;
+      started.fetch_add(1);
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while (started.load() < 2)
+        if (std::chrono::steady_clock::now() > deadline) {
+          timed_out = true;
+          return;
+        }
+    });
+    ASSERT_FALSE(timed_out.load()) << "run " << run;
+    EXPECT_EQ(on[0], 0) << "run " << run;
+    EXPECT_EQ(on[1], 1) << "run " << run;
   }
 }

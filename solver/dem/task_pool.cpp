@@ -1,4 +1,5 @@
-// TaskPool: claims by compare-and-swap on a generation-tagged ticket, completion by a counter.
+// TaskPool: a run published by a generation-tagged ticket, each task claimed by compare-and-swap on its
+// own generation stamp (its owner first), completion by a counter.
 #include "solver/dem/task_pool.hpp"
 
 #include <mutex>
@@ -19,7 +20,7 @@ inline void pause() {
 
 }  // namespace
 
-TaskPool::TaskPool(int workers) {
+TaskPool::TaskPool(int workers) : claim_(workers > 1 ? kMaxTasks : 0) {
   if (workers < 1) throw std::invalid_argument("TaskPool: workers must be at least 1");
   for (int w = 1; w < workers; ++w) helpers_.emplace_back([this, w] { helper_loop(w); });
 }
@@ -31,30 +32,33 @@ TaskPool::~TaskPool() {
   for (auto& t : helpers_) t.join();
 }
 
-bool TaskPool::take_one(std::uint64_t generation, int worker) {
-  std::uint64_t t = ticket_.load(std::memory_order_acquire);
-  for (;;) {
-    const std::uint32_t count = static_cast<std::uint32_t>(t >> 16) & 0xffffu,
-                        next = static_cast<std::uint32_t>(t) & 0xffffu;
-    if ((t >> 32) != generation || next >= count) return false;
-    if (ticket_.compare_exchange_weak(t, t + 1, std::memory_order_acq_rel, std::memory_order_acquire)) {
-      // The claim holds the run open (the caller waits for every claimed task), so task_ is this run's.
-      // A task's exception is kept for the caller (the first one), not let out of a helper.
-      try {
-        (*task_)(next, worker);
-      } catch (...) {
-        std::lock_guard<std::mutex> lock(error_mutex_);
-        if (!error_) error_ = std::current_exception();
-      }
-      if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == count) done_.notify_all();
-      return true;
-    }
+bool TaskPool::try_task(std::uint64_t generation, std::size_t count, std::size_t k, int worker) {
+  std::uint64_t open = 2 * generation;
+  if (claim_[k].load(std::memory_order_relaxed) != open ||
+      !claim_[k].compare_exchange_strong(open, open + 1, std::memory_order_acq_rel, std::memory_order_relaxed))
+    return false;
+  // The claim holds the run open (the caller waits for every claimed task), so task_ is this run's.
+  // A task's exception is kept for the caller (the first one), not let out of a helper.
+  try {
+    (*task_)(k, worker);
+  } catch (...) {
+    std::lock_guard<std::mutex> lock(error_mutex_);
+    if (!error_) error_ = std::current_exception();
   }
+  if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == count) done_.notify_all();
+  return true;
+}
+
+void TaskPool::take_all(std::uint64_t generation, std::size_t count, int worker) {
+  const auto step = static_cast<std::size_t>(workers());
+  for (std::size_t k = static_cast<std::size_t>(worker); k < count; k += step) try_task(generation, count, k, worker);
+  for (std::size_t k = 0; k < count; ++k)
+    if (k % step != static_cast<std::size_t>(worker)) try_task(generation, count, k, worker);
 }
 
 void TaskPool::run(std::size_t count, const Task& task) {
   if (count == 0) return;
-  if (count > 0xffffu) throw std::invalid_argument("TaskPool::run: at most 65,535 tasks a run");
+  if (count > kMaxTasks) throw std::invalid_argument("TaskPool::run: at most 65,535 tasks a run");
   if (helpers_.empty() || count == 1) {
     std::exception_ptr first;
     for (std::size_t k = 0; k < count; ++k) {
@@ -73,9 +77,10 @@ void TaskPool::run(std::size_t count, const Task& task) {
   count_ = static_cast<std::uint32_t>(count);
   done_.store(0, std::memory_order_relaxed);
   const std::uint64_t generation = (ticket_.load(std::memory_order_relaxed) >> 32) + 1;
+  for (std::size_t k = 0; k < count; ++k) claim_[k].store(2 * generation, std::memory_order_relaxed);
   ticket_.store(generation << 32 | std::uint64_t{count_} << 16, std::memory_order_release);
   ticket_.notify_all();
-  while (take_one(generation, 0)) {}
+  take_all(generation, count, 0);
   for (int s = 0; done_.load(std::memory_order_acquire) != count_; ++s) {
     if (s < kSpins) {
       pause();
@@ -101,7 +106,7 @@ void TaskPool::helper_loop(int worker) {
     }
     if (stop_.load(std::memory_order_acquire)) return;
     seen = t >> 32;
-    while (take_one(seen, worker)) {}
+    take_all(seen, (t >> 16) & 0xffffu, worker);
   }
 }
 

@@ -5,6 +5,13 @@
 // does the tasks itself instead of waiting for it (an OpenMP team barrier waits for every thread,
 // and with a few barriers a step two threads ran several times slower than one on a busy machine,
 // docs/performance.md). Waits spin briefly, then sleep in the kernel (std::atomic::wait).
+//
+// Each task has an owner, worker k % workers(), which takes it first; a worker takes another's
+// task only once its own are all claimed, and only while no one has. So when run() is called with
+// the same partition again (the contact pass's segments, the drift and the end-of-step pass over
+// the segments' particles), a task mostly runs on the same core as last time and finds its
+// particles and bonds in that core's caches; claiming in ticket order moved part of them between
+// the cores every pass (docs/performance.md, Threads: 4-6 % of the two-thread step on this VM).
 #pragma once
 
 #include <atomic>
@@ -34,13 +41,19 @@ class TaskPool {
   void run(std::size_t count, const Task& task);
 
  private:
-  void helper_loop(int worker);
-  bool take_one(std::uint64_t generation, int worker);
+  static constexpr std::size_t kMaxTasks = 0xffff;
 
-  // (generation << 32) | (task count << 16) | next task index, one word: a helper claims a task by
-  // advancing the index within its generation, so it never takes a task of a later run, or of an
-  // earlier run with a later run's count.
+  void helper_loop(int worker);
+  // Claims and runs the tasks of `generation` it can, its own first; returns once none is left.
+  void take_all(std::uint64_t generation, std::size_t count, int worker);
+  bool try_task(std::uint64_t generation, std::size_t count, std::size_t k, int worker);
+
+  // (generation << 32) | (task count << 16), one word: publishes a run to the helpers.
   std::atomic<std::uint64_t> ticket_{0};
+  // Per task: 2 * generation while it is open in that run, 2 * generation + 1 once claimed. The
+  // caller stamps the open value before publishing, so a claim can succeed only within its own
+  // run: a helper still scanning an earlier run expects that run's open value and finds none.
+  std::vector<std::atomic<std::uint64_t>> claim_;
   std::atomic<std::uint32_t> done_{0};
   std::atomic<bool> stop_{false};
   const Task* task_ = nullptr;  // set before the generation is published

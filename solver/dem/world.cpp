@@ -112,17 +112,32 @@ void World::end_step() {
 // forces at t are used.
 void World::kick_drift(double dt) {
   const std::size_t n = particles.size();
-  constexpr std::size_t kChunk = 1024;  // particles per task
-  const std::size_t chunks = (n + kChunk - 1) / kChunk;
+  const ParticleRanges r = particle_ranges();
   // Each particle on its own: threads change nothing but the time.
   auto chunk = [&](std::size_t c, int) {
-    const std::size_t b = c * kChunk;
-    kick_drift_range(particles, b, std::min(n, b + kChunk), dt, params.rotation);
+    const auto [b, e] = r.range(c, n);
+    kick_drift_range(particles, b, e, dt, params.rotation);
   };
-  if (params.threads > 1 && threads_available()) task_pool().run(chunks, chunk);
-  else
-    for (std::size_t c = 0; c < chunks; ++c) chunk(c, 0);
+  if (r.threaded) task_pool().run(r.count, chunk);
+  else chunk(0, 0);
   for (auto& w : walls) w.point += dt * w.velocity;
+}
+
+// The particle passes' tasks with threads: the contact pass's segments while their plan is for
+// these particles, so that each segment's particles are drifted, summed and kicked on the core
+// that owns them (TaskPool: a task runs on its owner); chunks of 1024 otherwise.
+World::ParticleRanges World::particle_ranges() const {
+  ParticleRanges r;
+  const std::size_t n = particles.size();
+  r.threaded = params.threads > 1 && threads_available();
+  if (!r.threaded) return r;
+  if (segments_.usable && segments_.particles == n && segments_.particle_begin.size() > 2) {
+    r.begin = &segments_.particle_begin;
+    r.count = segments_.particle_begin.size() - 1;
+  } else {
+    r.count = (n + ParticleRanges::kChunk - 1) / ParticleRanges::kChunk;
+  }
+  return r;
 }
 
 // Damping, the second half kick and the finite check in one pass over the particles
@@ -130,13 +145,13 @@ void World::kick_drift(double dt) {
 void World::damp_kick_and_check(double half_dt) {
   KickTotals t;
   if (params.threads > 1 && threads_available() && params.damping == 0.0) {
-    // Without damping nothing is summed but the check: chunks on threads, as the drift.
-    constexpr std::size_t kChunk = 1024;
-    const std::size_t n = particles.size(), chunks = (n + kChunk - 1) / kChunk;
-    kick_checks_.assign(chunks, 0.0);
-    task_pool().run(chunks, [&](std::size_t c, int) {
-      kick_checks_[c] =
-          kick_check_range(particles, half_dt, params.rotation, c * kChunk, std::min(n, (c + 1) * kChunk)).check;
+    // Without damping nothing is summed but the check: on threads, over the drift's ranges.
+    const std::size_t n = particles.size();
+    const ParticleRanges r = particle_ranges();
+    kick_checks_.assign(r.count, 0.0);
+    task_pool().run(r.count, [&](std::size_t c, int) {
+      const auto [b, e] = r.range(c, n);
+      kick_checks_[c] = kick_check_range(particles, half_dt, params.rotation, b, e).check;
     });
     for (const double c : kick_checks_) t.check += c;
   } else {

@@ -233,6 +233,18 @@ class World {
   void certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law, LoopTotals& totals,
                           BondScratch& s);
   void plan_segments(std::size_t count);  // segments_ for the current bonds and contacts
+  struct ParticleRanges {                 // the tasks of a threaded particle pass
+    static constexpr std::size_t kChunk = 1024;
+    bool threaded = false;
+    std::size_t count = 1;
+    const std::vector<std::int32_t>* begin = nullptr;  // segment bounds; null: chunks of kChunk
+    std::pair<std::size_t, std::size_t> range(std::size_t c, std::size_t n) const {
+      if (begin) return {static_cast<std::size_t>((*begin)[c]), static_cast<std::size_t>((*begin)[c + 1])};
+      if (!threaded) return {0, n};
+      return {c * kChunk, std::min(n, (c + 1) * kChunk)};
+    }
+  };
+  ParticleRanges particle_ranges() const;
   TaskPool& task_pool();                  // params.threads workers, made on first use
   void reserve_bond_scratch(std::size_t entries, bool speeds);
 

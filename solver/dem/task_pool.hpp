@@ -11,7 +11,7 @@
 // the same partition again (the contact pass's segments, the drift and the end-of-step pass over
 // the segments' particles), a task mostly runs on the same core as last time and finds its
 // particles and bonds in that core's caches; claiming in ticket order moved part of them between
-// the cores every pass (docs/performance.md, Threads: 4-6 % of the two-thread step on this VM).
+// the cores every pass (docs/performance.md, Threads: 1.5-3 % of the two-thread step on this VM).
 #pragma once
 
 #include <atomic>

@@ -3,11 +3,14 @@
 // usually explains the rest).
 #include "api/cli_flags.hpp"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <ostream>
 #include <sstream>
+#include <thread>
 
 namespace shpb::api {
 
@@ -64,6 +67,13 @@ std::string extra_reason(const CLI::App& app, const std::string& extra) {
 }
 
 }  // namespace
+
+int usable_cpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
 
 std::optional<std::int64_t> parse_integer(const std::string& text, std::int64_t lo, std::int64_t hi) {
   std::int64_t v = 0;

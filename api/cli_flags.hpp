@@ -33,6 +33,10 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+// The CPUs this process may run on (its affinity mask: a Slurm task's, a taskset's), at least 1: the
+// threads a lone run takes by default (`shpb run`, a worker's tail run).
+int usable_cpus();
+
 // The text as a base-10 integer in [lo, hi], whole string (no sign '+', no spaces); nullopt otherwise.
 std::optional<std::int64_t> parse_integer(const std::string& text, std::int64_t lo, std::int64_t hi);
 

@@ -179,8 +179,9 @@ void declare_run(CLI::App& app, RunFlags& f) {
              "static strength of the same packing: the DIF denominator of an SHPB scene");
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
   add_integer(app, "--threads", f.threads, 1, 256,
-              "threads for the bond kernel and the drift (-DSHPB_THREADS=ON builds); the results do not change")
-      ->default_str("1");
+              "threads inside the run (-DSHPB_THREADS=ON builds); the results do not change. Several runs "
+              "side by side on one machine: --threads 1 each")
+      ->default_str("the CPUs this process may use");
   add_limits(app, f.limits);
   std::string kinds;
   for (const solver::SceneKind* k : solver::scene_kinds())
@@ -202,7 +203,7 @@ int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
     if (f.threads > 1 && !solver::threads_available())
       throw UsageError("--threads: " + std::to_string(f.threads) +
                        ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");
-    options.threads = f.threads;
+    options.threads = f.threads > 0 ? f.threads : solver::threads_available() ? usable_cpus() : 1;
     options.files = scene_file_access(f.scene);
     options.limits = cost_limits(f.limits);
     const json result = solver::run_scene(read_json_file(f.scene), options);

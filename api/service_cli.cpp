@@ -4,7 +4,6 @@
 // store or disk; every failure ends with a one-line reason on stderr.
 #include "api/service_cli.hpp"
 
-#include <sched.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -15,7 +14,6 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "api/cli_flags.hpp"
 #include "api/server.hpp"
@@ -467,14 +465,6 @@ int serve_command(const ServeFlags& f, std::ostream& out, std::ostream& err, con
   o.token = read_token(f.token_file);
   const runner::SceneOps served = served_scene_ops(f, ops);
   return run_server(o, served, out, err);
-}
-
-// The CPUs this process may run on (its affinity mask: a Slurm task's, a taskset's), at least 1.
-static int usable_cpus() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
-  return std::max(1u, std::thread::hardware_concurrency());
 }
 
 int worker_command(const WorkerFlags& f, std::ostream& /*out*/, std::ostream& err, const runner::SceneOps& ops) {

@@ -202,7 +202,7 @@ TEST(CommandLine, HelpExits0WithTheGeneratedHelpOfEachCommand) {
       EXPECT_NE(r.out.find("Usage: " + path + " [OPTIONS]"), std::string::npos) << path << "\n" << r.out;
     }
   }
-  EXPECT_NE(run_shpb({"run", "--help"}).out.find("--threads INT:[1, 256]=1"), std::string::npos);
+  EXPECT_NE(run_shpb({"run", "--help"}).out.find("--threads INT:[1, 256]=the CPUs this process may use"), std::string::npos);
   EXPECT_NE(run_shpb({"help"}).out.find("Exit codes: 0 success, 1 a failed run, 2 a usage or input error"),
             std::string::npos);
   // --help wins over anything else wrong on the line.
@@ -225,7 +225,8 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   EXPECT_EQ(run.packing_cache, "");
   const RunFlags run_defaults = received(declare_run, {"s.json", "--out=d"});
   EXPECT_EQ(run_defaults.out, "d");
-  EXPECT_EQ(run_defaults.threads, 1);
+  EXPECT_EQ(run_defaults.threads, 0);  // not given: cmd_run takes usable_cpus()
+  EXPECT_GE(usable_cpus(), 1);
   EXPECT_TRUE(std::isnan(run_defaults.static_strength_MPa));
   // A repeated flag: the last one wins.
   EXPECT_EQ(received(declare_run, {"s.json", "--out", "a", "--out", "b"}).out, "b");

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
 #include <ostream>
 #include <sstream>
 #include <thread>
@@ -71,8 +72,12 @@ std::string extra_reason(const CLI::App& app, const std::string& extra) {
 int usable_cpus() {
   cpu_set_t set;
   CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof(set), &set) == 0) return std::max(1, CPU_COUNT(&set));
-  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  int n = sched_getaffinity(0, sizeof(set), &set) == 0 ? CPU_COUNT(&set)
+                                                       : static_cast<int>(std::thread::hardware_concurrency());
+  // A Slurm task's allocation, where its node does not bind tasks to their CPUs (task/none).
+  if (const char* slurm = std::getenv("SLURM_CPUS_PER_TASK"))
+    if (const auto cap = parse_integer(slurm, 1, 1 << 20)) n = std::min<std::int64_t>(n, *cap);
+  return std::max(1, n);
 }
 
 std::optional<std::int64_t> parse_integer(const std::string& text, std::int64_t lo, std::int64_t hi) {

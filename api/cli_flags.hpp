@@ -33,8 +33,9 @@ class UsageError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-// The CPUs this process may run on (its affinity mask: a Slurm task's, a taskset's), at least 1: the
-// threads a lone run takes by default (`shpb run`, a worker's tail run).
+// The CPUs this process may run on (its affinity mask: a taskset's, a Slurm task's; at most
+// $SLURM_CPUS_PER_TASK where that is set), at least 1: the threads a lone run takes by default
+// (`shpb run`, a worker's tail run).
 int usable_cpus();
 
 // The text as a base-10 integer in [lo, hi], whole string (no sign '+', no spaces); nullopt otherwise.

@@ -473,7 +473,9 @@ int worker_command(const WorkerFlags& f, std::ostream& /*out*/, std::ostream& er
   if (f.tail_threads > 1 && !solver::threads_available())
     throw UsageError("--tail-threads: " + std::to_string(f.tail_threads) +
                      " needs a build with threads (cmake -DSHPB_THREADS=ON); this one runs each run on one thread");
-  o.tail_threads = !solver::threads_available() ? 1 : f.tail_threads > 0 ? static_cast<int>(f.tail_threads) : usable_cpus();
+  o.tail_threads = !solver::threads_available() ? 1
+                   : f.tail_threads > 0         ? static_cast<int>(f.tail_threads)
+                                                : usable_cpus();
   if (!f.server.empty()) return http_worker(f, o, err, ops);
   if (!f.token_file.empty()) throw UsageError("--token-file is for a worker with --server URL");
   runner::Store store(runner::resolve_data_dir(f.data), ops.results);

@@ -202,7 +202,8 @@ TEST(CommandLine, HelpExits0WithTheGeneratedHelpOfEachCommand) {
       EXPECT_NE(r.out.find("Usage: " + path + " [OPTIONS]"), std::string::npos) << path << "\n" << r.out;
     }
   }
-  EXPECT_NE(run_shpb({"run", "--help"}).out.find("--threads INT:[1, 256]=the CPUs this process may use"), std::string::npos);
+  EXPECT_NE(run_shpb({"run", "--help"}).out.find("--threads INT:[1, 256]=the CPUs this process may use"),
+            std::string::npos);
   EXPECT_NE(run_shpb({"help"}).out.find("Exit codes: 0 success, 1 a failed run, 2 a usage or input error"),
             std::string::npos);
   // --help wins over anything else wrong on the line.
@@ -226,15 +227,21 @@ TEST(CommandLineFlags, EachKindOfFlagReachesTheCommand) {
   const RunFlags run_defaults = received(declare_run, {"s.json", "--out=d"});
   EXPECT_EQ(run_defaults.out, "d");
   EXPECT_EQ(run_defaults.threads, 0);  // not given: cmd_run takes usable_cpus()
-  EXPECT_GE(usable_cpus(), 1);
+  const int cpus = usable_cpus();
+  EXPECT_GE(cpus, 1);
+  // Inside a Slurm task, at most its --cpus-per-task (a node without CPU binding shows every CPU).
+  ASSERT_EQ(setenv("SLURM_CPUS_PER_TASK", "1", 1), 0);
+  EXPECT_EQ(usable_cpus(), 1);
+  ASSERT_EQ(setenv("SLURM_CPUS_PER_TASK", "4096", 1), 0);
+  EXPECT_EQ(usable_cpus(), cpus);
+  unsetenv("SLURM_CPUS_PER_TASK");
   EXPECT_TRUE(std::isnan(run_defaults.static_strength_MPa));
   // A repeated flag: the last one wins.
   EXPECT_EQ(received(declare_run, {"s.json", "--out", "a", "--out", "b"}).out, "b");
 
   // Switch and seconds.
-  const WorkerFlags worker = received(
-      declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05", "--max-runs", "7", "--data", "/tmp/d",
-                       "--tail-threads", "4"});
+  const WorkerFlags worker = received(declare_worker, {"--exit-when-idle", "--lease", "2.5", "--poll", "0.05",
+                                                       "--max-runs", "7", "--data", "/tmp/d", "--tail-threads", "4"});
   EXPECT_TRUE(worker.options.exit_when_idle);
   EXPECT_EQ(worker.options.lease_s, 2.5);
   EXPECT_EQ(worker.options.poll_s, 0.05);

@@ -122,14 +122,18 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
 
 bool VerletTracker::needs_rebuild(const Particles& p) const {
   if (x_built_.size() != p.size()) return true;
-  if (p.size() == 0) return false;
+  return moved(p, 0, p.size());
+}
+
+bool VerletTracker::moved(const Particles& p, std::size_t begin, std::size_t end) const {
+  if (begin >= end) return false;
   const double limit = 0.25 * skin_ * skin_;  // (skin/2)^2
   // Asked every step: blocks without an early exit inside, so that the compiler can vectorise them.
   const double* const x = p.x.data()->data();
   const double* const x0 = x_built_.data()->data();
   constexpr std::size_t kBlock = 256;
-  for (std::size_t b0 = 0; b0 < p.size(); b0 += kBlock) {
-    const std::size_t b1 = std::min(p.size(), b0 + kBlock);
+  for (std::size_t b0 = begin; b0 < end; b0 += kBlock) {
+    const std::size_t b1 = std::min(end, b0 + kBlock);
     bool moved = false;
     for (std::size_t i = b0; i < b1; ++i) {
       const double dx = x[3 * i] - x0[3 * i], dy = x[3 * i + 1] - x0[3 * i + 1], dz = x[3 * i + 2] - x0[3 * i + 2];

@@ -26,6 +26,11 @@ class VerletTracker {
   void mark_built(const Particles& p) { x_built_ = p.x; }
   // True when the list is stale: never built, particle count changed, or a displacement > skin/2.
   bool needs_rebuild(const Particles& p) const;
+  // Whether the list was built for p's particle count, and then whether any of particles [begin,
+  // end) moved more than skin/2 since: needs_rebuild over a range, for a pass that has just moved
+  // those particles (World::kick_drift).
+  bool built_for(const Particles& p) const { return x_built_.size() == p.size() && !x_built_.empty(); }
+  bool moved(const Particles& p, std::size_t begin, std::size_t end) const;
   std::size_t bytes() const { return x_built_.capacity() * sizeof(Vec3); }
 
  private:

@@ -113,13 +113,19 @@ void World::end_step() {
 void World::kick_drift(double dt) {
   const std::size_t n = particles.size();
   const ParticleRanges r = particle_ranges();
-  // Each particle on its own: threads change nothing but the time.
+  // Each particle on its own: threads change nothing but the time. Each task then asks the
+  // neighbour list's question of the particles it has just moved, while they are in its cache:
+  // update_neighbours takes the answers instead of a serial pass over every position.
+  const bool check = verlet_.built_for(particles);
+  drift_moved_.assign(r.count, 0);
   auto chunk = [&](std::size_t c, int) {
     const auto [b, e] = r.range(c, n);
     kick_drift_range(particles, b, e, dt, params.rotation);
+    if (check) drift_moved_[c] = verlet_.moved(particles, b, e) ? 1 : 0;
   };
   if (r.threaded) task_pool().run(r.count, chunk);
   else chunk(0, 0);
+  drift_checked_step_ = check ? steps : -1;
   for (auto& w : walls) w.point += dt * w.velocity;
 }
 
@@ -185,7 +191,14 @@ void World::freeze_escaped() {
 }
 
 void World::update_neighbours() {
-  if (!verlet_.needs_rebuild(particles)) return;
+  // This step's drift answered for every particle against this same list (built_for: a list reset
+  // since then has no positions and is rebuilt); an answer is used once.
+  const bool answered = drift_checked_step_ == steps && verlet_.built_for(particles);
+  drift_checked_step_ = -1;
+  const bool rebuild = answered ? std::find(drift_moved_.begin(), drift_moved_.end(), std::uint8_t{1}) !=
+                                      drift_moved_.end()
+                                : verlet_.needs_rebuild(particles);
+  if (!rebuild) return;
   const std::vector<Pair> pairs = find_pairs(particles, params.skin);
   std::vector<Contact> fresh;
   fresh.reserve(pairs.size());

@@ -254,6 +254,8 @@ class World {
   PassSegments segments_;                    // the threaded pass's plan and per-segment buffers
   std::unique_ptr<TaskPool> pool_;           // the threaded pass's helpers (null: none yet)
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
+  std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)
+  std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
   BondFrontPrefetch bond_front_;             // the single-thread contact pass's hints (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the

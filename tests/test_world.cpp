@@ -697,3 +697,72 @@ TEST(TaskPool, EachWorkerTakesItsOwnTaskFirst) {
     EXPECT_EQ(on[1], 1) << "run " << run;
   }
 }
+
+// A wall's near list (WallReach) visits only the particles that can touch it, and gives the full
+// loop's numbers bit for bit: forces, torques, shear histories, the slip lost, the wall's force and
+// work. Here a frictional wall advances into a column of moving spheres for several skins, the
+// spheres' neighbour epoch advancing whenever one has moved past skin / 2 (VerletTracker's rule),
+// so the list is made again for both reasons.
+TEST(PlaneWallNearList, VisitsTheNearParticlesOnlyAndGivesTheFullLoopsNumbers) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Particles full;
+  for (int i = 0; i < 2000; ++i)
+    full.add(Vec3(5e-3 * u(rng), 5e-3 * u(rng), 5e-3 + 5e-3 * u(rng)), 2e-4 * (1.2 + 0.2 * u(rng)), 2700.0);
+  for (std::size_t i = 0; i < full.size(); ++i) {
+    full.v[i] = Vec3(u(rng), u(rng), u(rng));
+    full.omega[i] = 1e3 * Vec3(u(rng), u(rng), u(rng));
+  }
+  Particles listed = full;
+  PlaneWall w_full;
+  w_full.point = Vec3(0, 0, -1e-4);
+  w_full.normal = Vec3::UnitZ();
+  w_full.velocity = Vec3(0, 0, 2.0);
+  w_full.kn = 1e6;
+  w_full.ks = 4e5;
+  w_full.mu = 0.5;
+  PlaneWall w_listed = w_full;
+  const double dt = 2e-7, skin = 4e-5;
+  std::vector<Vec3> built = full.x;
+  WallReach reach{1, skin};
+  int remade = 0;
+  std::size_t smallest = full.size();
+  std::int64_t last_builds = -1;
+  double last_offset = 0;
+  for (int step = 0; step < 600; ++step) {
+    for (Particles* p : {&full, &listed}) {
+      for (std::size_t i = 0; i < p->size(); ++i) {
+        p->x[i] += dt * p->v[i];
+        p->f[i].setZero();
+        p->torque[i].setZero();
+      }
+    }
+    w_full.point += dt * w_full.velocity;
+    w_listed.point += dt * w_listed.velocity;
+    bool moved = false;
+    for (std::size_t i = 0; i < full.size(); ++i) moved |= (full.x[i] - built[i]).squaredNorm() > 0.25 * skin * skin;
+    if (moved) {
+      built = full.x;
+      ++reach.builds;
+    }
+    const double lost_full = apply_plane_wall(w_full, full, dt, true);
+    const double lost_listed = apply_plane_wall(w_listed, listed, dt, true, &reach);
+    ASSERT_EQ(lost_listed, lost_full) << "step " << step;
+    if (w_listed.near_builds != last_builds || w_listed.near_offset != last_offset) ++remade;
+    last_builds = w_listed.near_builds;
+    last_offset = w_listed.near_offset;
+    smallest = std::min(smallest, w_listed.near.size());
+    ASSERT_EQ(w_listed.force, w_full.force) << "step " << step;
+    ASSERT_EQ(w_listed.work, w_full.work) << "step " << step;
+    ASSERT_EQ(w_listed.touching, w_full.touching) << "step " << step;
+    for (std::size_t i = 0; i < full.size(); ++i) {
+      ASSERT_EQ(listed.f[i], full.f[i]) << "step " << step << " particle " << i;
+      ASSERT_EQ(listed.torque[i], full.torque[i]) << "step " << step << " particle " << i;
+      ASSERT_EQ(w_listed.shear[i], w_full.shear[i]) << "step " << step << " particle " << i;
+    }
+  }
+  EXPECT_GT(w_full.touching, 20);        // the wall is pressing into the column
+  EXPECT_LT(smallest, full.size() / 5);  // and visits a small part of it
+  EXPECT_GE(remade, 5);                  // remade for the epochs and the wall's advance
+  EXPECT_LT(remade, 300);                // but not every step
+}

@@ -72,8 +72,9 @@ BarStageOutput SplitBars::compute_forces(const BarStageInput& in, Particles& par
   place_faces();
   double face_a = 0.0, face_b = 0.0;
   if (out.particles_awake) {
-    out.face_friction[0] = apply_plane_wall(face_a_, particles, dt, in.rotation);
-    out.face_friction[1] = apply_plane_wall(face_b_, particles, dt, in.rotation);
+    const WallReach reach{in.neighbour_builds, in.skin};
+    out.face_friction[0] = apply_plane_wall(face_a_, particles, dt, in.rotation, &reach);
+    out.face_friction[1] = apply_plane_wall(face_b_, particles, dt, in.rotation, &reach);
     face_a = face_a_.force.x();
     face_b = face_b_.force.x();
     incident_.add_node_force(incident_.last_node(), face_a);

@@ -60,6 +60,10 @@ struct BarStageInput {
   double dt = 0.0;                // (s)
   bool rotation = true;           // face contacts apply torques
   std::int64_t broken_bonds = 0;  // so far (the load-drop rule needs a break)
+  // The particles' neighbour-list epoch and skin, for the faces' near lists (WallReach); called
+  // after the particles' neighbour check of the step. builds -1: every particle every step.
+  std::int64_t neighbour_builds = -1;
+  double skin = 0.0;
 };
 struct BarStageOutput {
   bool particles_awake = false;          // the particle window is open

@@ -7,21 +7,22 @@
 
 namespace shpb::solver {
 
-double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
+double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach) {
   const Vec3 previous = w.force;
   double lost = 0.0;
   w.force.setZero();
   w.touching = 0;
   const bool friction = w.mu > 0.0 && w.ks > 0.0;
   if (friction && w.shear.size() != p.size()) w.shear.assign(p.size(), Vec3::Zero());
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  // Returns the overlap (<= 0: no contact).
+  auto visit = [&](std::size_t i) {
     const double overlap = p.wall_radius[i] - (p.x[i] - w.point).dot(w.normal);
     if (overlap <= 0.0) {
       if (friction && w.shear[i].squaredNorm() > 0.0) {
         lost += 0.5 * w.shear[i].squaredNorm() / w.ks;
         w.shear[i].setZero();
       }
-      continue;
+      return overlap;
     }
     ++w.touching;
     const double fn = w.kn * overlap;
@@ -42,6 +43,21 @@ double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation) {
     }
     p.f[i] += force;
     w.force -= force;
+    return overlap;
+  };
+  const double offset = w.point.dot(w.normal);
+  const bool listed = reach && reach->skin > 0.0 && w.near_builds == reach->builds && w.near_builds >= 1 &&
+                      w.near_particles == p.size() && offset - w.near_offset < reach->skin;
+  if (listed) {
+    for (const std::int32_t i : w.near) visit(static_cast<std::size_t>(i));
+  } else {
+    w.near.clear();
+    const double reach_out = reach ? -3.0 * reach->skin : 0.0;
+    for (std::size_t i = 0; i < p.size(); ++i)
+      if (visit(i) > reach_out) w.near.push_back(static_cast<std::int32_t>(i));
+    w.near_builds = reach && reach->skin > 0.0 ? reach->builds : -1;
+    w.near_particles = p.size();
+    w.near_offset = offset;
   }
   // Work of the wall on the particles: -(force on the wall) . v_wall, trapezoidal over the step.
   w.work += -0.5 * (previous + w.force).dot(w.velocity) * dt;

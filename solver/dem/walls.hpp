@@ -7,6 +7,7 @@
 // the particles so far (J).
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include "solver/dem/particles.hpp"
@@ -25,6 +26,26 @@ struct PlaneWall {
   double work = 0.0;
   int touching = 0;         // particles in contact in the last step
   std::vector<Vec3> shear;  // per-particle shear force history (lazy, size 0 until friction)
+
+  // The particles that can touch the wall until this list must be made again (apply_plane_wall
+  // with a WallReach): those within three skins of it when it was made, in particle order.
+  std::vector<std::int32_t> near;
+  std::int64_t near_builds = -1;  // the neighbour-list epoch it was made in (-1: none)
+  std::size_t near_particles = 0;
+  double near_offset = 0.0;  // point . normal then
+};
+
+// What lets apply_plane_wall visit the particles near a wall only: the particles' neighbour-list
+// epoch (World::neighbour_builds) and skin. Within one epoch every particle stays within skin / 2
+// of where it was at the build (VerletTracker), so one that was three skins from the wall when the
+// near list was made cannot touch it while the wall has advanced less than one skin towards the
+// particles since, nor while the radii grow by the quarter skin genesis allows between invalidations
+// (World::invalidate_neighbours drops the lists): the list holds until the next build or that
+// advance. Exact: the particles left out are those for which the full loop would add nothing (no
+// force, no shear history to clear).
+struct WallReach {
+  std::int64_t builds = -1;
+  double skin = 0.0;
 };
 
 // Inner surface of a cylinder of radius `radius` about the axis through `center` along z, capped by
@@ -39,7 +60,8 @@ struct CylinderWall {
 // Adds the forces of plane wall `w` on the particles (and torques when `rotation`), sets w.force,
 // w.touching and advances w.work by the trapezoidal work of the step. Returns the spring energy lost
 // to Coulomb slip (J).
-double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation);
+// With `reach`, only the particles of w.near (made again when it no longer holds).
+double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach = nullptr);
 double plane_wall_energy(const PlaneWall& w, const Particles& p);
 
 // Radial confinement of the cylinder; returns nothing lost (frictionless).

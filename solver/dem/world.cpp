@@ -195,9 +195,9 @@ void World::update_neighbours() {
   // since then has no positions and is rebuilt); an answer is used once.
   const bool answered = drift_checked_step_ == steps && verlet_.built_for(particles);
   drift_checked_step_ = -1;
-  const bool rebuild = answered ? std::find(drift_moved_.begin(), drift_moved_.end(), std::uint8_t{1}) !=
-                                      drift_moved_.end()
-                                : verlet_.needs_rebuild(particles);
+  const bool rebuild = answered
+                           ? std::find(drift_moved_.begin(), drift_moved_.end(), std::uint8_t{1}) != drift_moved_.end()
+                           : verlet_.needs_rebuild(particles);
   if (!rebuild) return;
   const std::vector<Pair> pairs = find_pairs(particles, params.skin);
   std::vector<Contact> fresh;
@@ -313,7 +313,8 @@ std::size_t PassSegments::bytes() const {
 }
 
 void World::compute_wall_forces() {
-  for (auto& w : walls) energy.friction += apply_plane_wall(w, particles, params.dt, params.rotation);
+  const WallReach reach{neighbour_builds, params.skin};  // after update_neighbours: see WallReach
+  for (auto& w : walls) energy.friction += apply_plane_wall(w, particles, params.dt, params.rotation, &reach);
   for (auto& c : cylinders) apply_cylinder_wall(c, particles);
 }
 

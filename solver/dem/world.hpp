@@ -176,7 +176,10 @@ class World {
   bool particles_awake = true;      // false: skip all particle work (set by a coupled body's stepper)
 
   // Forces a neighbour rebuild at the next step (radii changed, particles were moved by hand).
-  void invalidate_neighbours() { verlet_ = VerletTracker(params.skin); }
+  void invalidate_neighbours() {
+    verlet_ = VerletTracker(params.skin);
+    for (auto& w : walls) w.near_builds = -1;  // the radii may have changed (WallReach)
+  }
 
   // Makes the current state the start of the run: forces at t, ledger initial energy.
   void start();

@@ -71,8 +71,9 @@ class ShpbStep {
   }
   BarStageOutput bar_forces() {
     const World& w = world_;
-    return bars_.compute_forces(
-        BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear}, world_.particles);
+    return bars_.compute_forces(BarStageInput{w.time, w.params.dt, w.params.rotation, w.broken_tension + w.broken_shear,
+                                              w.neighbour_builds, w.params.skin},
+                                world_.particles);
   }
   World& world_;
   SplitBars& bars_;

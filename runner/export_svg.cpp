@@ -26,6 +26,7 @@
 
 #include "runner/table_writer.hpp"
 #include "runner/gnuplot_quote.hpp"
+#include "runner/scratch_dir.hpp"
 
 extern char** environ;
 
@@ -62,9 +63,8 @@ std::string plot(const Table& table, int rate_method) {
   }
   if (series.empty()) throw NothingToPlot("no run has both a DIF and a positive strain rate yet: nothing to plot");
 
-  char tmpl[] = "/tmp/shpb-plot-XXXXXX";
-  if (!mkdtemp(tmpl)) throw std::runtime_error("cannot create a temporary folder for gnuplot");
-  const fs::path dir = tmpl;
+  const ScratchDir scratch("shpb-plot");
+  const fs::path& dir = scratch.path();
   {
     std::ofstream data(dir / "dif.dat");
     for (auto& [name, pts] : series) {
@@ -93,9 +93,7 @@ std::string plot(const Table& table, int rate_method) {
   posix_spawn_file_actions_addopen(&actions, 2, (dir / "gnuplot.err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   const int rc = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
-  std::error_code ec;
   if (rc != 0) {
-    fs::remove_all(dir, ec);
     throw std::runtime_error("gnuplot not found on PATH: the SVG figure needs it (Debian: apt install gnuplot-nox)");
   }
   int status = 0;
@@ -107,13 +105,11 @@ std::string plot(const Table& table, int rate_method) {
     std::ifstream e(dir / "gnuplot.err");
     std::stringstream es;
     es << e.rdbuf();
-    fs::remove_all(dir, ec);
     const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
     throw std::runtime_error(code == 127
                                  ? "gnuplot not found on PATH: the SVG figure needs it (apt install gnuplot-nox)"
                                  : "gnuplot failed: " + es.str());
   }
-  fs::remove_all(dir, ec);
   return ss.str();
 }
 

@@ -1,6 +1,6 @@
 // runner/scratch_dir: a private temporary folder (mkdtemp under the system's temporary directory),
 // removed with everything in it when the owner goes out of scope, on an exception too. For work files
-// nobody keeps: gnuplot scripts and data, a calibration's packings and child runs.
+// nobody keeps: gnuplot scripts and data (figures::Plot, the svg export), a calibration's packings and child runs.
 #pragma once
 
 #include <cerrno>

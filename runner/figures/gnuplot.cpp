@@ -39,17 +39,6 @@ std::string gp_number(double v) {
   return buf;
 }
 
-Plot::Plot() {
-  std::string t = (fs::temp_directory_path() / "shpb-figure-XXXXXX").string();
-  if (!mkdtemp(t.data())) throw std::runtime_error("cannot create a temporary folder for gnuplot");
-  dir_ = t;
-}
-
-Plot::~Plot() {
-  std::error_code ec;
-  fs::remove_all(dir_, ec);
-}
-
 std::string Plot::data_file(const std::string& name, const std::string& text) {
   std::ofstream(dir_ / name, std::ios::binary) << text;
   return gp_quote((dir_ / name).string());

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "runner/gnuplot_quote.hpp"
+#include "runner/scratch_dir.hpp"
 #include <vector>
 
 namespace shpb::runner::figures {
@@ -35,8 +36,7 @@ std::string gp_number(double v);
 // A script being written: its data files live in the same temporary folder (removed on destruction).
 class Plot {
  public:
-  Plot();
-  ~Plot();
+  Plot() = default;
   Plot(const Plot&) = delete;
   Plot& operator=(const Plot&) = delete;
 
@@ -50,7 +50,8 @@ class Plot {
   std::string render(Format format, bool wide = false, double height_in = 0) const;
 
  private:
-  std::filesystem::path dir_;
+  ScratchDir scratch_{"shpb-figure"};
+  const std::filesystem::path& dir_ = scratch_.path();
 };
 
 }  // namespace shpb::runner::figures

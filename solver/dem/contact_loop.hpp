@@ -147,16 +147,7 @@ void World::contact_pass() {
     for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
       const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
       if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
-      // The certificate reads the law state of the block's bonds past a static strength, a sparse
-      // walk the hardware prefetcher does not follow: ask for the block's state lines now, a kernel
-      // pass ahead (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).
-      if constexpr (L::kBondState > 0)
-        if (certify)
-          for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
-      const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds,
-                                                    certify, bond_scratch_, 0);
-      if (certify) certify_rate_holds<L>(0, intact, law, totals, bond_scratch_);
-      scatter_bonds<L, false>(b0, b1, 0, law, totals, bond_scratch_, 0);
+      bond_block<L, false>(b0, b1, law, totals, bond_scratch_, certify, speeds, 0);
     }
   }
   if (!(threaded && segments_.usable))
@@ -237,28 +228,19 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     w.totals = LoopTotals{};
     w.totals.events = &w.events;
     w.totals.terms = &w.bond_terms;
-    Vec3* const f = particles.f.data();
-    Vec3* const torque = particles.torque.data();
-    for (const JSideForce& e : w.bond_j) {
-      f[e.j] += e.force;
-      if (rotation) torque[e.j] -= e.torque;
-    }
+    // The border's forces on this segment's particles, in the serial loop's order.
+    auto apply = [&](const std::vector<JSideForce>& list) {
+      for (const JSideForce& e : list) {
+        particles.f[e.j] += e.force;
+        if (rotation) particles.torque[e.j] -= e.torque;
+      }
+    };
+    apply(w.bond_j);
     const std::size_t end = segments_.bond_begin[s + 1];
-    for (std::size_t b0 = segments_.bond_begin[s]; b0 < end; b0 += kBondBlock) {
-      const std::size_t b1 = std::min(end, b0 + kBondBlock);
-      if constexpr (L::kBondState > 0)
-        if (certify)
-          for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
-      const std::size_t intact =
-          intact_bond_forces(params.law, particles, bonds.data(), b0, b1, dt, rotation, speeds, certify, scratch, 0);
-      if (certify) certify_rate_holds<L>(0, intact, law, w.totals, scratch);
-      scatter_bonds<L, true>(b0, b1, 0, law, w.totals, scratch, hi);
-    }
+    for (std::size_t b0 = segments_.bond_begin[s]; b0 < end; b0 += kBondBlock)
+      bond_block<L, true>(b0, std::min(end, b0 + kBondBlock), law, w.totals, scratch, certify, speeds, hi);
     w.totals.terms = &w.contact_terms;
-    for (const JSideForce& e : w.contact_j) {
-      f[e.j] += e.force;
-      if (rotation) torque[e.j] -= e.torque;
-    }
+    apply(w.contact_j);
     Vec3 point;
     for (std::size_t m = segments_.contact_begin[s]; m < segments_.contact_begin[s + 1]; ++m) {
       Contact& c = contacts[m];
@@ -282,6 +264,21 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     totals.shear += w.totals.shear;
     events.insert(events.end(), w.events.begin(), w.events.end());
   }
+}
+
+template <class L, bool kSegment>
+void World::bond_block(std::size_t b0, std::size_t b1, const typename L::Params& law, LoopTotals& totals,
+                       BondScratch& s, bool certify, bool speeds, std::int32_t j_end) {
+  // The certificate reads the law state of the block's bonds past a static strength, a sparse walk
+  // the hardware prefetcher does not follow: ask for the block's state lines now, a kernel pass ahead
+  // (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).
+  if constexpr (L::kBondState > 0)
+    if (certify)
+      for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
+  const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, params.dt, params.rotation,
+                                                speeds, certify, s, 0);
+  if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
+  scatter_bonds<L, kSegment>(b0, b1, 0, law, totals, s, j_end);
 }
 
 // Whether the contact pass of law L certifies rate holds (certify_rate_holds): the law allows it

@@ -225,6 +225,10 @@ class World {
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
+  // Bonds [b0, b1): the state prefetch, the SIMD kernel, the rate certificate and the scatter.
+  template <class L, bool kSegment>
+  void bond_block(std::size_t b0, std::size_t b1, const typename L::Params& law, LoopTotals& totals, BondScratch& s,
+                  bool certify, bool speeds, std::int32_t j_end);
   template <class L, bool kSegment>  // kSegment: particle j only below j_end (segmented_pass)
   void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
                      LoopTotals& totals, const BondScratch& s, std::int32_t j_end);

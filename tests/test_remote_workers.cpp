@@ -98,8 +98,8 @@ TEST(RemoteWorkers, ServerRestartedUnderRunningWorkersTheyBackOffAndCarryOn) {
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
   ASSERT_TRUE(wait_until([&] { return store.reports().count_runs({"done"}) == 7; }, 60))
       << slurp(r.worker_err(1)) << slurp(r.worker_err(2));
-  EXPECT_TRUE(alive(a));
-  EXPECT_TRUE(alive(b));
+  EXPECT_TRUE(alive(a)) << slurp(r.worker_err(1));
+  EXPECT_TRUE(alive(b)) << slurp(r.worker_err(2));
   EXPECT_EQ(store.reports().count_runs({"queued", "running", "failed"}), 0);
   bool duplicate = false;
   holders(r, duplicate);

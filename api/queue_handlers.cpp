@@ -203,7 +203,8 @@ HttpResponse handle_queue_claim(ServiceContext& ctx, const std::string& text) {
       {"lease_s", c->lease_s},
       {"static_strength_MPa", std::isfinite(c->static_strength_MPa) ? json(c->static_strength_MPa) : json()},
       {"kind", runner::run_kind_text(c->kind)},
-      {"queued_after", c->queued_after}};
+      {"queued_after", c->queued_after},
+      {"max_upload_bytes", static_cast<int64_t>(ctx.max_upload)}};
   return ok_response({{"claim", claim}, {"unfinished", true}});
 }
 

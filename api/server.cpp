@@ -154,6 +154,10 @@ int run_server(const ServeOptions& o, const runner::SceneOps& ops, std::ostream&
   }
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // A client that hangs up while its answer is being written (a browser closing a download, a
+  // worker killed mid-request) makes the write fail with EPIPE. Debian's cpp-httplib library sends
+  // without MSG_NOSIGNAL, so without this the kernel's SIGPIPE would end the whole server instead.
+  std::signal(SIGPIPE, SIG_IGN);
 
   std::vector<std::string> wargs = {"worker",
                                     "--data",

@@ -5,6 +5,7 @@
 #include <httplib.h>
 
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <fstream>
 #include <ostream>
@@ -71,6 +72,11 @@ struct HttpQueue::Reply {
 
 HttpQueue::HttpQueue(const std::string& url, HttpQueueOptions options, std::ostream& log)
     : options_(std::move(options)), log_(log) {
+  // A server that closes the connection while a request is being sent (a 413 before an upload's
+  // body is read, a server killed mid-request) makes the write fail with EPIPE: a transient answer
+  // the worker retries or records. Debian's cpp-httplib library sends without MSG_NOSIGNAL, so
+  // without this the kernel's SIGPIPE would end the worker silently instead.
+  std::signal(SIGPIPE, SIG_IGN);
   std::string why;
   const auto u = parse_server_url(url, why);
   if (!u) throw std::invalid_argument(why);
@@ -190,6 +196,8 @@ std::optional<Claim> HttpQueue::claim(const std::string& owner, double lease_s) 
   // A server that does not say how many runs are left gets no tail threads (-1).
   if (k.contains("queued_after") && k["queued_after"].is_number_integer())
     c.queued_after = std::max<int64_t>(-1, k["queued_after"].get<int64_t>());
+  if (k.contains("max_upload_bytes") && k["max_upload_bytes"].is_number_integer())
+    c.max_upload_bytes = std::max<int64_t>(-1, k["max_upload_bytes"].get<int64_t>());
   return c;
 }
 
@@ -207,6 +215,16 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
   const std::string run = "run " + std::to_string(c.run_id);
   std::error_code ec;
   const bool with_h5 = !h5.empty() && fs::exists(h5, ec);
+  if (with_h5 && c.max_upload_bytes >= 0 && fs::file_size(h5) > static_cast<std::uintmax_t>(c.max_upload_bytes)) {
+    // Not sent: the server would answer 413 before reading it, and close the connection under a
+    // sender that then sees a broken pipe, not the answer.
+    const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) +
+                            " bytes exceeds the server's upload limit of " + std::to_string(c.max_upload_bytes) +
+                            " bytes (shpb serve --max-upload)";
+    log_ << "shpb worker: " << run << ": " << why << "; recorded as a failed attempt" << std::endl;
+    fail(c, why, std::nullopt);
+    return false;
+  }
   if (with_h5) {
     const std::string what = "upload of " + run + "'s HDF5 file";
     const Reply up = with_retry(what, options_.record_retry_s, [&] {

@@ -44,6 +44,9 @@ struct Claim {
   // Runs still queued once this one was claimed (-1: the queue does not say). 0: nothing waits for
   // a worker, so this run may take the cores that the other workers leave idle (WorkerOptions::tail_threads).
   int64_t queued_after = -1;
+  // The largest HDF5 file the queue takes with the result (bytes; -1: it does not say). The HTTP
+  // queue's server refuses a larger upload (413) before reading it, so a worker does not send one.
+  int64_t max_upload_bytes = -1;
 };
 
 class QueueUnavailable : public std::runtime_error {

@@ -56,8 +56,10 @@ std::vector<runner::PathError> validate(const json& s) {
       e.push_back({"/specimen/resolution_scale", "expected a number > 0"});
   }
   if (s.contains("fake"))
-    check_keys(s["fake"], "/fake",
-               {"sleep_s", "strength", "crash", "hang", "nan", "no_strength", "throw", "h5", "file", "file_text"}, e);
+    check_keys(
+        s["fake"], "/fake",
+        {"sleep_s", "strength", "crash", "hang", "nan", "no_strength", "throw", "h5", "h5_bytes", "file", "file_text"},
+        e);
   return e;
 }
 
@@ -119,6 +121,8 @@ json compute(const json& s, const runner::ComputeContext& ctx) {
     write_synthetic_run_h5(
         ctx.out_dir / "run.h5",
         {s["type"] == "fake" ? "shpb_brazilian" : "static_ucs", s, {}, breaks, f.value("strength", 10.0)});
+  else if (f.contains("h5_bytes") && f["h5_bytes"].is_number_unsigned())  // a large upload
+    std::ofstream(ctx.out_dir / "run.h5") << std::string(f["h5_bytes"].get<std::size_t>(), 'h');
   else std::ofstream(ctx.out_dir / "run.h5") << "token " << ctx.lease_token << "\n";
   const double strength = f.value("strength", 10.0);
   namespace K = shpb::solver::result_keys;

@@ -192,6 +192,137 @@ TEST(RemoteWorkers, APartialUploadIsRefusedAndStoresNothing) {
   EXPECT_EQ(slurp(store.files().h5_path((*store.reports().run_info(c["run_id"]))["hash"])), "whole");
 }
 
+// The claim says the server's upload limit, so a worker does not send an HDF5 file the server would
+// refuse (413) before reading it: it records the attempt as failed, saying why, and carries on.
+TEST(RemoteWorkers, AnHdf5FileOverTheServersUploadLimitIsAFailedAttemptNotSent) {
+  Remote r;
+  r.server_extra = {"--max-upload", "100000"};
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 8000000}}}, 2)), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  const pid_t a = r.worker(1, "30");
+  ASSERT_TRUE(wait_until([&] { return store.reports().run_state(2) == "failed"; }, 60)) << slurp(r.worker_err(1));
+  const json info = *store.reports().run_info(2);
+  EXPECT_EQ(info["attempts"], 2);
+  EXPECT_EQ(r.executions()[2], 2);
+  const std::string why = "HDF5 file of 8000000 bytes exceeds the server's upload limit of 100000 bytes";
+  EXPECT_NE(info.dump().find(why), std::string::npos) << info.dump();
+  EXPECT_NE(slurp(r.worker_err(1)).find(why), std::string::npos) << slurp(r.worker_err(1));
+  EXPECT_EQ(slurp(r.worker_err(1)).find("server unavailable"), std::string::npos) << slurp(r.worker_err(1));
+  EXPECT_TRUE(alive(a)) << slurp(r.worker_err(1));
+  EXPECT_EQ(store.reports().run_state(1), "done");  // the static reference's small file was taken
+  EXPECT_TRUE(fs::is_empty(store.files().tmp_dir()));
+  kill(a, SIGTERM);
+  EXPECT_EQ(wait_exit(a, 15), 0);
+  r.forget(a);
+}
+
+namespace {
+
+// The bytes process `pid` has handed to write-like system calls (sockets included): /proc/PID/io.
+long long written_bytes(pid_t pid) {
+  for (const auto& l : lines_of("/proc/" + std::to_string(pid) + "/io"))
+    if (l.rfind("wchar:", 0) == 0) return std::stoll(l.substr(6));
+  return -1;
+}
+
+}  // namespace
+
+// A server killed while a worker is sending it an HDF5 file: the send fails, the worker retries as
+// for any server that is away, and sends the whole file again once the server is back.
+TEST(RemoteWorkers, AServerKilledMidUploadGetsTheWholeFileOnceItIsBack) {
+  Remote r;
+  // The fake sleeps before it writes its 64 MB file: time to stop the server first.
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 2.0}}}, 2)), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  const pid_t a = r.worker(1, "60");
+  ASSERT_TRUE(wait_until([&] { return r.executions()[2] == 1; }, 30)) << slurp(r.worker_err(1));
+  kill(r.server, SIGSTOP);  // it reads nothing more: the upload fills the socket buffers and waits
+  const long long before = written_bytes(a);
+  ASSERT_GE(before, 0);
+  ASSERT_TRUE(wait_until([&] { return written_bytes(a) >= before + 1000000; }, 30)) << slurp(r.worker_err(1));
+  r.kill_server();  // SIGKILL: its sockets close under the waiting send
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return slurp(r.worker_err(1)).find("upload of run 2's HDF5 file: server unavailable") != std::string::npos ||
+               !alive(a);
+      },
+      30))
+      << slurp(r.worker_err(1));
+  ASSERT_TRUE(alive(a)) << "the worker died: " << slurp(r.worker_err(1));
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  ASSERT_TRUE(wait_until([&] { return store.reports().run_state(2) == "done"; }, 60)) << slurp(r.worker_err(1));
+  EXPECT_TRUE(alive(a)) << slurp(r.worker_err(1));
+  const json info = *store.reports().run_info(2);
+  EXPECT_EQ(fs::file_size(store.files().h5_path(info["hash"])), 64000000u);
+  kill(a, SIGTERM);
+  EXPECT_EQ(wait_exit(a, 15), 0);
+  r.forget(a);
+}
+
+// A server restarted with a lower upload limit under a running claim answers the upload 413 before
+// reading it and closes the connection while the worker is still sending, whose next write then
+// fails with EPIPE. The worker must live on (and retry), not die of the kernel's SIGPIPE: the HTTP
+// library sends without MSG_NOSIGNAL, so the worker ignores SIGPIPE.
+TEST(RemoteWorkers, AnUploadCutOffByTheServerDoesNotKillTheWorker) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 2.0}}}, 2)), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  const pid_t a = r.worker(1, "60");
+  ASSERT_TRUE(wait_until([&] { return r.executions()[2] == 1; }, 30)) << slurp(r.worker_err(1));
+  r.kill_server();  // the claim said the old limit (1 GiB), so the worker sends its 64 MB
+  r.server_extra = {"--max-upload", "100000"};
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  ASSERT_TRUE(wait_until(
+      [&] {
+        return slurp(r.worker_err(1)).find("upload of run 2's HDF5 file: server unavailable") != std::string::npos ||
+               !alive(a);
+      },
+      30))
+      << slurp(r.worker_err(1));
+  ASSERT_TRUE(alive(a)) << "the worker died: " << slurp(r.worker_err(1));
+  kill_and_reap(a);  // it would go on retrying its result for record_retry_s (300 s)
+  r.forget(a);
+}
+
+// A client that hangs up in the middle of a large download: the server's next write fails with
+// EPIPE, and the server must go on serving, not die of the kernel's SIGPIPE (the HTTP library sends
+// without MSG_NOSIGNAL, so shpb serve ignores SIGPIPE).
+TEST(RemoteWorkers, AClientThatHangsUpMidDownloadDoesNotKillTheServer) {
+  Remote r;
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}}}, 1)), 0);
+  ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
+  Store store(r.data(), fake_result_schema());
+  const pid_t a = r.worker(1, "60");
+  ASSERT_TRUE(wait_until([&] { return store.reports().run_state(2) == "done"; }, 60)) << slurp(r.worker_err(1));
+  kill(a, SIGTERM);
+  EXPECT_EQ(wait_exit(a, 15), 0);
+  r.forget(a);
+  for (int k = 0; k < 3; ++k) {
+    const int s = socket(AF_INET, SOCK_STREAM, 0);
+    const int small = 4096;
+    setsockopt(s, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+    sockaddr_in addr{};
+    addr.sin_family = AF_INET;
+    addr.sin_port = htons(static_cast<uint16_t>(r.port));
+    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(connect(s, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+    const std::string get =
+        "GET /api/runs/2/h5 HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer " + r.token + "\r\n\r\n";
+    ASSERT_EQ(send(s, get.data(), get.size(), 0), static_cast<ssize_t>(get.size()));
+    char buf[4096];
+    ASSERT_GT(recv(s, buf, sizeof buf, 0), 0);  // the answer has begun
+    close(s);                                   // 64 MB still to come: the server writes into a closed connection
+    ASSERT_TRUE(
+        wait_until([&] { return r.get("/api/health").status == 200 || waitpid(r.server, nullptr, WNOHANG) != 0; }, 30));
+    ASSERT_EQ(waitpid(r.server, nullptr, WNOHANG), 0) << "the server died: " << slurp(r.server_err());
+  }
+  const auto whole = r.get("/api/runs/2/h5");
+  EXPECT_EQ(whole.status, 200);
+  EXPECT_EQ(whole.body.size(), 64000000u);
+}
+
 TEST(RemoteWorkers, AWrongTokenGets401AndChangesNothing) {
   Remote r;
   ASSERT_EQ(r.submit(fake_study({json::object()})), 0);

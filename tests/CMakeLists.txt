@@ -12,6 +12,9 @@ endfunction()
 shpb_add_test(test_neighbor SOURCES test_neighbor.cpp LIBS shpb_solver)
 shpb_add_test(test_world SOURCES test_world.cpp LIBS shpb_solver)
 shpb_add_test(test_law_table SOURCES test_law_table.cpp LIBS shpb_solver)
+# It includes the contact loop's templates (law_style.hpp): the solver's flags for them, so that its
+# instantiations are the ones the solver's law_table.cpp makes.
+set_source_files_properties(test_law_table.cpp PROPERTIES COMPILE_OPTIONS "-fopenmp-simd;-fno-math-errno")
 shpb_add_test(test_packing SOURCES test_packing.cpp LIBS shpb_solver)
 if(SHPB_BUILD_BENCHMARKS)
   # Google Benchmark cases (benchmarks, not tests): World::step on a small and a medium specimen.

@@ -88,7 +88,9 @@ TEST(LawTable, DefaultIsTheFilteredBondAndNamesAreUnique) {
   EXPECT_NEAR(none.a, std::exp(-1e-8 * 2 / 8e-6), 1e-15);
   for (const LawStyle* a : law_table())
     for (const LawStyle* b : law_table())
-      if (a != b) EXPECT_STRNE(a->name, b->name);
+      if (a != b) {
+        EXPECT_STRNE(a->name, b->name);
+      }
 }
 
 TEST(LawTable, SceneNamesItsLawAndRefusesAnUnknownOne) {

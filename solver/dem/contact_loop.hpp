@@ -32,8 +32,8 @@ struct ContactOutcome {
   ContactResult r;
 };
 
-// Evaluates one particle-particle contact through law L on history h and law state `state` (null
-// for a non-bond contact), which it advances; writes no particle. False: the pair is open and
+// Evaluates one particle-particle contact through law L on history h and law state `state` (NoState's
+// zeros for a non-bond contact, never read), which it advances; writes no particle. False: the pair is open and
 // carries nothing (o untouched). Always inlined (see spring_bond_step()).
 template <class L>
 [[gnu::always_inline]] inline bool contact_evaluate(const typename L::Params& law, const Particles& p, const Contact& c,
@@ -65,8 +65,8 @@ template <class L>
 
 // Evaluates one particle-particle contact through law L and scatters its force and torques (to j
 // only where `to_j`; i is always the caller's). Returns the break mode for the caller to record as
-// an event. Always inlined into the contact loop. `state`: the bond's law state (null for a
-// non-bond contact).
+// an event. Always inlined into the contact loop. `state`: the bond's law state (NoState's zeros for
+// a contact that is not a bond).
 template <class L>
 [[gnu::always_inline]] inline BreakMode contact_force(const typename L::Params& law, Particles& p, Contact& c,
                                                       double* state, double dt, bool rotation, LoopTotals& totals,
@@ -84,6 +84,13 @@ template <class L>
   return o.r.broke;
 }
 
+// The law state handed to a contact that is not a bond: zeros that its law never reads (it reads and
+// advances a state only for a bond), so that no null pointer reaches a law that reads its state.
+template <class L>
+struct NoState {
+  double v[L::kBondState > 0 ? L::kBondState : 1] = {};
+};
+
 // What contact c would add to particle j this step, evaluated on copies of its history and law
 // state (nothing is written): the numbers contact_force gives j, for a thread that owns j but not
 // the contact (World::segmented_pass). False: the pair carries nothing.
@@ -96,7 +103,9 @@ template <class L>
   if (state)
     for (std::size_t k = 0; k < L::kBondState; ++k) copy[k] = state[k];
   ContactOutcome o;
-  if (!contact_evaluate<L>(law, p, c, h, state ? copy : nullptr, dt, rotation, o)) return false;
+  // Always the copy (zeros for a contact that is not a bond, whose law reads no state): no null
+  // path for the compiler to follow into a law that reads its state.
+  if (!contact_evaluate<L>(law, p, c, h, copy, dt, rotation, o)) return false;
   out.j = c.j;
   out.force = o.force;
   out.torque = rotation ? Vec3(o.aj * o.nxfs) : Vec3::Zero();
@@ -150,8 +159,10 @@ void World::contact_pass() {
       bond_block<L, false>(b0, b1, law, totals, bond_scratch_, certify, speeds, 0);
     }
   }
-  if (!(threaded && segments_.usable))
-    for (auto& c : contacts) loop::contact_force<L>(law, particles, c, nullptr, dt, rotation, totals, point);
+  if (!(threaded && segments_.usable)) {
+    loop::NoState<L> none;
+    for (auto& c : contacts) loop::contact_force<L>(law, particles, c, none.v, dt, rotation, totals, point);
+  }
   energy.friction += totals.friction;
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
@@ -242,9 +253,10 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
     Vec3 point;
+    loop::NoState<L> none;
     for (std::size_t m = segments_.contact_begin[s]; m < segments_.contact_begin[s + 1]; ++m) {
       Contact& c = contacts[m];
-      loop::contact_force<L>(law, particles, c, nullptr, dt, rotation, w.totals, point, c.j < hi);
+      loop::contact_force<L>(law, particles, c, none.v, dt, rotation, w.totals, point, c.j < hi);
     }
   });
   // The serial loop's order: every bond's terms, segment by segment, then every contact's.

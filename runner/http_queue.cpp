@@ -62,6 +62,16 @@ std::string server_message(const std::string& body) {
   }
 }
 
+// Whether an error body of the server names the field `path` (its "errors": [{"path", "message"}]).
+bool names_path(const std::string& body, const std::string& path) {
+  try {
+    const json j = json::parse(body);
+    for (const auto& e : j.at("errors"))
+      if (e.value("path", std::string()) == path) return true;
+  } catch (const std::exception&) {}
+  return false;
+}
+
 }  // namespace
 
 struct HttpQueue::Reply {
@@ -225,27 +235,41 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
     fail(c, why, std::nullopt);
     return false;
   }
-  if (with_h5) {
-    const std::string what = "upload of " + run + "'s HDF5 file";
-    const Reply up = with_retry(what, options_.record_retry_s, [&] {
-      return checked(put_file(run_path(c, "h5") + "?token=" + c.token, h5), what, {409, 404, 413});
-    });
-    if (up.status == 413) {
-      const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) + " bytes refused by the server (" +
-                              server_message(up.body) + ")";
-      log_ << "shpb worker: " << run << ": " << why << "; recorded as a failed attempt" << std::endl;
-      fail(c, why, std::nullopt);
-      return false;
+  // The upload, then the complete that names it. A server killed between the two may have lost
+  // the staged file (its complete had moved it into place when it died, and its transaction rolled
+  // back): it answers the complete 400 at /h5, and the file is sent once more.
+  for (int round = 0;; ++round) {
+    if (with_h5) {
+      const std::string what = "upload of " + run + "'s HDF5 file";
+      const Reply up = with_retry(what, options_.record_retry_s, [&] {
+        return checked(put_file(run_path(c, "h5") + "?token=" + c.token, h5), what, {409, 404, 413});
+      });
+      if (up.status == 413) {
+        const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) + " bytes refused by the server (" +
+                                server_message(up.body) + ")";
+        log_ << "shpb worker: " << run << ": " << why << "; recorded as a failed attempt" << std::endl;
+        fail(c, why, std::nullopt);
+        return false;
+      }
+      if (up.status != 200) return false;
     }
-    if (up.status != 200) return false;
+    const std::string what = "complete of " + run;
+    const Reply r = with_retry(what, options_.record_retry_s, [&] {
+      return checked(post(run_path(c, "complete"), {{"token", c.token}, {"result", result}, {"h5", with_h5}}), what,
+                     {409, 404, 422, 400});
+    });
+    if (r.status == 400) {
+      if (with_h5 && round == 0 && names_path(r.body, "/h5")) {
+        log_ << "shpb worker: " << run << ": the server has no upload of its HDF5 file (" << server_message(r.body)
+             << "); sending it again" << std::endl;
+        continue;
+      }
+      throw std::runtime_error(what + ": HTTP 400: " + server_message(r.body));
+    }
+    // 422: the server's result schema refuses the result (nothing stored, the lease still ours).
+    if (r.status == 422) throw ResultRefused("result refused by the server: " + server_message(r.body));
+    return r.status == 200;
   }
-  const Reply r = with_retry("complete of " + run, options_.record_retry_s, [&] {
-    return checked(post(run_path(c, "complete"), {{"token", c.token}, {"result", result}, {"h5", with_h5}}),
-                   "complete of " + run, {409, 404, 422});
-  });
-  // 422: the server's result schema refuses the result (nothing stored, the lease still ours).
-  if (r.status == 422) throw ResultRefused("result refused by the server: " + server_message(r.body));
-  return r.status == 200;
 }
 
 bool HttpQueue::fail(const Claim& c, const std::string& error, std::optional<int> exit_status) {

@@ -8,6 +8,11 @@
 #include <set>
 #include <sstream>
 
+#include <httplib.h>
+
+#include <thread>
+
+#include "runner/http_queue.hpp"
 #include "tests/remote_test_util.hpp"
 
 using nlohmann::json;
@@ -321,6 +326,60 @@ TEST(RemoteWorkers, AClientThatHangsUpMidDownloadDoesNotKillTheServer) {
   const auto whole = r.get("/api/runs/2/h5");
   EXPECT_EQ(whole.status, 200);
   EXPECT_EQ(whole.body.size(), 64000000u);
+}
+
+// A server killed after its complete had moved the staged HDF5 file into place, but before its
+// transaction committed, comes back without the upload and answers the complete 400 at /h5. The
+// worker sends the file once more and completes (the server-restart test above meets this now and
+// then); a second such answer is an error, not a loop. A scripted server in this process.
+TEST(RemoteWorkers, ACompleteThatFindsNoUploadSendsTheFileOnceMore) {
+  for (const int refusals : {1, 2}) {
+    httplib::Server svr;
+    int puts = 0, completes = 0;
+    std::string uploaded;
+    svr.Put("/api/queue/runs/7/h5", [&](const httplib::Request& req, httplib::Response& res) {
+      ++puts;
+      uploaded = req.body;
+      res.set_content(json{{"bytes", req.body.size()}}.dump(), "application/json");
+    });
+    svr.Post("/api/queue/runs/7/complete", [&](const httplib::Request&, httplib::Response& res) {
+      if (++completes <= refusals) {
+        res.status = 400;
+        res.set_content(R"({"errors": [{"path": "/h5", "message": "no HDF5 upload for run 7 under this token"}]})",
+                        "application/json");
+      } else {
+        res.set_content(R"({"ok": true})", "application/json");
+      }
+    });
+    const int port = svr.bind_to_any_port("127.0.0.1");
+    ASSERT_GT(port, 0);
+    struct Serving {  // stopped and joined however the test ends
+      httplib::Server& svr;
+      std::thread thread;
+      ~Serving() {
+        svr.stop();
+        thread.join();
+      }
+    } serving{svr, std::thread([&] { svr.listen_after_bind(); })};
+    TempDir dir;
+    const fs::path h5 = dir.path / "run.h5";
+    write_text(h5, "the run's HDF5 bytes");
+    std::ostringstream log;
+    shpb::runner::HttpQueue queue("http://127.0.0.1:" + std::to_string(port), {}, log);
+    shpb::runner::Claim c;
+    c.run_id = 7;
+    c.token = std::string(32, 'a');
+    const json result = {{"dynamic_strength_MPa", 20}};
+    if (refusals == 1) {
+      EXPECT_NO_THROW(EXPECT_TRUE(queue.complete(c, result, h5))) << log.str();
+    } else {
+      EXPECT_THROW(queue.complete(c, result, h5), std::runtime_error) << log.str();
+    }
+    EXPECT_EQ(puts, 2);
+    EXPECT_EQ(completes, 2);
+    EXPECT_EQ(uploaded, "the run's HDF5 bytes");
+    EXPECT_NE(log.str().find("the server has no upload of its HDF5 file"), std::string::npos) << log.str();
+  }
 }
 
 TEST(RemoteWorkers, AWrongTokenGets401AndChangesNothing) {

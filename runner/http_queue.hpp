@@ -18,8 +18,12 @@
 //              as long as no other worker has claimed the run since (the token is still current).
 // Anything else (401 wrong token, 400 a refused body) is a std::runtime_error with the server's
 // message: the worker stops, because trying again cannot help. A result the server's result schema
-// refuses (422 on complete) is ResultRefused: the worker records that attempt as failed. An HDF5 file over the server's upload
-// limit (413) fails the attempt with that reason instead, so the run is parked, not lost in a loop.
+// refuses (422 on complete) is ResultRefused: the worker records that attempt as failed. An HDF5
+// file over the server's upload limit (the claim's max_upload_bytes; 413 from a server that does not
+// say it) fails the attempt with that reason instead, unsent, so the run is parked, not lost in a
+// loop. A complete answered 400 at /h5 (the server lost the staged upload: killed after moving it,
+// before its commit) sends the file once more. The process ignores SIGPIPE: a peer that hangs up
+// mid-request is a failed write (EPIPE), retried as trouble, not the end of the worker.
 #pragma once
 
 #include <filesystem>

@@ -238,7 +238,7 @@ long long written_bytes(pid_t pid) {
 TEST(RemoteWorkers, AServerKilledMidUploadGetsTheWholeFileOnceItIsBack) {
   Remote r;
   // The fake sleeps before it writes its 64 MB file: time to stop the server first.
-  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 2.0}}}, 2)), 0);
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 3.0}}}, 2)), 0);
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
   Store store(r.data(), fake_result_schema());
   const pid_t a = r.worker(1, "60");
@@ -272,7 +272,7 @@ TEST(RemoteWorkers, AServerKilledMidUploadGetsTheWholeFileOnceItIsBack) {
 // library sends without MSG_NOSIGNAL, so the worker ignores SIGPIPE.
 TEST(RemoteWorkers, AnUploadCutOffByTheServerDoesNotKillTheWorker) {
   Remote r;
-  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 2.0}}}, 2)), 0);
+  ASSERT_EQ(r.submit(fake_study({{{"h5_bytes", 64000000}, {"sleep_s", 3.0}}}, 2)), 0);
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
   const pid_t a = r.worker(1, "60");
   ASSERT_TRUE(wait_until([&] { return r.executions()[2] == 1; }, 30)) << slurp(r.worker_err(1));

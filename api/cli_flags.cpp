@@ -76,7 +76,7 @@ int usable_cpus() {
                                                        : static_cast<int>(std::thread::hardware_concurrency());
   // A Slurm task's allocation, where its node does not bind tasks to their CPUs (task/none).
   if (const char* slurm = std::getenv("SLURM_CPUS_PER_TASK"))
-    if (const auto cap = parse_integer(slurm, 1, 1 << 20)) n = std::min<std::int64_t>(n, *cap);
+    if (const auto cap = parse_integer(slurm, 1, 1 << 20)) n = static_cast<int>(std::min<std::int64_t>(n, *cap));
   return std::max(1, n);
 }
 

@@ -126,7 +126,6 @@ CalibrationResult calibrate_to_target(const json& scene_in, const CalibrationOpt
   if (given(o.targets[kNu]) && !scene["contact"].contains("rock_poisson"))
     scene["contact"]["rock_poisson"] = o.targets[kNu];
   const json resolved = resolve_scene(scene);
-  const json& sp = resolved.at("specimen");
   const TableGeometry g = scene_geometry(resolved);
   const std::string reach = table_reach(table, o.targets, o.moduli, o.strain, g);
   if (!reach.empty()) throw CalibrationUnreachable(reach);

@@ -96,7 +96,9 @@ TEST(RemoteWorkers, ServerRestartedUnderRunningWorkersTheyBackOffAndCarryOn) {
   for (int i : {1, 2}) {
     const std::vector<double> d = retry_delays(r.worker_err(i));
     EXPECT_LE(d[0], 0.25 * 1.2 + 0.005) << slurp(r.worker_err(i));  // from 0.25 s, jitter +-20 %, printed to 0.01 s
-    if (d.size() >= 3) EXPECT_GE(d[2], 1.0 * 0.8 - 0.005) << slurp(r.worker_err(i));  // doubled twice
+    if (d.size() >= 3) {
+      EXPECT_GE(d[2], 1.0 * 0.8 - 0.005) << slurp(r.worker_err(i));  // doubled twice
+    }
   }
   EXPECT_TRUE(alive(a));
   EXPECT_TRUE(alive(b));

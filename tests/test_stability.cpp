@@ -22,7 +22,9 @@ json coarse(const std::string& type) {
 
 // Every number in the result is finite.
 void expect_all_finite(const json& v, const std::string& path = "") {
-  if (v.is_number_float()) EXPECT_TRUE(std::isfinite(v.get<double>())) << path;
+  if (v.is_number_float()) {
+    EXPECT_TRUE(std::isfinite(v.get<double>())) << path;
+  }
   if (v.is_object())
     for (const auto& [k, x] : v.items()) expect_all_finite(x, path + "/" + k);
   if (v.is_array())

@@ -414,7 +414,14 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
     Contact& c = bond[b];
     // Broken bonds have no scratch entry; each intact one takes the next.
     const std::size_t k = c.h.bonded ? next++ : next;
-    if (!c.h.bonded && dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
+    if (!c.h.bonded) {
+      if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
+      // Open without shear memory: the law would return at once (contact_evaluate's first test, the
+      // same expressions), so neither the call nor the flush of particle i's registers is needed.
+      const Vec3 d = particles.x[c.j] - particles.x[c.i];
+      const double reach = particles.radius[c.i] + particles.radius[c.j] - c.h.delta0;
+      if (d.squaredNorm() >= reach * reach && c.h.fs.squaredNorm() == 0.0) continue;
+    }
     if (!c.h.bonded || !simple[k]) {
       flush();
       full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);

@@ -225,10 +225,11 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
   const std::string run = "run " + std::to_string(c.run_id);
   std::error_code ec;
   const bool with_h5 = !h5.empty() && fs::exists(h5, ec);
-  if (with_h5 && c.max_upload_bytes >= 0 && fs::file_size(h5) > static_cast<std::uintmax_t>(c.max_upload_bytes)) {
+  const std::uintmax_t h5_bytes = with_h5 ? fs::file_size(h5) : 0;
+  if (with_h5 && c.max_upload_bytes >= 0 && h5_bytes > static_cast<std::uintmax_t>(c.max_upload_bytes)) {
     // Not sent: the server would answer 413 before reading it, and close the connection under a
     // sender that then sees a broken pipe, not the answer.
-    const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) +
+    const std::string why = "HDF5 file of " + std::to_string(h5_bytes) +
                             " bytes exceeds the server's upload limit of " + std::to_string(c.max_upload_bytes) +
                             " bytes (shpb serve --max-upload)";
     log_ << "shpb worker: " << run << ": " << why << "; recorded as a failed attempt" << std::endl;
@@ -245,7 +246,7 @@ bool HttpQueue::complete(const Claim& c, const json& result, const fs::path& h5)
         return checked(put_file(run_path(c, "h5") + "?token=" + c.token, h5), what, {409, 404, 413});
       });
       if (up.status == 413) {
-        const std::string why = "HDF5 file of " + std::to_string(fs::file_size(h5)) + " bytes refused by the server (" +
+        const std::string why = "HDF5 file of " + std::to_string(h5_bytes) + " bytes refused by the server (" +
                                 server_message(up.body) + ")";
         log_ << "shpb worker: " << run << ": " << why << "; recorded as a failed attempt" << std::endl;
         fail(c, why, std::nullopt);

@@ -233,6 +233,16 @@ long long written_bytes(pid_t pid) {
   return -1;
 }
 
+// Waits until worker 1 (pid a) says it retries run 2's upload, or has died.
+bool upload_retried_or_dead(const Remote& r, pid_t a) {
+  return wait_until(
+      [&] {
+        return slurp(r.worker_err(1)).find("upload of run 2's HDF5 file: server unavailable") != std::string::npos ||
+               !alive(a);
+      },
+      30);
+}
+
 }  // namespace
 
 // A server killed while a worker is sending it an HDF5 file: the send fails, the worker retries as
@@ -250,13 +260,7 @@ TEST(RemoteWorkers, AServerKilledMidUploadGetsTheWholeFileOnceItIsBack) {
   ASSERT_GE(before, 0);
   ASSERT_TRUE(wait_until([&] { return written_bytes(a) >= before + 1000000; }, 30)) << slurp(r.worker_err(1));
   r.kill_server();  // SIGKILL: its sockets close under the waiting send
-  ASSERT_TRUE(wait_until(
-      [&] {
-        return slurp(r.worker_err(1)).find("upload of run 2's HDF5 file: server unavailable") != std::string::npos ||
-               !alive(a);
-      },
-      30))
-      << slurp(r.worker_err(1));
+  ASSERT_TRUE(upload_retried_or_dead(r, a)) << slurp(r.worker_err(1));
   ASSERT_TRUE(alive(a)) << "the worker died: " << slurp(r.worker_err(1));
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
   ASSERT_TRUE(wait_until([&] { return store.reports().run_state(2) == "done"; }, 60)) << slurp(r.worker_err(1));
@@ -281,13 +285,7 @@ TEST(RemoteWorkers, AnUploadCutOffByTheServerDoesNotKillTheWorker) {
   r.kill_server();  // the claim said the old limit (1 GiB), so the worker sends its 64 MB
   r.server_extra = {"--max-upload", "100000"};
   ASSERT_TRUE(r.start_server()) << slurp(r.server_err());
-  ASSERT_TRUE(wait_until(
-      [&] {
-        return slurp(r.worker_err(1)).find("upload of run 2's HDF5 file: server unavailable") != std::string::npos ||
-               !alive(a);
-      },
-      30))
-      << slurp(r.worker_err(1));
+  ASSERT_TRUE(upload_retried_or_dead(r, a)) << slurp(r.worker_err(1));
   ASSERT_TRUE(alive(a)) << "the worker died: " << slurp(r.worker_err(1));
   kill_and_reap(a);  // it would go on retrying its result for record_retry_s (300 s)
   r.forget(a);

@@ -40,8 +40,8 @@ std::string gp_number(double v) {
 }
 
 std::string Plot::data_file(const std::string& name, const std::string& text) {
-  std::ofstream(dir_ / name, std::ios::binary) << text;
-  return gp_quote((dir_ / name).string());
+  std::ofstream(dir() / name, std::ios::binary) << text;
+  return gp_quote((dir() / name).string());
 }
 
 namespace {
@@ -73,15 +73,15 @@ std::string terminal(Format format, bool wide, double height_in) {
 }  // namespace
 
 std::string Plot::render(Format format, bool wide, double height_in) const {
-  const fs::path out = dir_ / ("figure." + format_name(format));
+  const fs::path out = dir() / ("figure." + format_name(format));
   {
-    std::ofstream gp(dir_ / "figure.gp");
+    std::ofstream gp(dir() / "figure.gp");
     gp << terminal(format, wide, height_in) << "\nset output " << gp_quote(out.string()) << "\n" << script;
   }
-  const std::string script_path = (dir_ / "figure.gp").string();
+  const std::string script_path = (dir() / "figure.gp").string();
   if (const char* keep = std::getenv("SHPB_FIGURE_SCRIPT"); keep && *keep) {  // debugging: the last script drawn,
     fs::copy_file(script_path, keep, fs::copy_options::overwrite_existing);   // its data files as KEEP.NAME
-    for (const auto& e : fs::directory_iterator(dir_))
+    for (const auto& e : fs::directory_iterator(dir()))
       if (e.path().extension() == ".dat")
         fs::copy_file(e.path(), std::string(keep) + "." + e.path().filename().string(),
                       fs::copy_options::overwrite_existing);
@@ -90,7 +90,7 @@ std::string Plot::render(Format format, bool wide, double height_in) const {
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
   posix_spawn_file_actions_addopen(&actions, 1, "/dev/null", O_WRONLY, 0);
-  posix_spawn_file_actions_addopen(&actions, 2, (dir_ / "gnuplot.err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, 2, (dir() / "gnuplot.err").c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
   pid_t pid = 0;
   const int rc = posix_spawnp(&pid, "gnuplot", &actions, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
@@ -101,7 +101,7 @@ std::string Plot::render(Format format, bool wide, double height_in) const {
   bytes << std::ifstream(out, std::ios::binary).rdbuf();
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0 || bytes.str().empty()) {
     std::stringstream e;
-    e << std::ifstream(dir_ / "gnuplot.err").rdbuf();
+    e << std::ifstream(dir() / "gnuplot.err").rdbuf();
     if (WIFEXITED(status) && WEXITSTATUS(status) == 127)
       throw std::runtime_error("gnuplot not found on PATH: figures need it (Debian: apt install gnuplot-nox)");
     throw std::runtime_error("gnuplot failed: " + e.str());

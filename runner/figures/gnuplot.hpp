@@ -50,8 +50,8 @@ class Plot {
   std::string render(Format format, bool wide = false, double height_in = 0) const;
 
  private:
+  const std::filesystem::path& dir() const { return scratch_.path(); }
   ScratchDir scratch_{"shpb-figure"};
-  const std::filesystem::path& dir_ = scratch_.path();
 };
 
 }  // namespace shpb::runner::figures

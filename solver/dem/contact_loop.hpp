@@ -32,9 +32,15 @@ struct ContactOutcome {
   ContactResult r;
 };
 
-// Evaluates one particle-particle contact through law L on history h and law state `state` (NoState's
-// zeros for a non-bond contact, never read), which it advances; writes no particle. False: the pair is open and
-// carries nothing (o untouched). Always inlined (see spring_bond_step()).
+// Whether a pair carries nothing this step, so that its law would return at once: not bonded, not
+// closer than its reach r_i + r_j - delta0 (dist2 the squared distance), and no shear memory.
+[[gnu::always_inline]] inline bool carries_nothing(const ContactHistory& h, double dist2, double reach) {
+  return !h.bonded && dist2 >= reach * reach && h.fs.squaredNorm() == 0.0;
+}
+
+// Evaluates one particle-particle contact through law L on history h and law state `state`
+// (NoState's zeros for a non-bond contact, never read), which it advances; writes no particle.
+// False: the pair carries nothing (o untouched). Always inlined (see spring_bond_step()).
 template <class L>
 [[gnu::always_inline]] inline bool contact_evaluate(const typename L::Params& law, const Particles& p, const Contact& c,
                                                     ContactHistory& h, double* state, double dt, bool rotation,
@@ -43,8 +49,7 @@ template <class L>
   const double dist2 = d.squaredNorm();
   const double ri = p.radius[c.i], rj = p.radius[c.j];
   const double reach = ri + rj - h.delta0;
-  // Open and unbonded with no shear memory: nothing to do.
-  if (!h.bonded && dist2 >= reach * reach && h.fs.squaredNorm() == 0.0) return false;
+  if (carries_nothing(h, dist2, reach)) return false;
 
   const double dist = std::sqrt(dist2);
   o.n = d * (1.0 / dist);  // one division, not three
@@ -416,11 +421,10 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
     const std::size_t k = c.h.bonded ? next++ : next;
     if (!c.h.bonded) {
       if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
-      // Open without shear memory: the law would return at once (contact_evaluate's first test, the
-      // same expressions), so neither the call nor the flush of particle i's registers is needed.
-      const Vec3 d = particles.x[c.j] - particles.x[c.i];
-      const double reach = particles.radius[c.i] + particles.radius[c.j] - c.h.delta0;
-      if (d.squaredNorm() >= reach * reach && c.h.fs.squaredNorm() == 0.0) continue;
+      // Open without shear memory: the law would return at once (contact_evaluate's first test), so
+      // neither the call nor the flush of particle i's registers is needed.
+      const double dist2 = (particles.x[c.j] - particles.x[c.i]).squaredNorm();
+      if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
     }
     if (!c.h.bonded || !simple[k]) {
       flush();

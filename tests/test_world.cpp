@@ -14,6 +14,7 @@
 #include <regex>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 
 #include "solver/dem/packing.hpp"
 #include "solver/dem/task_pool.hpp"
@@ -465,6 +466,7 @@ TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
   ASSERT_LT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
   EXPECT_EQ(fast.broken_tension, full.broken_tension);
   EXPECT_EQ(fast.broken_shear, full.broken_shear);
+  EXPECT_GT(fast.listed_passes, 0) << "past a thirty-second of the bonds broken, the kernel read the intact list";
   EXPECT_EQ(fast.exponent_bounded, full.exponent_bounded);
   double worst = 0.0, scale = 0.0;
   for (std::size_t i = 0; i < full.particles.size(); ++i) {
@@ -568,8 +570,43 @@ TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
   const auto [fast, fast_most] = run(true);
   ASSERT_GT(full.broken_tension + full.broken_shear, static_cast<std::int64_t>(full.bonds.size() / 2));
   EXPECT_GT(fast_most, full.bonds.size() / 10) << "a tenth of the bonds dormant at some step";
+  EXPECT_GT(fast.listed_passes, 1000) << "the kernel read the intact list";
+  EXPECT_EQ(full.listed_passes, 0);
   EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.energy.friction, full.energy.friction);
+  EXPECT_EQ(fast.energy.released, full.energy.released);
+}
+
+// Once a thirty-second of the bonds are broken, the kernel reads a list of the intact bonds
+// (World::intact_list) instead of passing over the broken ones. The list is a hint: an intact bond
+// it lacks goes through the full law, whose numbers are the kernel's. Here every bond is made whole
+// again behind the list's back (the same count, so nothing remakes the list), and the run still
+// follows the full law's trajectory; the list is made anew once the scatter has found its gaps.
+TEST(BondFastPath, AnIntactBondMissingFromTheIntactListTakesTheFullLaw) {
+  auto run = [](bool fast) {
+    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+    w.params.fast_bonds = fast;
+    const std::vector<Contact> whole = w.bonds;
+    shake(w, 0.25, 11);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 400; ++s) w.step();
+    const std::int64_t listed = w.listed_passes, builds = w.intact_list_builds;
+    const std::int64_t broken = w.broken_tension + w.broken_shear;
+    w.bonds = whole;
+    for (int s = 0; s < 300; ++s) w.step();
+    return std::make_tuple(std::move(w), listed, builds, broken);
+  };
+  const auto [full, full_listed, full_builds, full_broken] = run(false);
+  const auto [fast, listed, builds, broken] = run(true);
+  ASSERT_GT(broken * 32, static_cast<std::int64_t>(fast.bonds.size())) << "the list was in use before the repair";
+  EXPECT_GT(listed, 100);
+  EXPECT_EQ(builds, 1);
+  EXPECT_EQ(fast.intact_list_builds, 2) << "made again after the repair, once";
+  EXPECT_EQ(fast.listed_passes, listed + 300);
+  EXPECT_EQ(full.listed_passes, 0);
+  EXPECT_EQ(fast.broken_tension + fast.broken_shear, full.broken_tension + full.broken_shear);
+  EXPECT_GT(fast.broken_tension + fast.broken_shear, broken) << "the repaired bonds break again";
+  EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.energy.released, full.energy.released);
 }
 

@@ -79,7 +79,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
     if constexpr (kListed) b = static_cast<std::size_t>(list[t]);
     const Contact& c = bonds[b];
     if (!c.h.bonded) continue;
-    if constexpr (kCertify) Bi[n] = static_cast<std::int32_t>(b);
+    if constexpr (kCertify || kListed) Bi[n] = static_cast<std::int32_t>(b);
     I[n] = c.i;
     J[n] = c.j;
     S0[n] = c.h.fs.x();
@@ -154,24 +154,27 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
 }  // namespace
 
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                               std::size_t end, double dt, bool rotation, bool speeds, bool certify,
-                               BondScratch& scratch, std::size_t offset) {
+                               std::size_t end, const std::int32_t* list, double dt, bool rotation, bool speeds,
+                               bool certify, BondScratch& scratch, std::size_t offset) {
   using Impl = std::size_t (*)(const ContactLaw&, const Particles&, const Contact*, std::size_t, std::size_t, double,
                                BondScratch&, std::size_t, const std::int32_t*);
-  static constexpr Impl kImpl[8] = {
-      intact_bond_forces_impl<false, false, false>, intact_bond_forces_impl<false, false, true>,
-      intact_bond_forces_impl<false, true, false>,  intact_bond_forces_impl<false, true, true>,
-      intact_bond_forces_impl<true, false, false>,  intact_bond_forces_impl<true, false, true>,
-      intact_bond_forces_impl<true, true, false>,   intact_bond_forces_impl<true, true, true>};
-  const int variant = (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
-  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset, nullptr);
+  static constexpr Impl kImpl[16] = {
+      intact_bond_forces_impl<false, false, false>,      intact_bond_forces_impl<false, false, true>,
+      intact_bond_forces_impl<false, true, false>,       intact_bond_forces_impl<false, true, true>,
+      intact_bond_forces_impl<true, false, false>,       intact_bond_forces_impl<true, false, true>,
+      intact_bond_forces_impl<true, true, false>,        intact_bond_forces_impl<true, true, true>,
+      intact_bond_forces_impl<false, false, false, true>, intact_bond_forces_impl<false, false, true, true>,
+      intact_bond_forces_impl<false, true, false, true>,  intact_bond_forces_impl<false, true, true, true>,
+      intact_bond_forces_impl<true, false, false, true>,  intact_bond_forces_impl<true, false, true, true>,
+      intact_bond_forces_impl<true, true, false, true>,   intact_bond_forces_impl<true, true, true, true>};
+  const int variant = (list ? 8 : 0) + (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
+  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset, list);
 }
 
 std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,
                                       const std::int32_t* list, std::size_t count, double dt, bool rotation,
                                       BondScratch& scratch) {
-  return rotation ? intact_bond_forces_impl<true, false, false, true>(law, p, bonds, 0, count, dt, scratch, 0, list)
-                  : intact_bond_forces_impl<false, false, false, true>(law, p, bonds, 0, count, dt, scratch, 0, list);
+  return intact_bond_forces(law, p, bonds, 0, count, list, dt, rotation, false, false, scratch, 0);
 }
 
 namespace {

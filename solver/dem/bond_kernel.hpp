@@ -45,14 +45,16 @@ struct BondScratch {
   std::size_t bytes() const;  // heap bytes held (vector capacities)
 };
 
-// Evaluates the intact bonds among [begin, end) as springs into scratch entries offset, offset + 1,
-// ... in bond order (broken bonds take no entry); with `speeds` also their v_n and v_t (the scratch
-// was resized with speeds); with `certify` also their normal force and bond index, for the contact
-// loop's rate certificate. `simple` says whether the bond is below both static strengths. Pure:
-// reads the particles and the bonds, writes only the scratch. Returns the number of entries.
+// Evaluates the intact bonds among [begin, end) (with `list`: among bonds list[begin], ...,
+// list[end - 1], in that order) as springs into scratch entries offset, offset + 1, ... in that
+// order (broken bonds take no entry); with `speeds` also their v_n and v_t (the scratch was resized
+// with speeds); with `certify` also their normal force, for the contact loop's rate certificate;
+// with `certify` or `list` each entry's bond index (scratch.bond). `simple` says whether the bond is below both
+// static strengths. Pure: reads the particles and the bonds, writes only the scratch. Returns the
+// number of entries.
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                               std::size_t end, double dt, bool rotation, bool speeds, bool certify,
-                               BondScratch& scratch, std::size_t offset);
+                               std::size_t end, const std::int32_t* list, double dt, bool rotation, bool speeds,
+                               bool certify, BondScratch& scratch, std::size_t offset);
 
 // The same for bonds list[0], ..., list[count - 1] into entries 0, 1, ... (no speeds, no certificate).
 std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,

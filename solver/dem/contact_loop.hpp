@@ -25,6 +25,22 @@ namespace loop {
 
 constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
 
+// The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list):
+// blocks of up to kBondBlock listed bonds, list entries [k_lo, k_hi) being those in [lo, hi). Calls
+// fn(b0, b1, k0, k1) for each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks,
+// from the block's first listed bond (lo for the first block) to the next block's (hi after the last).
+template <class Fn>
+void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, std::size_t k_lo,
+                   std::size_t k_hi, Fn&& fn) {
+  for (std::size_t k0 = k_lo;; k0 += kBondBlock) {
+    const std::size_t k1 = std::min(k_hi, k0 + kBondBlock);
+    const std::size_t b0 = k0 == k_lo ? lo : static_cast<std::size_t>(list[k0]);
+    const std::size_t b1 = k1 == k_hi ? hi : static_cast<std::size_t>(list[k1]);
+    fn(b0, b1, k0, k1);
+    if (k1 == k_hi) return;
+  }
+}
+
 // What one particle-particle contact through law L gives its two particles (contact_evaluate).
 struct ContactOutcome {
   Vec3 n, force, nxfs;  // the normal (i to j), the force on j, n x fs (the torques' direction)
@@ -143,6 +159,8 @@ void World::contact_pass() {
   const bool rotation = params.rotation;
   LoopTotals totals;
   totals.events = &events;
+  const std::size_t events_before = events.size();
+  intact_used_ = false;
   Vec3 point;
   const std::size_t n = bonds.size();
   const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && threads_available();
@@ -156,12 +174,22 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     reserve_bond_scratch(loop::kBondBlock, speeds);
-    // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
-    const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
-    for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
-      const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
-      if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
-      bond_block<L, false>(b0, b1, law, totals, bond_scratch_, certify, speeds, 0);
+    if (const std::vector<std::int32_t>* list = intact_list()) {
+      bool missed = false;
+      loop::listed_blocks(*list, 0, n, 0, list->size(),
+                          [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+                            missed |= bond_block<L, false>(b0, b1, list->data() + k0, k1 - k0, law, totals,
+                                                           bond_scratch_, certify, speeds, 0);
+                          });
+      intact_stale_ = intact_stale_ || missed;
+    } else {
+      // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
+      const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
+      for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
+        const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
+        if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
+        bond_block<L, false>(b0, b1, nullptr, 0, law, totals, bond_scratch_, certify, speeds, 0);
+      }
     }
   }
   if (!(threaded && segments_.usable)) {
@@ -174,6 +202,7 @@ void World::contact_pass() {
   rate_held += totals.held;
   broken_tension += totals.tension;
   broken_shear += totals.shear;
+  keep_intact_list(events_before);
 }
 
 // The contact pass on threads, one task per segment of particles (PassSegments): a task sums every
@@ -198,6 +227,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   for (auto& sc : thread_scratch_)
     if (sc.size() < kBondBlock || (speeds && sc.speed_n.size() < kBondBlock)) sc.resize(kBondBlock, speeds);
   const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
+  const std::vector<std::int32_t>* const list = intact_list();
   // The border: earlier segments' bonds and contacts on this segment's particles, on copies.
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
@@ -252,9 +282,22 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       }
     };
     apply(w.bond_j);
-    const std::size_t end = segments_.bond_begin[s + 1];
-    for (std::size_t b0 = segments_.bond_begin[s]; b0 < end; b0 += kBondBlock)
-      bond_block<L, true>(b0, std::min(end, b0 + kBondBlock), law, w.totals, scratch, certify, speeds, hi);
+    const std::size_t begin = segments_.bond_begin[s], end = segments_.bond_begin[s + 1];
+    w.missed = false;
+    if (list) {
+      const auto at = [&](std::size_t b) {
+        return static_cast<std::size_t>(
+            std::lower_bound(list->begin(), list->end(), static_cast<std::int32_t>(b)) - list->begin());
+      };
+      loop::listed_blocks(*list, begin, end, at(begin), at(end), [&](std::size_t b0, std::size_t b1, std::size_t k0,
+                                                                   std::size_t k1) {
+        w.missed |= bond_block<L, true>(b0, b1, list->data() + k0, k1 - k0, law, w.totals, scratch, certify, speeds, hi);
+      });
+    } else {
+      for (std::size_t b0 = begin; b0 < end; b0 += kBondBlock)
+        bond_block<L, true>(b0, std::min(end, b0 + kBondBlock), nullptr, 0, law, w.totals, scratch, certify, speeds,
+                            hi);
+    }
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
     Vec3 point;
@@ -279,23 +322,34 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     totals.held += w.totals.held;
     totals.tension += w.totals.tension;
     totals.shear += w.totals.shear;
+    intact_stale_ = intact_stale_ || w.missed;
     events.insert(events.end(), w.events.begin(), w.events.end());
   }
 }
 
 template <class L, bool kSegment>
-void World::bond_block(std::size_t b0, std::size_t b1, const typename L::Params& law, LoopTotals& totals,
-                       BondScratch& s, bool certify, bool speeds, std::int32_t j_end) {
+bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* listed, std::size_t count,
+                       const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
+                       std::int32_t j_end) {
   // The certificate reads the law state of the block's bonds past a static strength, a sparse walk
   // the hardware prefetcher does not follow: ask for the block's state lines now, a kernel pass ahead
   // (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).
   if constexpr (L::kBondState > 0)
-    if (certify)
-      for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
-  const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), b0, b1, params.dt, params.rotation,
-                                                speeds, certify, s, 0);
+    if (certify) {
+      if (listed)
+        for (std::size_t t = 0; t < count; ++t)
+          __builtin_prefetch(bond_state.data() + static_cast<std::size_t>(listed[t]) * L::kBondState);
+      else
+        for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
+    }
+  const std::size_t intact =
+      listed ? intact_bond_forces(params.law, particles, bonds.data(), 0, count, listed, params.dt, params.rotation,
+                                  speeds, certify, s, 0)
+             : intact_bond_forces(params.law, particles, bonds.data(), b0, b1, nullptr, params.dt, params.rotation,
+                                  speeds, certify, s, 0);
   if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
-  scatter_bonds<L, kSegment>(b0, b1, 0, law, totals, s, j_end);
+  return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
+                : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
 }
 
 // Whether the contact pass of law L certifies rate holds (certify_rate_holds): the law allows it
@@ -372,10 +426,11 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
   totals.held += held;
 }
 
-// Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries first,
-// first + 1, ...: a simple bond's force, torques and shear force as computed (and its law state
-// advanced with the speeds the kernel handed back); a dormant broken bond (update_neighbours) not at
-// all; any other bond through the full law. A bond's flag changes only here, while it is applied,
+// Applies bonds [begin, end), whose intact members' fast-path results sit at scratch entries 0, 1,
+// ..., entries - 1 (with kListed, scratch.bond names each entry's bond): a simple bond's force,
+// torques and shear force as computed (and its law state advanced with the speeds the kernel handed
+// back); a dormant broken bond (update_neighbours) not at all; any other bond through the full law.
+// Returns whether an intact bond had no entry (a stale intact list). A bond's flag changes only here, while it is applied,
 // so `bonded` read before applying it is the kernel's.
 //
 // Particle i's force and torque stay in registers over a run of consecutive simple bonds with the
@@ -383,8 +438,8 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
 // in the same order as p.f[i] -= force bond by bond, hence bit-identical, without the store and
 // reload through memory that chained one bond's update to the next. No bond of the run has i as its
 // j (j != i), and the registers go back to memory before any full-law bond and at the end.
-template <class L, bool kSegment>
-void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
+template <class L, bool kSegment, bool kListed>
+bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                           LoopTotals& totals, const BondScratch& s, std::int32_t j_end) {
   // Raw pointers in locals: through the vectors' members the compiler would reload every data
   // pointer after each store of a force, since a double store might alias them.
@@ -393,6 +448,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   const double *B0 = s.torque_j[0].data(), *B1 = s.torque_j[1].data(), *B2 = s.torque_j[2].data();
   const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
   const std::uint8_t* simple = s.simple.data();
+  const std::int32_t* entry_bond = s.bond.data();
   const double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
   const bool advance = loop::state_advances<L>(law);  // then the kernel handed back the speeds
   if (advance) {
@@ -406,7 +462,8 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   Contact* const bond = bonds.data();
   const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
   const bool rotation = params.rotation;
-  std::size_t next = first;
+  std::size_t next = 0;
+  bool missed = false;
   std::int32_t run_i = -1;  // the particle whose force and torque the registers hold (-1: none)
   Vec3 fi = Vec3::Zero(), ti = Vec3::Zero();
   auto flush = [&] {
@@ -417,8 +474,15 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
   };
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bond[b];
-    // Broken bonds have no scratch entry; each intact one takes the next.
-    const std::size_t k = c.h.bonded ? next++ : next;
+    // Broken bonds have no scratch entry; each intact one the kernel saw takes the next. Without a
+    // list the kernel saw every intact bond; an intact bond missing from the intact list
+    // (intact_list()) has no entry either, and the full law applies it.
+    bool entry = c.h.bonded;
+    if constexpr (kListed) {
+      entry = entry && next < entries && entry_bond[next] == static_cast<std::int32_t>(b);
+      missed |= c.h.bonded && !entry;
+    }
+    const std::size_t k = entry ? next++ : next;
     if (!c.h.bonded) {
       if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
       // Open without shear memory: the law would return at once (contact_evaluate's first test), so
@@ -426,7 +490,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
       const double dist2 = (particles.x[c.j] - particles.x[c.i]).squaredNorm();
       if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
     }
-    if (!c.h.bonded || !simple[k]) {
+    if (!entry || !simple[k]) {
       flush();
       full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);
       continue;
@@ -450,6 +514,7 @@ void World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t first,
     }
   }
   flush();
+  return missed;
 }
 
 // bonds[b] through the full law, its break (if any) recorded as an event. `law` is the caller's

@@ -346,6 +346,39 @@ void World::bond_touching_pairs(double gap_tolerance) {
   }
   params.law_style->init_bond_states(*this);
   verlet_ = VerletTracker(params.skin);  // force a rebuild that excludes the new bonds
+  intact_stale_ = true;
+}
+
+const std::vector<std::int32_t>* World::intact_list() {
+  const std::int64_t broken = broken_tension + broken_shear;
+  if (broken < 0 || static_cast<std::size_t>(broken) * kListedBroken < bonds.size()) return nullptr;
+  if (intact_stale_ || intact_for_ != bonds.size()) {
+    intact_.clear();
+    for (std::size_t b = 0; b < bonds.size(); ++b)
+      if (bonds[b].h.bonded) intact_.push_back(static_cast<std::int32_t>(b));
+    intact_for_ = bonds.size();
+    intact_stale_ = false;
+    ++intact_list_builds;
+  }
+  intact_used_ = true;
+  ++listed_passes;
+  return &intact_;
+}
+
+void World::keep_intact_list(std::size_t events_from) {
+  if (!intact_used_) {
+    intact_stale_ = true;
+    return;
+  }
+  if (events_from >= events.size()) return;
+  broke_.clear();
+  for (std::size_t e = events_from; e < events.size(); ++e) broke_.push_back(events[e].bond);
+  std::sort(broke_.begin(), broke_.end());
+  auto next = broke_.begin();
+  std::erase_if(intact_, [&](std::int32_t b) {
+    while (next != broke_.end() && *next < b) ++next;
+    return next != broke_.end() && *next == b;
+  });
 }
 
 std::size_t World::dormant_bonds() const {
@@ -399,7 +432,8 @@ std::size_t World::state_bytes() const {
   const Particles& p = particles;
   std::size_t n = bytes(p.x) + bytes(p.v) + bytes(p.omega) + bytes(p.f) + bytes(p.torque) + bytes(p.radius) +
                   bytes(p.wall_radius) + bytes(p.mass) + bytes(p.inv_mass) + bytes(p.inv_inertia);
-  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(events) +
+  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(intact_) + bytes(broke_) +
+       bytes(events) +
        verlet_.bytes();
   for (const auto& sc : thread_scratch_) n += sc.bytes();
   n += bytes(kick_checks_);

@@ -82,6 +82,7 @@ struct PassSegments {
     std::vector<BreakEvent> events;
     std::vector<std::pair<double, double>> bond_terms, contact_terms;  // LoopTotals::terms
     LoopTotals totals;
+    bool missed = false;  // an intact bond missing from the intact list (World::intact_list)
   };
   std::vector<std::int32_t> particle_begin;                            // segments + 1
   std::vector<std::size_t> bond_begin, contact_begin;                  // segments + 1
@@ -172,6 +173,8 @@ class World {
   std::int64_t broken_tension = 0;
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
+  std::int64_t listed_passes = 0;       // contact passes whose kernel read the intact list (intact_list())
+  std::int64_t intact_list_builds = 0;  // times that list was made from the bonds
   std::int64_t particles_lost = 0;  // frozen on leaving the domain (WorldParams::domain_radius)
   bool particles_awake = true;      // false: skip all particle work (set by a coupled body's stepper)
 
@@ -225,13 +228,23 @@ class World {
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
-  // Bonds [b0, b1): the state prefetch, the SIMD kernel, the rate certificate and the scatter.
+  // Bonds [b0, b1): the state prefetch, the SIMD kernel (over the intact bonds among them, or over
+  // the `count` bonds `listed` when not null), the rate certificate and the scatter. True: an intact
+  // bond of [b0, b1) was not listed (the full law applied it; the list is stale).
   template <class L, bool kSegment>
-  void bond_block(std::size_t b0, std::size_t b1, const typename L::Params& law, LoopTotals& totals, BondScratch& s,
-                  bool certify, bool speeds, std::int32_t j_end);
-  template <class L, bool kSegment>  // kSegment: particle j only below j_end (segmented_pass)
-  void scatter_bonds(std::size_t begin, std::size_t end, std::size_t first, const typename L::Params& law,
+  bool bond_block(std::size_t b0, std::size_t b1, const std::int32_t* listed, std::size_t count,
+                  const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
+                  std::int32_t j_end);
+  // kSegment: particle j only below j_end (segmented_pass); kListed: the kernel read an intact list.
+  template <class L, bool kSegment, bool kListed>
+  bool scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                      LoopTotals& totals, const BondScratch& s, std::int32_t j_end);
+  // The intact bonds' indices in bond order, brought up to date, once at least 1 / kListedBroken of
+  // the bonds are broken; null before (blocks of bond indices are then the cheaper walk).
+  const std::vector<std::int32_t>* intact_list();
+  // After a contact pass: the bonds that broke in it (events from `events_from` on) leave the
+  // intact list, if the pass used it; otherwise it is made anew at its next use.
+  void keep_intact_list(std::size_t events_from);
   template <class L>
   void full_law_bond(std::size_t b, const typename L::Params& law, LoopTotals& totals, bool to_j = true);
   template <class L>
@@ -268,6 +281,16 @@ class World {
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.
   std::vector<std::uint8_t> bond_dormant_;
+  // intact_list(): the kernel of a breaking specimen reads only the intact bonds' records, in blocks
+  // of kBondBlock intact bonds, instead of passing over every broken one (the scatter still walks
+  // every bond, in order). A hint: the scatter applies an intact bond missing from it through the full
+  // law, and a listed bond that has broken is skipped by the kernel, so no number depends on it.
+  static constexpr std::size_t kListedBroken = 32;
+  std::vector<std::int32_t> intact_;
+  std::size_t intact_for_ = 0;  // bonds.size() when intact_ was made
+  bool intact_used_ = false;    // by this contact pass
+  bool intact_stale_ = true;    // made anew at the next use (new bonds; an intact bond found missing)
+  std::vector<std::int32_t> broke_;  // keep_intact_list's scratch
 };
 
 }  // namespace shpb::solver

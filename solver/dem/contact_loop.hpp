@@ -227,7 +227,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   for (auto& sc : thread_scratch_)
     if (sc.size() < kBondBlock || (speeds && sc.speed_n.size() < kBondBlock)) sc.resize(kBondBlock, speeds);
   const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
-  const std::vector<std::int32_t>* const list = intact_list();
+  const std::vector<std::int32_t>* const intact = intact_list();  // null: blocks of bond indices
   // The border: earlier segments' bonds and contacts on this segment's particles, on copies.
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
@@ -284,14 +284,14 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     apply(w.bond_j);
     const std::size_t begin = segments_.bond_begin[s], end = segments_.bond_begin[s + 1];
     w.missed = false;
-    if (list) {
+    if (intact) {
       const auto at = [&](std::size_t b) {
         return static_cast<std::size_t>(
-            std::lower_bound(list->begin(), list->end(), static_cast<std::int32_t>(b)) - list->begin());
+            std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(b)) - intact->begin());
       };
-      loop::listed_blocks(*list, begin, end, at(begin), at(end), [&](std::size_t b0, std::size_t b1, std::size_t k0,
+      loop::listed_blocks(*intact, begin, end, at(begin), at(end), [&](std::size_t b0, std::size_t b1, std::size_t k0,
                                                                    std::size_t k1) {
-        w.missed |= bond_block<L, true>(b0, b1, list->data() + k0, k1 - k0, law, w.totals, scratch, certify, speeds, hi);
+        w.missed |= bond_block<L, true>(b0, b1, intact->data() + k0, k1 - k0, law, w.totals, scratch, certify, speeds, hi);
       });
     } else {
       for (std::size_t b0 = begin; b0 < end; b0 += kBondBlock)

@@ -658,9 +658,11 @@ TEST(Threads, TwoThreadsGiveTheStateOfOne) {
   const World one = breaking_run(true, 1);
   ASSERT_GT(one.broken_tension + one.broken_shear, 20);
   ASSERT_GT(one.rate_held, 0);
+  ASSERT_GT(one.listed_passes, 0) << "the segments' blocks of the intact list are compared too";
   for (const auto& [threads, segments] : {std::pair{2, 0}, std::pair{2, 7}, std::pair{3, 5}, std::pair{2, 31}}) {
     const World two = breaking_run(true, threads, segments);
     SCOPED_TRACE(testing::Message() << threads << " threads, " << segments << " segments");
+    EXPECT_EQ(two.listed_passes, one.listed_passes);
     EXPECT_EQ(two.broken_tension, one.broken_tension);
     EXPECT_EQ(two.broken_shear, one.broken_shear);
     EXPECT_EQ(two.rate_held, one.rate_held);

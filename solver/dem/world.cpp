@@ -351,7 +351,7 @@ void World::bond_touching_pairs(double gap_tolerance) {
 
 const std::vector<std::int32_t>* World::intact_list() {
   const std::int64_t broken = broken_tension + broken_shear;
-  if (broken < 0 || static_cast<std::size_t>(broken) * kListedBroken < bonds.size()) return nullptr;
+  if (broken <= 0 || static_cast<std::size_t>(broken) * kListedBroken < bonds.size()) return nullptr;
   if (intact_stale_ || intact_for_ != bonds.size()) {
     intact_.clear();
     for (std::size_t b = 0; b < bonds.size(); ++b)

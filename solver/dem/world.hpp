@@ -240,7 +240,8 @@ class World {
   bool scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                      LoopTotals& totals, const BondScratch& s, std::int32_t j_end);
   // The intact bonds' indices in bond order, brought up to date, once at least 1 / kListedBroken of
-  // the bonds are broken; null before (blocks of bond indices are then the cheaper walk).
+  // the bonds (and at least one) are broken; null before (blocks of bond indices are then the cheaper
+  // walk).
   const std::vector<std::int32_t>* intact_list();
   // After a contact pass: the bonds that broke in it (events from `events_from` on) leave the
   // intact list, if the pass used it; otherwise it is made anew at its next use.

@@ -25,13 +25,17 @@ namespace loop {
 
 constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
 
-// The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list):
-// blocks of up to kBondBlock listed bonds, list entries [k_lo, k_hi) being those in [lo, hi). Calls
-// fn(b0, b1, k0, k1) for each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks,
-// from the block's first listed bond (lo for the first block) to the next block's (hi after the last).
+// The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list,
+// sorted): blocks of up to kBondBlock of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for
+// each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks, from the block's
+// first listed bond (lo for the first block) to the next block's (hi after the last).
 template <class Fn>
-void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, std::size_t k_lo,
-                   std::size_t k_hi, Fn&& fn) {
+void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, Fn&& fn) {
+  const auto at = [&](std::size_t b) {
+    return static_cast<std::size_t>(std::lower_bound(list.begin(), list.end(), static_cast<std::int32_t>(b)) -
+                                    list.begin());
+  };
+  const std::size_t k_lo = at(lo), k_hi = at(hi);
   for (std::size_t k0 = k_lo;; k0 += kBondBlock) {
     const std::size_t k1 = std::min(k_hi, k0 + kBondBlock);
     const std::size_t b0 = k0 == k_lo ? lo : static_cast<std::size_t>(list[k0]);
@@ -174,23 +178,10 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     reserve_bond_scratch(loop::kBondBlock, speeds);
-    if (const std::vector<std::int32_t>* list = intact_list()) {
-      bool missed = false;
-      loop::listed_blocks(*list, 0, n, 0, list->size(),
-                          [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
-                            missed |= bond_block<L, false>(b0, b1, list->data() + k0, k1 - k0, law, totals,
-                                                           bond_scratch_, certify, speeds, 0);
-                          });
-      intact_stale_ = intact_stale_ || missed;
-    } else {
-      // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
-      const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
-      for (std::size_t b0 = 0; b0 < n; b0 += loop::kBondBlock) {
-        const std::size_t b1 = std::min(n, b0 + loop::kBondBlock);
-        if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
-        bond_block<L, false>(b0, b1, nullptr, 0, law, totals, bond_scratch_, certify, speeds, 0);
-      }
-    }
+    // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
+    const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
+    if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, hint))
+      intact_stale_ = true;
   }
   if (!(threaded && segments_.usable)) {
     loop::NoState<L> none;
@@ -282,22 +273,8 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       }
     };
     apply(w.bond_j);
-    const std::size_t begin = segments_.bond_begin[s], end = segments_.bond_begin[s + 1];
-    w.missed = false;
-    if (intact) {
-      const auto at = [&](std::size_t b) {
-        return static_cast<std::size_t>(
-            std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(b)) - intact->begin());
-      };
-      loop::listed_blocks(*intact, begin, end, at(begin), at(end), [&](std::size_t b0, std::size_t b1, std::size_t k0,
-                                                                   std::size_t k1) {
-        w.missed |= bond_block<L, true>(b0, b1, intact->data() + k0, k1 - k0, law, w.totals, scratch, certify, speeds, hi);
-      });
-    } else {
-      for (std::size_t b0 = begin; b0 < end; b0 += kBondBlock)
-        bond_block<L, true>(b0, std::min(end, b0 + kBondBlock), nullptr, 0, law, w.totals, scratch, certify, speeds,
-                            hi);
-    }
+    w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_begin[s + 1], intact, law, w.totals,
+                                    scratch, certify, speeds, hi, false);
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
     Vec3 point;
@@ -328,6 +305,26 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
 }
 
 template <class L, bool kSegment>
+bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
+                        const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
+                        std::int32_t j_end, bool hint) {
+  bool missed = false;
+  if (intact) {
+    loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+      missed |= bond_block<L, kSegment>(b0, b1, intact->data() + k0, k1 - k0, law, totals, s, certify, speeds, j_end);
+    });
+    return missed;
+  }
+  const std::size_t n = bonds.size();
+  for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
+    if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
+    bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
+                            j_end);
+  }
+  return false;
+}
+
+template <class L, bool kSegment>
 bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* listed, std::size_t count,
                        const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                        std::int32_t j_end) {
@@ -342,11 +339,9 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
       else
         for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
     }
-  const std::size_t intact =
-      listed ? intact_bond_forces(params.law, particles, bonds.data(), 0, count, listed, params.dt, params.rotation,
-                                  speeds, certify, s, 0)
-             : intact_bond_forces(params.law, particles, bonds.data(), b0, b1, nullptr, params.dt, params.rotation,
-                                  speeds, certify, s, 0);
+  const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0,
+                                                listed ? count : b1, listed, params.dt, params.rotation, speeds,
+                                                certify, s, 0);
   if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
   return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
                 : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
@@ -430,8 +425,8 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
 // ..., entries - 1 (with kListed, scratch.bond names each entry's bond): a simple bond's force,
 // torques and shear force as computed (and its law state advanced with the speeds the kernel handed
 // back); a dormant broken bond (update_neighbours) not at all; any other bond through the full law.
-// Returns whether an intact bond had no entry (a stale intact list). A bond's flag changes only here, while it is applied,
-// so `bonded` read before applying it is the kernel's.
+// Returns whether an intact bond had no entry (a stale intact list). A bond's flag changes only
+// here, while it is applied, so `bonded` read before applying it is the kernel's.
 //
 // Particle i's force and torque stay in registers over a run of consecutive simple bonds with the
 // same i (bonds are sorted by (i, j), so a particle's bonds as i are one run): the same subtractions

@@ -371,13 +371,12 @@ void World::keep_intact_list(std::size_t events_from) {
     return;
   }
   if (events_from >= events.size()) return;
-  broke_.clear();
-  for (std::size_t e = events_from; e < events.size(); ++e) broke_.push_back(events[e].bond);
-  std::sort(broke_.begin(), broke_.end());
-  auto next = broke_.begin();
+  // The pass records its breaks in bond order (the serial loop's, joined segment by segment), so
+  // one merge with the list removes them. A break it missed would only cost the kernel a skip.
+  std::size_t e = events_from;
   std::erase_if(intact_, [&](std::int32_t b) {
-    while (next != broke_.end() && *next < b) ++next;
-    return next != broke_.end() && *next == b;
+    while (e < events.size() && events[e].bond < b) ++e;
+    return e < events.size() && events[e].bond == b;
   });
 }
 
@@ -432,9 +431,8 @@ std::size_t World::state_bytes() const {
   const Particles& p = particles;
   std::size_t n = bytes(p.x) + bytes(p.v) + bytes(p.omega) + bytes(p.f) + bytes(p.torque) + bytes(p.radius) +
                   bytes(p.wall_radius) + bytes(p.mass) + bytes(p.inv_mass) + bytes(p.inv_inertia);
-  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(intact_) + bytes(broke_) +
-       bytes(events) +
-       verlet_.bytes();
+  n += bytes(bonds) + bytes(contacts) + bytes(bond_state) + bytes(bond_keys_) + bytes(bond_dormant_) + bytes(intact_) +
+       bytes(events) + verlet_.bytes();
   for (const auto& sc : thread_scratch_) n += sc.bytes();
   n += bytes(kick_checks_);
   return n + bond_scratch_.bytes() + bond_front_.bytes() + segments_.bytes();

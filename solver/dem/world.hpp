@@ -228,6 +228,12 @@ class World {
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
+  // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of kBondBlock
+  // bond indices (with the prefetch hints where `hint`). True: an intact bond was not listed.
+  template <class L, bool kSegment>
+  bool bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
+                   const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
+                   std::int32_t j_end, bool hint);
   // Bonds [b0, b1): the state prefetch, the SIMD kernel (over the intact bonds among them, or over
   // the `count` bonds `listed` when not null), the rate certificate and the scatter. True: an intact
   // bond of [b0, b1) was not listed (the full law applied it; the list is stale).
@@ -291,7 +297,6 @@ class World {
   std::size_t intact_for_ = 0;  // bonds.size() when intact_ was made
   bool intact_used_ = false;    // by this contact pass
   bool intact_stale_ = true;    // made anew at the next use (new bonds; an intact bond found missing)
-  std::vector<std::int32_t> broke_;  // keep_intact_list's scratch
 };
 
 }  // namespace shpb::solver

@@ -60,6 +60,7 @@ struct RunFlags {
   std::string out;                                                        // --out DIR (required)
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
   std::string packing_cache;                                              // "" = no cache
+  std::string start_folder;                                               // "" = no shared starts
   int threads = 0;  // --threads (0, not given: the CPUs this process may use, in a build with threads)
   std::map<std::string, double> limits;  // --limits: raised cost limits by name
 };

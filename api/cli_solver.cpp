@@ -178,6 +178,11 @@ void declare_run(CLI::App& app, RunFlags& f) {
   add_number(app, "--static-strength-MPa", f.static_strength_MPa, NumberKind::any,
              "static strength of the same packing: the DIF denominator of an SHPB scene");
   app.add_option("--packing-cache", f.packing_cache, "folder of packings shared between runs")->type_name("DIR");
+  app.add_option("--start-folder", f.start_folder,
+                 "folder of SHPB shared starts: a run begins where an earlier run of the same scene but its "
+                 "beta' left its state before any bond reached a static strength, or leaves one there "
+                 "(the same result to the bit; docs/performance.md)")
+      ->type_name("DIR");
   add_integer(app, "--threads", f.threads, 1, 256,
               "threads inside the run (-DSHPB_THREADS=ON builds); the results do not change. Several runs "
               "side by side on one machine: --threads 1 each")
@@ -200,6 +205,7 @@ int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
     options.out_dir = f.out;
     options.static_strength_MPa = f.static_strength_MPa;
     options.packing_cache = f.packing_cache;
+    options.start_folder = f.start_folder;
     if (f.threads > 1 && !solver::threads_available())
       throw UsageError("--threads: " + std::to_string(f.threads) +
                        ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");

@@ -46,6 +46,7 @@ runner::SceneOps solver_scene_ops() {
     solver::RunOptions o;
     o.out_dir = ctx.out_dir;
     o.packing_cache = ctx.packing_cache;
+    o.start_folder = ctx.start_folder;
     o.static_strength_MPa = ctx.static_strength_MPa;
     o.threads = solver::threads_available() ? ctx.threads : 1;
     return solver::run_scene(scene, o);

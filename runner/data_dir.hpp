@@ -24,6 +24,9 @@ class DataDir {
   std::filesystem::path h5_path(const std::string& hash) const { return root_ / "runs" / (hash + ".h5"); }
   std::filesystem::path tmp_dir() const { return root_ / "tmp"; }
   std::filesystem::path packing_cache() const { return root_ / "packings"; }
+  // The SHPB runs' shared starts (made by the solver when first needed; at most 2 GiB, the most
+  // recently used kept).
+  std::filesystem::path start_folder() const { return root_ / "starts"; }
   std::filesystem::path exports_dir() const { return root_ / "exports"; }
 
  private:

@@ -46,6 +46,7 @@ struct InputPolicy {
 struct ComputeContext {
   std::filesystem::path out_dir;        // temporary folder of this attempt
   std::filesystem::path packing_cache;  // shared packings folder under the data folder
+  std::filesystem::path start_folder;   // the SHPB runs' shared starts under the data folder
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();
   int64_t run_id = 0;
   std::string lease_token;  // the claim's lease token (Claim::token)

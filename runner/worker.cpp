@@ -113,11 +113,12 @@ int run_threads(const Claim& claim, const WorkerOptions& options) {
 }
 
 AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& ops, const fs::path& out_dir,
-                           const fs::path& packing_cache, int threads) {
+                           const DataDir& local, int threads) {
   ComputeContext ctx;
   ctx.threads = std::max(1, threads);
   ctx.out_dir = out_dir;
-  ctx.packing_cache = packing_cache;
+  ctx.packing_cache = local.packing_cache();
+  ctx.start_folder = local.start_folder();
   ctx.static_strength_MPa = claim.static_strength_MPa;
   ctx.run_id = claim.run_id;
   ctx.lease_token = claim.token;
@@ -272,7 +273,7 @@ int run_worker(RunQueue& queue, const DataDir& local, const SceneOps& ops, const
       return stop("cannot make the attempt folder " + out_dir.string() + ": " + ec.message() +
                   " (is the disk holding " + local.root().string() + " full or read-only?)");
     }
-    AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local.packing_cache(), run_threads(*claim, options));
+    AttemptOutcome o = run_attempt(queue, *claim, ops, out_dir, local, run_threads(*claim, options));
     if (o.kind == AttemptOutcome::Kind::ok) {
       // A result the store would refuse is the run's failure (the solver wrote a bad value), not done.
       if (const auto problems = check_result(ops.results, o.result, claim->kind); !problems.empty()) {

@@ -68,8 +68,7 @@ struct AttemptOutcome {
 
 // Runs one claimed attempt in a child process. Exposed for tests.
 AttemptOutcome run_attempt(RunQueue& queue, const Claim& claim, const SceneOps& ops,
-                           const std::filesystem::path& out_dir, const std::filesystem::path& packing_cache,
-                           int threads = 1);
+                           const std::filesystem::path& out_dir, const DataDir& local, int threads = 1);
 
 // The threads a worker gives the run it claimed: tail_threads when nothing else is queued, else 1.
 int run_threads(const Claim& claim, const WorkerOptions& options);

@@ -18,6 +18,7 @@ add_library(shpb_solver STATIC
   scenes/scene_kinds.cpp
   scenes/platen_rig.cpp
   scenes/bar_rig.cpp
+  scenes/shared_start.cpp
   scenes/kinds/static_ucs.cpp
   scenes/kinds/static_brazilian.cpp
   scenes/kinds/shpb_brazilian.cpp

@@ -205,6 +205,16 @@ ScenePlan plan_scene(json scene, const FileAccess& files, const CostLimits& limi
   return plan;
 }
 
+std::string shared_start_key(const Scene& scene) {
+  if (scene.kind->rig != TestRig::bars || build_identity().empty()) return "";
+  json key = scene_to_json(scene);
+  json& contact = key["contact"];
+  const bool rate = contact.value("beta_n", 0.0) != 0.0 || contact.value("beta_s", 0.0) != 0.0;
+  contact.erase("beta_n");
+  contact.erase("beta_s");
+  return json{{"scene", key}, {"rate_term", rate}, {"solver", kSolverVersion}, {"build", build_identity()}}.dump();
+}
+
 json run_scene(const json& scene, const RunOptions& options) {
   return run_scene(parse_or_throw(scene, options.files), options);
 }
@@ -222,7 +232,12 @@ json run_scene(const Scene& requested, const RunOptions& options) {
   World world = scene_world(s, packing);
   world.params.threads = options.threads;
   measure_packing(packing, world, s.specimen, stats);
-  RunRecord rec = run_kind(s, std::move(world));
+  RunContext context;
+  if (!options.start_folder.empty()) {
+    context.start_folder = options.start_folder;
+    context.start_key = shared_start_key(requested);
+  }
+  RunRecord rec = run_kind(s, std::move(world), context);
   rec.packing = stats;
 
   json result = result_json(rec, scene_to_json(requested), options.static_strength_MPa * 1e6);

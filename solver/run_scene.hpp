@@ -63,12 +63,20 @@ ScenePlan plan_scene(nlohmann::json scene, const FileAccess& files, const CostLi
 struct RunOptions {
   std::filesystem::path out_dir;        // result.json and run.h5 go here (created if missing)
   std::filesystem::path packing_cache;  // folder of shared packings ("" = no cache)
+  // Folder of the SHPB runs' shared starts ("" = none): a run of a wave begins where an earlier run
+  // of the same scene but its rate coefficients stored its state, and stores one otherwise
+  // (scenes/shared_start.hpp; shared_start_key).
+  std::filesystem::path start_folder;
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
   int threads = 1;   // threads inside the run (SHPB_THREADS builds); the results do not depend on it
   FileAccess files;  // what the scene's wave file may be
   // Checked before any work when set (`shpb run`); a queued run was checked when its study was planned.
   std::optional<CostLimits> limits;
 };
+
+// The key of a scene's shared start: its canonical JSON without contact.beta_n and beta_s, whether
+// either is nonzero, and the build (build_identity); "" for a static scene or an unknown build.
+std::string shared_start_key(const Scene& scene);
 
 nlohmann::json run_scene(const nlohmann::json& scene, const RunOptions& options);
 // The same on a scene already parsed (a resolved scene read back: the worker parses it once).

@@ -25,6 +25,7 @@ endif()
 shpb_add_test(test_contact_law SOURCES test_contact_law.cpp LIBS shpb_solver)
 shpb_add_test(test_filtered_bond SOURCES test_filtered_bond.cpp LIBS shpb_solver)
 shpb_add_test(test_scene SOURCES test_scene.cpp LIBS shpb_solver)
+shpb_add_test(test_shared_start SOURCES test_shared_start.cpp LIBS shpb_solver)
 shpb_add_test(test_stability SOURCES test_stability.cpp LIBS shpb_solver LABELS stability)
 
 # --- bars, waves, analysis ---
@@ -61,6 +62,10 @@ shpb_add_test(test_cli SOURCES test_cli.cpp LIBS shpb_api shpb_fake_ops LABELS c
 shpb_add_test(test_input_hardening SOURCES test_input_hardening.cpp LIBS shpb_solver shpb_runner)
 shpb_add_test(test_input_hardening_cli SOURCES test_input_hardening_cli.cpp ${PROJECT_SOURCE_DIR}/api/solver_ops.cpp
               LIBS shpb_api LABELS cli)
+# The shared start of an SHPB wave's runs through `shpb study run`, the real solver behind its worker.
+shpb_add_test(test_shared_start_study SOURCES test_shared_start_study.cpp LIBS shpb_solver LABELS cli)
+target_compile_definitions(test_shared_start_study PRIVATE SHPB_EXE="$<TARGET_FILE:shpb>")
+add_dependencies(test_shared_start_study shpb)
 shpb_add_test(test_service_processes SOURCES test_service_processes.cpp LIBS shpb_runner shpb_fake_ops LABELS service)
 target_compile_definitions(test_service_processes PRIVATE FAKE_SHPB="$<TARGET_FILE:shpb_fake>")
 add_dependencies(test_service_processes shpb_fake)

@@ -61,7 +61,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
   const std::vector<std::pair<Args, std::string>> cases = {
       {{"run", "s.json", "--out", "d", "--thread", "2"},
        "shpb run: unknown flag --thread (expected one of: --help, --out, --static-strength-MPa, --packing-cache, "
-       "--threads, --limits)\n"},
+       "--start-folder, --threads, --limits)\n"},
       {{"study", "submit", "x.json", "--bogus"},
        "shpb study submit: unknown flag --bogus (expected one of: --help, --limits, --new, --data)\n"},
       {{"study", "export", "1", "--format=csv", "--sumary"},

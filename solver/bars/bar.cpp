@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "solver/dem/state_stream.hpp"
+
 namespace shpb::solver {
 
 namespace {
@@ -120,6 +122,18 @@ double Bar::strain_energy() const {
     sum += k_[e] * du * du;
   }
   return 0.5 * sum;
+}
+
+void Bar::save_state(StateWriter& out) const {
+  out.put(u_);
+  out.put(v_);
+  out.put(f_);
+}
+
+void Bar::load_state(StateReader& in) {
+  in.get_same_size(u_, "bar nodes");
+  in.get_same_size(v_, "bar nodes");
+  in.get_same_size(f_, "bar nodes");
 }
 
 }  // namespace shpb::solver

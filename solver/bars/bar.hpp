@@ -32,6 +32,9 @@
 
 namespace shpb::solver {
 
+class StateWriter;
+class StateReader;
+
 // One uniform piece of a bar.
 struct BarSegment {
   double density_kg_m3 = 8100.0;  // paper Table 3
@@ -91,6 +94,11 @@ class Bar {
   double stress_at(double x) const { return element_stress(element_at(x)); }  // Pa, tension > 0
   double kinetic_energy() const;                                              // J, sum 1/2 m v^2
   double strain_energy() const;                                               // J, sum 1/2 (E A / h) (u_{e+1} - u_e)^2
+
+  // The nodes' state (displacements, velocities, forces) to `out` and back from `in` into a bar of
+  // the same definition (StateStreamError for another node count).
+  void save_state(StateWriter& out) const;
+  void load_state(StateReader& in);
 
  private:
   // Nodal state (hot, structure of arrays).

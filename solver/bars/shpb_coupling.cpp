@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "solver/dem/state_stream.hpp"
+
 namespace shpb::solver {
 
 SplitBars::SplitBars(const SplitBarsDef& def, double specimen_min_x, double specimen_max_x)
@@ -113,6 +115,40 @@ double SplitBars::kinetic_energy() const { return incident_.kinetic_energy() + t
 double SplitBars::elastic_energy(const Particles& particles) const {
   return incident_.strain_energy() + transmission_.strain_energy() + plane_wall_energy(face_a_, particles) +
          plane_wall_energy(face_b_, particles);
+}
+
+void SplitBars::save_state(StateWriter& out) const {
+  incident_.save_state(out);
+  transmission_.save_state(out);
+  save_wall(out, face_a_);
+  save_wall(out, face_b_);
+  for (const double v : {face_a_x0_, face_b_x0_, gauge_incident_x_, gauge_transmission_x_, applied_previous_})
+    out.put(v);
+  out.put(counter_);
+  out.put(peak_face_b_);
+  out.put(failed_early_);
+  out.put(failure_time_);
+  out.put(def_.sample_every);
+  out.put(gauges_.t0_s);
+  out.put(gauges_.dt_s);
+  for (const auto* g : {&gauges_.incident, &gauges_.transmission, &gauges_.face_a_N, &gauges_.face_b_N}) out.put(*g);
+}
+
+void SplitBars::load_state(StateReader& in) {
+  incident_.load_state(in);
+  transmission_.load_state(in);
+  load_wall(in, face_a_);
+  load_wall(in, face_b_);
+  for (double* v : {&face_a_x0_, &face_b_x0_, &gauge_incident_x_, &gauge_transmission_x_, &applied_previous_})
+    in.get(*v);
+  in.get(counter_);
+  in.get(peak_face_b_);
+  in.get(failed_early_);
+  in.get(failure_time_);
+  in.get(def_.sample_every);
+  in.get(gauges_.t0_s);
+  in.get(gauges_.dt_s);
+  for (auto* g : {&gauges_.incident, &gauges_.transmission, &gauges_.face_a_N, &gauges_.face_b_N}) in.get(*g);
 }
 
 }  // namespace shpb::solver

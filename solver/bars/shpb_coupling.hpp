@@ -96,6 +96,11 @@ class SplitBars {
   double window_end() const { return failed_early_ ? failure_time_ : sleep_time(); }
 
   const GaugeRecord& gauges() const { return gauges_; }
+
+  // The bars' state (nodes, faces, the load-drop rule, the gauges so far) to `out`, and back from
+  // `in` into bars made from the same definition and specimen (StateStreamError for other sizes).
+  void save_state(StateWriter& out) const;
+  void load_state(StateReader& in);
   const SplitBarsDef& def() const { return def_; }
   const Bar& incident() const { return incident_; }
   const Bar& transmission() const { return transmission_; }

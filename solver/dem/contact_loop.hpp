@@ -191,6 +191,7 @@ void World::contact_pass() {
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
   rate_held += totals.held;
+  past_static += totals.past_static;
   broken_tension += totals.tension;
   broken_shear += totals.shear;
   keep_intact_list(events_before);
@@ -297,6 +298,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     }
     totals.bounded += w.totals.bounded;
     totals.held += w.totals.held;
+    totals.past_static += w.totals.past_static;
     totals.tension += w.totals.tension;
     totals.shear += w.totals.shear;
     intact_stale_ = intact_stale_ || w.missed;
@@ -342,6 +344,10 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
   const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0,
                                                 listed ? count : b1, listed, params.dt, params.rotation, speeds,
                                                 certify, s, 0);
+  // The kernel leaves `simple` 0 exactly for the intact bonds at or past a static strength.
+  std::int64_t past = 0;
+  for (std::size_t k = 0; k < intact; ++k) past += s.simple[k] == 0;
+  totals.past_static += past;
   if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
   return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
                 : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);

@@ -32,6 +32,9 @@ class VerletTracker {
   bool built_for(const Particles& p) const { return x_built_.size() == p.size() && !x_built_.empty(); }
   bool moved(const Particles& p, std::size_t begin, std::size_t end) const;
   std::size_t bytes() const { return x_built_.capacity() * sizeof(Vec3); }
+  // The positions the list was built at (World::save_state): the rebuild test of a restored state.
+  const std::vector<Vec3>& built_positions() const { return x_built_; }
+  std::vector<Vec3>& built_positions() { return x_built_; }
 
  private:
   double skin_;

@@ -61,6 +61,13 @@ struct CylinderWall {
 // w.touching and advances w.work by the trapezoidal work of the step. Returns the spring energy lost
 // to Coulomb slip (J).
 // With `reach`, only the particles of w.near (made again when it no longer holds).
+class StateWriter;
+class StateReader;
+// A plane wall's whole state (World::save_state, SplitBars::save_state): geometry, springs, force
+// and work, the shear history and the near list.
+void save_wall(StateWriter& out, const PlaneWall& w);
+void load_wall(StateReader& in, PlaneWall& w);
+
 double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach = nullptr);
 double plane_wall_energy(const PlaneWall& w, const Particles& p);
 

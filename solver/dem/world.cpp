@@ -11,6 +11,7 @@
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
 #include "solver/dem/particle_kernel.hpp"
+#include "solver/dem/state_stream.hpp"
 #include "solver/dem/task_pool.hpp"
 
 namespace shpb::solver {
@@ -452,6 +453,61 @@ std::uint64_t World::state_hash() const {
   }
   if (!bond_state.empty()) h.add(bond_state.data(), bond_state.size() * sizeof(double));
   return h.value();
+}
+
+bool World::counts_past_static() const { return params.fast_bonds && params.law_style->fast_path; }
+
+void World::save_state(StateWriter& out) const {
+  const Particles& p = particles;
+  for (const auto* a : {&p.x, &p.v, &p.omega, &p.f, &p.torque}) out.put(*a);
+  for (const auto* a : {&p.radius, &p.wall_radius, &p.mass, &p.inv_mass, &p.inv_inertia}) out.put(*a);
+  out.put(bonds);
+  out.put(contacts);
+  out.put(bond_state);
+  out.put(static_cast<std::uint64_t>(walls.size()));
+  for (const auto& w : walls) save_wall(out, w);
+  out.put(cylinders);
+  out.put(energy);
+  out.put(events);
+  out.put(time);
+  for (const std::int64_t c : {steps, exponent_bounded, rate_held, past_static, broken_tension, broken_shear,
+                               neighbour_builds, listed_passes, intact_list_builds, particles_lost})
+    out.put(c);
+  out.put(particles_awake);
+  out.put(verlet_.built_positions());
+  out.put(bond_dormant_);
+}
+
+void World::load_state(StateReader& in) {
+  Particles& p = particles;
+  in.get_same_size(p.x, "particles");
+  for (auto* a : {&p.v, &p.omega, &p.f, &p.torque}) in.get_same_size(*a, "particles");
+  for (auto* a : {&p.radius, &p.wall_radius, &p.mass, &p.inv_mass, &p.inv_inertia}) in.get_same_size(*a, "particles");
+  in.get_same_size(bonds, "bonds");
+  in.get(contacts);
+  in.get_same_size(bond_state, "bond states");
+  std::uint64_t n_walls = 0;
+  in.get(n_walls);
+  if (n_walls != walls.size())
+    throw StateStreamError("the stored world has " + std::to_string(n_walls) + " plane walls, this run " +
+                           std::to_string(walls.size()));
+  for (auto& w : walls) load_wall(in, w);
+  in.get_same_size(cylinders, "cylinder walls");
+  in.get(energy);
+  in.get(events);
+  in.get(time);
+  for (std::int64_t* c : {&steps, &exponent_bounded, &rate_held, &past_static, &broken_tension, &broken_shear,
+                          &neighbour_builds, &listed_passes, &intact_list_builds, &particles_lost})
+    in.get(*c);
+  in.get(particles_awake);
+  in.get(verlet_.built_positions());
+  in.get(bond_dormant_);
+  // What depends on the arrays' addresses or on the last pass is made anew.
+  segments_ = PassSegments{};
+  intact_.clear();
+  intact_stale_ = true;
+  bond_front_ = BondFrontPrefetch{};
+  drift_checked_step_ = -1;
 }
 
 }  // namespace shpb::solver

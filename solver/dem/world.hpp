@@ -33,6 +33,8 @@ namespace shpb::solver {
 
 struct BreakEvent;
 class TaskPool;
+class StateWriter;
+class StateReader;
 
 // Sums of one contact-loop pass, booked into the ledger at its end. A segment of the threaded pass
 // (World::segmented_pass) keeps each nonzero friction and release term in `terms` instead, in the
@@ -43,6 +45,7 @@ struct LoopTotals {
   double released = 0.0;
   std::int64_t bounded = 0;
   std::int64_t held = 0;                                    // rate-certified bond-steps (World::rate_held)
+  std::int64_t past_static = 0;                             // intact bond-steps at or past a static strength
   std::int64_t tension = 0, shear = 0;                      // bonds broken in this pass
   std::vector<BreakEvent>* events = nullptr;                // where breaks are recorded (never null in a pass)
   std::vector<std::pair<double, double>>* terms = nullptr;  // (friction, released); null: summed here
@@ -170,6 +173,11 @@ class World {
   std::int64_t steps = 0;
   std::int64_t exponent_bounded = 0;  // rate exponents clipped at ContactLaw::kMaxExponent
   std::int64_t rate_held = 0;         // bond-steps past a static strength that the rate certificate applied as springs
+  // Intact bond-steps the fast path found at or past a static strength (held or not): until the
+  // first, no bond's rate term has been asked, so the run is the same for every beta'
+  // (scenes/bar_rig.cpp, the shared start). Counted by the fast path's passes only
+  // (counts_past_static()).
+  std::int64_t past_static = 0;
   std::int64_t broken_tension = 0;
   std::int64_t broken_shear = 0;
   std::int64_t neighbour_builds = 0;
@@ -204,6 +212,18 @@ class World {
   // Bytes the world holds on the heap (vector capacities: particles, bonds, contacts, law state,
   // scratch, neighbour bookkeeping); the state a step streams through, without the allocator's slack.
   std::size_t state_bytes() const;
+  // Whether the contact pass counts `past_static` (the fast path: params.fast_bonds and a law with
+  // one); without it the count stays 0 whatever the bonds carry.
+  bool counts_past_static() const;
+
+  // The dynamic state (particles, bonds and contacts with their histories, the law state, walls,
+  // ledger, clock and counters, the neighbour list's reference positions) to `out`, and back from
+  // `in` into a world made from the same scene and packing (load_state checks the particle and bond
+  // counts; StateStreamError otherwise). After load_state the world steps on as the one saved would
+  // have, to the bit: what is not stored (scratch, segment plans, the intact list, the prefetch
+  // plan, the timings in `profile`) is a cache or a measurement.
+  void save_state(StateWriter& out) const;
+  void load_state(StateReader& in);
 
   // Brings the ledger's state terms (kinetic, elastic, wall work) up to the current state.
   void refresh_energy();

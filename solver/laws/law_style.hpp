@@ -15,6 +15,7 @@ const LawStyle& law_style() {
       L::kSummary,
       L::keys(),
       L::kBondState,
+      L::kFastPath,
       [](World& w) { w.contact_pass<L>(); },
       [](World& w) {
         const typename L::Params law = L::params(w.params.law, w.params.law_options, w.params.dt);

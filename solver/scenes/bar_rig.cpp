@@ -4,9 +4,11 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include "solver/bars/shpb_coupling.hpp"
+#include "solver/scenes/shared_start.hpp"
 #include "solver/dem/timestep.hpp"
 #include "solver/io/result_keys.hpp"
 #include "solver/io/run_layout.hpp"
@@ -153,7 +155,7 @@ void validate_bar_geometry(const Scene& s, std::vector<InputError>& errors) {
                           num((b.transmission_gauge_m + c * peak / 2.0) * 1e3) + " mm"});
 }
 
-BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
+BarRun run_bars(const Scene& s, World& world, RunRecord& rec, const RunContext& context) {
   const auto t0 = RunClock::now();
   rec.scene = s;
   BarRun run;
@@ -183,10 +185,25 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec) {
   // end early (the load-drop rule), which brings the end forward.
   const double gauge_travel = std::max(def.incident_gauge_m, def.transmission_gauge_m) / c + 10e-6;
   double next_snapshot = b.arrival_time();
+  // The shared start (shared_start.hpp): a run with snapshots or without the fast path's count of
+  // bonds at a static strength takes no part.
+  std::optional<SharedStart> recorder;
+  if (!context.start_folder.empty() && !context.start_key.empty() && !s.output.snapshots &&
+      world.counts_past_static()) {
+    std::string why;
+    if (SharedStart::restore(context.start_folder, context.start_key, world, bars, why)) {
+      run.shared_start_s = world.time;
+      run.shared_start_steps = world.steps;
+    } else {
+      recorder.emplace(context.start_folder, context.start_key);
+    }
+  }
   bool was_awake = world.particles_awake;
   bool energy_taken = false;
   while (world.time < b.window_end() + gauge_travel) {
+    if (recorder) recorder->before_step(world, bars);
     shpb.step();
+    if (recorder) recorder->after_step(world);
     if (was_awake && !world.particles_awake && !energy_taken) {
       shpb.refresh_energy();  // the ledger closes over the particle window
       rec.energy_error = world.energy.relative_error();
@@ -278,6 +295,10 @@ void add_bar_results(RunRecord& rec, const BarRun& run, const DynamicResult& d) 
   add_field(rec, result_keys::kEquilibriumOk, run.equilibrium.pass);
   add_field(rec, "particle_window_us", run.particle_window_s * 1e6);
   add_field(rec, "particle_window_end", std::string(run.window_ended_by_failure ? "load_drop" : "tail"));
+  if (run.shared_start_steps >= 0) {
+    add_field(rec, "shared_start_us", run.shared_start_s * 1e6);
+    add_field(rec, "shared_start_steps", run.shared_start_steps);
+  }
   const double stress_peak = peak_time(*d.stress);
   add_field(rec, "incident_peak_time_us", run.incident_peak_time_s * 1e6);
   add_field(rec, "strength_peak_time_us", stress_peak * 1e6);

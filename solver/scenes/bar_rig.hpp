@@ -26,6 +26,10 @@ struct BarRun {
   bool window_ended_by_failure = false;  // the load-drop rule ended the window, not its tail
   double incident_peak_time_s = 0.0;     // the incident pulse stops rising at face a (simulation clock)
   double window_end_s = 0.0;             // the particles stop being stepped (simulation clock)
+  // Where the run began from a shared start (shared_start.hpp): its clock and step count then
+  // (-1: it ran from the beginning).
+  double shared_start_s = -1.0;
+  std::int64_t shared_start_steps = -1;
 };
 
 // Whether a run's strength is only a lower bound of the specimen's: its stress peak comes when the
@@ -41,7 +45,9 @@ StrengthBound strength_bound(double stress_peak_time_s, double incident_peak_tim
 
 // Runs the scene on `world` (its bonded world, axis along the bars): the record's common part
 // (energy over the particle window, snapshots when asked) and the shared analysis.
-BarRun run_bars(const Scene& scene, World& world, RunRecord& rec);
+// With context.start_folder and start_key set, it begins from the shared start of its key where
+// one is stored, and otherwise stores one for the runs after it (shared_start.hpp).
+BarRun run_bars(const Scene& scene, World& world, RunRecord& rec, const RunContext& context = {});
 
 // The checks every SHPB kind makes (SceneKind::validate): gauges inside their bars, elements fine
 // enough, and validate_bar_geometry.

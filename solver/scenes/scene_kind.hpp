@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <string>
 #include <string_view>
 #include <variant>
@@ -28,6 +29,14 @@ namespace shpb::solver {
 struct Scene;
 struct RunRecord;
 class World;
+
+// What a run is given beside its scene (run_scene.hpp RunOptions).
+struct RunContext {
+  // The SHPB rig's shared starts (bar_rig.hpp): the folder of their files ("" = none) and the
+  // scene's key there ("" = the scene takes no part).
+  std::filesystem::path start_folder;
+  std::string start_key;
+};
 
 // The apparatus around the specimen; it decides which scene blocks a kind reads.
 enum class TestRig {
@@ -60,7 +69,7 @@ struct SceneKind {
   // Checks of its own on the effective scene (resolution scale applied), appended to `errors`.
   void (*validate)(const Scene& scene, std::vector<InputError>& errors) = nullptr;
   // Runs the effective scene on its bonded world (scene_world) and reports.
-  RunRecord (*run)(const Scene& scene, World world) = nullptr;
+  RunRecord (*run)(const Scene& scene, World world, const RunContext& context) = nullptr;
 };
 
 // Every kind, in the order --help lists them.

@@ -34,7 +34,9 @@ World scene_world(const Scene& s, const Packing& packing) {
   return world;
 }
 
-RunRecord run_kind(const Scene& s, World world) { return s.kind->run(s, std::move(world)); }
+RunRecord run_kind(const Scene& s, World world, const RunContext& context) {
+  return s.kind->run(s, std::move(world), context);
+}
 
 Eigen::Matrix3d contact_stress(const World& world, const Vec3& center, double radius, double thickness) {
   Eigen::Matrix3d sigma = Eigen::Matrix3d::Zero();

@@ -46,7 +46,7 @@ Packing scene_genesis(const Scene& scene, PackingStats* stats = nullptr);
 World scene_world(const Scene& scene, const Packing& packing);
 
 // The kind's run: scene.kind->run on the world.
-RunRecord run_kind(const Scene& scene, World world);
+RunRecord run_kind(const Scene& scene, World world, const RunContext& context = {});
 
 // Average stress tensor (tension > 0, Pa) from the contacts whose contact point lies within
 // `radius` of the z axis through `center`, over the cylinder volume pi radius^2 thickness.

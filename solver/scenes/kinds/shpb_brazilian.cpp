@@ -10,9 +10,9 @@ namespace shpb::solver::kinds {
 
 namespace {
 
-RunRecord run(const Scene& s, World world) {
+RunRecord run(const Scene& s, World world, const RunContext& context) {
   RunRecord rec;
-  const BarRun bars = run_bars(s, world, rec);
+  const BarRun bars = run_bars(s, world, rec, context);
   const BrazilianResult r = analyse_brazilian(
       bars.face_forces.force_b_N,
       BrazilianSpecimen{s.specimen.diameter, s.specimen.thickness, s.contact.rock_modulus, s.contact.rock_poisson});

@@ -10,9 +10,9 @@ namespace shpb::solver::kinds {
 
 namespace {
 
-RunRecord run(const Scene& s, World world) {
+RunRecord run(const Scene& s, World world, const RunContext& context) {
   RunRecord rec;
-  const BarRun bars = run_bars(s, world, rec);
+  const BarRun bars = run_bars(s, world, rec, context);
   const CompressionResult r =
       analyse_compression(bars.face_forces.force_b_N, bars.face_strains.reflected, bars.bar_wave_speed,
                           CompressionSpecimen{s.specimen.diameter, s.specimen.thickness});

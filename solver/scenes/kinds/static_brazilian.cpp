@@ -15,7 +15,7 @@ double stress(const Scene& s, double force) {
   return 2.0 * force / (std::numbers::pi * s.specimen.diameter * s.specimen.thickness);
 }
 
-RunRecord run(const Scene& s, World world) {
+RunRecord run(const Scene& s, World world, const RunContext&) {
   return run_static_kind(s, world, PlatenSetup{0, false, &stress, {}}, false);
 }
 

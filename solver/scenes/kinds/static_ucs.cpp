@@ -17,7 +17,7 @@ double stress(const Scene& s, double force) {
   return force / (std::numbers::pi * R * R);
 }
 
-RunRecord run(const Scene& s, World world) {
+RunRecord run(const Scene& s, World world, const RunContext&) {
   return run_static_kind(s, world, PlatenSetup{2, true, &stress, {}}, true);
 }
 

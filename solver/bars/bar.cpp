@@ -124,16 +124,7 @@ double Bar::strain_energy() const {
   return 0.5 * sum;
 }
 
-void Bar::save_state(StateWriter& out) const {
-  out.put(u_);
-  out.put(v_);
-  out.put(f_);
-}
-
-void Bar::load_state(StateReader& in) {
-  in.get_same_size(u_, "bar nodes");
-  in.get_same_size(v_, "bar nodes");
-  in.get_same_size(f_, "bar nodes");
-}
+void Bar::save_state(StateWriter& out) const { state_fields(out, *this); }
+void Bar::load_state(StateReader& in) { state_fields(in, *this); }
 
 }  // namespace shpb::solver

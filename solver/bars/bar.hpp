@@ -99,6 +99,10 @@ class Bar {
   // the same definition (StateStreamError for another node count).
   void save_state(StateWriter& out) const;
   void load_state(StateReader& in);
+  template <class Stream, class Self>
+  static void state_fields(Stream& s, Self& bar) {
+    for (auto* nodes : {&bar.u_, &bar.v_, &bar.f_}) s.io_same_size(*nodes, "bar nodes");
+  }
 
  private:
   // Nodal state (hot, structure of arrays).

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "solver/dem/state_stream.hpp"
 
@@ -117,38 +118,27 @@ double SplitBars::elastic_energy(const Particles& particles) const {
          plane_wall_energy(face_b_, particles);
 }
 
-void SplitBars::save_state(StateWriter& out) const {
-  incident_.save_state(out);
-  transmission_.save_state(out);
-  save_wall(out, face_a_);
-  save_wall(out, face_b_);
-  for (const double v : {face_a_x0_, face_b_x0_, gauge_incident_x_, gauge_transmission_x_, applied_previous_})
-    out.put(v);
-  out.put(counter_);
-  out.put(peak_face_b_);
-  out.put(failed_early_);
-  out.put(failure_time_);
-  out.put(def_.sample_every);
-  out.put(gauges_.t0_s);
-  out.put(gauges_.dt_s);
-  for (const auto* g : {&gauges_.incident, &gauges_.transmission, &gauges_.face_a_N, &gauges_.face_b_N}) out.put(*g);
+template <class Stream, class Self>
+void SplitBars::state_fields(Stream& s, Self& b) {
+  b.incident_.state_fields(s, b.incident_);
+  b.transmission_.state_fields(s, b.transmission_);
+  if constexpr (std::is_const_v<Self>) {
+    save_wall(s, b.face_a_);
+    save_wall(s, b.face_b_);
+  } else {
+    load_wall(s, b.face_a_);
+    load_wall(s, b.face_b_);
+  }
+  for (auto* v : {&b.face_a_x0_, &b.face_b_x0_, &b.gauge_incident_x_, &b.gauge_transmission_x_, &b.applied_previous_,
+                  &b.peak_face_b_, &b.failure_time_, &b.gauges_.t0_s, &b.gauges_.dt_s})
+    s.io(*v);
+  s.io(b.counter_);
+  s.io(b.failed_early_);
+  s.io(b.def_.sample_every);
+  for (auto* g : {&b.gauges_.incident, &b.gauges_.transmission, &b.gauges_.face_a_N, &b.gauges_.face_b_N}) s.io(*g);
 }
 
-void SplitBars::load_state(StateReader& in) {
-  incident_.load_state(in);
-  transmission_.load_state(in);
-  load_wall(in, face_a_);
-  load_wall(in, face_b_);
-  for (double* v : {&face_a_x0_, &face_b_x0_, &gauge_incident_x_, &gauge_transmission_x_, &applied_previous_})
-    in.get(*v);
-  in.get(counter_);
-  in.get(peak_face_b_);
-  in.get(failed_early_);
-  in.get(failure_time_);
-  in.get(def_.sample_every);
-  in.get(gauges_.t0_s);
-  in.get(gauges_.dt_s);
-  for (auto* g : {&gauges_.incident, &gauges_.transmission, &gauges_.face_a_N, &gauges_.face_b_N}) in.get(*g);
-}
+void SplitBars::save_state(StateWriter& out) const { state_fields(out, *this); }
+void SplitBars::load_state(StateReader& in) { state_fields(in, *this); }
 
 }  // namespace shpb::solver

@@ -101,6 +101,9 @@ class SplitBars {
   // `in` into bars made from the same definition and specimen (StateStreamError for other sizes).
   void save_state(StateWriter& out) const;
   void load_state(StateReader& in);
+  // The fields both of them stream, in one list (Stream: StateWriter with a const Self, or StateReader).
+  template <class Stream, class Self>
+  static void state_fields(Stream& s, Self& bars);
   const SplitBarsDef& def() const { return def_; }
   const Bar& incident() const { return incident_; }
   const Bar& transmission() const { return transmission_; }

@@ -43,6 +43,16 @@ class StateWriter {
     put(static_cast<std::uint64_t>(text.size()));
     bytes_.append(text);
   }
+  // The one list of a state's fields, for both directions (World::state_fields): io() writes here,
+  // reads in StateReader.
+  template <class T>
+  void io(const T& value) {
+    put(value);
+  }
+  template <class T>
+  void io_same_size(const std::vector<T>& values, const char*) {
+    put(values);
+  }
   const std::string& bytes() const { return bytes_; }
   void clear() { bytes_.clear(); }  // keeps the capacity: the next state is written in place
 
@@ -86,6 +96,14 @@ class StateReader {
     const std::size_t n = length(1);
     text.assign(at_, n);
     at_ += n;
+  }
+  template <class T>
+  void io(T& value) {
+    get(value);
+  }
+  template <class T>
+  void io_same_size(std::vector<T>& values, const char* what) {
+    get_same_size(values, what);
   }
   bool done() const { return at_ == end_; }
 

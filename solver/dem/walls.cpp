@@ -8,39 +8,31 @@
 
 namespace shpb::solver {
 
-void save_wall(StateWriter& out, const PlaneWall& w) {
-  out.put(w.point);
-  out.put(w.normal);
-  out.put(w.velocity);
-  out.put(w.kn);
-  out.put(w.ks);
-  out.put(w.mu);
-  out.put(w.force);
-  out.put(w.work);
-  out.put(w.touching);
-  out.put(w.shear);
-  out.put(w.near);
-  out.put(w.near_builds);
-  out.put(w.near_particles);
-  out.put(w.near_offset);
+namespace {
+
+// A plane wall's fields, in the order save_wall writes them and load_wall reads them.
+template <class Stream, class Wall>
+void wall_fields(Stream& s, Wall& w) {
+  s.io(w.point);
+  s.io(w.normal);
+  s.io(w.velocity);
+  s.io(w.kn);
+  s.io(w.ks);
+  s.io(w.mu);
+  s.io(w.force);
+  s.io(w.work);
+  s.io(w.touching);
+  s.io(w.shear);
+  s.io(w.near);
+  s.io(w.near_builds);
+  s.io(w.near_particles);
+  s.io(w.near_offset);
 }
 
-void load_wall(StateReader& in, PlaneWall& w) {
-  in.get(w.point);
-  in.get(w.normal);
-  in.get(w.velocity);
-  in.get(w.kn);
-  in.get(w.ks);
-  in.get(w.mu);
-  in.get(w.force);
-  in.get(w.work);
-  in.get(w.touching);
-  in.get(w.shear);
-  in.get(w.near);
-  in.get(w.near_builds);
-  in.get(w.near_particles);
-  in.get(w.near_offset);
-}
+}  // namespace
+
+void save_wall(StateWriter& out, const PlaneWall& w) { wall_fields(out, w); }
+void load_wall(StateReader& in, PlaneWall& w) { wall_fields(in, w); }
 
 double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach) {
   const Vec3 previous = w.force;

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <type_traits>
 
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
@@ -457,51 +458,39 @@ std::uint64_t World::state_hash() const {
 
 bool World::counts_past_static() const { return params.fast_bonds && params.law_style->fast_path; }
 
-void World::save_state(StateWriter& out) const {
-  const Particles& p = particles;
-  for (const auto* a : {&p.x, &p.v, &p.omega, &p.f, &p.torque}) out.put(*a);
-  for (const auto* a : {&p.radius, &p.wall_radius, &p.mass, &p.inv_mass, &p.inv_inertia}) out.put(*a);
-  out.put(bonds);
-  out.put(contacts);
-  out.put(bond_state);
-  out.put(static_cast<std::uint64_t>(walls.size()));
-  for (const auto& w : walls) save_wall(out, w);
-  out.put(cylinders);
-  out.put(energy);
-  out.put(events);
-  out.put(time);
-  for (const std::int64_t c : {steps, exponent_bounded, rate_held, past_static, broken_tension, broken_shear,
-                               neighbour_builds, listed_passes, intact_list_builds, particles_lost})
-    out.put(c);
-  out.put(particles_awake);
-  out.put(verlet_.built_positions());
-  out.put(bond_dormant_);
+template <class Stream, class Self>
+void World::state_fields(Stream& s, Self& w) {
+  auto& p = w.particles;
+  for (auto* a : {&p.x, &p.v, &p.omega, &p.f, &p.torque}) s.io_same_size(*a, "particles");
+  for (auto* a : {&p.radius, &p.wall_radius, &p.mass, &p.inv_mass, &p.inv_inertia}) s.io_same_size(*a, "particles");
+  s.io_same_size(w.bonds, "bonds");
+  s.io(w.contacts);
+  s.io_same_size(w.bond_state, "bond states");
+  std::uint64_t n_walls = w.walls.size();
+  s.io(n_walls);
+  if (n_walls != w.walls.size())
+    throw StateStreamError("the stored world has " + std::to_string(n_walls) + " plane walls, this run " +
+                           std::to_string(w.walls.size()));
+  for (auto& wall : w.walls) {
+    if constexpr (std::is_const_v<Self>) save_wall(s, wall);
+    else load_wall(s, wall);
+  }
+  s.io_same_size(w.cylinders, "cylinder walls");
+  s.io(w.energy);
+  s.io(w.events);
+  s.io(w.time);
+  for (auto* c : {&w.steps, &w.exponent_bounded, &w.rate_held, &w.past_static, &w.broken_tension, &w.broken_shear,
+                  &w.neighbour_builds, &w.listed_passes, &w.intact_list_builds, &w.particles_lost})
+    s.io(*c);
+  s.io(w.particles_awake);
+  s.io(w.verlet_.built_positions());
+  s.io(w.bond_dormant_);
 }
 
+void World::save_state(StateWriter& out) const { state_fields(out, *this); }
+
 void World::load_state(StateReader& in) {
-  Particles& p = particles;
-  in.get_same_size(p.x, "particles");
-  for (auto* a : {&p.v, &p.omega, &p.f, &p.torque}) in.get_same_size(*a, "particles");
-  for (auto* a : {&p.radius, &p.wall_radius, &p.mass, &p.inv_mass, &p.inv_inertia}) in.get_same_size(*a, "particles");
-  in.get_same_size(bonds, "bonds");
-  in.get(contacts);
-  in.get_same_size(bond_state, "bond states");
-  std::uint64_t n_walls = 0;
-  in.get(n_walls);
-  if (n_walls != walls.size())
-    throw StateStreamError("the stored world has " + std::to_string(n_walls) + " plane walls, this run " +
-                           std::to_string(walls.size()));
-  for (auto& w : walls) load_wall(in, w);
-  in.get_same_size(cylinders, "cylinder walls");
-  in.get(energy);
-  in.get(events);
-  in.get(time);
-  for (std::int64_t* c : {&steps, &exponent_bounded, &rate_held, &past_static, &broken_tension, &broken_shear,
-                          &neighbour_builds, &listed_passes, &intact_list_builds, &particles_lost})
-    in.get(*c);
-  in.get(particles_awake);
-  in.get(verlet_.built_positions());
-  in.get(bond_dormant_);
+  state_fields(in, *this);
   // What depends on the arrays' addresses or on the last pass is made anew.
   segments_ = PassSegments{};
   intact_.clear();

@@ -224,6 +224,9 @@ class World {
   // plan, the timings in `profile`) is a cache or a measurement.
   void save_state(StateWriter& out) const;
   void load_state(StateReader& in);
+  // The fields both of them stream, in one list (Stream: StateWriter with a const Self, or StateReader).
+  template <class Stream, class Self>
+  static void state_fields(Stream& s, Self& world);
 
   // Brings the ledger's state terms (kinetic, elastic, wall work) up to the current state.
   void refresh_energy();

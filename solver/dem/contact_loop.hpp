@@ -191,7 +191,7 @@ void World::contact_pass() {
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
   rate_held += totals.held;
-  past_static += totals.past_static;
+  past_static += totals.past_static + totals.held;
   broken_tension += totals.tension;
   broken_shear += totals.shear;
   keep_intact_list(events_before);
@@ -341,13 +341,9 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
       else
         for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
     }
-  const std::size_t intact = intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0,
-                                                listed ? count : b1, listed, params.dt, params.rotation, speeds,
-                                                certify, s, 0);
-  // The kernel leaves `simple` 0 exactly for the intact bonds at or past a static strength.
-  std::int64_t past = 0;
-  for (std::size_t k = 0; k < intact; ++k) past += s.simple[k] == 0;
-  totals.past_static += past;
+  const std::size_t intact =
+      intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0, listed ? count : b1, listed, params.dt,
+                         params.rotation, speeds, certify, s, 0);
   if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
   return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
                 : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
@@ -492,6 +488,9 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
       if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
     }
     if (!entry || !simple[k]) {
+      // The kernel left `simple` 0 exactly for the intact bonds at or past a static strength; the
+      // certificate set it again for those it held (counted in totals.held).
+      totals.past_static += entry ? 1 : 0;
       flush();
       full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);
       continue;

@@ -45,7 +45,7 @@ struct LoopTotals {
   double released = 0.0;
   std::int64_t bounded = 0;
   std::int64_t held = 0;                                    // rate-certified bond-steps (World::rate_held)
-  std::int64_t past_static = 0;                             // intact bond-steps at or past a static strength
+  std::int64_t past_static = 0;  // intact bond-steps at or past a static strength that the full law took (not held)
   std::int64_t tension = 0, shear = 0;                      // bonds broken in this pass
   std::vector<BreakEvent>* events = nullptr;                // where breaks are recorded (never null in a pass)
   std::vector<std::pair<double, double>>* terms = nullptr;  // (friction, released); null: summed here

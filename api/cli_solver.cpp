@@ -206,6 +206,9 @@ int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
     options.static_strength_MPa = f.static_strength_MPa;
     options.packing_cache = f.packing_cache;
     options.start_folder = f.start_folder;
+    if (std::error_code ec; !f.start_folder.empty() && std::filesystem::exists(f.start_folder, ec) &&
+                            !std::filesystem::is_directory(f.start_folder, ec))
+      throw UsageError("--start-folder: '" + f.start_folder + "' is a file, expected a folder (made when missing)");
     if (f.threads > 1 && !solver::threads_available())
       throw UsageError("--threads: " + std::to_string(f.threads) +
                        ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");

@@ -53,6 +53,19 @@ TEST(CliInputs, SceneFolderIsAnInputError) {
       << r.err;
 }
 
+TEST(CliInputs, AStartFolderThatIsAFileIsAnInputError) {
+  TempDir dir;
+  write(dir.path / "s.json", R"({"type": "shpb_brazilian"})");
+  write(dir.path / "starts", "a file");
+  const Outcome r = shpb_cli({"run", (dir.path / "s.json").string(), "--out", (dir.path / "out").string(),
+                              "--start-folder", (dir.path / "starts").string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("--start-folder: '" + (dir.path / "starts").string() + "' is a file, expected a folder"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(dir.path / "out"));
+}
+
 // shpb convergence reads its scene file by the same rules as run: a folder or a FIFO is refused at
 // once (a FIFO would block the open forever), with exit 2.
 TEST(CliInputs, ConvergenceSceneFolderOrFifoIsAnInputError) {

@@ -3,7 +3,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <type_traits>
 
 #include "solver/dem/state_stream.hpp"
 
@@ -122,13 +121,8 @@ template <class Stream, class Self>
 void SplitBars::state_fields(Stream& s, Self& b) {
   b.incident_.state_fields(s, b.incident_);
   b.transmission_.state_fields(s, b.transmission_);
-  if constexpr (std::is_const_v<Self>) {
-    save_wall(s, b.face_a_);
-    save_wall(s, b.face_b_);
-  } else {
-    load_wall(s, b.face_a_);
-    load_wall(s, b.face_b_);
-  }
+  wall_state_fields(s, b.face_a_);
+  wall_state_fields(s, b.face_b_);
   for (auto* v : {&b.face_a_x0_, &b.face_b_x0_, &b.gauge_incident_x_, &b.gauge_transmission_x_, &b.applied_previous_,
                   &b.peak_face_b_, &b.failure_time_, &b.gauges_.t0_s, &b.gauges_.dt_s})
     s.io(*v);

@@ -106,6 +106,7 @@ class StateReader {
     get_same_size(values, what);
   }
   bool done() const { return at_ == end_; }
+  std::size_t remaining() const { return static_cast<std::size_t>(end_ - at_); }
 
  private:
   void need(std::size_t bytes, const char* what) const {

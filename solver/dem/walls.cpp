@@ -3,36 +3,9 @@
 
 #include <cmath>
 
-#include "solver/dem/state_stream.hpp"
 #include "solver/laws/contact_law.hpp"
 
 namespace shpb::solver {
-
-namespace {
-
-// A plane wall's fields, in the order save_wall writes them and load_wall reads them.
-template <class Stream, class Wall>
-void wall_fields(Stream& s, Wall& w) {
-  s.io(w.point);
-  s.io(w.normal);
-  s.io(w.velocity);
-  s.io(w.kn);
-  s.io(w.ks);
-  s.io(w.mu);
-  s.io(w.force);
-  s.io(w.work);
-  s.io(w.touching);
-  s.io(w.shear);
-  s.io(w.near);
-  s.io(w.near_builds);
-  s.io(w.near_particles);
-  s.io(w.near_offset);
-}
-
-}  // namespace
-
-void save_wall(StateWriter& out, const PlaneWall& w) { wall_fields(out, w); }
-void load_wall(StateReader& in, PlaneWall& w) { wall_fields(in, w); }
 
 double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach) {
   const Vec3 previous = w.force;

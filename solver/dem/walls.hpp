@@ -61,12 +61,26 @@ struct CylinderWall {
 // w.touching and advances w.work by the trapezoidal work of the step. Returns the spring energy lost
 // to Coulomb slip (J).
 // With `reach`, only the particles of w.near (made again when it no longer holds).
-class StateWriter;
-class StateReader;
-// A plane wall's whole state (World::save_state, SplitBars::save_state): geometry, springs, force
-// and work, the shear history and the near list.
-void save_wall(StateWriter& out, const PlaneWall& w);
-void load_wall(StateReader& in, PlaneWall& w);
+// A plane wall's whole state, for the state streams of World and SplitBars (dem/state_stream.hpp:
+// Stream a StateWriter with a const wall, or a StateReader): geometry, springs, force and work, the
+// shear history and the near list.
+template <class Stream, class Wall>
+void wall_state_fields(Stream& s, Wall& w) {
+  s.io(w.point);
+  s.io(w.normal);
+  s.io(w.velocity);
+  s.io(w.kn);
+  s.io(w.ks);
+  s.io(w.mu);
+  s.io(w.force);
+  s.io(w.work);
+  s.io(w.touching);
+  s.io(w.shear);
+  s.io(w.near);
+  s.io(w.near_builds);
+  s.io(w.near_particles);
+  s.io(w.near_offset);
+}
 
 double apply_plane_wall(PlaneWall& w, Particles& p, double dt, bool rotation, const WallReach* reach = nullptr);
 double plane_wall_energy(const PlaneWall& w, const Particles& p);

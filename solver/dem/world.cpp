@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstring>
 #include <sstream>
-#include <type_traits>
 
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
@@ -471,10 +470,7 @@ void World::state_fields(Stream& s, Self& w) {
   if (n_walls != w.walls.size())
     throw StateStreamError("the stored world has " + std::to_string(n_walls) + " plane walls, this run " +
                            std::to_string(w.walls.size()));
-  for (auto& wall : w.walls) {
-    if constexpr (std::is_const_v<Self>) save_wall(s, wall);
-    else load_wall(s, wall);
-  }
+  for (auto& wall : w.walls) wall_state_fields(s, wall);
   s.io_same_size(w.cylinders, "cylinder walls");
   s.io(w.energy);
   s.io(w.events);
@@ -493,7 +489,6 @@ void World::load_state(StateReader& in) {
   state_fields(in, *this);
   // What depends on the arrays' addresses or on the last pass is made anew.
   segments_ = PassSegments{};
-  intact_.clear();
   intact_stale_ = true;
   bond_front_ = BondFrontPrefetch{};
   drift_checked_step_ = -1;

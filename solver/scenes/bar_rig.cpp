@@ -190,8 +190,7 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec, const RunContext& 
   std::optional<SharedStart> recorder;
   if (!context.start_folder.empty() && !context.start_key.empty() && !s.output.snapshots &&
       world.counts_past_static()) {
-    std::string why;
-    if (SharedStart::restore(context.start_folder, context.start_key, world, bars, why)) {
+    if (SharedStart::restore(context.start_folder, context.start_key, world, bars)) {
       run.shared_start_s = world.time;
       run.shared_start_steps = world.steps;
     } else {

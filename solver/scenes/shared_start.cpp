@@ -32,42 +32,27 @@ fs::path SharedStart::file(const fs::path& folder, const std::string& key) {
   return folder / (hex64(fnv1a(key)) + ".start");
 }
 
-bool SharedStart::restore(const fs::path& folder, const std::string& key, World& world, SplitBars& bars,
-                          std::string& why) {
+bool SharedStart::restore(const fs::path& folder, const std::string& key, World& world, SplitBars& bars) {
   const fs::path path = file(folder, key);
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    why = "no shared start for this key yet";
-    return false;
-  }
+  if (!in) return false;  // none for this key yet
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (bytes.compare(0, kMagicBytes, kMagic) != 0) {
-    why = path.string() + " is not a shared start file";
-    return false;
-  }
+  if (bytes.compare(0, kMagicBytes, kMagic) != 0) return false;  // not a shared start file
   StateReader header(bytes.data() + kMagicBytes, bytes.size() - kMagicBytes);
   std::string stored_key;
   std::uint64_t size = 0, hash = 0;
-  std::size_t payload = 0;
   try {
     header.get(stored_key);
     header.get(size);
     header.get(hash);
-    payload = bytes.size() - size;
   } catch (const StateStreamError&) {
-    why = path.string() + " ends inside its header";
-    return false;
+    return false;  // it ends inside its header
   }
-  if (stored_key != key) {
-    why = path.string() + " holds another scene's or build's start";
-    return false;
-  }
-  if (size > bytes.size() || payload != kMagicBytes + 8 + stored_key.size() + 16 ||
-      hash_of(bytes.data() + payload, size) != hash) {
-    why = path.string() + " is incomplete or damaged (its state's size or hash does not match)";
-    return false;
-  }
-  StateReader state(bytes.data() + payload, size);
+  // Another scene's or build's start, or a state cut short, lengthened or damaged.
+  if (stored_key != key || size != header.remaining()) return false;
+  const char* const payload = bytes.data() + (bytes.size() - size);
+  if (hash_of(payload, size) != hash) return false;
+  StateReader state(payload, size);
   try {
     world.load_state(state);
     bars.load_state(state);
@@ -92,7 +77,6 @@ void SharedStart::before_step(const World& world, const SplitBars& bars) {
   copy_.clear();
   world.save_state(copy_);
   bars.save_state(copy_);
-  copy_time_ = world.time;
   have_copy_ = true;
 }
 
@@ -103,7 +87,7 @@ void SharedStart::after_step(const World& world) {
   copy_ = StateWriter{};
 }
 
-void SharedStart::write() {
+void SharedStart::write() const {
   std::error_code ec;
   fs::create_directories(folder_, ec);
   const fs::path path = file(folder_, key_);
@@ -129,7 +113,6 @@ void SharedStart::write() {
     fs::remove(tmp, ec);
     return;
   }
-  written_ = true;
   prune();
 }
 

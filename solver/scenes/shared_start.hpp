@@ -34,21 +34,18 @@ struct SharedStart {
   static std::filesystem::path file(const std::filesystem::path& folder, const std::string& key);
 
   // Loads the file of `key` into `world` and `bars` (made from the same scene, started). False, with
-  // the world and bars untouched and `why` set, when there is none or it is not this key's state of
+  // the world and bars untouched, when there is none, or it is not whole, or not this key's state of
   // this build. Throws StateStreamError if a file that passed those checks does not fit the world
   // (it is then removed).
-  static bool restore(const std::filesystem::path& folder, const std::string& key, World& world, SplitBars& bars,
-                      std::string& why);
+  static bool restore(const std::filesystem::path& folder, const std::string& key, World& world, SplitBars& bars);
 
   // The recording side: call before_step before each step and after_step after it.
   SharedStart(std::filesystem::path folder, std::string key) : folder_(std::move(folder)), key_(std::move(key)) {}
   void before_step(const World& world, const SplitBars& bars);
   void after_step(const World& world);
-  bool written() const { return written_; }
-  double written_time_s() const { return copy_time_; }
 
  private:
-  void write();
+  void write() const;
   void prune() const;
 
   std::filesystem::path folder_;
@@ -56,8 +53,6 @@ struct SharedStart {
   StateWriter copy_;
   bool have_copy_ = false;
   bool done_ = false;
-  bool written_ = false;
-  double copy_time_ = 0.0;
   std::int64_t awake_steps_ = 0;
 };
 

@@ -205,14 +205,15 @@ ScenePlan plan_scene(json scene, const FileAccess& files, const CostLimits& limi
   return plan;
 }
 
-std::string shared_start_key(const Scene& scene) {
+std::string shared_start_key(const Scene& scene, bool law_state_moves) {
   if (scene.kind->rig != TestRig::bars || build_identity().empty()) return "";
   json key = scene_to_json(scene);
   json& contact = key["contact"];
-  const bool rate = contact.value("beta_n", 0.0) != 0.0 || contact.value("beta_s", 0.0) != 0.0;
   contact.erase("beta_n");
   contact.erase("beta_s");
-  return json{{"scene", key}, {"rate_term", rate}, {"solver", kSolverVersion}, {"build", build_identity()}}.dump();
+  return json{
+      {"scene", key}, {"law_state_moves", law_state_moves}, {"solver", kSolverVersion}, {"build", build_identity()}}
+      .dump();
 }
 
 json run_scene(const json& scene, const RunOptions& options) {
@@ -235,7 +236,11 @@ json run_scene(const Scene& requested, const RunOptions& options) {
   RunContext context;
   if (!options.start_folder.empty()) {
     context.start_folder = options.start_folder;
-    context.start_key = shared_start_key(requested);
+    const bool moves = world.params.law_style->state_moves(world.params);
+    context.start_key = shared_start_key(requested, moves);
+    // A run whose law state stands still may also begin from the start of the runs whose state
+    // moves: the state it would have is the law's initial one (RunContext::start_key_moving).
+    if (!moves) context.start_key_moving = shared_start_key(requested, true);
   }
   RunRecord rec = run_kind(s, std::move(world), context);
   rec.packing = stats;

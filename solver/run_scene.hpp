@@ -75,8 +75,9 @@ struct RunOptions {
 };
 
 // The key of a scene's shared start: its canonical JSON without contact.beta_n and beta_s, whether
-// either is nonzero, and the build (build_identity); "" for a static scene or an unknown build.
-std::string shared_start_key(const Scene& scene);
+// its law state moves (LawStyle::state_moves: the filtered law's with a rate coefficient not zero),
+// and the build (build_identity); "" for a static scene or an unknown build.
+std::string shared_start_key(const Scene& scene, bool law_state_moves);
 
 nlohmann::json run_scene(const nlohmann::json& scene, const RunOptions& options);
 // The same on a scene already parsed (a resolved scene read back: the worker parses it once).

@@ -1,7 +1,9 @@
 // The shared start of an SHPB wave's runs (solver/scenes/shared_start.hpp): a run that begins from
 // the state an earlier run of the same scene with other rate coefficients stored is that run from
-// the beginning, to the bit, in every result field and every run.h5 dataset; a state of another key
-// (a zero rate term, another wave) is not taken, nor a damaged or foreign file.
+// the beginning, to the bit, in every result field and every run.h5 dataset; so is a run without a
+// rate term begun from the start of the runs with one. A start whose law state stood still (a zero
+// rate term) is not taken by a run with a rate term, nor a start of another wave, nor a damaged or
+// foreign file.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -30,10 +32,11 @@ json scene(const std::string& type, double beta_n, double beta_s) {
 }
 
 struct Dirs {
-  fs::path root = fs::temp_directory_path() /
-                  ("shpb_shared_start_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
-                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
-  Dirs() {
+  fs::path root;
+  explicit Dirs(const std::string& tag = "")
+      : root(fs::temp_directory_path() /
+             ("shpb_shared_start_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+              ::testing::UnitTest::GetInstance()->current_test_info()->name() + tag)) {
     fs::remove_all(root);
     fs::create_directories(root);
   }
@@ -114,7 +117,7 @@ TEST(SharedStart, ARunFromTheSharedStartIsThatRunFromTheBeginning) {
   }
 }
 
-TEST(SharedStart, AZeroRateTermOrAnotherWaveHasAStartOfItsOwn) {
+TEST(SharedStart, ARunWithARateTermTakesNoZeroRateStartNorAnotherWaves) {
   const Dirs d;
   run(scene("shpb_brazilian", 0, 0), d, "zero", true);
   ASSERT_EQ(start_files(d), 1u);
@@ -126,7 +129,40 @@ TEST(SharedStart, AZeroRateTermOrAnotherWaveHasAStartOfItsOwn) {
   EXPECT_FALSE(run(other, d, "wave2", true).contains("shared_start_us"));
   EXPECT_EQ(start_files(d), 3u);
   EXPECT_TRUE(run(scene("shpb_brazilian", 127000, 254000), d, "again", true).contains("shared_start_us"));
+  EXPECT_TRUE(run(scene("shpb_brazilian", 0, 0), d, "zero again", true).contains("shared_start_us"));
   EXPECT_EQ(start_files(d), 3u);
+}
+
+// A zero-rate run of the filtered law, whose filter state stands still, begins from the start a run
+// with a rate term stored (its filter state moved) and is that run from the beginning; under the
+// instantaneous law, which has no law state, runs with and without a rate term share one start
+// either way round.
+TEST(SharedStart, AZeroRateRunBeginsFromTheStartOfTheRunsWithARateTerm) {
+  const Dirs d;
+  run(scene("shpb_brazilian", 127000, 127000), d, "producer", true);
+  ASSERT_EQ(start_files(d), 1u);
+  const json alone = run(scene("shpb_brazilian", 0, 0), d, "alone", false);
+  const json shared = run(scene("shpb_brazilian", 0, 0), d, "shared", true);
+  ASSERT_TRUE(shared.contains("shared_start_steps"));
+  expect_same_result(alone, shared);
+  expect_same_datasets(d.root / "alone" / "run.h5", d.root / "shared" / "run.h5");
+  EXPECT_GT(alone["bonds_broken_tension"].get<std::int64_t>(), 0);
+  EXPECT_EQ(start_files(d), 1u);  // it stored none of its own
+
+  const auto instantaneous = [](double beta) {
+    json s = scene("shpb_brazilian", beta, beta);
+    s["contact"]["rate_velocity"] = "instantaneous";
+    return s;
+  };
+  const Dirs e("_instantaneous");
+  EXPECT_FALSE(run(instantaneous(0), e, "zero", true).contains("shared_start_us"));
+  ASSERT_EQ(start_files(e), 1u);
+  const json rate_alone = run(instantaneous(254000), e, "rate alone", false);
+  const json rate_shared = run(instantaneous(254000), e, "rate shared", true);
+  ASSERT_TRUE(rate_shared.contains("shared_start_steps"));
+  expect_same_result(rate_alone, rate_shared);
+  expect_same_datasets(e.root / "rate alone" / "run.h5", e.root / "rate shared" / "run.h5");
+  EXPECT_EQ(start_files(e), 1u);
 }
 
 TEST(SharedStart, ADamagedOrForeignFileIsNotLoadedAndTheRunStartsFromTheBeginning) {

@@ -16,6 +16,10 @@ const LawStyle& law_style() {
       L::keys(),
       L::kBondState,
       L::kFastPath,
+      [](const WorldParams& p) {
+        if constexpr (L::kBondState == 0) return false;
+        else return L::state_moves(L::params(p.law, p.law_options, p.dt));
+      },
       [](World& w) { w.contact_pass<L>(); },
       [](World& w) {
         const typename L::Params law = L::params(w.params.law, w.params.law_options, w.params.dt);

@@ -25,6 +25,9 @@ struct LawStyle {
   std::vector<LawKey> keys;                         // the law's scene keys beyond the common ones, in option order
   std::size_t bond_state = 0;                       // doubles of per-bond state (World::bond_state)
   bool fast_path = false;                           // L::kFastPath: intact bonds below strength as springs
+  // Whether the per-bond state advances under these parameters (a state and L::state_moves): a
+  // state that does not stays what init_bond_states made it (the filtered law at beta' = 0).
+  bool (*state_moves)(const WorldParams&) = nullptr;
   void (*contact_pass)(World&) = nullptr;           // every bond and contact: forces, breaks, totals
   void (*init_bond_states)(World&) = nullptr;       // World::bond_state for the current bonds
   double (*spring_energy)(const World&) = nullptr;  // stored in the bonds, then the contacts (J)

@@ -190,7 +190,13 @@ BarRun run_bars(const Scene& s, World& world, RunRecord& rec, const RunContext& 
   std::optional<SharedStart> recorder;
   if (!context.start_folder.empty() && !context.start_key.empty() && !s.output.snapshots &&
       world.counts_past_static()) {
-    if (SharedStart::restore(context.start_folder, context.start_key, world, bars)) {
+    bool restored = SharedStart::restore(context.start_folder, context.start_key, world, bars);
+    if (!restored && !context.start_key_moving.empty() &&
+        SharedStart::restore(context.start_folder, context.start_key_moving, world, bars)) {
+      world.params.law_style->init_bond_states(world);  // the state that stood still since each bond was made
+      restored = true;
+    }
+    if (restored) {
       run.shared_start_s = world.time;
       run.shared_start_steps = world.steps;
     } else {

@@ -7,8 +7,10 @@
 // step to `folder`/<key hash>.start. A later run with the same key loads it and steps on from there.
 //
 // The key (RunContext::start_key, made by run_scene.cpp) is the scene without its rate coefficients,
-// whether they are zero (a zero rate term leaves the filtered law's state still, so those runs
-// share only among themselves), and the identity of the solver build; the file repeats it, and
+// whether its law state moves (the filtered law's does not at beta' = 0: a run with a rate term
+// cannot begin from such a start, whose filter state is at rest, but a run without one can begin
+// from a start of the runs with one, resetting the law state: RunContext::start_key_moving), and
+// the identity of the solver build; the file repeats it, and
 // carries the byte count and FNV-1a hash of its state, so that a file of another scene, another
 // build or a torn write is not loaded (the run then starts from the beginning). The folder keeps
 // its most recently used files up to kFolderBytes.

@@ -236,6 +236,45 @@ TEST(Packing, PorosityMatchesMonteCarloReference) {
   }
 }
 
+// The lattice porosity by its definition, point by point: each point of the lattice inside the
+// cylinder (each axis summed c += h from the first point) asks every sphere whether it covers it.
+double lattice_porosity_by_points(const Packing& p, const SpecimenSpec& spec) {
+  const double R = 0.5 * spec.diameter, H = spec.thickness;
+  const double h = std::cbrt(std::numbers::pi * R * R * H / 2e6);
+  std::size_t inside = 0, solid = 0;
+  for (double z = -0.5 * H + 0.5 * h; z < 0.5 * H; z += h)
+    for (double y = -R + 0.5 * h; y < R; y += h)
+      for (double x = -R + 0.5 * h; x < R; x += h) {
+        if (x * x + y * y > R * R) continue;
+        ++inside;
+        const Vec3 point(x, y, z);
+        for (std::size_t q = 0; q < p.x.size(); ++q)
+          if (std::abs(p.x[q].x() - x) < p.radius[q] && (p.x[q] - point).squaredNorm() < p.radius[q] * p.radius[q]) {
+            ++solid;
+            break;
+          }
+      }
+  return 1.0 - static_cast<double>(solid) / static_cast<double>(inside);
+}
+
+// measure_packing's porosity (each sphere marks the points it covers) is the point-by-point count
+// exactly, on packings that overlap the cylinder's wall and on one moved off the axis, half out.
+TEST(Packing, LatticePorosityIsThePointByPointCountExactly) {
+  for (const double pressure : {kFastPressure, kPaperPressure}) {
+    const SpecimenSpec spec = small_spec(7, pressure);
+    Packing packing = generated(7, pressure).packing;
+    for (const bool moved : {false, true}) {
+      if (moved)
+        for (auto& x : packing.x) x += Vec3(0.4 * spec.diameter, 0.0, 0.3 * spec.thickness);
+      World w = bonded_world(packing, spec, table2_params());
+      PackingStats stats;
+      measure_packing(w, spec, stats);
+      EXPECT_EQ(stats.porosity, lattice_porosity_by_points(packing, spec)) << pressure << " Pa, moved " << moved;
+      if (moved) EXPECT_GT(stats.porosity, 0.5);  // more than half the cylinder left empty
+    }
+  }
+}
+
 TEST(Packing, PaperPressureGivesADenserBetterConnectedPacking) {
   const SpecimenSpec spec = small_spec(7, kPaperPressure);
   const Generated& fast = generated(7, kFastPressure);

@@ -3,11 +3,14 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cmath>
 #include <numbers>
 #include <random>
 #include <sstream>
 #include <stdexcept>
+#include <utility>
+#include <vector>
 
 namespace shpb::solver {
 
@@ -190,59 +193,70 @@ World bonded_world(const Packing& packing, const SpecimenSpec& spec, const World
 
 // Porosity of the nominal specimen cylinder by sampling a regular lattice of about 2e6 points
 // (exact for the union of overlapping spheres, unlike pairwise lens corrections, which fail where
-// three or more genesis overlaps meet): the fraction of points inside no sphere.
+// three or more genesis overlaps meet): the fraction of the points inside the cylinder that lie
+// inside no sphere. Each sphere marks the lattice points of its bounding box that it covers, with
+// the point test (x_q - point)^2 < r_q^2; the box is one point wider on each side than the sphere,
+// so no covered point is missed whatever the rounding. (Asking each point for a sphere that covers
+// it, through bins of spheres, gave the same count and took about 0.2 s a run at any resolution.)
 double lattice_porosity(const Particles& p, const SpecimenSpec& spec) {
   const double R = 0.5 * spec.diameter, H = spec.thickness;
   const double h = std::cbrt(std::numbers::pi * R * R * H / 2e6);
-  const double cell = 2.0 * p.max_radius();
-  const auto dim = [&](double extent) { return static_cast<long>(extent / cell) + 3; };
-  const long nx = dim(2 * R), ny = dim(2 * R), nz = dim(H);
-  std::vector<std::vector<std::size_t>> bins(static_cast<std::size_t>(nx * ny * nz));
-  const auto bin = [&](const Vec3& x, long& i, long& j, long& k) {
-    i = std::clamp(static_cast<long>((x.x() + R) / cell) + 1, 0L, nx - 1);
-    j = std::clamp(static_cast<long>((x.y() + R) / cell) + 1, 0L, ny - 1);
-    k = std::clamp(static_cast<long>((x.z() + 0.5 * H) / cell) + 1, 0L, nz - 1);
+  // Each axis's coordinates summed point by point (c += h), as the lattice is defined.
+  const auto axis = [h](double from, double to) {
+    std::vector<double> c;
+    for (double v = from + 0.5 * h; v < to; v += h) c.push_back(v);
+    return c;
+  };
+  const std::vector<double> xs = axis(-R, R), ys = axis(-R, R), zs = axis(-0.5 * H, 0.5 * H);
+  const std::size_t nx = xs.size(), ny = ys.size(), nz = zs.size();
+  std::vector<std::uint8_t> covered(nx * ny * nz, 0);
+  // The points of `c` within [lo, hi], widened by one on each side: indices [first, last).
+  const auto span = [](const std::vector<double>& c, double lo, double hi) {
+    const auto first = static_cast<std::size_t>(std::lower_bound(c.begin(), c.end(), lo) - c.begin());
+    const auto last = static_cast<std::size_t>(std::upper_bound(c.begin(), c.end(), hi) - c.begin());
+    return std::pair<std::size_t, std::size_t>{first > 0 ? first - 1 : 0, std::min(c.size(), last + 1)};
   };
   for (std::size_t q = 0; q < p.size(); ++q) {
-    long i, j, k;
-    bin(p.x[q], i, j, k);
-    bins[static_cast<std::size_t>((k * ny + j) * nx + i)].push_back(q);
+    const Vec3& x = p.x[q];
+    const double r = p.radius[q], r2 = r * r;
+    const auto [x0, x1] = span(xs, x.x() - r, x.x() + r);
+    const auto [y0, y1] = span(ys, x.y() - r, x.y() + r);
+    const auto [z0, z1] = span(zs, x.z() - r, x.z() + r);
+    for (std::size_t k = z0; k < z1; ++k)
+      for (std::size_t j = y0; j < y1; ++j) {
+        std::uint8_t* row = covered.data() + (k * ny + j) * nx;
+        for (std::size_t i = x0; i < x1; ++i)
+          if (!row[i] && (x - Vec3(xs[i], ys[j], zs[k])).squaredNorm() < r2) row[i] = 1;
+      }
   }
   std::size_t inside = 0, solid = 0;
-  for (double z = -0.5 * H + 0.5 * h; z < 0.5 * H; z += h)
-    for (double y = -R + 0.5 * h; y < R; y += h)
-      for (double x = -R + 0.5 * h; x < R; x += h) {
-        if (x * x + y * y > R * R) continue;
+  for (std::size_t k = 0; k < nz; ++k)
+    for (std::size_t j = 0; j < ny; ++j)
+      for (std::size_t i = 0; i < nx; ++i) {
+        if (xs[i] * xs[i] + ys[j] * ys[j] > R * R) continue;
         ++inside;
-        const Vec3 point(x, y, z);
-        long i, j, k;
-        bin(point, i, j, k);
-        bool hit = false;
-        for (long dk = -1; dk <= 1 && !hit; ++dk)
-          for (long dj = -1; dj <= 1 && !hit; ++dj)
-            for (long di = -1; di <= 1 && !hit; ++di) {
-              const long a = i + di, b = j + dj, c = k + dk;
-              if (a < 0 || b < 0 || c < 0 || a >= nx || b >= ny || c >= nz) continue;
-              for (std::size_t q : bins[static_cast<std::size_t>((c * ny + b) * nx + a)])
-                if ((p.x[q] - point).squaredNorm() < p.radius[q] * p.radius[q]) {
-                  hit = true;
-                  break;
-                }
-            }
-        solid += hit ? 1 : 0;
+        solid += covered[(k * ny + j) * nx + i];
       }
   return inside ? 1.0 - static_cast<double>(solid) / static_cast<double>(inside) : 0.0;
 }
 
-void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+namespace {
+
+void count_packing(const World& world, PackingStats& stats) {
   stats.particles = world.particles.size();
   stats.bonds = world.bonds.size();
   stats.coordination = world.coordination_number();
+}
+
+}  // namespace
+
+void measure_packing(const World& world, const SpecimenSpec& spec, PackingStats& stats) {
+  count_packing(world, stats);
   stats.porosity = lattice_porosity(world.particles, spec);
 }
 
 void measure_packing(const Packing& packing, const World& world, const SpecimenSpec& spec, PackingStats& stats) {
-  measure_packing(world, spec, stats);
+  count_packing(world, stats);
   Particles p;
   p.x = packing.x;
   p.radius = packing.radius;

@@ -240,7 +240,7 @@ json run_scene(const Scene& requested, const RunOptions& options) {
     context.start_key = shared_start_key(requested, moves);
     // A run whose law state stands still may also begin from the start of the runs whose state
     // moves: the state it would have is the law's initial one (RunContext::start_key_moving).
-    if (!moves) context.start_key_moving = shared_start_key(requested, true);
+    if (!moves && world.params.law_style->bond_state > 0) context.start_key_moving = shared_start_key(requested, true);
   }
   RunRecord rec = run_kind(s, std::move(world), context);
   rec.packing = stats;

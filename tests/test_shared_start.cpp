@@ -134,9 +134,10 @@ TEST(SharedStart, ARunWithARateTermTakesNoZeroRateStartNorAnotherWaves) {
 }
 
 // A zero-rate run of the filtered law, whose filter state stands still, begins from the start a run
-// with a rate term stored (its filter state moved) and is that run from the beginning; under the
-// instantaneous law, which has no law state, runs with and without a rate term share one start
-// either way round.
+// with a rate term stored (its filter state moved) and is that run from the beginning. (It puts its
+// filter state back to the initial one, which no result shows: at beta' = 0 the strength tests
+// multiply the filtered speeds by zero.) Under the instantaneous law, which has no law state, runs
+// with and without a rate term share one start either way round.
 TEST(SharedStart, AZeroRateRunBeginsFromTheStartOfTheRunsWithARateTerm) {
   const Dirs d;
   run(scene("shpb_brazilian", 127000, 127000), d, "producer", true);
@@ -154,15 +155,20 @@ TEST(SharedStart, AZeroRateRunBeginsFromTheStartOfTheRunsWithARateTerm) {
     s["contact"]["rate_velocity"] = "instantaneous";
     return s;
   };
-  const Dirs e("_instantaneous");
-  EXPECT_FALSE(run(instantaneous(0), e, "zero", true).contains("shared_start_us"));
-  ASSERT_EQ(start_files(e), 1u);
-  const json rate_alone = run(instantaneous(254000), e, "rate alone", false);
-  const json rate_shared = run(instantaneous(254000), e, "rate shared", true);
-  ASSERT_TRUE(rate_shared.contains("shared_start_steps"));
-  expect_same_result(rate_alone, rate_shared);
-  expect_same_datasets(e.root / "rate alone" / "run.h5", e.root / "rate shared" / "run.h5");
-  EXPECT_EQ(start_files(e), 1u);
+  for (const bool zero_first : {true, false}) {
+    SCOPED_TRACE(zero_first ? "instantaneous, beta' = 0 first" : "instantaneous, beta' > 0 first");
+    const Dirs e(zero_first ? "_instantaneous_zero" : "_instantaneous_rate");
+    const double first = zero_first ? 0.0 : 254000.0, second = zero_first ? 254000.0 : 0.0;
+    EXPECT_FALSE(run(instantaneous(first), e, "first", true).contains("shared_start_us"));
+    ASSERT_EQ(start_files(e), 1u);
+    const json second_alone = run(instantaneous(second), e, "second alone", false);
+    const json second_shared = run(instantaneous(second), e, "second shared", true);
+    ASSERT_TRUE(second_shared.contains("shared_start_steps"));
+    expect_same_result(second_alone, second_shared);
+    expect_same_datasets(e.root / "second alone" / "run.h5", e.root / "second shared" / "run.h5");
+    EXPECT_GT(second_alone["bonds_broken_tension"].get<std::int64_t>(), 0);
+    EXPECT_EQ(start_files(e), 1u);
+  }
 }
 
 TEST(SharedStart, ADamagedOrForeignFileIsNotLoadedAndTheRunStartsFromTheBeginning) {

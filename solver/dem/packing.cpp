@@ -196,8 +196,7 @@ World bonded_world(const Packing& packing, const SpecimenSpec& spec, const World
 // three or more genesis overlaps meet): the fraction of the points inside the cylinder that lie
 // inside no sphere. Each sphere marks the lattice points of its bounding box that it covers, with
 // the point test (x_q - point)^2 < r_q^2; the box is one point wider on each side than the sphere,
-// so no covered point is missed whatever the rounding. (Asking each point for a sphere that covers
-// it, through bins of spheres, gave the same count and took about 0.2 s a run at any resolution.)
+// so no covered point is missed whatever the rounding.
 double lattice_porosity(const Particles& p, const SpecimenSpec& spec) {
   const double R = 0.5 * spec.diameter, H = spec.thickness;
   const double h = std::cbrt(std::numbers::pi * R * R * H / 2e6);

@@ -24,7 +24,9 @@
 //   L::state_moves(params)             whether advance_bond_state can change the state with these
 //                                      parameters (false, only where it is a no-op: the fast path
 //                                      then neither computes the speeds for it nor calls it;
-//                                      LinearBond's answer, true, is what a law with state inherits)
+//                                      LinearBond's answer, true, is what a law with state inherits);
+//                                      not from params.dt: the shared start's key asks before the
+//                                      step is chosen
 //   L::evaluate(params, kin, history, state)
 //                                      one contact's step: forces, history update, break verdict
 //   L::spring_energy(params, stretch, fs, bonded), L::normal_force(params, stretch, bonded)

@@ -36,7 +36,8 @@ struct RunContext {
   // scene's key there ("" = the scene takes no part).
   std::filesystem::path start_folder;
   std::string start_key;
-  // For a run whose law state stands still (the filtered law at beta' = 0; "" otherwise): the key of
+  // For a run whose law has a per-bond state that stands still (the filtered law at beta' = 0; ""
+  // otherwise, and for a law without one, whose runs share one key): the key of
   // the same scene's runs whose law state moves, whose start this run may load too but never stores.
   // Until the first bond at a static strength both go through the same particles, bonds and bars,
   // and the still state is the law's initial one, which the run puts back after the load.

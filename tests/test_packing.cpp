@@ -270,7 +270,9 @@ TEST(Packing, LatticePorosityIsThePointByPointCountExactly) {
       PackingStats stats;
       measure_packing(w, spec, stats);
       EXPECT_EQ(stats.porosity, lattice_porosity_by_points(packing, spec)) << pressure << " Pa, moved " << moved;
-      if (moved) EXPECT_GT(stats.porosity, 0.5);  // more than half the cylinder left empty
+      if (moved) {
+        EXPECT_GT(stats.porosity, 0.5);  // more than half the cylinder left empty
+      }
     }
   }
 }

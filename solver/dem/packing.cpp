@@ -228,14 +228,15 @@ double lattice_porosity(const Particles& p, const SpecimenSpec& spec) {
           if (!row[i] && (x - Vec3(xs[i], ys[j], zs[k])).squaredNorm() < r2) row[i] = 1;
       }
   }
-  std::size_t inside = 0, solid = 0;
+  // The points inside the cylinder: those of the disk's (x, y) points, in every layer.
+  std::vector<std::size_t> disk;
+  for (std::size_t j = 0; j < ny; ++j)
+    for (std::size_t i = 0; i < nx; ++i)
+      if (!(xs[i] * xs[i] + ys[j] * ys[j] > R * R)) disk.push_back(j * nx + i);
+  const std::size_t inside = disk.size() * nz;
+  std::size_t solid = 0;
   for (std::size_t k = 0; k < nz; ++k)
-    for (std::size_t j = 0; j < ny; ++j)
-      for (std::size_t i = 0; i < nx; ++i) {
-        if (xs[i] * xs[i] + ys[j] * ys[j] > R * R) continue;
-        ++inside;
-        solid += covered[(k * ny + j) * nx + i];
-      }
+    for (const std::size_t d : disk) solid += covered[k * ny * nx + d];
   return inside ? 1.0 - static_cast<double>(solid) / static_cast<double>(inside) : 0.0;
 }
 

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <fstream>
 #include <iterator>
+#include <string_view>
 #include <system_error>
 #include <unistd.h>
 #include <vector>
@@ -19,12 +20,6 @@ namespace {
 
 constexpr char kMagic[] = "shpb shared start 1\n";
 constexpr std::size_t kMagicBytes = sizeof kMagic - 1;
-
-std::uint64_t hash_of(const char* data, std::size_t size) {
-  Fnv1a h;
-  h.add(data, size);
-  return h.value();
-}
 
 }  // namespace
 
@@ -51,7 +46,7 @@ bool SharedStart::restore(const fs::path& folder, const std::string& key, World&
   // Another scene's or build's start, or a state cut short, lengthened or damaged.
   if (stored_key != key || size != header.remaining()) return false;
   const char* const payload = bytes.data() + (bytes.size() - size);
-  if (hash_of(payload, size) != hash) return false;
+  if (fnv1a(std::string_view(payload, size)) != hash) return false;
   StateReader state(payload, size);
   try {
     world.load_state(state);
@@ -97,7 +92,7 @@ void SharedStart::write() const {
     StateWriter header;
     header.put(key_);
     header.put(static_cast<std::uint64_t>(copy_.bytes().size()));
-    header.put(hash_of(copy_.bytes().data(), copy_.bytes().size()));
+    header.put(fnv1a(copy_.bytes()));
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out.write(kMagic, static_cast<std::streamsize>(kMagicBytes));
     out.write(header.bytes().data(), static_cast<std::streamsize>(header.bytes().size()));

@@ -306,10 +306,12 @@ TEST(Energy, LocalDampingDissipatesAndTheLedgerCloses) {
 }
 
 // The end-of-step particle pass in SIMD lanes (particle_kernel.hpp) against the scalar loop it
-// replaced, written here as it was (Eigen expressions, the damping work added particle by
-// particle): every velocity, force and torque and the damping work bit for bit, with and without
-// damping and rotation, on random forces and velocities with exact zeros among them (sign 0).
-// A particle count that is not a multiple of the pass's block exercises the last partial block.
+// replaced, written here as it was (Eigen expressions): every velocity, force and torque bit for
+// bit, with and without damping and rotation, on random forces and velocities with exact zeros
+// among them (sign 0). The damping work bit for bit in the pass's order (blocks of 64 particles;
+// in a block, particle k's terms to lane k mod 8, the lanes joined pairwise), and within rounding
+// of the particle-by-particle sum. A particle count that is not a multiple of the block, nor of
+// the lanes, exercises the last partial block and its remainder.
 TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
   const World base = specimen(table2_law());
   std::mt19937_64 rng(21);
@@ -318,7 +320,8 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
     return std::abs(u) < 0.1 ? 0.0 : u;  // a tenth of the components exactly zero
   };
   Particles start = base.particles;
-  ASSERT_NE(start.size() % 64, 0u);
+  while (start.size() % 8 == 0) start.add(start.x[0] + Vec3(0.0, 0.0, 1e-3), start.radius[0], 2700.0);
+  ASSERT_NE(start.size() % 64 % 8, 0u);
   for (std::size_t i = 0; i < start.size(); ++i) {
     start.v[i] = 0.3 * Vec3(unit(), unit(), unit());
     start.omega[i] = (0.3 / start.radius[i]) * Vec3(unit(), unit(), unit());
@@ -329,7 +332,7 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
   for (double alpha : {0.0, 0.7})
     for (bool rotation : {false, true}) {
       Particles ref = start, simd = start;
-      double lost = 0.0;
+      std::vector<std::vector<double>> work(ref.size());  // each particle's terms, in the scalar loop's order
       auto sign = [](double v) { return static_cast<double>(v > 0.0) - static_cast<double>(v < 0.0); };
       for (std::size_t i = 0; i < ref.size(); ++i) {
         if (alpha > 0.0) {
@@ -337,17 +340,30 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
           for (int d = 0; d < 3; ++d) {
             const double fd = alpha * std::abs(ref.f[i][d]) * sign(ref.v[i][d]);
             ref.f[i][d] -= fd;
-            lost += fd * (ref.v[i][d] + hm * ref.f[i][d]) * dt;
+            work[i].push_back(fd * (ref.v[i][d] + hm * ref.f[i][d]) * dt);
             if (rotation) {
               const double w = ref.omega[i][d];
               const double td = alpha * std::abs(ref.torque[i][d]) * sign(w);
               ref.torque[i][d] -= td;
-              lost += td * (w + hi * ref.torque[i][d]) * dt;
+              work[i].push_back(td * (w + hi * ref.torque[i][d]) * dt);
             }
           }
         }
         ref.v[i] += (0.5 * dt * ref.inv_mass[i]) * ref.f[i];
         if (rotation) ref.omega[i] += (0.5 * dt * ref.inv_inertia[i]) * ref.torque[i];
+      }
+      double lost = 0.0, in_order = 0.0, magnitude = 0.0;
+      std::size_t terms = 0;
+      for (std::size_t b0 = 0; b0 < ref.size(); b0 += 64) {
+        double lane[8] = {};
+        for (std::size_t i = b0; i < std::min(ref.size(), b0 + 64); ++i)
+          for (const double term : work[i]) {
+            lane[(i - b0) % 8] += term;
+            in_order += term;
+            magnitude += std::abs(term);
+            ++terms;
+          }
+        lost += ((lane[0] + lane[1]) + (lane[2] + lane[3])) + ((lane[4] + lane[5]) + (lane[6] + lane[7]));
       }
       const KickTotals t = damp_kick_check(simd, alpha, dt, 0.5 * dt, rotation);
       SCOPED_TRACE(testing::Message() << "alpha " << alpha << ", rotation " << rotation);
@@ -356,8 +372,12 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
       EXPECT_EQ(simd.f, ref.f);
       EXPECT_EQ(simd.torque, ref.torque);
       EXPECT_EQ(t.lost, lost);  // exact: the same terms added in the same order
+      // The particle-by-particle sum differs by rounding only: each order of n terms rounds by at
+      // most (n - 1) eps sum |term|, so the two by twice that.
+      EXPECT_NEAR(t.lost, in_order, 2.0 * static_cast<double>(terms) * 0x1.0p-52 * magnitude);
       if (alpha > 0.0) {
         EXPECT_GT(t.lost, 0.0);  // damping forces oppose the velocity: positive work lost
+        EXPECT_NE(t.lost, in_order) << "the orders differ somewhere in the last bits, or the test sees nothing";
       }
       EXPECT_TRUE(std::isfinite(t.check));
     }

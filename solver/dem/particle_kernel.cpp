@@ -1,11 +1,10 @@
 // The per-particle passes of World::step (particle_kernel.hpp), each one loop in SIMD lanes
 // (`#pragma omp simd`, enabled by -fopenmp-simd like the bond kernel). In damp_kick_check a block
 // of particles goes through the lanes and leaves the damping work of each particle and component
-// in a buffer, which is then added to the total in particle order (component by component,
-// translation before rotation): the order of the scalar loop this replaced, so `lost` does not
-// change by a bit. The finite check's sum is a lane reduction: its value is never used, only
-// whether it is finite. Built with -ffp-contract=off like everything else: no operation is fused,
-// so each lane rounds as the scalar code did.
+// in a buffer, which is then summed in one fixed order (block_work), the same in any vector width.
+// The finite check's sum is a lane reduction: its value is never used, only whether it is finite.
+// Built with -ffp-contract=off like everything else: no operation is fused, so each lane rounds as
+// the scalar code did.
 #include "solver/dem/particle_kernel.hpp"
 
 #include <algorithm>
@@ -16,6 +15,25 @@ namespace shpb::solver {
 namespace {
 
 constexpr std::size_t kBlock = 64;  // particles per block: 64 x 6 terms, 3 kB of buffer
+constexpr std::ptrdiff_t kLanes = 8;  // independent sums of a block's damping work (block_work)
+
+// The damping work of one block of m particles: lane j of kLanes adds the terms of particles j,
+// j + kLanes, j + 2 kLanes, ... of the block, each particle's in the order of `term` (per component,
+// translation before rotation); the lanes are then joined pairwise. One chain of additions per lane
+// instead of one for the block, in an order that no vector width changes (each lane is added on
+// its own, and nothing is reassociated). The blocks' sums are added in block order.
+template <int kTerms>
+double block_work(const double (&term)[kTerms][kBlock], std::ptrdiff_t m) {
+  double lane[kLanes] = {};
+  const std::ptrdiff_t whole = m / kLanes * kLanes;
+  for (std::ptrdiff_t k0 = 0; k0 < whole; k0 += kLanes)
+    for (int c = 0; c < kTerms; ++c)
+#pragma omp simd
+      for (std::ptrdiff_t j = 0; j < kLanes; ++j) lane[j] += term[c][k0 + j];
+  for (std::ptrdiff_t k = whole; k < m; ++k)
+    for (int c = 0; c < kTerms; ++c) lane[k - whole] += term[c][k];
+  return ((lane[0] + lane[1]) + (lane[2] + lane[3])) + ((lane[4] + lane[5]) + (lane[6] + lane[7]));
+}
 
 template <bool kDamp, bool kRotation>
 KickTotals pass(Particles& p, double alpha, double dt, double half_dt, std::size_t begin, std::size_t n) {
@@ -69,9 +87,7 @@ KickTotals pass(Particles& p, double alpha, double dt, double half_dt, std::size
       }
       check += ((X[o] + X[o + 1]) + X[o + 2]) + ((v[0] + v[1]) + v[2]) + ((w[0] + w[1]) + w[2]);
     }
-    if constexpr (kDamp)
-      for (std::ptrdiff_t k = 0; k < m; ++k)
-        for (int c = 0; c < kTerms; ++c) lost += term[c][k];
+    if constexpr (kDamp) lost += block_work<kTerms>(term, m);
   }
   return KickTotals{check, lost};
 }

@@ -148,7 +148,7 @@ World::ParticleRanges World::particle_ranges() const {
 }
 
 // Damping, the second half kick and the finite check in one pass over the particles
-// (particle_kernel.hpp: SIMD lanes, the damping work summed in particle order).
+// (particle_kernel.hpp: SIMD lanes, the damping work summed in one fixed order).
 void World::damp_kick_and_check(double half_dt) {
   KickTotals t;
   if (params.threads > 1 && threads_available() && params.damping == 0.0) {

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <string>
 #include <tuple>
+#include <vector>
 
 #include "solver/dem/packing.hpp"
 #include "solver/dem/task_pool.hpp"
@@ -320,8 +321,8 @@ TEST(ParticlePass, DampedKickIsTheScalarLoopBitForBit) {
     return std::abs(u) < 0.1 ? 0.0 : u;  // a tenth of the components exactly zero
   };
   Particles start = base.particles;
+  // A count that is no multiple of the lanes (8), hence none of the block (64) either.
   while (start.size() % 8 == 0) start.add(start.x[0] + Vec3(0.0, 0.0, 1e-3), start.radius[0], 2700.0);
-  ASSERT_NE(start.size() % 64 % 8, 0u);
   for (std::size_t i = 0; i < start.size(); ++i) {
     start.v[i] = 0.3 * Vec3(unit(), unit(), unit());
     start.omega[i] = (0.3 / start.radius[i]) * Vec3(unit(), unit(), unit());

@@ -8,8 +8,9 @@
 # fresh data folder), a static UCS at resolution scale 3 (`shpb run --threads 1`, its wall_s; the
 # packing cached beforehand) and the 8x tile (`shpb bench --tile 2 --steps 400`).
 # PACKING (default paper.h5 in the current folder) is the paper specimen's genesis packing
-# (`shpb bench --packing FILE` writes it on the first run). WORK (default a temporary folder) keeps
-# each run's data folder and result, so that the numbers of the two builds can be compared after.
+# (`shpb bench --packing FILE` writes it on the first run). WORK (default a temporary folder; it
+# must not exist or be empty) keeps each run's data folder and result, so that the numbers of the
+# two builds can be compared after. Needs g++ and GNU time (/usr/bin/time).
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/../.." && pwd)
@@ -17,6 +18,9 @@ repo=$(cd "$here/../.." && pwd)
 rounds=$1; bins=("$2" "$3"); names=(old new)
 packing=${PACKING:-paper.h5}
 work=${WORK:-$(mktemp -d)}
+if [ -d "$work" ] && [ -n "$(ls -A "$work")" ]; then
+  echo "$0: WORK $work is not empty (each study needs a fresh data folder)" >&2; exit 2
+fi
 mkdir -p "$work"
 g++ -O2 -pthread "$here/core_latency.cpp" -o "$work/core_latency"
 printf '{"type": "static_ucs", "specimen": {"preset": "paper", "resolution_scale": 3, "seed": 1}}\n' > "$work/ucs3.json"
@@ -32,7 +36,8 @@ one() {
   trip=$("$work/core_latency" | awk '{print $3}')
   t2=$(ns "$b" bench --packing "$packing" --steps 1000 --threads 2 --json)
   /usr/bin/time -o "$work/quick-$n-$r.time" -f '%e %U' "$b" study run "$repo/studies/quick.json" \
-    --data "$work/quick-$n-$r" --workers 1 > "$work/quick-$n-$r.out" 2>&1
+    --data "$work/quick-$n-$r" --workers 1 > "$work/quick-$n-$r.out" 2>&1 ||
+    { cat "$work/quick-$n-$r.out" >&2; exit 1; }
   quick=$(cat "$work/quick-$n-$r.time")
   "$b" run "$work/ucs3.json" --out "$work/ucs-$n-$r" --threads 1 --packing-cache "$work/packings-$n" > /dev/null
   ucs=$(python3 -c "import json,sys; print(round(json.load(open(sys.argv[1]))['wall_s'], 3))" "$work/ucs-$n-$r/result.json")

@@ -24,6 +24,7 @@ constexpr std::ptrdiff_t kLanes = 8;  // independent sums of a block's damping w
 // its own, and nothing is reassociated). The blocks' sums are added in block order.
 template <int kTerms>
 double block_work(const double (&term)[kTerms][kBlock], std::ptrdiff_t m) {
+  static_assert(kLanes == 8, "the join below names eight lanes");
   double lane[kLanes] = {};
   const std::ptrdiff_t whole = m / kLanes * kLanes;
   for (std::ptrdiff_t k0 = 0; k0 < whole; k0 += kLanes)

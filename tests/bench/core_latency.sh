@@ -9,11 +9,11 @@ rounds=${1:-3}; shift || true
 bins=("$@"); [ ${#bins[@]} -gt 0 ] || bins=(build/api/shpb)
 packing=${PACKING:-paper.h5}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
-g++ -O2 -pthread "$here/core_latency.cpp" -o "$tmp/core_latency"
-ns() { "$@" | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["ns_per_contact_step"], 2))'; }
+source "$here/bench_lib.sh"
+build_core_latency "$tmp/core_latency"
 for r in $(seq 1 "$rounds"); do
   line="$(date +%H:%M:%S) load $(cut -d' ' -f1 /proc/loadavg) round_trip_ns $("$tmp/core_latency" | awk '{print $3}')"
-  for b in "${bins[@]}"; do line="$line | $(basename "$b") T2 $(ns "$b" bench --packing "$packing" --steps 1000 --threads 2 --json)"; done
-  line="$line | T1 $(ns "${bins[0]}" bench --packing "$packing" --steps 1000 --json)"
+  for b in "${bins[@]}"; do line="$line | $(basename "$b") T2 $(bench_ns "$b" bench --packing "$packing" --steps 1000 --threads 2 --json)"; done
+  line="$line | T1 $(bench_ns "${bins[0]}" bench --packing "$packing" --steps 1000 --json)"
   echo "$line round_trip_ns $("$tmp/core_latency" | awk '{print $3}')"
 done

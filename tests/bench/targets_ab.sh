@@ -22,9 +22,9 @@ if [ -d "$work" ] && [ -n "$(ls -A "$work")" ]; then
   echo "$0: WORK $work is not empty (each study needs a fresh data folder)" >&2; exit 2
 fi
 mkdir -p "$work"
-g++ -O2 -pthread "$here/core_latency.cpp" -o "$work/core_latency"
+source "$here/bench_lib.sh"
+build_core_latency "$work/core_latency"
 printf '{"type": "static_ucs", "specimen": {"preset": "paper", "resolution_scale": 3, "seed": 1}}\n' > "$work/ucs3.json"
-ns() { "$@" | python3 -c 'import json,sys; print(round(json.load(sys.stdin)["ns_per_contact_step"], 2))'; }
 for k in 0 1; do  # cache each build's packing of the UCS scene (not timed)
   "${bins[$k]}" run "$work/ucs3.json" --out "$work/ucs-warm-${names[$k]}" --threads 1 \
     --packing-cache "$work/packings-${names[$k]}" > /dev/null
@@ -32,16 +32,16 @@ done
 one() {
   local k=$1 r=$2 b=${bins[$1]} n=${names[$1]}
   local t1 t2 trip quick ucs tile
-  t1=$(ns "$b" bench --packing "$packing" --steps 2000 --json)
+  t1=$(bench_ns "$b" bench --packing "$packing" --steps 2000 --json)
   trip=$("$work/core_latency" | awk '{print $3}')
-  t2=$(ns "$b" bench --packing "$packing" --steps 1000 --threads 2 --json)
+  t2=$(bench_ns "$b" bench --packing "$packing" --steps 1000 --threads 2 --json)
   /usr/bin/time -o "$work/quick-$n-$r.time" -f '%e %U' "$b" study run "$repo/studies/quick.json" \
     --data "$work/quick-$n-$r" --workers 1 > "$work/quick-$n-$r.out" 2>&1 ||
     { cat "$work/quick-$n-$r.out" >&2; exit 1; }
   quick=$(cat "$work/quick-$n-$r.time")
   "$b" run "$work/ucs3.json" --out "$work/ucs-$n-$r" --threads 1 --packing-cache "$work/packings-$n" > /dev/null
   ucs=$(python3 -c "import json,sys; print(round(json.load(open(sys.argv[1]))['wall_s'], 3))" "$work/ucs-$n-$r/result.json")
-  tile=$(ns "$b" bench --packing "$packing" --tile 2 --steps 400 --json)
+  tile=$(bench_ns "$b" bench --packing "$packing" --tile 2 --steps 400 --json)
   echo "$(date +%H:%M:%S) $n round $r: T1 $t1 T2 $t2 ratio $(python3 -c "print(round($t1 / $t2, 3))")" \
     "round_trip_ns $trip | quick wall/user $quick s | ucs3 $ucs s | 8x $tile"
 }

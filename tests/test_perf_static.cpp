@@ -11,6 +11,7 @@
 
 #include <unistd.h>
 
+#include "solver/dem/bond_kernel.hpp"
 #include "solver/io/scene_json.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/scenes/platen_rig.hpp"
@@ -137,8 +138,10 @@ TEST(WorldMemory, TwoThreadScratchIsTwoBlocksAndTheBordersNotOneEntryPerBond) {
   ASSERT_GT(bonds, 20u * 128u);
   // The state holds at least the particle arrays and the bond records.
   EXPECT_GT(bytes[0], bonds * sizeof(Contact));
-  // Two threads add a 128-bond block each (at most 145 B per entry) and the segments' borders (a
-  // force and a torque for each bond or contact that reaches into a later segment: on this small
-  // specimen a larger share than at the paper's size), well below one 145 B entry per bond.
-  EXPECT_LE(bytes[1], bytes[0] + 2 * 128 * 145 + bonds * 145 / 3) << bytes[0] << " " << bonds;
+  // Two threads add a block of scratch each (BondScratch: 128 entries of 162 B) and the segments'
+  // borders (a force and a torque for each bond or contact that reaches into a later segment: on
+  // this small specimen a larger share than at the paper's size), well below one entry per bond.
+  constexpr std::size_t kEntry = sizeof(BondScratch) / BondScratch::kEntries;
+  static_assert(kEntry <= 162);
+  EXPECT_LE(bytes[1], bytes[0] + 2 * sizeof(BondScratch) + bonds * kEntry / 3) << bytes[0] << " " << bonds;
 }

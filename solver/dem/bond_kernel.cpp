@@ -6,73 +6,46 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
+#include <string>
 
 #include "solver/laws/linear_bond.hpp"
 
 namespace shpb::solver {
-
-void BondScratch::resize(std::size_t n, bool speeds) {
-  for (int d = 0; d < 3; ++d) {
-    force[d].resize(n);
-    torque_i[d].resize(n);
-    torque_j[d].resize(n);
-    shear[d].resize(n);
-  }
-  simple.resize(n);
-  normal.resize(n);
-  bond.resize(n);
-  pending.resize(n + kCertifyLanes);  // room for the contact loop's padding of its last block
-  index_i.resize(n);
-  index_j.resize(n);
-  delta0.resize(n);
-  if (speeds) {
-    speed_n.resize(n);
-    for (auto& v : speed_t) v.resize(n);
-  }
-}
-
-std::size_t BondScratch::bytes() const {
-  const auto of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  std::size_t n = of(simple) + of(normal) + of(index_i) + of(index_j) + of(bond) + of(delta0) + of(speed_n) +
-                  of(pending) + of(pending_state);
-  for (int d = 0; d < 3; ++d) n += of(force[d]) + of(torque_i[d]) + of(torque_j[d]) + of(shear[d]) + of(speed_t[d]);
-  return n;
-}
 
 namespace {
 
 // kListed: bonds list[begin], ..., list[end - 1] instead of bonds begin, ..., end - 1.
 template <bool kRotation, bool kSpeeds, bool kCertify, bool kListed = false>
 std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
-                                    std::size_t end, double dt, BondScratch& s, std::size_t offset,
-                                    const std::int32_t* list) {
+                                    std::size_t end, double dt, BondScratch& s, const std::int32_t* list) {
   const double* X = p.x.data()->data();
   const double* V = p.v.data()->data();
   const double* W = p.omega.data()->data();
   const double* R = p.radius.data();
   const ContactLaw springs = law;  // a local copy: the stores below cannot alias it
   const double ks_dt = law.ks * dt, nb = law.nb, sb2 = law.sb * law.sb;
-  auto at = [offset](std::vector<double>& v) { return v.data() + offset; };
-  double *F0 = at(s.force[0]), *F1 = at(s.force[1]), *F2 = at(s.force[2]);
-  double *A0 = at(s.torque_i[0]), *A1 = at(s.torque_i[1]), *A2 = at(s.torque_i[2]);
-  double *B0 = at(s.torque_j[0]), *B1 = at(s.torque_j[1]), *B2 = at(s.torque_j[2]);
-  double *S0 = at(s.shear[0]), *S1 = at(s.shear[1]), *S2 = at(s.shear[2]);
-  std::uint8_t* simple = s.simple.data() + offset;
-  double* FN = at(s.normal);
+  // Each scratch array through its own pointer (the SIMD loop addressed from &s is 15-20 % slower).
+  double *F0 = s.force[0], *F1 = s.force[1], *F2 = s.force[2];
+  double *A0 = s.torque_i[0], *A1 = s.torque_i[1], *A2 = s.torque_i[2];
+  double *B0 = s.torque_j[0], *B1 = s.torque_j[1], *B2 = s.torque_j[2];
+  double *S0 = s.shear[0], *S1 = s.shear[1], *S2 = s.shear[2];
+  std::uint8_t* simple = s.simple;
+  double* FN = s.normal;
   double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
   if constexpr (kSpeeds) {
-    VN = at(s.speed_n);
-    T0 = at(s.speed_t[0]);
-    T1 = at(s.speed_t[1]);
-    T2 = at(s.speed_t[2]);
+    VN = s.speed_n;
+    T0 = s.speed_t[0];
+    T1 = s.speed_t[1];
+    T2 = s.speed_t[2];
   }
   // The intact bonds' fields, copied to flat arrays in bond order (the vectoriser does not gather
   // from the 48-byte Contact records, and broken bonds need no lane); the shear output arrays hold
   // the old shear force until the kernel overwrites it.
-  std::int32_t* I = s.index_i.data() + offset;
-  std::int32_t* J = s.index_j.data() + offset;
-  std::int32_t* Bi = s.bond.data() + offset;
-  double* D0 = at(s.delta0);
+  std::int32_t* I = s.index_i;
+  std::int32_t* J = s.index_j;
+  std::int32_t* Bi = s.bond;
+  double* D0 = s.delta0;
   std::ptrdiff_t n = 0;
   for (std::size_t t = begin; t < end; ++t) {
     std::size_t b = t;
@@ -155,9 +128,9 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
 
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                                std::size_t end, const std::int32_t* list, double dt, bool rotation, bool speeds,
-                               bool certify, BondScratch& scratch, std::size_t offset) {
+                               bool certify, BondScratch& scratch) {
   using Impl = std::size_t (*)(const ContactLaw&, const Particles&, const Contact*, std::size_t, std::size_t, double,
-                               BondScratch&, std::size_t, const std::int32_t*);
+                               BondScratch&, const std::int32_t*);
   static constexpr Impl kImpl[16] = {
       intact_bond_forces_impl<false, false, false>,      intact_bond_forces_impl<false, false, true>,
       intact_bond_forces_impl<false, true, false>,       intact_bond_forces_impl<false, true, true>,
@@ -168,13 +141,16 @@ std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const 
       intact_bond_forces_impl<true, false, false, true>,  intact_bond_forces_impl<true, false, true, true>,
       intact_bond_forces_impl<true, true, false, true>,   intact_bond_forces_impl<true, true, true, true>};
   const int variant = (list ? 8 : 0) + (rotation ? 4 : 0) + (speeds ? 2 : 0) + (certify ? 1 : 0);
-  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, offset, list);
+  if (end - begin > BondScratch::kEntries)
+    throw std::logic_error("intact_bond_forces: " + std::to_string(end - begin) + " bonds for a scratch block of " +
+                           std::to_string(BondScratch::kEntries));
+  return kImpl[variant](law, p, bonds, begin, end, dt, scratch, list);
 }
 
 std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,
                                       const std::int32_t* list, std::size_t count, double dt, bool rotation,
                                       BondScratch& scratch) {
-  return intact_bond_forces(law, p, bonds, 0, count, list, dt, rotation, false, false, scratch, 0);
+  return intact_bond_forces(law, p, bonds, 0, count, list, dt, rotation, false, false, scratch);
 }
 
 namespace {

@@ -26,37 +26,43 @@ namespace shpb::solver {
 // The contact loop's rate certificate pads its list of bonds to a multiple of this (AVX-512 doubles).
 constexpr std::size_t kCertifyLanes = 8;
 
-// Per-bond results of a range of bonds, structure of arrays (component-major).
-struct BondScratch {
-  std::vector<double> force[3];                      // on j (N); on i it is the negative
-  std::vector<double> torque_i[3];                   // subtracted from particle i's torque (N m)
-  std::vector<double> torque_j[3];                   // subtracted from particle j's torque (N m)
-  std::vector<double> shear[3];                      // the bond's new shear force (N)
-  std::vector<std::uint8_t> simple;                  // 1: a plain spring pair this step (0: the full law decides)
-  std::vector<double> normal;                        // the normal spring force fn (N, compression positive)
-  std::vector<std::int32_t> index_i, index_j, bond;  // the kernel's copies of the bonds' fields, the bond's index
-  std::vector<double> delta0;
-  std::vector<double> speed_n, speed_t[3];  // relative speeds (m/s), only when asked for
-  std::vector<std::int32_t> pending;        // the contact loop's list of entries to certify (+ kCertifyLanes)
-  std::vector<double> pending_state;        // and their law state, by component
+// Per-bond results of one block of at most kEntries bonds, structure of arrays (component-major),
+// in one fixed-size record: each array sits at a constant offset from the record, so the kernel and
+// the scatter reach all of them from one register. (With one vector per array they held two dozen
+// pointers, more than the registers, and reloaded them from the stack for every bond.)
+struct alignas(64) BondScratch {
+  static constexpr std::size_t kEntries = 128;
 
-  void resize(std::size_t n, bool speeds = false);
-  std::size_t size() const { return simple.size(); }
-  std::size_t bytes() const;  // heap bytes held (vector capacities)
+  double force[3][kEntries] = {};     // on j (N); on i it is the negative
+  double torque_i[3][kEntries] = {};  // subtracted from particle i's torque (N m)
+  double torque_j[3][kEntries] = {};  // subtracted from particle j's torque (N m)
+  double shear[3][kEntries] = {};     // the bond's new shear force (N)
+  double normal[kEntries] = {};       // the normal spring force fn (N, compression positive)
+  double delta0[kEntries] = {};       // the kernel's copy of the bonds' field
+  double speed_n[kEntries] = {};      // relative speeds (m/s), only when asked for
+  double speed_t[3][kEntries] = {};
+  std::int32_t index_i[kEntries] = {};  // the kernel's copies of the bonds' fields
+  std::int32_t index_j[kEntries] = {};
+  std::int32_t bond[kEntries] = {};                     // the entry's bond index
+  std::int32_t pending[kEntries + kCertifyLanes] = {};  // the contact loop's entries to certify, padded
+  std::uint8_t simple[kEntries] = {};                   // 1: a plain spring pair this step (0: the full law decides)
+  std::vector<double> pending_state;                    // the pending entries' law state, by component
+
+  std::size_t bytes() const { return sizeof(BondScratch) + pending_state.capacity() * sizeof(double); }
 };
 
 // Evaluates the intact bonds among [begin, end) (with `list`: among bonds list[begin], ...,
-// list[end - 1], in that order) as springs into scratch entries offset, offset + 1, ... in that
-// order (broken bonds take no entry); with `speeds` also their v_n and v_t (the scratch was resized
-// with speeds); with `certify` also their normal force, for the contact loop's rate certificate;
-// with `certify` or `list` each entry's bond index (scratch.bond). `simple` says whether the bond is below both
-// static strengths. Pure: reads the particles and the bonds, writes only the scratch. Returns the
-// number of entries.
+// list[end - 1], in that order), at most BondScratch::kEntries of them, as springs into scratch
+// entries 0, 1, ... in that order (broken bonds take no entry); with `speeds` also their v_n and
+// v_t; with `certify` also their normal force, for the contact loop's rate certificate; with
+// `certify` or `list` each entry's bond index (scratch.bond). `simple` says whether the bond is
+// below both static strengths. Pure: reads the particles and the bonds, writes only the scratch.
+// Returns the number of entries.
 std::size_t intact_bond_forces(const ContactLaw& law, const Particles& p, const Contact* bonds, std::size_t begin,
                                std::size_t end, const std::int32_t* list, double dt, bool rotation, bool speeds,
-                               bool certify, BondScratch& scratch, std::size_t offset);
+                               bool certify, BondScratch& scratch);
 
-// The same for bonds list[0], ..., list[count - 1] into entries 0, 1, ... (no speeds, no certificate).
+// The same for bonds list[0], ..., list[count - 1] (no speeds, no certificate).
 std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p, const Contact* bonds,
                                       const std::int32_t* list, std::size_t count, double dt, bool rotation,
                                       BondScratch& scratch);

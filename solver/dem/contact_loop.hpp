@@ -23,7 +23,7 @@ namespace shpb::solver {
 
 namespace loop {
 
-constexpr std::size_t kBondBlock = 128;  // bonds per fast-path block: 13 kB of scratch
+constexpr std::size_t kBondBlock = BondScratch::kEntries;  // bonds per fast-path block: 21 kB of scratch
 
 // The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list,
 // sorted): blocks of up to kBondBlock of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for
@@ -177,7 +177,6 @@ void World::contact_pass() {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
-    reserve_bond_scratch(loop::kBondBlock, speeds);
     // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
     const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
     if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, hint))
@@ -216,8 +215,6 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   TaskPool& pool = task_pool();
   const auto threads = static_cast<std::size_t>(pool.workers());
   if (thread_scratch_.size() < threads) thread_scratch_.resize(threads);
-  for (auto& sc : thread_scratch_)
-    if (sc.size() < kBondBlock || (speeds && sc.speed_n.size() < kBondBlock)) sc.resize(kBondBlock, speeds);
   const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
   const std::vector<std::int32_t>* const intact = intact_list();  // null: blocks of bond indices
   // The border: earlier segments' bonds and contacts on this segment's particles, on copies.
@@ -343,7 +340,7 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
     }
   const std::size_t intact =
       intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0, listed ? count : b1, listed, params.dt,
-                         params.rotation, speeds, certify, s, 0);
+                         params.rotation, speeds, certify, s);
   if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
   return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
                 : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
@@ -371,8 +368,8 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
   // A local copy: the list's int stores could alias the law's fields as far as the compiler knows,
   // and a reload inside the loop keeps it scalar.
   const typename L::Params law = law_in;
-  std::uint8_t* const simple = s.simple.data();
-  std::int32_t* const pending = s.pending.data() + first;
+  std::uint8_t* const simple = s.simple;
+  std::int32_t* const pending = s.pending + first;
   std::size_t m = 0;
   for (std::size_t k = first; k < first + count; ++k) {  // branch-free: the flags are unpredictable
     pending[m] = static_cast<std::int32_t>(k);
@@ -384,16 +381,16 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
   // loop's scalar remainder).
   const std::size_t padded = (m + kCertifyLanes - 1) / kCertifyLanes * kCertifyLanes;
   for (std::size_t t = m; t < padded; ++t) pending[t] = pending[m - 1];
-  const double *FN = s.normal.data(), *VN = s.speed_n.data();
-  const double *T0 = s.speed_t[0].data(), *T1 = s.speed_t[1].data(), *T2 = s.speed_t[2].data();
-  const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
+  const double *FN = s.normal, *VN = s.speed_n;
+  const double *T0 = s.speed_t[0], *T1 = s.speed_t[1], *T2 = s.speed_t[2];
+  const double *S0 = s.shear[0], *S1 = s.shear[1], *S2 = s.shear[2];
   // The pending bonds' law state, copied to columns (component c of list entry t at
   // c * padded + t): the vectoriser does not gather from the bonds' interleaved records.
   constexpr std::size_t kState = L::kBondState;
   if (s.pending_state.size() < kState * padded) s.pending_state.resize(kState * padded);
   double* const state = s.pending_state.data();
   if constexpr (kState > 0) {
-    const std::int32_t* const bond = s.bond.data();
+    const std::int32_t* const bond = s.bond;
     for (std::size_t t = 0; t < padded; ++t) {
       const double* from = bond_state.data() + static_cast<std::size_t>(bond[pending[t]]) * kState;
       for (std::size_t c = 0; c < kState; ++c) state[c * padded + t] = from[c];
@@ -438,22 +435,10 @@ void World::certify_rate_holds(std::size_t first, std::size_t count, const typen
 template <class L, bool kSegment, bool kListed>
 bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                           LoopTotals& totals, const BondScratch& s, std::int32_t j_end) {
-  // Raw pointers in locals: through the vectors' members the compiler would reload every data
-  // pointer after each store of a force, since a double store might alias them.
-  const double *F0 = s.force[0].data(), *F1 = s.force[1].data(), *F2 = s.force[2].data();
-  const double *A0 = s.torque_i[0].data(), *A1 = s.torque_i[1].data(), *A2 = s.torque_i[2].data();
-  const double *B0 = s.torque_j[0].data(), *B1 = s.torque_j[1].data(), *B2 = s.torque_j[2].data();
-  const double *S0 = s.shear[0].data(), *S1 = s.shear[1].data(), *S2 = s.shear[2].data();
-  const std::uint8_t* simple = s.simple.data();
-  const std::int32_t* entry_bond = s.bond.data();
-  const double *VN = nullptr, *T0 = nullptr, *T1 = nullptr, *T2 = nullptr;
+  // The scratch arrays as s.array[k], all from the one register that holds &s; the particles' and
+  // the bonds' data pointers in locals (through the vectors' members the compiler would reload them
+  // after each store of a force, since a double store might alias them).
   const bool advance = loop::state_advances<L>(law);  // then the kernel handed back the speeds
-  if (advance) {
-    VN = s.speed_n.data();
-    T0 = s.speed_t[0].data();
-    T1 = s.speed_t[1].data();
-    T2 = s.speed_t[2].data();
-  }
   Vec3* const f = particles.f.data();
   Vec3* const torque = particles.torque.data();
   Contact* const bond = bonds.data();
@@ -476,7 +461,7 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
     // (intact_list()) has no entry either, and the full law applies it.
     bool entry = c.h.bonded;
     if constexpr (kListed) {
-      entry = entry && next < entries && entry_bond[next] == static_cast<std::int32_t>(b);
+      entry = entry && next < entries && s.bond[next] == static_cast<std::int32_t>(b);
       missed |= c.h.bonded && !entry;
     }
     const std::size_t k = entry ? next++ : next;
@@ -487,7 +472,7 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
       const double dist2 = (particles.x[c.j] - particles.x[c.i]).squaredNorm();
       if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
     }
-    if (!entry || !simple[k]) {
+    if (!entry || !s.simple[k]) {
       // The kernel left `simple` 0 exactly for the intact bonds at or past a static strength; the
       // certificate set it again for those it held (counted in totals.held).
       totals.past_static += entry ? 1 : 0;
@@ -496,21 +481,23 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
       continue;
     }
     if constexpr (L::kBondState > 0)
-      if (advance) L::advance_bond_state(law, &bond_state[b * L::kBondState], VN[k], Vec3(T0[k], T1[k], T2[k]));
-    c.h.fs = Vec3(S0[k], S1[k], S2[k]);
+      if (advance)
+        L::advance_bond_state(law, &bond_state[b * L::kBondState], s.speed_n[k],
+                              Vec3(s.speed_t[0][k], s.speed_t[1][k], s.speed_t[2][k]));
+    c.h.fs = Vec3(s.shear[0][k], s.shear[1][k], s.shear[2][k]);
     if (c.i != run_i) {
       flush();
       run_i = c.i;
       fi = f[run_i];
       if (rotation) ti = torque[run_i];
     }
-    const Vec3 force(F0[k], F1[k], F2[k]);
+    const Vec3 force(s.force[0][k], s.force[1][k], s.force[2][k]);
     const bool to_j = !kSegment || c.j < j_end;
     if (to_j) f[c.j] += force;
     fi -= force;
     if (rotation) {
-      ti -= Vec3(A0[k], A1[k], A2[k]);
-      if (to_j) torque[c.j] -= Vec3(B0[k], B1[k], B2[k]);
+      ti -= Vec3(s.torque_i[0][k], s.torque_i[1][k], s.torque_i[2][k]);
+      if (to_j) torque[c.j] -= Vec3(s.torque_j[0][k], s.torque_j[1][k], s.torque_j[2][k]);
     }
   }
   flush();

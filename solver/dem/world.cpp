@@ -233,11 +233,6 @@ void World::update_neighbours() {
 
 void World::compute_contact_forces() { params.law_style->contact_pass(*this); }
 
-void World::reserve_bond_scratch(std::size_t entries, bool speeds) {
-  if (bond_scratch_.size() < entries || (speeds && bond_scratch_.speed_n.size() < entries))
-    bond_scratch_.resize(std::max(entries, bond_scratch_.size()), speeds);
-}
-
 // Cuts the particles into `count` contiguous segments of about equal bond counts and finds each
 // segment's own bonds and contacts and its border (PassSegments). Made again at every neighbour
 // build (the contacts change) and whenever the arrays it was made for change.

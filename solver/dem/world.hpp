@@ -296,7 +296,6 @@ class World {
   };
   ParticleRanges particle_ranges() const;
   TaskPool& task_pool();  // params.threads workers, made on first use
-  void reserve_bond_scratch(std::size_t entries, bool speeds);
 
   VerletTracker verlet_;
   BondScratch bond_scratch_;

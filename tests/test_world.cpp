@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <cstdint>
 #include <random>
 #include <regex>
@@ -17,6 +18,7 @@
 #include <tuple>
 #include <vector>
 
+#include "solver/dem/bond_kernel.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/dem/task_pool.hpp"
 #include "solver/dem/particle_kernel.hpp"
@@ -574,6 +576,30 @@ TEST(RateCertificate, ExtremeRateCountsTheClippedExponentsLikeTheFullLaw) {
 // Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build
 // (World::update_neighbours): a specimen shattered at tens of m/s has many, and its trajectory is the
 // full law's, which evaluates every bond every step.
+// The kernel writes into one fixed-size scratch record: a full record's bonds take one entry each,
+// and a range of more bonds than the record holds is refused with both counts, not written past it.
+TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
+  World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+  start_with_step(w, 0.8);
+  constexpr std::size_t kFull = BondScratch::kEntries;
+  ASSERT_GT(w.bonds.size(), kFull);
+  std::size_t intact = 0;
+  for (std::size_t b = 0; b < kFull; ++b) intact += w.bonds[b].h.bonded ? 1 : 0;
+  ASSERT_EQ(intact, kFull) << "a fresh specimen: every bond intact";
+  auto scratch = std::make_unique<BondScratch>();
+  EXPECT_EQ(intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, kFull, nullptr, w.params.dt, true, true,
+                               true, *scratch),
+            kFull);
+  EXPECT_EQ(scratch->bond[kFull - 1], static_cast<std::int32_t>(kFull - 1));
+  try {
+    intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, kFull + 1, nullptr, w.params.dt, true, false,
+                       false, *scratch);
+    ADD_FAILURE() << "a range of " << kFull + 1 << " bonds was accepted";
+  } catch (const std::logic_error& e) {
+    EXPECT_NE(std::string(e.what()).find("129 bonds for a scratch block of 128"), std::string::npos) << e.what();
+  }
+}
+
 TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
   auto run = [](bool fast) {
     World w = specimen(table2_law());

@@ -138,10 +138,9 @@ TEST(WorldMemory, TwoThreadScratchIsTwoBlocksAndTheBordersNotOneEntryPerBond) {
   ASSERT_GT(bonds, 20u * 128u);
   // The state holds at least the particle arrays and the bond records.
   EXPECT_GT(bytes[0], bonds * sizeof(Contact));
-  // Two threads add a block of scratch each (BondScratch: 128 entries of 162 B) and the segments'
-  // borders (a force and a torque for each bond or contact that reaches into a later segment: on
-  // this small specimen a larger share than at the paper's size), well below one entry per bond.
-  constexpr std::size_t kEntry = sizeof(BondScratch) / BondScratch::kEntries;
-  static_assert(kEntry <= 162);
-  EXPECT_LE(bytes[1], bytes[0] + 2 * sizeof(BondScratch) + bonds * kEntry / 3) << bytes[0] << " " << bonds;
+  // Two threads add a scratch record each (BondScratch) and the segments' borders: a force and a
+  // torque (JSideForce) for each bond or contact that reaches into a later segment (on this small
+  // specimen a larger share than at the paper's size), well below one per bond: at most a third.
+  const std::size_t borders = bytes[1] - std::min(bytes[1], bytes[0] + 2 * sizeof(BondScratch));
+  EXPECT_LE(borders, bonds * sizeof(JSideForce) / 3) << borders << " bytes of borders for " << bonds << " bonds";
 }

@@ -573,9 +573,6 @@ TEST(RateCertificate, ExtremeRateCountsTheClippedExponentsLikeTheFullLaw) {
   EXPECT_EQ(fast.state_hash(), full.state_hash());
 }
 
-// Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build
-// (World::update_neighbours): a specimen shattered at tens of m/s has many, and its trajectory is the
-// full law's, which evaluates every bond every step.
 // The kernel writes into one fixed-size scratch record: a full record's bonds take one entry each,
 // and a range of more bonds than the record holds is refused with both counts, not written past it.
 TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
@@ -596,10 +593,14 @@ TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
                        false, *scratch);
     ADD_FAILURE() << "a range of " << kFull + 1 << " bonds was accepted";
   } catch (const std::logic_error& e) {
-    EXPECT_NE(std::string(e.what()).find("129 bonds for a scratch block of 128"), std::string::npos) << e.what();
+    const std::string expected = std::to_string(kFull + 1) + " bonds for a scratch block of " + std::to_string(kFull);
+    EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
   }
 }
 
+// Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build
+// (World::update_neighbours): a specimen shattered at tens of m/s has many, and its trajectory is the
+// full law's, which evaluates every bond every step.
 TEST(BondFastPath, DormantBrokenBondsAreSkippedWithoutChangingTheTrajectory) {
   auto run = [](bool fast) {
     World w = specimen(table2_law());

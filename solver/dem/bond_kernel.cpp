@@ -25,7 +25,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   const double* R = p.radius.data();
   const ContactLaw springs = law;  // a local copy: the stores below cannot alias it
   const double ks_dt = law.ks * dt, nb = law.nb, sb2 = law.sb * law.sb;
-  // Each scratch array through its own pointer (the SIMD loop addressed from &s is 15-20 % slower).
+  // Each scratch array through its own pointer (the SIMD loop addressed from &s is about 15 % slower).
   double *F0 = s.force[0], *F1 = s.force[1], *F2 = s.force[2];
   double *A0 = s.torque_i[0], *A1 = s.torque_i[1], *A2 = s.torque_i[2];
   double *B0 = s.torque_j[0], *B1 = s.torque_j[1], *B2 = s.torque_j[2];

@@ -27,9 +27,10 @@ namespace shpb::solver {
 constexpr std::size_t kCertifyLanes = 8;
 
 // Per-bond results of one block of at most kEntries bonds, structure of arrays (component-major),
-// in one fixed-size record: each array sits at a constant offset from the record, so the kernel and
-// the scatter reach all of them from one register. (With one vector per array they held two dozen
-// pointers, more than the registers, and reloaded them from the stack for every bond.)
+// in one fixed-size record: each array sits at a constant offset from the record, so the scatter
+// reaches all of them from one register (with one vector per array it held two dozen pointers, more
+// than the registers, and reloaded them from the stack for every bond), and two threads' records
+// share no cache line.
 struct alignas(64) BondScratch {
   static constexpr std::size_t kEntries = 128;
 

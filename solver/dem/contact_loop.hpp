@@ -341,7 +341,7 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
   const std::size_t intact =
       intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0, listed ? count : b1, listed, params.dt,
                          params.rotation, speeds, certify, s);
-  if (certify) certify_rate_holds<L>(0, intact, law, totals, s);
+  if (certify) certify_rate_holds<L>(intact, law, totals, s);
   return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
                 : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
 }
@@ -355,7 +355,7 @@ bool World::rate_certificate() const {
   return params.law.beta_n_s_per_m != 0.0 || params.law.beta_s_s_per_m != 0.0;
 }
 
-// The intact bonds among scratch entries [first, first + count) that the kernel left to the full
+// The intact bonds among scratch entries [0, count) that the kernel left to the full
 // law because they are past a static strength, looked at again in SIMD lanes: those whose rate
 // strengths surely hold (detail::surely_holds at L::rate_speeds) are marked simple, and the scatter
 // applies them as the springs the full law would leave (the same force, shear force and state
@@ -363,15 +363,15 @@ bool World::rate_certificate() const {
 // clipped for them are counted here, as it would count them. Results are bit-identical to the full
 // law's; only the path changes. Reads the scratch and the bond state, writes `simple`.
 template <class L>
-void World::certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law_in,
-                               LoopTotals& totals, BondScratch& s) {
+void World::certify_rate_holds(std::size_t count, const typename L::Params& law_in, LoopTotals& totals,
+                               BondScratch& s) {
   // A local copy: the list's int stores could alias the law's fields as far as the compiler knows,
   // and a reload inside the loop keeps it scalar.
   const typename L::Params law = law_in;
   std::uint8_t* const simple = s.simple;
-  std::int32_t* const pending = s.pending + first;
+  std::int32_t* const pending = s.pending;
   std::size_t m = 0;
-  for (std::size_t k = first; k < first + count; ++k) {  // branch-free: the flags are unpredictable
+  for (std::size_t k = 0; k < count; ++k) {  // branch-free: the flags are unpredictable
     pending[m] = static_cast<std::int32_t>(k);
     m += simple[k] == 0;
   }

@@ -280,8 +280,7 @@ class World {
   template <class L>
   bool rate_certificate() const;
   template <class L>
-  void certify_rate_holds(std::size_t first, std::size_t count, const typename L::Params& law, LoopTotals& totals,
-                          BondScratch& s);
+  void certify_rate_holds(std::size_t count, const typename L::Params& law, LoopTotals& totals, BondScratch& s);
   void plan_segments(std::size_t count);  // segments_ for the current bonds and contacts
   struct ParticleRanges {                 // the tasks of a threaded particle pass
     static constexpr std::size_t kChunk = 1024;

@@ -11,6 +11,7 @@
 #include <limits>
 #include <memory>
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <regex>
 #include <stdexcept>
@@ -596,6 +597,60 @@ TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
     const std::string expected = std::to_string(kFull + 1) + " bonds for a scratch block of " + std::to_string(kFull);
     EXPECT_NE(std::string(e.what()).find(expected), std::string::npos) << e.what();
   }
+}
+
+// The kernel copies the bonds' fields eight records at a time (squeezing out the broken ones) and
+// the particles' rows eight entries at a time; listed bonds take its one-by-one copy. Both must give
+// the same entries, bit for bit: a range that starts and ends off a multiple of eight, with broken
+// bonds at every lane position of the eight (and a run of eight broken ones), against the same
+// intact bonds named in a list.
+TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsMatchesTheListedCopy) {
+  World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+  shake(w, 30.0, 7);
+  start_with_step(w, 0.8);
+  for (int s = 0; s < 20; ++s) w.step();
+  const std::size_t begin = 5, end = 5 + 123;
+  ASSERT_GT(w.bonds.size(), end);
+  std::vector<std::int32_t> list;
+  for (std::size_t b = begin; b < end; ++b) {
+    const bool broken = b % 9 == 4 || b % 13 == 0 || (b >= 40 && b < 48);
+    if (broken) w.bonds[b].h.bonded = false;
+    if (w.bonds[b].h.bonded) list.push_back(static_cast<std::int32_t>(b));
+  }
+  ASSERT_GT(list.size(), 80u);
+  ASSERT_LT(list.size(), end - begin - 15);
+  auto block = std::make_unique<BondScratch>(), listed = std::make_unique<BondScratch>();
+  const std::size_t n = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), begin, end, nullptr, w.params.dt,
+                                           true, false, true, *block);
+  const std::size_t m = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, list.size(), list.data(),
+                                           w.params.dt, true, false, true, *listed);
+  ASSERT_EQ(n, list.size());
+  ASSERT_EQ(m, list.size());
+  const auto bits = [](double x) {
+    std::uint64_t u = 0;
+    std::memcpy(&u, &x, sizeof u);
+    return u;
+  };
+  for (std::size_t k = 0; k < n; ++k) {
+    const Contact& c = w.bonds[static_cast<std::size_t>(list[k])];
+    ASSERT_EQ(block->bond[k], list[k]) << "entry " << k;
+    EXPECT_EQ(block->index_i[k], c.i) << "entry " << k;
+    EXPECT_EQ(block->index_j[k], c.j) << "entry " << k;
+    EXPECT_EQ(bits(block->delta0[k]), bits(c.h.delta0)) << "entry " << k;
+    EXPECT_EQ(block->simple[k], listed->simple[k]) << "entry " << k;
+    EXPECT_EQ(bits(block->normal[k]), bits(listed->normal[k])) << "entry " << k;
+    for (int d = 0; d < 3; ++d) {
+      EXPECT_EQ(bits(block->x_j[d][k]), bits(w.particles.x[c.j][d])) << "entry " << k;
+      EXPECT_EQ(bits(block->w_i[d][k]), bits(w.particles.omega[c.i][d])) << "entry " << k;
+      EXPECT_EQ(bits(block->force[d][k]), bits(listed->force[d][k])) << "entry " << k << " component " << d;
+      EXPECT_EQ(bits(block->shear[d][k]), bits(listed->shear[d][k])) << "entry " << k << " component " << d;
+      EXPECT_EQ(bits(block->torque_i[d][k]), bits(listed->torque_i[d][k])) << "entry " << k;
+      EXPECT_EQ(bits(block->torque_j[d][k]), bits(listed->torque_j[d][k])) << "entry " << k;
+    }
+  }
+  double most = 0.0;
+  for (std::size_t k = 0; k < n; ++k) most = std::max(most, std::abs(block->shear[0][k]));
+  EXPECT_GT(most, 0.0) << "the bonds carry shear, so the copied shear force is exercised";
 }
 
 // Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build

@@ -599,41 +599,44 @@ TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
   }
 }
 
-// The kernel copies the bonds' fields eight records at a time (squeezing out the broken ones) and
-// the particles' rows eight entries at a time; listed bonds take its one-by-one copy. Both must give
-// the same entries, bit for bit: a range that starts and ends off a multiple of eight, with broken
-// bonds at every lane position of the eight (and a run of eight broken ones), against the same
-// intact bonds named in a list.
-TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsMatchesTheListedCopy) {
+// The kernel copies the bonds' fields eight records at a time, squeezing out the broken ones, and the
+// particles' rows eight entries at a time (the last few one by one). Over a range that starts and
+// ends off a multiple of eight, with broken bonds at every lane position of the eight (and a run of
+// eight broken ones), its entries are the intact bonds' fields and their particles' values, bit for
+// bit, in bond order; the same range named in a list (a stale one, broken bonds included) gives the
+// same entries and the same forces.
+TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsGivesTheIntactBondsEntries) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   shake(w, 30.0, 7);
   start_with_step(w, 0.8);
   for (int s = 0; s < 20; ++s) w.step();
   const std::size_t begin = 5, end = 5 + 123;
   ASSERT_GT(w.bonds.size(), end);
-  std::vector<std::int32_t> list;
+  std::vector<std::int32_t> list, intact;
   for (std::size_t b = begin; b < end; ++b) {
     const bool broken = b % 9 == 4 || b % 13 == 0 || (b >= 40 && b < 48);
     if (broken) w.bonds[b].h.bonded = false;
-    if (w.bonds[b].h.bonded) list.push_back(static_cast<std::int32_t>(b));
+    list.push_back(static_cast<std::int32_t>(b));
+    if (w.bonds[b].h.bonded) intact.push_back(static_cast<std::int32_t>(b));
   }
-  ASSERT_GT(list.size(), 80u);
-  ASSERT_LT(list.size(), end - begin - 15);
+  ASSERT_GT(intact.size(), 80u);
+  ASSERT_LT(intact.size(), end - begin - 15);
   auto block = std::make_unique<BondScratch>(), listed = std::make_unique<BondScratch>();
   const std::size_t n = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), begin, end, nullptr, w.params.dt,
                                            true, false, true, *block);
   const std::size_t m = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, list.size(), list.data(),
                                            w.params.dt, true, false, true, *listed);
-  ASSERT_EQ(n, list.size());
-  ASSERT_EQ(m, list.size());
+  ASSERT_EQ(n, intact.size());
+  ASSERT_EQ(m, intact.size());
   const auto bits = [](double x) {
     std::uint64_t u = 0;
     std::memcpy(&u, &x, sizeof u);
     return u;
   };
   for (std::size_t k = 0; k < n; ++k) {
-    const Contact& c = w.bonds[static_cast<std::size_t>(list[k])];
-    ASSERT_EQ(block->bond[k], list[k]) << "entry " << k;
+    const Contact& c = w.bonds[static_cast<std::size_t>(intact[k])];
+    ASSERT_EQ(block->bond[k], intact[k]) << "entry " << k;
+    ASSERT_EQ(listed->bond[k], intact[k]) << "entry " << k;
     EXPECT_EQ(block->index_i[k], c.i) << "entry " << k;
     EXPECT_EQ(block->index_j[k], c.j) << "entry " << k;
     EXPECT_EQ(bits(block->delta0[k]), bits(c.h.delta0)) << "entry " << k;

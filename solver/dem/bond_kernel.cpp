@@ -24,8 +24,8 @@ namespace {
 // Copies component c of rows idx[0], ..., idx[count - 1] of `rows` (3 doubles a row) to out[c][k],
 // k < count, for c = 0, 1, 2; count a multiple of 8. With AVX-512 eight rows are loaded whole (a
 // masked load of 3 doubles each) and transposed in registers, in place of the three gathers that
-// the SIMD loop would otherwise issue per eight entries (a micro-benchmark on this machine: 1.5
-// against 5.2 ns a bond for the six triples of the kernel). The values are copied, not computed,
+// the SIMD loop would otherwise issue per eight entries; with the records' copy below, the loop
+// costs a fifth less per contact-step (docs/performance.md). The values are copied, not computed,
 // so the results do not depend on which path ran.
 void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count,
                double (*out)[BondScratch::kEntries]) {
@@ -64,18 +64,22 @@ static_assert(std::is_standard_layout_v<Contact> && sizeof(Contact) == 48 && off
                   offsetof(ContactHistory, bonded) == 32,
               "copy_records reads a Contact as (i, j; fs; delta0; bonded) at bytes 0, 4, 8, 32, 40");
 
-// The fields of the intact bonds among the eight records r[0], ..., r[7] (bonds first, ..., first +
-// 7) into scratch entries n, n + 1, ... in that order, as the scalar loop of the kernel would copy
-// them; returns the new entry count. Each record is loaded as 32 bytes (i and j, fs) and 16 bytes
-// (delta0, bonded), transposed in registers, and the broken bonds' lanes are squeezed out
-// (compress): about a quarter of the instructions of the scalar copy. The stores write eight
-// entries from n, the last ones past the intact bonds being overwritten or unused (n + 8 <= the
-// block's bonds <= kEntries).
-template <bool kBondIndex>
-std::ptrdiff_t copy_records(const Contact* r, std::int32_t first, std::ptrdiff_t n, BondScratch& s) {
-  const char* base = reinterpret_cast<const char*>(r);
-  const auto head = [&](int m) { return _mm256_loadu_pd(reinterpret_cast<const double*>(base + 48 * m)); };
-  const auto tail = [&](int m) { return _mm_loadu_pd(reinterpret_cast<const double*>(base + 48 * m + 32)); };
+// The fields of the intact bonds among eight records into scratch entries n, n + 1, ... in that
+// order, as the scalar loop of the kernel would copy them; returns the new entry count. The records
+// are bonds[t], ..., bonds[t + 7], or with kListed bonds[list[t]], ..., bonds[list[t + 7]]. Each is
+// loaded as 32 bytes (i and j, fs) and 16 bytes (delta0, bonded), transposed in registers, and the
+// broken bonds' lanes are squeezed out (compress): about a quarter of the instructions of the
+// scalar copy. The stores write eight entries from n, the last ones past the intact bonds being
+// overwritten or unused (n + 8 <= the block's bonds <= kEntries).
+template <bool kListed, bool kBondIndex>
+std::ptrdiff_t copy_records(const Contact* bonds, std::size_t t, const std::int32_t* list, std::ptrdiff_t n,
+                            BondScratch& s) {
+  const auto record = [&](int m) {
+    const std::size_t b = kListed ? static_cast<std::size_t>(list[t + m]) : t + m;
+    return reinterpret_cast<const double*>(bonds + b);
+  };
+  const auto head = [&](int m) { return _mm256_loadu_pd(record(m)); };
+  const auto tail = [&](int m) { return _mm_loadu_pd(record(m) + 4); };
   const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
   // (ij_m, fsx_m, fsy_m, fsz_m, ij_m+4, ...), with ij the 64 bits of i and j.
@@ -107,7 +111,9 @@ std::ptrdiff_t copy_records(const Contact* r, std::int32_t first, std::ptrdiff_t
   _mm512_storeu_pd(s.shear[2] + n, _mm512_maskz_compress_pd(intact, fsz));
   _mm512_storeu_pd(s.delta0 + n, _mm512_maskz_compress_pd(intact, delta0));
   if constexpr (kBondIndex) {
-    const __m256i index = _mm256_add_epi32(_mm256_set1_epi32(first), _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
+    const __m256i index = kListed ? _mm256_loadu_si256(reinterpret_cast<const __m256i*>(list + t))
+                                  : _mm256_add_epi32(_mm256_set1_epi32(static_cast<std::int32_t>(t)),
+                                                     _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7));
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(s.bond + n), _mm256_maskz_compress_epi32(intact, index));
   }
   return n + __builtin_popcount(intact);
@@ -148,8 +154,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   std::ptrdiff_t n = 0;
   std::size_t t = begin;
 #if defined(__AVX512F__)
-  if constexpr (!kListed)
-    for (; t + 8 <= end; t += 8) n = copy_records<kCertify>(bonds + t, static_cast<std::int32_t>(t), n, s);
+  for (; t + 8 <= end; t += 8) n = copy_records < kListed, kCertify || kListed > (bonds, t, list, n, s);
 #endif
   for (; t < end; ++t) {
     std::size_t b = t;

@@ -2,6 +2,12 @@
 // (`#pragma omp simd`, enabled by -fopenmp-simd, which needs no OpenMP runtime). The formulas and
 // their order are those of loop::contact_force() and spring_bond_step() for a bonded contact; Eigen's fixed-size
 // reductions are written out in its order ((x x + y y) + z z).
+// GCC 12's AVX-512 intrinsics hand an undefined register (_mm512_undefined_pd) to their builtins and
+// warn about it wherever they are inlined; the warnings are about the header's own lines, which the
+// pragma covers when it precedes the header's first inclusion (Eigen's, through bond_kernel.hpp).
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wuninitialized"
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include "solver/dem/bond_kernel.hpp"
 
 #include <algorithm>
@@ -16,6 +22,7 @@
 #endif
 
 #include "solver/laws/linear_bond.hpp"
+#pragma GCC diagnostic pop
 
 namespace shpb::solver {
 

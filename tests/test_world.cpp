@@ -599,8 +599,8 @@ TEST(BondFastPath, TheKernelTakesAtMostOneScratchRecordOfBonds) {
   }
 }
 
-// The kernel copies the bonds' fields eight records at a time, squeezing out the broken ones, and the
-// particles' rows eight entries at a time (the last few one by one). Over a range that starts and
+// The kernel copies the bonds' fields eight records at a time, squeezing out the broken ones (the
+// last few records one by one), and the particles' rows eight entries at a time. Over a range that starts and
 // ends off a multiple of eight, with broken bonds at every lane position of the eight (and a run of
 // eight broken ones), its entries are the intact bonds' fields and their particles' values, bit for
 // bit, in bond order; the same range named in a list (a stale one, broken bonds included) gives the
@@ -642,9 +642,18 @@ TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsGivesTheIntactBondsEntries) {
     EXPECT_EQ(bits(block->delta0[k]), bits(c.h.delta0)) << "entry " << k;
     EXPECT_EQ(block->simple[k], listed->simple[k]) << "entry " << k;
     EXPECT_EQ(bits(block->normal[k]), bits(listed->normal[k])) << "entry " << k;
+    EXPECT_EQ(listed->index_i[k], c.i) << "entry " << k;
+    EXPECT_EQ(listed->index_j[k], c.j) << "entry " << k;
+    EXPECT_EQ(bits(listed->delta0[k]), bits(c.h.delta0)) << "entry " << k;
     for (int d = 0; d < 3; ++d) {
-      EXPECT_EQ(bits(block->x_j[d][k]), bits(w.particles.x[c.j][d])) << "entry " << k;
-      EXPECT_EQ(bits(block->w_i[d][k]), bits(w.particles.omega[c.i][d])) << "entry " << k;
+      for (const BondScratch* e : {block.get(), listed.get()}) {
+        EXPECT_EQ(bits(e->x_i[d][k]), bits(w.particles.x[c.i][d])) << "entry " << k;
+        EXPECT_EQ(bits(e->x_j[d][k]), bits(w.particles.x[c.j][d])) << "entry " << k;
+        EXPECT_EQ(bits(e->v_i[d][k]), bits(w.particles.v[c.i][d])) << "entry " << k;
+        EXPECT_EQ(bits(e->v_j[d][k]), bits(w.particles.v[c.j][d])) << "entry " << k;
+        EXPECT_EQ(bits(e->w_i[d][k]), bits(w.particles.omega[c.i][d])) << "entry " << k;
+        EXPECT_EQ(bits(e->w_j[d][k]), bits(w.particles.omega[c.j][d])) << "entry " << k;
+      }
       EXPECT_EQ(bits(block->force[d][k]), bits(listed->force[d][k])) << "entry " << k << " component " << d;
       EXPECT_EQ(bits(block->shear[d][k]), bits(listed->shear[d][k])) << "entry " << k << " component " << d;
       EXPECT_EQ(bits(block->torque_i[d][k]), bits(listed->torque_i[d][k])) << "entry " << k;

@@ -3,11 +3,15 @@
 // their order are those of loop::contact_force() and spring_bond_step() for a bonded contact; Eigen's fixed-size
 // reductions are written out in its order ((x x + y y) + z z).
 // GCC 12's AVX-512 intrinsics hand an undefined register (_mm512_undefined_pd) to their builtins and
-// warn about it wherever they are inlined; the warnings are about the header's own lines, which the
-// pragma covers when it precedes the header's first inclusion (Eigen's, through bond_kernel.hpp).
+// warn about it wherever they are inlined. The warnings point at the intrinsics header's lines, which
+// the pragma covers when it precedes that header's first inclusion (Eigen's, through
+// bond_kernel.hpp); it covers every header included here, so an uninitialised read in their inline
+// code is not reported from this file (the other files that include them still report it).
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic push
 #pragma GCC diagnostic ignored "-Wuninitialized"
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 #include "solver/dem/bond_kernel.hpp"
 
 #include <algorithm>
@@ -17,12 +21,17 @@
 #include <stdexcept>
 #include <string>
 
-#if defined(__AVX512F__)
-#include <immintrin.h>
+#include "solver/laws/linear_bond.hpp"
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
 #endif
 
-#include "solver/laws/linear_bond.hpp"
-#pragma GCC diagnostic pop
+// The copies by register transposes need AVX-512 F, VL (the 256-bit masked loads and compress) and
+// DQ (the 128-bit inserts); without them the kernel copies one entry at a time.
+#if defined(__AVX512F__) && defined(__AVX512VL__) && defined(__AVX512DQ__)
+#define SHPB_KERNEL_AVX512 1
+#include <immintrin.h>
+#endif
 
 namespace shpb::solver {
 
@@ -36,7 +45,7 @@ namespace {
 // so the results do not depend on which path ran.
 void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count,
                double (*out)[BondScratch::kEntries]) {
-#if defined(__AVX512F__)
+#if defined(SHPB_KERNEL_AVX512)
   const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
   const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
   for (std::ptrdiff_t k = 0; k < count; k += 8) {
@@ -65,7 +74,7 @@ void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count
 #endif
 }
 
-#if defined(__AVX512F__)
+#if defined(SHPB_KERNEL_AVX512)
 static_assert(std::is_standard_layout_v<Contact> && sizeof(Contact) == 48 && offsetof(Contact, j) == 4 &&
                   offsetof(Contact, h) == 8 && offsetof(ContactHistory, delta0) == 24 &&
                   offsetof(ContactHistory, bonded) == 32,
@@ -160,7 +169,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   double* D0 = s.delta0;
   std::ptrdiff_t n = 0;
   std::size_t t = begin;
-#if defined(__AVX512F__)
+#if defined(SHPB_KERNEL_AVX512)
   for (; t + 8 <= end; t += 8) n = copy_records < kListed, kCertify || kListed > (bonds, t, list, n, s);
 #endif
   for (; t < end; ++t) {

@@ -40,9 +40,9 @@ struct alignas(64) BondScratch {
   double shear[3][kEntries] = {};     // the bond's new shear force (N)
   double normal[kEntries] = {};       // the normal spring force fn (N, compression positive)
   double delta0[kEntries] = {};       // the kernel's copy of the bonds' field
-  // The kernel's copies of particle i's and j's position, velocity and spin per entry (component
-  // major), filled eight entries at a time from the particles' rows: the SIMD loop then loads them
-  // instead of gathering 18 values a bond from the particle arrays.
+  // The kernel's copies of particle i's and j's position, velocity and spin (the spin only with
+  // rotation) per entry, component major, copied from the particles' rows (with AVX-512 eight
+  // entries at a time by register transposes): the SIMD loop loads them instead of gathering them.
   double x_i[3][kEntries] = {}, x_j[3][kEntries] = {};
   double v_i[3][kEntries] = {}, v_j[3][kEntries] = {};
   double w_i[3][kEntries] = {}, w_j[3][kEntries] = {};

@@ -37,6 +37,29 @@ namespace shpb::solver {
 
 namespace {
 
+#if defined(SHPB_KERNEL_AVX512)
+// Eight rows of four doubles (r[m] = (a_m, b_m, c_m, d_m)) as four registers of eight: column q holds
+// lane q of rows 0, ..., 7, in order.
+struct Columns {
+  __m512d q[4];
+};
+inline Columns transpose_rows(const __m256d (&r)[8]) {
+  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
+  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
+  // Rows m and m + 4 in one register: (a_m, b_m, c_m, d_m, a_m+4, ...).
+  const __m512d a = _mm512_insertf64x4(_mm512_castpd256_pd512(r[0]), r[4], 1);
+  const __m512d b = _mm512_insertf64x4(_mm512_castpd256_pd512(r[1]), r[5], 1);
+  const __m512d c = _mm512_insertf64x4(_mm512_castpd256_pd512(r[2]), r[6], 1);
+  const __m512d d = _mm512_insertf64x4(_mm512_castpd256_pd512(r[3]), r[7], 1);
+  const __m512d ab_even = _mm512_unpacklo_pd(a, b);  // a0 a1 c0 c1 a4 a5 c4 c5
+  const __m512d ab_odd = _mm512_unpackhi_pd(a, b);   // b0 b1 d0 d1 b4 b5 d4 d5
+  const __m512d cd_even = _mm512_unpacklo_pd(c, d);
+  const __m512d cd_odd = _mm512_unpackhi_pd(c, d);
+  return {{_mm512_permutex2var_pd(ab_even, lo, cd_even), _mm512_permutex2var_pd(ab_odd, lo, cd_odd),
+           _mm512_permutex2var_pd(ab_even, hi, cd_even), _mm512_permutex2var_pd(ab_odd, hi, cd_odd)}};
+}
+#endif
+
 // Copies component c of rows idx[0], ..., idx[count - 1] of `rows` (3 doubles a row) to out[c][k],
 // k < count, for c = 0, 1, 2; count a multiple of 8. With AVX-512 eight rows are loaded whole (a
 // masked load of 3 doubles each) and transposed in registers, in place of the three gathers that
@@ -46,23 +69,11 @@ namespace {
 void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count,
                double (*out)[BondScratch::kEntries]) {
 #if defined(SHPB_KERNEL_AVX512)
-  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
-  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
   for (std::ptrdiff_t k = 0; k < count; k += 8) {
-    const std::int32_t* r = idx + k;
-    const auto row = [&](int m) { return _mm256_maskz_loadu_pd(0x7, rows + 3 * static_cast<std::ptrdiff_t>(r[m])); };
-    // Rows m and m + 4 in one register: (x_m, y_m, z_m, 0, x_m+4, y_m+4, z_m+4, 0).
-    const __m512d a = _mm512_insertf64x4(_mm512_castpd256_pd512(row(0)), row(4), 1);
-    const __m512d b = _mm512_insertf64x4(_mm512_castpd256_pd512(row(1)), row(5), 1);
-    const __m512d c = _mm512_insertf64x4(_mm512_castpd256_pd512(row(2)), row(6), 1);
-    const __m512d d = _mm512_insertf64x4(_mm512_castpd256_pd512(row(3)), row(7), 1);
-    const __m512d ab_xz = _mm512_unpacklo_pd(a, b);  // x0 x1 z0 z1 x4 x5 z4 z5
-    const __m512d ab_y = _mm512_unpackhi_pd(a, b);   // y0 y1 0 0 y4 y5 0 0
-    const __m512d cd_xz = _mm512_unpacklo_pd(c, d);
-    const __m512d cd_y = _mm512_unpackhi_pd(c, d);
-    _mm512_storeu_pd(out[0] + k, _mm512_permutex2var_pd(ab_xz, lo, cd_xz));
-    _mm512_storeu_pd(out[1] + k, _mm512_permutex2var_pd(ab_y, lo, cd_y));
-    _mm512_storeu_pd(out[2] + k, _mm512_permutex2var_pd(ab_xz, hi, cd_xz));
+    __m256d r[8];  // (x, y, z, 0) of each row
+    for (int m = 0; m < 8; ++m) r[m] = _mm256_maskz_loadu_pd(0x7, rows + 3 * static_cast<std::ptrdiff_t>(idx[k + m]));
+    const Columns xyz = transpose_rows(r);
+    for (int c = 0; c < 3; ++c) _mm512_storeu_pd(out[c] + k, xyz.q[c]);
   }
 #else
   for (std::ptrdiff_t k = 0; k < count; ++k) {
@@ -94,23 +105,13 @@ std::ptrdiff_t copy_records(const Contact* bonds, std::size_t t, const std::int3
     const std::size_t b = kListed ? static_cast<std::size_t>(list[t + m]) : t + m;
     return reinterpret_cast<const double*>(bonds + b);
   };
-  const auto head = [&](int m) { return _mm256_loadu_pd(record(m)); };
   const auto tail = [&](int m) { return _mm_loadu_pd(record(m) + 4); };
-  const __m512i lo = _mm512_setr_epi64(0, 1, 8, 9, 4, 5, 12, 13);
-  const __m512i hi = _mm512_setr_epi64(2, 3, 10, 11, 6, 7, 14, 15);
-  // (ij_m, fsx_m, fsy_m, fsz_m, ij_m+4, ...), with ij the 64 bits of i and j.
-  const __m512d a = _mm512_insertf64x4(_mm512_castpd256_pd512(head(0)), head(4), 1);
-  const __m512d b = _mm512_insertf64x4(_mm512_castpd256_pd512(head(1)), head(5), 1);
-  const __m512d c = _mm512_insertf64x4(_mm512_castpd256_pd512(head(2)), head(6), 1);
-  const __m512d d = _mm512_insertf64x4(_mm512_castpd256_pd512(head(3)), head(7), 1);
-  const __m512d ab_even = _mm512_unpacklo_pd(a, b);  // ij0 ij1 fsy0 fsy1 ij4 ij5 fsy4 fsy5
-  const __m512d ab_odd = _mm512_unpackhi_pd(a, b);   // fsx0 fsx1 fsz0 fsz1 ...
-  const __m512d cd_even = _mm512_unpacklo_pd(c, d);
-  const __m512d cd_odd = _mm512_unpackhi_pd(c, d);
-  const __m512i ij = _mm512_castpd_si512(_mm512_permutex2var_pd(ab_even, lo, cd_even));
-  const __m512d fsx = _mm512_permutex2var_pd(ab_odd, lo, cd_odd);
-  const __m512d fsy = _mm512_permutex2var_pd(ab_even, hi, cd_even);
-  const __m512d fsz = _mm512_permutex2var_pd(ab_odd, hi, cd_odd);
+  // (ij, fsx, fsy, fsz) of each record, with ij the 64 bits of i and j.
+  __m256d head[8];
+  for (int m = 0; m < 8; ++m) head[m] = _mm256_loadu_pd(record(m));
+  const Columns h = transpose_rows(head);
+  const __m512i ij = _mm512_castpd_si512(h.q[0]);
+  const __m512d fsx = h.q[1], fsy = h.q[2], fsz = h.q[3];
   // (delta0_m, bonded_m) pairs, four to a register.
   __m512d e = _mm512_castpd128_pd512(tail(0)), f = _mm512_castpd128_pd512(tail(4));
   e = _mm512_insertf64x2(_mm512_insertf64x2(_mm512_insertf64x2(e, tail(1), 1), tail(2), 2), tail(3), 3);
@@ -170,7 +171,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   std::ptrdiff_t n = 0;
   std::size_t t = begin;
 #if defined(SHPB_KERNEL_AVX512)
-  for (; t + 8 <= end; t += 8) n = copy_records < kListed, kCertify || kListed > (bonds, t, list, n, s);
+  for (; t + 8 <= end; t += 8) n = copy_records<kListed, (kCertify || kListed)>(bonds, t, list, n, s);
 #endif
   for (; t < end; ++t) {
     std::size_t b = t;

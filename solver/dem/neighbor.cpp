@@ -84,21 +84,41 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
                                                                    {-1, 1, 1},
                                                                    {0, 1, 1},
                                                                    {1, 1, 1}}};
+  // The particles' positions and radii in cell order (x, y, z, r of order[k] at at[4k]): the scan
+  // below reads each cell's run in sequence instead of through the order.
+  std::vector<double> at(4 * static_cast<std::size_t>(n));
+  for (std::int32_t k = 0; k < n; ++k) {
+    const std::int32_t i = order[k];
+    for (int d = 0; d < 3; ++d) at[4 * k + d] = p.x[i][d];
+    at[4 * k + 3] = p.radius[i];
+  }
+  // Candidate pairs (a, b) of cell-order positions; each tested as within() tests it (the
+  // difference's components squared and summed in Eigen's order, the radii summed before the
+  // skin), so the same pairs are found.
+  const double* const q = at.data();
+  const auto close = [q, skin](std::int32_t a, std::int32_t b) {
+    const double* u = q + 4 * static_cast<std::ptrdiff_t>(a);
+    const double* v = q + 4 * static_cast<std::ptrdiff_t>(b);
+    const double dx = v[0] - u[0], dy = v[1] - u[1], dz = v[2] - u[2];
+    const double reach = u[3] + v[3] + skin;
+    return (dx * dx + dy * dy) + dz * dz < reach * reach;
+  };
+  pairs.reserve(12 * static_cast<std::size_t>(n));  // a bonded specimen has about 11 pairs a particle
   auto add = [&](std::int32_t a, std::int32_t b) {
-    if (within(p, a, b, skin)) pairs.emplace_back(std::min(a, b), std::max(a, b));
+    if (close(a, b)) pairs.emplace_back(std::min(order[a], order[b]), std::max(order[a], order[b]));
   };
   for (std::int64_t cz = 0; cz < dims[2]; ++cz)
     for (std::int64_t cy = 0; cy < dims[1]; ++cy)
       for (std::int64_t cx = 0; cx < dims[0]; ++cx) {
         const std::int64_t c = index_of(cx, cy, cz);
         for (std::int32_t a = start[c]; a < start[c + 1]; ++a)
-          for (std::int32_t b = a + 1; b < start[c + 1]; ++b) add(order[a], order[b]);
+          for (std::int32_t b = a + 1; b < start[c + 1]; ++b) add(a, b);
         for (const auto& o : kForward) {
           const std::int64_t nx = cx + o[0], ny = cy + o[1], nz = cz + o[2];
           if (nx < 0 || ny < 0 || nz < 0 || nx >= dims[0] || ny >= dims[1] || nz >= dims[2]) continue;
           const std::int64_t d = index_of(nx, ny, nz);
           for (std::int32_t a = start[c]; a < start[c + 1]; ++a)
-            for (std::int32_t b = start[d]; b < start[d + 1]; ++b) add(order[a], order[b]);
+            for (std::int32_t b = start[d]; b < start[d + 1]; ++b) add(a, b);
         }
       }
   // Sorted by (i, j): a counting sort by i (pairs come out of the cells in no useful order), then

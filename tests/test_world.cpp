@@ -665,6 +665,35 @@ TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsGivesTheIntactBondsEntries) {
   EXPECT_GT(most, 0.0) << "the bonds carry shear, so the copied shear force is exercised";
 }
 
+// The rate certificate's copy of its pending bonds' law state to columns (copy_state_columns): with
+// AVX-512 eight bonds' rows are transposed in registers, four components at a time, and a remainder
+// of bonds, or a width that is not a multiple of 4, is copied one value at a time. Each column
+// value is checked against the state it came from, bit for bit, for pending lists that repeat an
+// entry (the certificate pads its list with copies of the last entry) and skip others.
+TEST(BondFastPath, TheCertificatesCopyOfTheLawStateGivesEachPendingBondsComponents) {
+  auto scratch = std::make_unique<BondScratch>();
+  constexpr std::size_t kBonds = 300;
+  for (std::size_t k = 0; k < BondScratch::kEntries; ++k)
+    scratch->bond[k] = static_cast<std::int32_t>((k * 37 + 11) % kBonds);  // entries name scattered bonds
+  for (const std::size_t width : {std::size_t{8}, std::size_t{4}, std::size_t{3}}) {
+    std::vector<double> state(kBonds * width);
+    for (std::size_t i = 0; i < state.size(); ++i) state[i] = std::ldexp(static_cast<double>(i) + 0.25, -7) - 3.0;
+    for (const std::size_t count : {std::size_t{8}, std::size_t{24}, std::size_t{13}}) {
+      std::vector<std::int32_t> pending(count);
+      for (std::size_t t = 0; t < count; ++t)
+        pending[t] = static_cast<std::int32_t>(t + 4 < count ? (t * 5 + 2) % BondScratch::kEntries : 9);
+      std::vector<double> out(width * count, std::nan(""));
+      copy_state_columns(state.data(), width, *scratch, pending.data(), count, out.data());
+      for (std::size_t t = 0; t < count; ++t)
+        for (std::size_t c = 0; c < width; ++c) {
+          const std::size_t bond = static_cast<std::size_t>(scratch->bond[pending[t]]);
+          ASSERT_EQ(out[c * count + t], state[bond * width + c])
+              << "width " << width << ", count " << count << ", entry " << t << ", component " << c;
+        }
+    }
+  }
+}
+
 // Broken bonds whose gap exceeds the Verlet skin are skipped until the next neighbour build
 // (World::update_neighbours): a specimen shattered at tens of m/s has many, and its trajectory is the
 // full law's, which evaluates every bond every step.

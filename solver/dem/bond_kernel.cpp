@@ -295,6 +295,29 @@ std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p,
   return intact_bond_forces(law, p, bonds, 0, count, list, dt, rotation, false, false, scratch);
 }
 
+void copy_state_columns(const double* state, std::size_t width, const BondScratch& scratch,
+                        const std::int32_t* pending, std::size_t count, double* out) {
+  const auto row = [&](std::size_t t) {
+    return state + static_cast<std::size_t>(scratch.bond[pending[t]]) * width;
+  };
+  std::size_t t0 = 0;
+#if defined(SHPB_KERNEL_AVX512)
+  if (width % 4 == 0)
+    for (; t0 + 8 <= count; t0 += 8) {
+      const double* from[8];
+      for (int m = 0; m < 8; ++m) from[m] = row(t0 + static_cast<std::size_t>(m));
+      for (std::size_t c0 = 0; c0 < width; c0 += 4) {
+        __m256d r[8];  // components c0, ..., c0 + 3 of each bond's state
+        for (int m = 0; m < 8; ++m) r[m] = _mm256_loadu_pd(from[m] + c0);
+        const Columns q = transpose_rows(r);
+        for (std::size_t c = 0; c < 4; ++c) _mm512_storeu_pd(out + (c0 + c) * count + t0, q.q[c]);
+      }
+    }
+#endif
+  for (std::size_t t = t0; t < count; ++t)
+    for (std::size_t c = 0; c < width; ++c) out[c * count + t] = row(t)[c];
+}
+
 namespace {
 
 // The cache lines holding elements [from, to) of `array`; `write`: the caller will store to them.
@@ -308,6 +331,18 @@ void prefetch_lines(const T* array, std::size_t from, std::size_t to, bool write
 }
 
 }  // namespace
+
+void prefetch_bond_records(const Contact* bonds, std::size_t from, std::size_t to) {
+  if (from < to) prefetch_lines(bonds, from, to, true);
+}
+
+void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std::size_t from, std::size_t to) {
+  for (std::size_t t = from; t < to; ++t) {
+    const char* record = reinterpret_cast<const char*>(bonds + list[t]);
+    __builtin_prefetch(record, 1);
+    __builtin_prefetch(record + sizeof(Contact) - 1, 1);  // a 48-byte record may end on the next line
+  }
+}
 
 void BondFrontPrefetch::before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block,
                                      std::size_t blk) {
@@ -327,8 +362,6 @@ void BondFrontPrefetch::before_block(const Particles& p, const Contact* bonds, s
   }
   if (blk == 0) fetched_ = 0;
   if (blk >= front_.size()) return;
-  // The records of the block after the next (the scatter writes their shear force).
-  prefetch_lines(bonds, std::min(n, (blk + 2) * block), std::min(n, (blk + 3) * block), true);
   const std::size_t want = std::min(p.size(), front_[blk]);
   if (want <= fetched_) return;
   // Positions, velocities and spins are gathered by the kernel, forces and torques added to by

@@ -74,17 +74,36 @@ std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p,
                                       const std::int32_t* list, std::size_t count, double dt, bool rotation,
                                       BondScratch& scratch);
 
-// Asks the memory system ahead of time for the particles that the next blocks of bonds will touch,
-// and for the bond records of the block after the next.
+// Copies the law state of scratch entries pending[0], ..., pending[count - 1] (each entry's bond
+// scratch.bond[entry], its `width` doubles at state[bond * width]) to columns: component c of
+// entry t at out[c * count + t]. With AVX-512 and a width that is a multiple of 4, eight bonds'
+// state at a time is loaded in rows of four doubles and transposed in registers (the certificate's
+// list is padded to a multiple of 8); any other bond and width one value at a time. Copies only:
+// the same values either way.
+void copy_state_columns(const double* state, std::size_t width, const BondScratch& scratch,
+                        const std::int32_t* pending, std::size_t count, double* out);
+
+// The bond records [from, to) asked for ahead of time, with write intent (the scatter writes their
+// shear force). The contact pass asks for the records of the block kRecordsAhead blocks ahead of
+// the one it evaluates: the stream of records is regular, but the hardware prefetcher does not
+// bring it in early enough (measured in docs/performance.md). A hint: no value depends on it.
+constexpr std::size_t kRecordsAhead = 2;
+void prefetch_bond_records(const Contact* bonds, std::size_t from, std::size_t to);
+// The same for the records of bonds list[from], ..., list[to - 1] (the blocks of the intact list).
+void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std::size_t from, std::size_t to);
+
+// Asks the memory system ahead of time for the particles that the next blocks of bonds will touch.
 // Bonds are sorted by (i, j) and never reordered, so the i's advance through the particle arrays
 // and each block's j's reach a little further into particles that no block before has touched: a
 // front, which is fixed for each block and computed once. Once the state is larger than the
 // last-level cache those particles come from memory, and the hardware prefetcher, which follows
 // sequential streams, does not fetch this irregular front ahead (docs/performance.md).
 // Hints only: no value that the contact loop computes depends on them. Measured (alternating with
-// the binary without them): -12, -19 and -2 % per contact-step at 8x the paper specimen (392,096
-// particles, `shpb bench --tile 2`) in three pairs, +10 % in a noisy fourth; the particle front
-// alone, without the bond records, within the spread there. The particle front at the paper's
+// the binary without them), the front together with the bond records of the block after the next
+// (which the contact pass now asks for at every size, prefetch_bond_records): -12, -19 and -2 %
+// per contact-step at 8x the paper specimen (392,096 particles, `shpb bench --tile 2`) in three
+// pairs, +10 % in a noisy fourth; the particle front alone, without the bond records, within the
+// spread there. The particle front at the paper's
 // 57,653 particles: within the spread of this machine (-5 to +5 %) for a beta' = 0 run and +7 to
 // +13 % for a pulverised beta' > 0 run; at 7,026 particles +2 to +7 %. Hence the two conditions
 // below (the size here, the broken fraction in the contact pass, which knows the counts).

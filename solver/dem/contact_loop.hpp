@@ -310,12 +310,17 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
   bool missed = false;
   if (intact) {
     loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+      const std::size_t m = intact->size();
+      prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
+                              std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
       missed |= bond_block<L, kSegment>(b0, b1, intact->data() + k0, k1 - k0, law, totals, s, certify, speeds, j_end);
     });
     return missed;
   }
   const std::size_t n = bonds.size();
   for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
+    prefetch_bond_records(bonds.data(), std::min(n, b0 + kRecordsAhead * loop::kBondBlock),
+                          std::min(n, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
     if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
     bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
                             j_end);
@@ -389,13 +394,7 @@ void World::certify_rate_holds(std::size_t count, const typename L::Params& law_
   constexpr std::size_t kState = L::kBondState;
   if (s.pending_state.size() < kState * padded) s.pending_state.resize(kState * padded);
   double* const state = s.pending_state.data();
-  if constexpr (kState > 0) {
-    const std::int32_t* const bond = s.bond;
-    for (std::size_t t = 0; t < padded; ++t) {
-      const double* from = bond_state.data() + static_cast<std::size_t>(bond[pending[t]]) * kState;
-      for (std::size_t c = 0; c < kState; ++c) state[c * padded + t] = from[c];
-    }
-  }
+  if constexpr (kState > 0) copy_state_columns(bond_state.data(), kState, s, pending, padded, state);
   const auto stride = static_cast<std::ptrdiff_t>(padded);
   std::int64_t bounded = 0, held = 0;
   // Groups of exactly kCertifyLanes: a loop of constant trip count vectorises with no remainder.

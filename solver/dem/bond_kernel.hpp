@@ -86,8 +86,12 @@ void copy_state_columns(const double* state, std::size_t width, const BondScratc
 // The bond records [from, to) asked for ahead of time, with write intent (the scatter writes their
 // shear force). The contact pass asks for the records of the block kRecordsAhead blocks ahead of
 // the one it evaluates: the stream of records is regular, but the hardware prefetcher does not
-// bring it in early enough (measured in docs/performance.md). A hint: no value depends on it.
+// bring it in early enough. A hint: no value depends on it. Measured within one process, the hint
+// on and off every 8 contact passes (docs/performance.md): 5 % less contact-pass time on the paper
+// specimen (244,161 bonds) and 4-5 % in breaking Brazilian runs at resolution scale 1.6, but 1-3 %
+// more from 35,000 bonds down, where the records stay in the caches; hence from kRecordsAheadMinBonds.
 constexpr std::size_t kRecordsAhead = 2;
+constexpr std::size_t kRecordsAheadMinBonds = 50000;  // 2.4 MB of records, over twice the 1 MB L2
 void prefetch_bond_records(const Contact* bonds, std::size_t from, std::size_t to);
 // The same for the records of bonds list[from], ..., list[to - 1] (the blocks of the intact list).
 void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std::size_t from, std::size_t to);

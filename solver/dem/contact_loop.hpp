@@ -308,19 +308,22 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
                         const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                         std::int32_t j_end, bool hint) {
   bool missed = false;
+  const bool ahead = bonds.size() >= kRecordsAheadMinBonds;  // the records beyond the caches
   if (intact) {
     loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
       const std::size_t m = intact->size();
-      prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
-                              std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
+      if (ahead)
+        prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
+                                std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
       missed |= bond_block<L, kSegment>(b0, b1, intact->data() + k0, k1 - k0, law, totals, s, certify, speeds, j_end);
     });
     return missed;
   }
   const std::size_t n = bonds.size();
   for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
-    prefetch_bond_records(bonds.data(), std::min(n, b0 + kRecordsAhead * loop::kBondBlock),
-                          std::min(n, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
+    if (ahead)
+      prefetch_bond_records(bonds.data(), std::min(n, b0 + kRecordsAhead * loop::kBondBlock),
+                            std::min(n, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
     if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
     bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
                             j_end);

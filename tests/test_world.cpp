@@ -669,7 +669,9 @@ TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsGivesTheIntactBondsEntries) {
 // AVX-512 eight bonds' rows are transposed in registers, four components at a time, and a remainder
 // of bonds, or a width that is not a multiple of 4, is copied one value at a time. Each column
 // value is checked against the state it came from, bit for bit, for pending lists that repeat an
-// entry (the certificate pads its list with copies of the last entry) and skip others.
+// entry (the certificate pads its list with copies of the last entry) and skip others, and nothing
+// past the columns is written. The transposes run only in a build with AVX-512 F, VL and DQ (the
+// default native build on this project's machines); elsewhere the test checks the scalar copy.
 TEST(BondFastPath, TheCertificatesCopyOfTheLawStateGivesEachPendingBondsComponents) {
   auto scratch = std::make_unique<BondScratch>();
   constexpr std::size_t kBonds = 300;
@@ -682,8 +684,10 @@ TEST(BondFastPath, TheCertificatesCopyOfTheLawStateGivesEachPendingBondsComponen
       std::vector<std::int32_t> pending(count);
       for (std::size_t t = 0; t < count; ++t)
         pending[t] = static_cast<std::int32_t>(t + 4 < count ? (t * 5 + 2) % BondScratch::kEntries : 9);
-      std::vector<double> out(width * count, std::nan(""));
+      std::vector<double> out(width * count + 8, std::nan(""));  // 8 past the end must stay untouched
       copy_state_columns(state.data(), width, *scratch, pending.data(), count, out.data());
+      for (std::size_t e = width * count; e < out.size(); ++e)
+        ASSERT_TRUE(std::isnan(out[e])) << "width " << width << ", count " << count << ": wrote past the end";
       for (std::size_t t = 0; t < count; ++t)
         for (std::size_t c = 0; c < width; ++c) {
           const std::size_t bond = static_cast<std::size_t>(scratch->bond[pending[t]]);

@@ -103,14 +103,13 @@ void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std
 // last-level cache those particles come from memory, and the hardware prefetcher, which follows
 // sequential streams, does not fetch this irregular front ahead (docs/performance.md).
 // Hints only: no value that the contact loop computes depends on them. Measured (alternating with
-// the binary without them), the front together with the bond records of the block after the next
-// (which the contact pass now asks for at every size, prefetch_bond_records): -12, -19 and -2 %
-// per contact-step at 8x the paper specimen (392,096 particles, `shpb bench --tile 2`) in three
-// pairs, +10 % in a noisy fourth; the particle front alone, without the bond records, within the
-// spread there. The particle front at the paper's
-// 57,653 particles: within the spread of this machine (-5 to +5 %) for a beta' = 0 run and +7 to
-// +13 % for a pulverised beta' > 0 run; at 7,026 particles +2 to +7 %. Hence the two conditions
-// below (the size here, the broken fraction in the contact pass, which knows the counts).
+// the binary without them), the front together with the records' hint (prefetch_bond_records,
+// from kRecordsAheadMinBonds bonds): -12, -19 and -2 % per contact-step at 8x the paper specimen
+// (392,096 particles, `shpb bench --tile 2`) in three pairs, +10 % in a noisy fourth; the particle
+// front alone, without the bond records, within the spread there. The particle front at the
+// paper's 57,653 particles: within the spread of this machine (-5 to +5 %) for a beta' = 0 run and
+// +7 to +13 % for a pulverised beta' > 0 run; at 7,026 particles +2 to +7 %. Hence the two
+// conditions below (the size here, the broken fraction in the contact pass, which knows the counts).
 class BondFrontPrefetch {
  public:
   static constexpr std::size_t kParticlesAhead = 32;  // past the largest j so far

@@ -177,7 +177,7 @@ void World::contact_pass() {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
-    // The prefetch hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
+    // The particle front's hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
     const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
     if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, hint))
       intact_stale_ = true;
@@ -308,10 +308,12 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
                         const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                         std::int32_t j_end, bool hint) {
   bool missed = false;
+  // The records' hint stays within [lo, hi): with threads, the bonds past hi are another segment's.
   const bool ahead = bonds.size() >= kRecordsAheadMinBonds;  // the records beyond the caches
   if (intact) {
+    const std::size_t m = static_cast<std::size_t>(
+        std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(hi)) - intact->begin());
     loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
-      const std::size_t m = intact->size();
       if (ahead)
         prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
                                 std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
@@ -322,8 +324,8 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
   const std::size_t n = bonds.size();
   for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
     if (ahead)
-      prefetch_bond_records(bonds.data(), std::min(n, b0 + kRecordsAhead * loop::kBondBlock),
-                            std::min(n, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
+      prefetch_bond_records(bonds.data(), std::min(hi, b0 + kRecordsAhead * loop::kBondBlock),
+                            std::min(hi, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
     if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
     bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
                             j_end);

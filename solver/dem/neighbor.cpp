@@ -87,14 +87,14 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
   // The particles' positions and radii in cell order (x, y, z, r of order[k] at at[4k]): the scan
   // below reads each cell's run in sequence instead of through the order.
   std::vector<double> at(4 * static_cast<std::size_t>(n));
-  for (std::int32_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < static_cast<std::size_t>(n); ++k) {
     const std::int32_t i = order[k];
-    for (int d = 0; d < 3; ++d) at[4 * k + d] = p.x[i][d];
+    for (int d = 0; d < 3; ++d) at[4 * k + static_cast<std::size_t>(d)] = p.x[i][d];
     at[4 * k + 3] = p.radius[i];
   }
-  // Candidate pairs (a, b) of cell-order positions; each tested as within() tests it (the
-  // difference's components squared and summed in Eigen's order, the radii summed before the
-  // skin), so the same pairs are found.
+  // Candidate pairs (a, b) of cell-order positions; each tested as within() tests it: the
+  // difference's components squared and summed as Eigen's squaredNorm sums them, (x x + y y) + z z,
+  // and the radii summed before the skin, so the same pairs are found.
   const double* const q = at.data();
   const auto close = [q, skin](std::int32_t a, std::int32_t b) {
     const double* u = q + 4 * static_cast<std::ptrdiff_t>(a);
@@ -103,7 +103,7 @@ std::vector<Pair> find_pairs(const Particles& p, double skin) {
     const double reach = u[3] + v[3] + skin;
     return (dx * dx + dy * dy) + dz * dz < reach * reach;
   };
-  pairs.reserve(12 * static_cast<std::size_t>(n));  // a bonded specimen has about 11 pairs a particle
+  pairs.reserve(12 * static_cast<std::size_t>(n));  // the paper specimen: about 10.7 pairs a particle
   auto add = [&](std::int32_t a, std::int32_t b) {
     if (close(a, b)) pairs.emplace_back(std::min(order[a], order[b]), std::max(order[a], order[b]));
   };

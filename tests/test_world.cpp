@@ -760,9 +760,10 @@ TEST(BondFastPath, AnIntactBondMissingFromTheIntactListTakesTheFullLaw) {
 
 // The contact pass's prefetch plan (bond_kernel.hpp BondFrontPrefetch): each block's front is one
 // past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
-// again; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
-// trajectory tests above (small specimens) do not reach them; the 8x bench's energy error is equal
-// to the last digit with and without (docs/performance.md).
+// again; a pass of the intact list's blocks asks for each block's front whatever block it begins
+// at; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
+// trajectory tests above (small specimens) do not reach them; whole runs at the paper's resolution
+// give every result the same to the bit with and without (docs/performance.md).
 TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
   constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
   Particles p;
@@ -782,6 +783,15 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
   EXPECT_EQ(plan.front(1), 1001 + kAhead);
   EXPECT_EQ(plan.front(2), 2001 + kAhead);
   EXPECT_EQ(plan.front(3), 0u);
+  EXPECT_EQ(plan.asked(), 2001 + kAhead);
+  // The intact list's blocks name the block of their last bond, so a pass may begin past block 0 and
+  // skip blocks: a blk not above the one before begins a new pass, asked for from particle 0 again.
+  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 1);
+  EXPECT_EQ(plan.asked(), 1001 + kAhead) << "a new pass that begins at block 1";
+  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 2);
+  EXPECT_EQ(plan.asked(), 2001 + kAhead);
+  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 2);
+  EXPECT_EQ(plan.asked(), 2001 + kAhead) << "one block a pass: each call a new pass";
   bonds.pop_back();  // another list: planned again
   plan.before_block(p, bonds.data(), bonds.size(), kBlock, 0);
   EXPECT_EQ(plan.front(1), 1001 + kAhead);
@@ -796,6 +806,7 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
   BondFrontPrefetch none;
   none.before_block(small, bonds.data(), bonds.size(), kBlock, 0);
   EXPECT_EQ(none.front(0), 0u);
+  EXPECT_EQ(none.asked(), 0u);
 }
 
 // The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a

@@ -360,12 +360,13 @@ void BondFrontPrefetch::before_block(const Particles& p, const Contact* bonds, s
     planned_n_ = n;
     planned_block_ = block;
   }
-  if (blk == 0) fetched_ = 0;
+  if (blk <= last_blk_) fetched_ = 0;  // a new pass
+  last_blk_ = blk;
   if (blk >= front_.size()) return;
   const std::size_t want = std::min(p.size(), front_[blk]);
   if (want <= fetched_) return;
-  // Positions, velocities and spins are gathered by the kernel, forces and torques added to by
-  // the scatter.
+  // Positions, velocities and spins are copied by the kernel, radii gathered, forces and torques
+  // added to by the scatter.
   prefetch_lines(p.x.data(), fetched_, want, false);
   prefetch_lines(p.v.data(), fetched_, want, false);
   prefetch_lines(p.omega.data(), fetched_, want, false);

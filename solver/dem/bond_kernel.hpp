@@ -100,38 +100,38 @@ void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std
 // Bonds are sorted by (i, j) and never reordered, so the i's advance through the particle arrays
 // and each block's j's reach a little further into particles that no block before has touched: a
 // front, which is fixed for each block and computed once. Once the state is larger than the
-// last-level cache those particles come from memory, and the hardware prefetcher, which follows
-// sequential streams, does not fetch this irregular front ahead (docs/performance.md).
-// Hints only: no value that the contact loop computes depends on them. Measured (alternating with
-// the binary without them), the front together with the records' hint (prefetch_bond_records,
-// from kRecordsAheadMinBonds bonds): -12, -19 and -2 % per contact-step at 8x the paper specimen
-// (392,096 particles, `shpb bench --tile 2`) in three pairs, +10 % in a noisy fourth; the particle
-// front alone, without the bond records, within the spread there. The particle front at the
-// paper's 57,653 particles: within the spread of this machine (-5 to +5 %) for a beta' = 0 run and
-// +7 to +13 % for a pulverised beta' > 0 run; at 7,026 particles +2 to +7 %. Hence the two
-// conditions below (the size here, the broken fraction in the contact pass, which knows the counts).
+// L2 those particles come from the last-level cache or from memory, and the hardware prefetcher,
+// which follows sequential streams, does not fetch this irregular front ahead (docs/performance.md).
+// Hints only: no value that the contact loop computes depends on them. Measured within one process
+// (the hints on and off every 8 contact passes), the contact pass with them took 0.85-0.94 of its
+// time without on the paper specimen's bench (49,012 particles), 0.85 in the elastic stretch of the
+// paper's static Brazilian reference and 0.905-0.907 over whole breaking SHPB Brazilian runs at the
+// paper's resolution (57,653 particles), where they pay in the intact list's blocks too; 0.87-0.99
+// at 36,110 particles and 0.94-0.99 at 21,866, but 1.01 at 13,832 and 1.006-1.02 from 6,358 down,
+// where the state stays in the caches and the hints cost instructions: hence kMinParticles.
 class BondFrontPrefetch {
  public:
   static constexpr std::size_t kParticlesAhead = 32;  // past the largest j so far
-  // Smaller specimens get no hints: their state stays in the caches and the hints cost instructions.
-  static constexpr std::size_t kMinParticles = 100000;
-  // The contact pass asks for hints only while fewer than 1 / kMostlyBroken of the bonds are broken:
-  // a fragmented specimen's blocks are cheap (dormant broken bonds are skipped) and not every hinted
-  // particle is touched.
-  static constexpr std::size_t kMostlyBroken = 10;
+  // Smaller specimens get no hints.
+  static constexpr std::size_t kMinParticles = 20000;
 
-  // Before block `blk` (bonds [blk * block, (blk + 1) * block) of the n `bonds`) is evaluated and
-  // scattered; blocks in order from 0 within one pass.
+  // Before a block of bonds is evaluated and scattered whose bonds lie in [0, (blk + 1) * block) of
+  // the n `bonds` (a block of kBondBlock bond indices is its blk; a block of the intact list is blk
+  // of its last bond): asks for the particles up to front(blk). Within one pass blk increases; a blk
+  // not above the one before begins a new pass.
   void before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block, std::size_t blk);
   std::size_t bytes() const { return front_.capacity() * sizeof(front_[0]); }
   // Particles [0, front(blk)) are asked for by the end of block blk (0 past the last block).
   std::size_t front(std::size_t blk) const { return blk < front_.size() ? front_[blk] : 0; }
+  // Particles [0, asked()) have been asked for in this pass.
+  std::size_t asked() const { return fetched_; }
 
  private:
   std::vector<std::size_t> front_;  // per block: particles [0, front_) asked for by its end
   const Contact* planned_for_ = nullptr;
   std::size_t planned_n_ = 0, planned_block_ = 0;
   std::size_t fetched_ = 0;  // particles [0, fetched_) asked for in this pass
+  std::size_t last_blk_ = static_cast<std::size_t>(-1);  // the blk of the call before (none: the largest)
 };
 
 }  // namespace shpb::solver

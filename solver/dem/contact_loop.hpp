@@ -177,9 +177,7 @@ void World::contact_pass() {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
-    // The particle front's hints only while most bonds are intact (BondFrontPrefetch::kMostlyBroken).
-    const bool hint = static_cast<std::size_t>(broken_tension + broken_shear) * BondFrontPrefetch::kMostlyBroken < n;
-    if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, hint))
+    if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, true))
       intact_stale_ = true;
   }
   if (!(threaded && segments_.usable)) {
@@ -314,6 +312,8 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
     const std::size_t m = static_cast<std::size_t>(
         std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(hi)) - intact->begin());
     loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+      if (hint && b1 > b0)
+        bond_front_.before_block(particles, bonds.data(), bonds.size(), loop::kBondBlock, (b1 - 1) / loop::kBondBlock);
       if (ahead)
         prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
                                 std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));

@@ -252,8 +252,8 @@ class World {
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
   // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of kBondBlock
-  // bond indices (the particle front's hints where `hint`; the records' hint from
-  // kRecordsAheadMinBonds bonds, in either kind of block). True: an intact bond was not listed.
+  // bond indices (the particle front's hints where `hint`, the single-thread pass, and the records'
+  // hint from kRecordsAheadMinBonds bonds, in either kind of block). True: an intact bond was not listed.
   template <class L, bool kSegment>
   bool bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
                    const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,

@@ -760,11 +760,12 @@ TEST(BondFastPath, AnIntactBondMissingFromTheIntactListTakesTheFullLaw) {
 
 // The contact pass's prefetch plan (bond_kernel.hpp BondFrontPrefetch): each block's front is one
 // past the largest j of the bonds up to its end, plus the margin, and a new bond list is planned
-// again; a pass of the intact list's blocks asks for each block's front whatever block it begins
-// at; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
+// again; a cursor asks for each block's front from where it stands, whatever block its pass begins
+// at (the intact list's blocks name the block of their last bond) and from a segment's first
+// particle; specimens below kMinParticles get no plan. Hints only: no value depends on them, and the
 // trajectory tests above (small specimens) do not reach them; whole runs at the paper's resolution
 // give every result the same to the bit with and without (docs/performance.md).
-TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewListIsPlannedAgain) {
+TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndACursorAsksUpToIt) {
   constexpr std::size_t kBlock = 4, kAhead = BondFrontPrefetch::kParticlesAhead;
   Particles p;
   for (std::size_t i = 0; i < BondFrontPrefetch::kMinParticles + 100; ++i) p.add(Vec3::Zero(), 1e-3, 2700.0);
@@ -778,35 +779,47 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndANewLis
   std::vector<Contact> bonds = {bond(0, 5), bond(0, 1000), bond(1, 7), bond(2, 3),   bond(3, 900),
                                 bond(4, 6), bond(5, 8),    bond(6, 9), bond(7, 2000)};
   BondFrontPrefetch plan;
-  for (std::size_t blk = 0; blk < 3; ++blk) plan.before_block(p, bonds.data(), bonds.size(), kBlock, blk);
+  ASSERT_TRUE(plan.plan(p, bonds.data(), bonds.size(), kBlock));
   EXPECT_EQ(plan.front(0), 1001 + kAhead);
   EXPECT_EQ(plan.front(1), 1001 + kAhead);
   EXPECT_EQ(plan.front(2), 2001 + kAhead);
   EXPECT_EQ(plan.front(3), 0u);
-  EXPECT_EQ(plan.asked(), 2001 + kAhead);
-  // The intact list's blocks name the block of their last bond, so a pass may begin past block 0 and
-  // skip blocks: a blk not above the one before begins a new pass, asked for from particle 0 again.
-  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 1);
-  EXPECT_EQ(plan.asked(), 1001 + kAhead) << "a new pass that begins at block 1";
-  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 2);
-  EXPECT_EQ(plan.asked(), 2001 + kAhead);
-  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 2);
-  EXPECT_EQ(plan.asked(), 2001 + kAhead) << "one block a pass: each call a new pass";
+  BondFrontPrefetch::Cursor pass;
+  plan.ask(p, 0, pass);
+  EXPECT_EQ(pass.fetched, 1001 + kAhead);
+  plan.ask(p, 1, pass);
+  EXPECT_EQ(pass.fetched, 1001 + kAhead) << "block 1 reaches no further";
+  plan.ask(p, 2, pass);
+  EXPECT_EQ(pass.fetched, 2001 + kAhead);
+  plan.ask(p, 3, pass);
+  EXPECT_EQ(pass.fetched, 2001 + kAhead) << "past the last block: nothing";
+  // A pass of the intact list's blocks that begins at block 1 and skips none.
+  BondFrontPrefetch::Cursor listed;
+  plan.ask(p, 1, listed);
+  EXPECT_EQ(listed.fetched, 1001 + kAhead);
+  // A segment that begins at particle 1,500 (the threaded pass) asks from there.
+  BondFrontPrefetch::Cursor segment{1500, 1800};
+  plan.ask(p, 1, segment);
+  EXPECT_EQ(segment.fetched, 1500u) << "block 1's front is below the segment's first particle";
+  plan.ask(p, 2, segment);
+  EXPECT_EQ(segment.fetched, 2001 + kAhead);
   bonds.pop_back();  // another list: planned again
-  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 0);
+  ASSERT_TRUE(plan.plan(p, bonds.data(), bonds.size(), kBlock));
   EXPECT_EQ(plan.front(1), 1001 + kAhead);
   EXPECT_EQ(plan.front(2), 0u);
-  // The plan may reach past the last particle; before_block asks for lines up to the last one only.
+  // The plan may reach past the last particle; a cursor asks for lines up to the last one only.
   bonds = {bond(0, static_cast<std::int32_t>(p.size() - 1))};
-  plan.before_block(p, bonds.data(), bonds.size(), kBlock, 0);
+  ASSERT_TRUE(plan.plan(p, bonds.data(), bonds.size(), kBlock));
   EXPECT_EQ(plan.front(0), p.size() + kAhead);
+  BondFrontPrefetch::Cursor last;
+  plan.ask(p, 0, last);
+  EXPECT_EQ(last.fetched, p.size());
   // A small specimen: no plan at all.
   Particles small;
   for (int i = 0; i < 100; ++i) small.add(Vec3::Zero(), 1e-3, 2700.0);
   BondFrontPrefetch none;
-  none.before_block(small, bonds.data(), bonds.size(), kBlock, 0);
+  EXPECT_FALSE(none.plan(small, bonds.data(), bonds.size(), kBlock));
   EXPECT_EQ(none.front(0), 0u);
-  EXPECT_EQ(none.asked(), 0u);
 }
 
 // The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a

@@ -344,36 +344,39 @@ void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std
   }
 }
 
-void BondFrontPrefetch::before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block,
-                                     std::size_t blk) {
-  if (p.size() < kMinParticles) return;
-  if (bonds != planned_for_ || n != planned_n_ || block != planned_block_) {
-    const std::size_t blocks = (n + block - 1) / block;
-    front_.assign(blocks, 0);
-    std::size_t reach = 0;
-    for (std::size_t k = 0; k < blocks; ++k) {
-      for (std::size_t b = k * block; b < std::min(n, (k + 1) * block); ++b)
-        reach = std::max(reach, static_cast<std::size_t>(bonds[b].j) + 1);
-      front_[k] = reach + kParticlesAhead;
-    }
-    planned_for_ = bonds;
-    planned_n_ = n;
-    planned_block_ = block;
+bool BondFrontPrefetch::plan(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block) {
+  if (p.size() < kMinParticles) return false;
+  if (bonds == planned_for_ && n == planned_n_ && block == planned_block_) return true;
+  const std::size_t blocks = (n + block - 1) / block;
+  front_.assign(blocks, 0);
+  std::size_t reach = 0;
+  for (std::size_t k = 0; k < blocks; ++k) {
+    for (std::size_t b = k * block; b < std::min(n, (k + 1) * block); ++b)
+      reach = std::max(reach, static_cast<std::size_t>(bonds[b].j) + 1);
+    front_[k] = reach + kParticlesAhead;
   }
-  if (blk <= last_blk_) fetched_ = 0;  // a new pass
-  last_blk_ = blk;
+  planned_for_ = bonds;
+  planned_n_ = n;
+  planned_block_ = block;
+  return true;
+}
+
+void BondFrontPrefetch::ask(const Particles& p, std::size_t blk, Cursor& c) const {
   if (blk >= front_.size()) return;
   const std::size_t want = std::min(p.size(), front_[blk]);
-  if (want <= fetched_) return;
+  if (want <= c.fetched) return;
   // Positions, velocities and spins are copied by the kernel, radii gathered, forces and torques
   // added to by the scatter.
-  prefetch_lines(p.x.data(), fetched_, want, false);
-  prefetch_lines(p.v.data(), fetched_, want, false);
-  prefetch_lines(p.omega.data(), fetched_, want, false);
-  prefetch_lines(p.radius.data(), fetched_, want, false);
-  prefetch_lines(p.f.data(), fetched_, want, true);
-  prefetch_lines(p.torque.data(), fetched_, want, true);
-  fetched_ = want;
+  prefetch_lines(p.x.data(), c.fetched, want, false);
+  prefetch_lines(p.v.data(), c.fetched, want, false);
+  prefetch_lines(p.omega.data(), c.fetched, want, false);
+  prefetch_lines(p.radius.data(), c.fetched, want, false);
+  const std::size_t written = std::min(want, c.end);
+  if (c.fetched < written) {
+    prefetch_lines(p.f.data(), c.fetched, written, true);
+    prefetch_lines(p.torque.data(), c.fetched, written, true);
+  }
+  c.fetched = want;
 }
 
 }  // namespace shpb::solver

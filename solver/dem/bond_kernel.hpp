@@ -115,23 +115,31 @@ class BondFrontPrefetch {
   // Smaller specimens get no hints.
   static constexpr std::size_t kMinParticles = 20000;
 
+  // Where one pass, or one thread's segment of it, has got to; each pass begins with a new one. A
+  // segment writes the forces and torques of its own particles only (the threaded pass,
+  // contact_loop.hpp), so it asks for those lines with write intent only below `end`: lines that
+  // another thread writes would go back and forth between the cores.
+  struct Cursor {
+    std::size_t fetched = 0;         // particles up to this one are asked for (a segment's first, at first)
+    std::size_t end = SIZE_MAX;      // forces and torques asked for below this particle only
+  };
+
+  // Plans the fronts of the n `bonds` in blocks of `block` unless already planned for them. False:
+  // the specimen gets no hints (fewer than kMinParticles particles).
+  bool plan(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block);
   // Before a block of bonds is evaluated and scattered whose bonds lie in [0, (blk + 1) * block) of
-  // the n `bonds` (a block of kBondBlock bond indices is its blk; a block of the intact list is blk
-  // of its last bond): asks for the particles up to front(blk). Within one pass blk increases; a blk
-  // not above the one before begins a new pass.
-  void before_block(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block, std::size_t blk);
+  // the planned bonds (a block of kBondBlock bond indices is its blk; a block of the intact list is
+  // the blk of its last bond): asks for the particles from the cursor up to front(blk). Reads the
+  // plan only, so threads may share it, each with its own cursor.
+  void ask(const Particles& p, std::size_t blk, Cursor& c) const;
   std::size_t bytes() const { return front_.capacity() * sizeof(front_[0]); }
   // Particles [0, front(blk)) are asked for by the end of block blk (0 past the last block).
   std::size_t front(std::size_t blk) const { return blk < front_.size() ? front_[blk] : 0; }
-  // Particles [0, asked()) have been asked for in this pass.
-  std::size_t asked() const { return fetched_; }
 
  private:
   std::vector<std::size_t> front_;  // per block: particles [0, front_) asked for by its end
   const Contact* planned_for_ = nullptr;
   std::size_t planned_n_ = 0, planned_block_ = 0;
-  std::size_t fetched_ = 0;  // particles [0, fetched_) asked for in this pass
-  std::size_t last_blk_ = static_cast<std::size_t>(-1);  // the blk of the call before (none: the largest)
 };
 
 }  // namespace shpb::solver

@@ -177,7 +177,10 @@ void World::contact_pass() {
     // Blocks small enough for the buffer to stay in L1 between the kernel and the scatter.
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
-    if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0, true))
+    BondFrontPrefetch::Cursor front;
+    const bool hints = bond_front_.plan(particles, bonds.data(), n, loop::kBondBlock);
+    if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0,
+                              hints ? &front : nullptr))
       intact_stale_ = true;
   }
   if (!(threaded && segments_.usable)) {
@@ -250,7 +253,9 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       if (loop::contact_force_on_j<L>(law, particles, contacts[static_cast<std::size_t>(m)], nullptr, dt, rotation, js))
         w.contact_j.push_back(js);
   });
-  // Each segment's own bonds and contacts (every border is read: run() returned).
+  // Each segment's own bonds and contacts (every border is read: run() returned). The particle
+  // front's plan is made here, before the tasks share it.
+  const bool front = bond_front_.plan(particles, bonds.data(), bonds.size(), kBondBlock);
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -269,8 +274,9 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       }
     };
     apply(w.bond_j);
+    BondFrontPrefetch::Cursor hints{static_cast<std::size_t>(segments_.particle_begin[s]), static_cast<std::size_t>(hi)};
     w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_begin[s + 1], intact, law, w.totals,
-                                    scratch, certify, speeds, hi, false);
+                                    scratch, certify, speeds, hi, front ? &hints : nullptr);
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
     Vec3 point;
@@ -304,7 +310,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
 template <class L, bool kSegment>
 bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
                         const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
-                        std::int32_t j_end, bool hint) {
+                        std::int32_t j_end, BondFrontPrefetch::Cursor* front) {
   bool missed = false;
   // The records' hint stays within [lo, hi): with threads, the bonds past hi are another segment's.
   const bool ahead = bonds.size() >= kRecordsAheadMinBonds;  // the records beyond the caches
@@ -312,8 +318,7 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
     const std::size_t m = static_cast<std::size_t>(
         std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(hi)) - intact->begin());
     loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
-      if (hint && b1 > b0)
-        bond_front_.before_block(particles, bonds.data(), bonds.size(), loop::kBondBlock, (b1 - 1) / loop::kBondBlock);
+      if (front && b1 > b0) bond_front_.ask(particles, (b1 - 1) / loop::kBondBlock, *front);
       if (ahead)
         prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
                                 std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
@@ -321,12 +326,11 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
     });
     return missed;
   }
-  const std::size_t n = bonds.size();
   for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
     if (ahead)
       prefetch_bond_records(bonds.data(), std::min(hi, b0 + kRecordsAhead * loop::kBondBlock),
                             std::min(hi, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
-    if (hint) bond_front_.before_block(particles, bonds.data(), n, loop::kBondBlock, b0 / loop::kBondBlock);
+    if (front) bond_front_.ask(particles, b0 / loop::kBondBlock, *front);
     bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
                             j_end);
   }

@@ -252,12 +252,12 @@ class World {
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
   // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of kBondBlock
-  // bond indices (the particle front's hints where `hint`, the single-thread pass, and the records'
+  // bond indices (the particle front's hints with `front`'s cursor where not null, and the records'
   // hint from kRecordsAheadMinBonds bonds, in either kind of block). True: an intact bond was not listed.
   template <class L, bool kSegment>
   bool bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
                    const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
-                   std::int32_t j_end, bool hint);
+                   std::int32_t j_end, BondFrontPrefetch::Cursor* front);
   // Bonds [b0, b1): the state prefetch, the SIMD kernel (over the intact bonds among them, or over
   // the `count` bonds `listed` when not null), the rate certificate and the scatter. True: an intact
   // bond of [b0, b1) was not listed (the full law applied it; the list is stale).
@@ -305,7 +305,7 @@ class World {
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)
   std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
-  BondFrontPrefetch bond_front_;             // the single-thread contact pass's hints (bond_kernel.hpp)
+  BondFrontPrefetch bond_front_;             // the particle front's plan (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.

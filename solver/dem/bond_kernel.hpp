@@ -108,7 +108,8 @@ void prefetch_listed_records(const Contact* bonds, const std::int32_t* list, std
 // paper's static Brazilian reference and 0.905-0.907 over whole breaking SHPB Brazilian runs at the
 // paper's resolution (57,653 particles), where they pay in the intact list's blocks too; 0.87-0.99
 // at 36,110 particles and 0.94-0.99 at 21,866, but 1.01 at 13,832 and 1.006-1.02 from 6,358 down,
-// where the state stays in the caches and the hints cost instructions: hence kMinParticles.
+// where the state stays in the caches and the hints cost instructions: hence kMinParticles. The
+// two-thread pass on the paper bench, each segment with its own cursor: 0.87-0.96.
 class BondFrontPrefetch {
  public:
   static constexpr std::size_t kParticlesAhead = 32;  // past the largest j so far
@@ -120,8 +121,8 @@ class BondFrontPrefetch {
   // contact_loop.hpp), so it asks for those lines with write intent only below `end`: lines that
   // another thread writes would go back and forth between the cores.
   struct Cursor {
-    std::size_t fetched = 0;         // particles up to this one are asked for (a segment's first, at first)
-    std::size_t end = SIZE_MAX;      // forces and torques asked for below this particle only
+    std::size_t fetched = 0;     // particles below it asked for, or not to be (at first: 0, or a segment's first)
+    std::size_t end = SIZE_MAX;  // forces and torques asked for below this particle only
   };
 
   // Plans the fronts of the n `bonds` in blocks of `block` unless already planned for them. False:

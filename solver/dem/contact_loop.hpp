@@ -137,6 +137,13 @@ template <class L>
   return true;
 }
 
+// Whether every one of flags[0], ..., flags[n - 1] is 1 (BondScratch::simple).
+inline bool all_set(const std::uint8_t* flags, std::size_t n) {
+  std::uint8_t all = 1;
+  for (std::size_t k = 0; k < n; ++k) all &= flags[k];
+  return all != 0;
+}
+
 // Whether law L has a per-bond state that this pass advances (L::state_moves): then the scatter
 // advances it for the fast path's bonds with the speeds the kernel hands back.
 template <class L>
@@ -255,7 +262,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   });
   // Each segment's own bonds and contacts (every border is read: run() returned). The particle
   // front's plan is made here, before the tasks share it.
-  const bool front = bond_front_.plan(particles, bonds.data(), bonds.size(), kBondBlock);
+  const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), kBondBlock);
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -274,9 +281,10 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       }
     };
     apply(w.bond_j);
-    BondFrontPrefetch::Cursor hints{static_cast<std::size_t>(segments_.particle_begin[s]), static_cast<std::size_t>(hi)};
+    BondFrontPrefetch::Cursor front{static_cast<std::size_t>(segments_.particle_begin[s]),
+                                    static_cast<std::size_t>(hi)};
     w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_begin[s + 1], intact, law, w.totals,
-                                    scratch, certify, speeds, hi, front ? &hints : nullptr);
+                                    scratch, certify, speeds, hi, hints ? &front : nullptr);
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
     Vec3 point;
@@ -356,8 +364,12 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
       intact_bond_forces(params.law, particles, bonds.data(), listed ? 0 : b0, listed ? count : b1, listed, params.dt,
                          params.rotation, speeds, certify, s);
   if (certify) certify_rate_holds<L>(intact, law, totals, s);
-  return listed ? scatter_bonds<L, kSegment, true>(b0, b1, intact, law, totals, s, j_end)
-                : scatter_bonds<L, kSegment, false>(b0, b1, intact, law, totals, s, j_end);
+  if (listed) return scatter_bonds<L, kSegment, true, false>(b0, b1, intact, law, totals, s, j_end);
+  // A block of bond indices with no broken bond and every bond a plain spring (most blocks of an
+  // intact specimen): the scatter needs none of its per-bond tests.
+  if (intact == b1 - b0 && loop::all_set(s.simple, intact))
+    return scatter_bonds<L, kSegment, false, true>(b0, b1, intact, law, totals, s, j_end);
+  return scatter_bonds<L, kSegment, false, false>(b0, b1, intact, law, totals, s, j_end);
 }
 
 // Whether the contact pass of law L certifies rate holds (certify_rate_holds): the law allows it
@@ -440,7 +452,7 @@ void World::certify_rate_holds(std::size_t count, const typename L::Params& law_
 // in the same order as p.f[i] -= force bond by bond, hence bit-identical, without the store and
 // reload through memory that chained one bond's update to the next. No bond of the run has i as its
 // j (j != i), and the registers go back to memory before any full-law bond and at the end.
-template <class L, bool kSegment, bool kListed>
+template <class L, bool kSegment, bool kListed, bool kAllSimple>
 bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                           LoopTotals& totals, const BondScratch& s, std::int32_t j_end) {
   // The scratch arrays as s.array[k], all from the one register that holds &s; the particles' and
@@ -464,29 +476,32 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
   };
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bond[b];
-    // Broken bonds have no scratch entry; each intact one the kernel saw takes the next. Without a
-    // list the kernel saw every intact bond; an intact bond missing from the intact list
-    // (intact_list()) has no entry either, and the full law applies it.
-    bool entry = c.h.bonded;
-    if constexpr (kListed) {
-      entry = entry && next < entries && s.bond[next] == static_cast<std::int32_t>(b);
-      missed |= c.h.bonded && !entry;
-    }
-    const std::size_t k = entry ? next++ : next;
-    if (!c.h.bonded) {
-      if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
-      // Open without shear memory: the law would return at once (contact_evaluate's first test), so
-      // neither the call nor the flush of particle i's registers is needed.
-      const double dist2 = (particles.x[c.j] - particles.x[c.i]).squaredNorm();
-      if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
-    }
-    if (!entry || !s.simple[k]) {
-      // The kernel left `simple` 0 exactly for the intact bonds at or past a static strength; the
-      // certificate set it again for those it held (counted in totals.held).
-      totals.past_static += entry ? 1 : 0;
-      flush();
-      full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);
-      continue;
+    std::size_t k = b - begin;  // kAllSimple: every bond of the range is intact and simple, entry b - begin
+    if constexpr (!kAllSimple) {
+      // Broken bonds have no scratch entry; each intact one the kernel saw takes the next. Without a
+      // list the kernel saw every intact bond; an intact bond missing from the intact list
+      // (intact_list()) has no entry either, and the full law applies it.
+      bool entry = c.h.bonded;
+      if constexpr (kListed) {
+        entry = entry && next < entries && s.bond[next] == static_cast<std::int32_t>(b);
+        missed |= c.h.bonded && !entry;
+      }
+      k = entry ? next++ : next;
+      if (!c.h.bonded) {
+        if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
+        // Open without shear memory: the law would return at once (contact_evaluate's first test), so
+        // neither the call nor the flush of particle i's registers is needed.
+        const double dist2 = (particles.x[c.j] - particles.x[c.i]).squaredNorm();
+        if (loop::carries_nothing(c.h, dist2, particles.radius[c.i] + particles.radius[c.j] - c.h.delta0)) continue;
+      }
+      if (!entry || !s.simple[k]) {
+        // The kernel left `simple` 0 exactly for the intact bonds at or past a static strength; the
+        // certificate set it again for those it held (counted in totals.held).
+        totals.past_static += entry ? 1 : 0;
+        flush();
+        full_law_bond<L>(b, law, totals, !kSegment || c.j < j_end);
+        continue;
+      }
     }
     if constexpr (L::kBondState > 0)
       if (advance)

@@ -265,8 +265,9 @@ class World {
   bool bond_block(std::size_t b0, std::size_t b1, const std::int32_t* listed, std::size_t count,
                   const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                   std::int32_t j_end);
-  // kSegment: particle j only below j_end (segmented_pass); kListed: the kernel read an intact list.
-  template <class L, bool kSegment, bool kListed>
+  // kSegment: particle j only below j_end (segmented_pass); kListed: the kernel read an intact list;
+  // kAllSimple: bonds [begin, end) are entries 0, 1, ... and each is intact and simple.
+  template <class L, bool kSegment, bool kListed, bool kAllSimple>
   bool scatter_bonds(std::size_t begin, std::size_t end, std::size_t entries, const typename L::Params& law,
                      LoopTotals& totals, const BondScratch& s, std::int32_t j_end);
   // The intact bonds' indices in bond order, brought up to date, once at least 1 / kListedBroken of

@@ -793,10 +793,10 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndACursor
   EXPECT_EQ(pass.fetched, 2001 + kAhead);
   plan.ask(p, 3, pass);
   EXPECT_EQ(pass.fetched, 2001 + kAhead) << "past the last block: nothing";
-  // A pass of the intact list's blocks that begins at block 1 and skips none.
-  BondFrontPrefetch::Cursor listed;
-  plan.ask(p, 1, listed);
-  EXPECT_EQ(listed.fetched, 1001 + kAhead);
+  // A pass that begins at block 2 (a later segment's, or the intact list's first block ending there).
+  BondFrontPrefetch::Cursor later;
+  plan.ask(p, 2, later);
+  EXPECT_EQ(later.fetched, 2001 + kAhead);
   // A segment that begins at particle 1,500 (the threaded pass) asks from there.
   BondFrontPrefetch::Cursor segment{1500, 1800};
   plan.ask(p, 1, segment);

@@ -134,7 +134,8 @@ class BondFrontPrefetch {
   // plan only, so threads may share it, each with its own cursor.
   void ask(const Particles& p, std::size_t blk, Cursor& c) const;
   std::size_t bytes() const { return front_.capacity() * sizeof(front_[0]); }
-  // Particles [0, front(blk)) are asked for by the end of block blk (0 past the last block).
+  // A pass's cursor has asked for the particles from its start up to front(blk) (forces and torques
+  // below its end only) by the end of block blk; 0 past the last block.
   std::size_t front(std::size_t blk) const { return blk < front_.size() ? front_[blk] : 0; }
 
  private:

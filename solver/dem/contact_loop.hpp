@@ -338,9 +338,10 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
     if (ahead)
       prefetch_bond_records(bonds.data(), std::min(hi, b0 + kRecordsAhead * loop::kBondBlock),
                             std::min(hi, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
-    if (front) bond_front_.ask(particles, b0 / loop::kBondBlock, *front);
-    bond_block<L, kSegment>(b0, std::min(hi, b0 + loop::kBondBlock), nullptr, 0, law, totals, s, certify, speeds,
-                            j_end);
+    const std::size_t b1 = std::min(hi, b0 + loop::kBondBlock);
+    // The plan's block of the block's last bond: a segment's blocks need not begin at a multiple of kBondBlock.
+    if (front) bond_front_.ask(particles, (b1 - 1) / loop::kBondBlock, *front);
+    bond_block<L, kSegment>(b0, b1, nullptr, 0, law, totals, s, certify, speeds, j_end);
   }
   return false;
 }

@@ -665,6 +665,100 @@ TEST(BondFastPath, TheBlockCopyOfRecordsAndRowsGivesTheIntactBondsEntries) {
   EXPECT_GT(most, 0.0) << "the bonds carry shear, so the copied shear force is exercised";
 }
 
+// Particle i's rows and radius reach the kernel's entries by one of two copies (copy_rows_i): for
+// eight entries whose i's lie within five consecutive particles, permutes of those particles' rows;
+// for any other eight (wider, or within eight particles of the arrays' end), transposes and a
+// gather. Three lists of a shaken specimen's intact bonds take them: the first 120 (the i's advance
+// a particle every few entries, so nearly every group is near), every 17th (each group spans far
+// more than five particles: every group by the transposes) and the last 120 (whose last groups'
+// i's are within eight particles of the end). Each entry's position, velocity, spin and radius of i are
+// the particle's, bit for bit, and the forces are those of the same bonds evaluated in a list.
+TEST(BondFastPath, ParticleIsRowsReachTheEntriesAlikeByPermutesAndByTransposes) {
+  World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+  shake(w, 30.0, 9);
+  start_with_step(w, 0.8);
+  for (int s = 0; s < 5; ++s) w.step();
+  const std::size_t nb = w.bonds.size(), np = w.particles.size();
+  constexpr std::size_t kBlock = 120;  // entries: a block of bond indices over them, broken bonds included, fits the scratch
+  ASSERT_GT(nb, 17 * kBlock);
+  const auto bits = [](double x) {
+    std::uint64_t u = 0;
+    std::memcpy(&u, &x, sizeof u);
+    return u;
+  };
+  // How many groups of eight entries have i's within five particles, for the test's own claims.
+  const auto near_groups = [&](const BondScratch& e, std::size_t n) {
+    std::size_t near = 0;
+    for (std::size_t k = 0; k + 8 <= n; k += 8) {
+      const auto lo = static_cast<std::size_t>(e.index_i[k]);
+      bool all = lo + 8 <= np;
+      for (std::size_t m = k; m < k + 8; ++m) all = all && static_cast<std::size_t>(e.index_i[m]) - lo < 5;
+      near += all ? 1 : 0;
+    }
+    return near;
+  };
+  struct Case {
+    const char* name;
+    std::vector<std::int32_t> bonds;
+  };
+  std::vector<Case> cases(3);
+  cases[0].name = "the first 120 intact bonds";
+  cases[1].name = "every 17th intact bond";
+  cases[2].name = "the last 120 intact bonds";
+  std::vector<std::int32_t> intact;
+  for (std::size_t b = 0; b < nb; ++b)
+    if (w.bonds[b].h.bonded) intact.push_back(static_cast<std::int32_t>(b));
+  ASSERT_GT(intact.size(), 17 * kBlock);
+  for (std::size_t k = 0; k < kBlock; ++k) {
+    cases[0].bonds.push_back(intact[k]);
+    cases[1].bonds.push_back(intact[17 * k]);
+    cases[2].bonds.push_back(intact[intact.size() - kBlock + k]);
+  }
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    auto listed = std::make_unique<BondScratch>(), block = std::make_unique<BondScratch>();
+    const std::size_t n = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, c.bonds.size(),
+                                             c.bonds.data(), w.params.dt, true, false, false, *listed);
+    ASSERT_EQ(n, kBlock);
+    const std::size_t near = near_groups(*listed, n);
+    if (c.name == cases[0].name) {
+      EXPECT_GE(near, kBlock / 8 - 2);
+    }
+    if (c.name == cases[1].name) {
+      EXPECT_EQ(near, 0u);
+    }
+    if (c.name == cases[2].name) {
+      EXPECT_GT(static_cast<std::size_t>(listed->index_i[n - 1]) + 8, np) << "the last group is near the end";
+      EXPECT_LT(near, kBlock / 8);
+      EXPECT_GT(near, 0u);
+    }
+    // The consecutive intact bonds also as a block of bond indices (its broken bonds take no entry):
+    // the same entries and forces.
+    const bool consecutive = c.name != cases[1].name;
+    if (consecutive) {
+      ASSERT_LE(static_cast<std::size_t>(c.bonds.back() - c.bonds.front()) + 1, BondScratch::kEntries);
+      ASSERT_EQ(intact_bond_forces(w.params.law, w.particles, w.bonds.data(), c.bonds.front(), c.bonds.back() + 1,
+                                   nullptr, w.params.dt, true, false, false, *block),
+                n);
+    }
+    for (std::size_t k = 0; k < n; ++k) {
+      const Contact& b = w.bonds[static_cast<std::size_t>(c.bonds[k])];
+      ASSERT_EQ(listed->index_i[k], b.i) << "entry " << k;
+      EXPECT_EQ(bits(listed->r_i[k]), bits(w.particles.radius[b.i])) << "entry " << k;
+      for (int d = 0; d < 3; ++d) {
+        EXPECT_EQ(bits(listed->x_i[d][k]), bits(w.particles.x[b.i][d])) << "entry " << k << " component " << d;
+        EXPECT_EQ(bits(listed->v_i[d][k]), bits(w.particles.v[b.i][d])) << "entry " << k << " component " << d;
+        EXPECT_EQ(bits(listed->w_i[d][k]), bits(w.particles.omega[b.i][d])) << "entry " << k << " component " << d;
+        if (consecutive) {
+          EXPECT_EQ(bits(block->x_i[d][k]), bits(listed->x_i[d][k])) << "entry " << k;
+          EXPECT_EQ(bits(block->force[d][k]), bits(listed->force[d][k])) << "entry " << k;
+          EXPECT_EQ(bits(block->torque_i[d][k]), bits(listed->torque_i[d][k])) << "entry " << k;
+        }
+      }
+    }
+  }
+}
+
 // The rate certificate's copy of its pending bonds' law state to columns (copy_state_columns): with
 // AVX-512 eight bonds' rows are transposed in registers, four components at a time, and a remainder
 // of bonds, or a width that is not a multiple of 4, is copied one value at a time. Each column

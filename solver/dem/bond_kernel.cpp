@@ -60,29 +60,85 @@ inline Columns transpose_rows(const __m256d (&r)[8]) {
 }
 #endif
 
-// Copies component c of rows idx[0], ..., idx[count - 1] of `rows` (3 doubles a row) to out[c][k],
-// k < count, for c = 0, 1, 2; count a multiple of 8. With AVX-512 eight rows are loaded whole (a
-// masked load of 3 doubles each) and transposed in registers, in place of the three gathers that
-// the SIMD loop would otherwise issue per eight entries; with the records' copy below, the loop
-// costs a fifth less per contact-step (docs/performance.md). The values are copied, not computed,
-// so the results do not depend on which path ran.
-void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count,
-               double (*out)[BondScratch::kEntries]) {
+// Copies component c of rows idx[k0], ..., idx[k0 + 7] of `rows` (3 doubles a row) to out[c][k0 + m]
+// for c = 0, 1, 2: with AVX-512 the eight rows are loaded whole (a masked load of 3 doubles each) and
+// transposed in registers, in place of the three gathers that the SIMD loop would otherwise issue
+// per eight entries.
+inline void copy_eight_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t k0,
+                            double (*out)[BondScratch::kEntries]) {
 #if defined(SHPB_KERNEL_AVX512)
-  for (std::ptrdiff_t k = 0; k < count; k += 8) {
-    __m256d r[8];  // (x, y, z, 0) of each row
-    for (int m = 0; m < 8; ++m) r[m] = _mm256_maskz_loadu_pd(0x7, rows + 3 * static_cast<std::ptrdiff_t>(idx[k + m]));
-    const Columns xyz = transpose_rows(r);
-    for (int c = 0; c < 3; ++c) _mm512_storeu_pd(out[c] + k, xyz.q[c]);
-  }
+  __m256d r[8];  // (x, y, z, 0) of each row
+  for (int m = 0; m < 8; ++m) r[m] = _mm256_maskz_loadu_pd(0x7, rows + 3 * static_cast<std::ptrdiff_t>(idx[k0 + m]));
+  const Columns xyz = transpose_rows(r);
+  for (int c = 0; c < 3; ++c) _mm512_storeu_pd(out[c] + k0, xyz.q[c]);
 #else
-  for (std::ptrdiff_t k = 0; k < count; ++k) {
+  for (std::ptrdiff_t k = k0; k < k0 + 8; ++k) {
     const std::ptrdiff_t i = 3 * static_cast<std::ptrdiff_t>(idx[k]);
     out[0][k] = rows[i];
     out[1][k] = rows[i + 1];
     out[2][k] = rows[i + 2];
   }
 #endif
+}
+
+// Copies component c of rows idx[0], ..., idx[count - 1] of `rows` to out[c][k], k < count, for c =
+// 0, 1, 2; count a multiple of 8. With the records' copy below, the copies by transposes make the
+// loop a fifth cheaper per contact-step than the gathers (docs/performance.md). The values are
+// copied, not computed, so the results do not depend on which path ran.
+void copy_rows(const double* rows, const std::int32_t* idx, std::ptrdiff_t count,
+               double (*out)[BondScratch::kEntries]) {
+  for (std::ptrdiff_t k = 0; k < count; k += 8) copy_eight_rows(rows, idx, k, out);
+}
+
+// Particle i's rows of positions, velocities and (with W) spins, and its radius, for entries [0,
+// count), count a multiple of 8. The bonds are sorted by (i, j), so the i's of a block never
+// decrease and eight entries name few particles, most often consecutive ones (a particle has about
+// five bonds as i). With AVX-512, a group of eight entries whose i's lie in [lo, lo + kSpan) takes
+// rows lo, ..., lo + 5 of each array as two registers of eight doubles and picks each component's
+// eight values from them by one two-register permute (three permutes an array, against eight
+// masked loads and a transpose), and the radii by one permute of R[lo], ..., R[lo + 7]; any other
+// group (wider, or within 8 particles of the arrays' end, whose loads would read past it) takes the
+// transposes and a gather of the radii. Copies only: the same values either way.
+void copy_rows_i(const double* X, const double* V, const double* W, const double* R, std::size_t particles,
+                 const std::int32_t* idx, std::ptrdiff_t count, BondScratch& s) {
+  for (std::ptrdiff_t k = 0; k < count; k += 8) {
+#if defined(SHPB_KERNEL_AVX512)
+    constexpr int kSpan = 5;  // the rows lo, ..., lo + 4 in 16 doubles: components up to 3 * 4 + 2 = 14
+    const std::int32_t lo = idx[k];
+    const __m256i d =
+        _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx + k)), _mm256_set1_epi32(lo));
+    // Unsigned: an i below lo (the block's padding) is far out of the span.
+    const bool near = lo >= 0 && static_cast<std::size_t>(lo) + 8 <= particles &&
+                      _mm256_cmp_epu32_mask(d, _mm256_set1_epi32(kSpan), _MM_CMPINT_LT) == 0xFF;
+    if (near) {
+      const __m512i d64 = _mm512_cvtepu32_epi64(d);
+      const __m512i q0 = _mm512_add_epi64(d64, _mm512_add_epi64(d64, d64));  // 3 d: component 0 of each row
+      const __m512i q1 = _mm512_add_epi64(q0, _mm512_set1_epi64(1)), q2 = _mm512_add_epi64(q0, _mm512_set1_epi64(2));
+      const auto pick = [&](const double* rows, double (*out)[BondScratch::kEntries]) {
+        const double* first = rows + 3 * static_cast<std::ptrdiff_t>(lo);
+        const __m512d a = _mm512_loadu_pd(first), b = _mm512_loadu_pd(first + 8);
+        _mm512_storeu_pd(out[0] + k, _mm512_permutex2var_pd(a, q0, b));
+        _mm512_storeu_pd(out[1] + k, _mm512_permutex2var_pd(a, q1, b));
+        _mm512_storeu_pd(out[2] + k, _mm512_permutex2var_pd(a, q2, b));
+      };
+      pick(X, s.x_i);
+      pick(V, s.v_i);
+      if (W) pick(W, s.w_i);
+      _mm512_storeu_pd(s.r_i + k, _mm512_permutexvar_pd(d64, _mm512_loadu_pd(R + lo)));
+      continue;
+    }
+    copy_eight_rows(X, idx, k, s.x_i);
+    copy_eight_rows(V, idx, k, s.v_i);
+    if (W) copy_eight_rows(W, idx, k, s.w_i);
+    _mm512_storeu_pd(s.r_i + k, _mm512_i32gather_pd(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx + k)), R, 8));
+#else
+    (void)particles;
+    copy_eight_rows(X, idx, k, s.x_i);
+    copy_eight_rows(V, idx, k, s.v_i);
+    if (W) copy_eight_rows(W, idx, k, s.w_i);
+    for (std::ptrdiff_t m = k; m < k + 8; ++m) s.r_i[m] = R[idx[m]];
+#endif
+  }
 }
 
 #if defined(SHPB_KERNEL_AVX512)
@@ -188,23 +244,21 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
     ++n;
   }
   if (n == 0) return 0;
-  // The particles' rows, eight entries at a time (the entries past n repeat entry 0's particles).
+  // The particles' rows, eight entries at a time (the entries past n repeat the last entry's i, so
+  // that the i's still never decrease, and entry 0's j).
   const std::ptrdiff_t padded = (n + 7) / 8 * 8;
   for (std::ptrdiff_t k = n; k < padded; ++k) {
-    I[k] = I[0];
+    I[k] = I[n - 1];
     J[k] = J[0];
   }
-  copy_rows(X, I, padded, s.x_i);
+  copy_rows_i(X, V, kRotation ? W : nullptr, R, p.size(), I, padded, s);
   copy_rows(X, J, padded, s.x_j);
-  copy_rows(V, I, padded, s.v_i);
   copy_rows(V, J, padded, s.v_j);
-  if constexpr (kRotation) {
-    copy_rows(W, I, padded, s.w_i);
-    copy_rows(W, J, padded, s.w_j);
-  }
+  if constexpr (kRotation) copy_rows(W, J, padded, s.w_j);
   const double *Xi0 = s.x_i[0], *Xi1 = s.x_i[1], *Xi2 = s.x_i[2], *Xj0 = s.x_j[0], *Xj1 = s.x_j[1], *Xj2 = s.x_j[2];
   const double *Vi0 = s.v_i[0], *Vi1 = s.v_i[1], *Vi2 = s.v_i[2], *Vj0 = s.v_j[0], *Vj1 = s.v_j[1], *Vj2 = s.v_j[2];
   const double *Wi0 = s.w_i[0], *Wi1 = s.w_i[1], *Wi2 = s.w_i[2], *Wj0 = s.w_j[0], *Wj1 = s.w_j[1], *Wj2 = s.w_j[2];
+  const double* Ri = s.r_i;
 
 #pragma omp simd
   for (std::ptrdiff_t k = 0; k < n; ++k) {
@@ -212,7 +266,7 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
     const double dist = std::sqrt((dx * dx + dy * dy) + dz * dz);
     const double inv = 1.0 / dist;
     const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
-    const double ri = R[I[k]], rj = R[J[k]];
+    const double ri = Ri[k], rj = R[J[k]];
     const double delta = ri + rj - dist;
     const double ai = ri - 0.5 * delta, aj = rj - 0.5 * delta;
 

@@ -42,10 +42,12 @@ struct alignas(64) BondScratch {
   double delta0[kEntries] = {};       // the kernel's copy of the bonds' field
   // The kernel's copies of particle i's and j's position, velocity and spin (the spin only with
   // rotation) per entry, component major, copied from the particles' rows (with AVX-512 eight
-  // entries at a time by register transposes): the SIMD loop loads them instead of gathering them.
+  // entries at a time, by register transposes or, for i, by permutes of its few consecutive rows):
+  // the SIMD loop loads them instead of gathering them.
   double x_i[3][kEntries] = {}, x_j[3][kEntries] = {};
   double v_i[3][kEntries] = {}, v_j[3][kEntries] = {};
   double w_i[3][kEntries] = {}, w_j[3][kEntries] = {};
+  double r_i[kEntries] = {};          // particle i's radius, copied with its rows
   double speed_n[kEntries] = {};      // relative speeds (m/s), only when asked for
   double speed_t[3][kEntries] = {};
   std::int32_t index_i[kEntries] = {};  // the kernel's copies of the bonds' fields

@@ -23,7 +23,7 @@ namespace shpb::solver {
 
 namespace loop {
 
-constexpr std::size_t kBondBlock = BondScratch::kEntries;  // bonds per fast-path block: 39 kB of scratch
+constexpr std::size_t kBondBlock = BondScratch::kEntries;  // bonds per fast-path block: 40 kB of scratch
 
 // The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list,
 // sorted): blocks of up to kBondBlock of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for

@@ -467,11 +467,12 @@ TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
 namespace {
 
 // 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
-World breaking_run(bool fast_bonds, int threads, int segments = 0) {
+World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_block = 0) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   w.params.fast_bonds = fast_bonds;
   w.params.threads = threads;
   w.params.segments = segments;  // many segments on this small specimen: their borders are exercised
+  w.params.bond_block = bond_block;
   shake(w, 0.25, 11);
   start_with_step(w, 0.8);
   for (int s = 0; s < 400; ++s) w.step();
@@ -914,6 +915,36 @@ TEST(BondFrontPrefetch, EachBlocksFrontIsTheLargestJSoFarPlusTheMarginAndACursor
   BondFrontPrefetch none;
   EXPECT_FALSE(none.plan(small, bonds.data(), bonds.size(), kBlock));
   EXPECT_EQ(none.front(0), 0u);
+}
+
+// The fast path's block size (WorldParams::bond_block; by default half the scratch record from
+// kHalfBlockMinBonds bonds, the whole record below, which this specimen is): blocks of 64,
+// of 40 (not a multiple of the copies' eight) and of 8 bonds give the state of the whole record's
+// blocks to the bit, breaks, rate holds and the intact list's passes included, at one thread and,
+// cut into 7 segments, at two.
+TEST(BondFastPath, TheBlockSizeChangesNoBit) {
+  const World whole = breaking_run(true, 1);
+  ASSERT_LT(whole.bonds.size(), kHalfBlockMinBonds);
+  EXPECT_EQ(bond_block_size(whole.bonds.size(), 0), BondScratch::kEntries);
+  EXPECT_EQ(bond_block_size(kHalfBlockMinBonds, 0), BondScratch::kEntries / 2);
+  EXPECT_EQ(bond_block_size(10, 500), BondScratch::kEntries);
+  EXPECT_EQ(bond_block_size(10, 3), 8u);
+  ASSERT_GT(whole.broken_tension + whole.broken_shear, 20);
+  ASSERT_GT(whole.listed_passes, 0);
+  ASSERT_GT(whole.rate_held, 0);
+  std::vector<std::pair<int, int>> cases = {{64, 1}, {40, 1}, {8, 1}};
+  if (threads_available()) cases.push_back({40, 2});
+  for (const auto& [block, threads] : cases) {
+    SCOPED_TRACE(testing::Message() << "blocks of " << block << " bonds, " << threads << " threads");
+    const World other = breaking_run(true, threads, threads > 1 ? 7 : 0, block);
+    EXPECT_EQ(other.listed_passes, whole.listed_passes);
+    EXPECT_EQ(other.broken_tension, whole.broken_tension);
+    EXPECT_EQ(other.broken_shear, whole.broken_shear);
+    EXPECT_EQ(other.rate_held, whole.rate_held);
+    EXPECT_EQ(other.exponent_bounded, whole.exponent_bounded);
+    EXPECT_EQ(other.state_hash(), whole.state_hash());
+    EXPECT_EQ(other.energy.released, whole.energy.released);
+  }
 }
 
 // The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a

@@ -14,6 +14,7 @@
 // so results do not depend on the block size or on the number of threads (contact_loop.hpp).
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -59,6 +60,22 @@ struct alignas(64) BondScratch {
 
   std::size_t bytes() const { return sizeof(BondScratch) + pending_state.capacity() * sizeof(double); }
 };
+
+// The bonds per fast-path block for a specimen of `bonds` bonds (`asked` > 0: that many, within 8
+// and BondScratch::kEntries; WorldParams::bond_block): half the scratch record from
+// kHalfBlockMinBonds bonds, the whole record below. A block's scratch (313 B an entry) shares the
+// 48 kB L1 with the particles' lines that the scatter adds to and that the particle front and the
+// records' hint bring in; at a large specimen's size those come from further away, and half a
+// record leaves them room. Measured within one process (the size switched every 32 contact
+// passes; docs/performance.md): the contact pass with half a record took 0.94-0.98 of its time
+// with the whole one on the paper bench (244,161 bonds), 0.86 at 8x, 0.956 at 183,010 bonds and
+// 0.99 at 113,444, but 1.06 at 34,826 and 1.05 at 7,263, where the shorter blocks' per-block
+// work costs more than the room gains. Results do not depend on the size.
+constexpr std::size_t kHalfBlockMinBonds = 100000;  // 4.8 MB of bond records
+inline std::size_t bond_block_size(std::size_t bonds, int asked) {
+  if (asked > 0) return std::clamp<std::size_t>(static_cast<std::size_t>(asked), 8, BondScratch::kEntries);
+  return bonds >= kHalfBlockMinBonds ? BondScratch::kEntries / 2 : BondScratch::kEntries;
+}
 
 // Evaluates the intact bonds among [begin, end) (with `list`: among bonds list[begin], ...,
 // list[end - 1], in that order), at most BondScratch::kEntries of them, as springs into scratch

@@ -23,21 +23,21 @@ namespace shpb::solver {
 
 namespace loop {
 
-constexpr std::size_t kBondBlock = BondScratch::kEntries;  // bonds per fast-path block: 40 kB of scratch
+constexpr std::size_t kBondBlock = BondScratch::kEntries;  // the most bonds per fast-path block: 40 kB of scratch
 
 // The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list,
-// sorted): blocks of up to kBondBlock of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for
+// sorted): blocks of up to `block` of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for
 // each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks, from the block's
 // first listed bond (lo for the first block) to the next block's (hi after the last).
 template <class Fn>
-void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, Fn&& fn) {
+void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, std::size_t block, Fn&& fn) {
   const auto at = [&](std::size_t b) {
     return static_cast<std::size_t>(std::lower_bound(list.begin(), list.end(), static_cast<std::int32_t>(b)) -
                                     list.begin());
   };
   const std::size_t k_lo = at(lo), k_hi = at(hi);
-  for (std::size_t k0 = k_lo;; k0 += kBondBlock) {
-    const std::size_t k1 = std::min(k_hi, k0 + kBondBlock);
+  for (std::size_t k0 = k_lo;; k0 += block) {
+    const std::size_t k1 = std::min(k_hi, k0 + block);
     const std::size_t b0 = k0 == k_lo ? lo : static_cast<std::size_t>(list[k0]);
     const std::size_t b1 = k1 == k_hi ? hi : static_cast<std::size_t>(list[k1]);
     fn(b0, b1, k0, k1);
@@ -174,6 +174,7 @@ void World::contact_pass() {
   intact_used_ = false;
   Vec3 point;
   const std::size_t n = bonds.size();
+  bond_block_ = bond_block_size(n, params.bond_block);
   const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && threads_available();
   if (threaded) plan_segments(static_cast<std::size_t>(params.segments > 0 ? params.segments : params.threads));
   if (threaded && segments_.usable) {
@@ -185,7 +186,7 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     BondFrontPrefetch::Cursor front;
-    const bool hints = bond_front_.plan(particles, bonds.data(), n, loop::kBondBlock);
+    const bool hints = bond_front_.plan(particles, bonds.data(), n, bond_block_);
     if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0,
                               hints ? &front : nullptr))
       intact_stale_ = true;
@@ -262,7 +263,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   });
   // Each segment's own bonds and contacts (every border is read: run() returned). The particle
   // front's plan is made here, before the tasks share it.
-  const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), kBondBlock);
+  const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block_);
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -320,27 +321,28 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
                         const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                         std::int32_t j_end, BondFrontPrefetch::Cursor* front) {
   bool missed = false;
+  const std::size_t block = bond_block_;
   // The records' hint stays within [lo, hi): with threads, the bonds past hi are another segment's.
+  // It asks for the records of the block that begins kRecordsAhead whole records' blocks on (the
+  // same distance in bonds whatever the block).
   const bool ahead = bonds.size() >= kRecordsAheadMinBonds;  // the records beyond the caches
+  constexpr std::size_t kAhead = kRecordsAhead * loop::kBondBlock;
   if (intact) {
     const std::size_t m = static_cast<std::size_t>(
         std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(hi)) - intact->begin());
-    loop::listed_blocks(*intact, lo, hi, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
-      if (front && b1 > b0) bond_front_.ask(particles, (b1 - 1) / loop::kBondBlock, *front);
+    loop::listed_blocks(*intact, lo, hi, block, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+      if (front && b1 > b0) bond_front_.ask(particles, (b1 - 1) / block, *front);
       if (ahead)
-        prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kRecordsAhead * loop::kBondBlock),
-                                std::min(m, k0 + (kRecordsAhead + 1) * loop::kBondBlock));
+        prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kAhead), std::min(m, k0 + kAhead + block));
       missed |= bond_block<L, kSegment>(b0, b1, intact->data() + k0, k1 - k0, law, totals, s, certify, speeds, j_end);
     });
     return missed;
   }
-  for (std::size_t b0 = lo; b0 < hi; b0 += loop::kBondBlock) {
-    if (ahead)
-      prefetch_bond_records(bonds.data(), std::min(hi, b0 + kRecordsAhead * loop::kBondBlock),
-                            std::min(hi, b0 + (kRecordsAhead + 1) * loop::kBondBlock));
-    const std::size_t b1 = std::min(hi, b0 + loop::kBondBlock);
-    // The plan's block of the block's last bond: a segment's blocks need not begin at a multiple of kBondBlock.
-    if (front) bond_front_.ask(particles, (b1 - 1) / loop::kBondBlock, *front);
+  for (std::size_t b0 = lo; b0 < hi; b0 += block) {
+    if (ahead) prefetch_bond_records(bonds.data(), std::min(hi, b0 + kAhead), std::min(hi, b0 + kAhead + block));
+    const std::size_t b1 = std::min(hi, b0 + block);
+    // The plan's block of the block's last bond: a segment's blocks need not begin at a multiple of the block.
+    if (front) bond_front_.ask(particles, (b1 - 1) / block, *front);
     bond_block<L, kSegment>(b0, b1, nullptr, 0, law, totals, s, certify, speeds, j_end);
   }
   return false;

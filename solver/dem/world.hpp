@@ -144,6 +144,9 @@ struct WorldParams {
   // thread (each border costs about 1.5 % of the bonds again at the paper's size; docs/performance.md).
   // Results do not depend on it either.
   int segments = 0;
+  // Bonds per block of the fast path, 8 to BondScratch::kEntries; 0: by the bond count
+  // (bond_block_size, bond_kernel.hpp). Results do not depend on it either (the tests set it).
+  int bond_block = 0;
 };
 
 // True in builds with threads (SHPB_THREADS): WorldParams::threads > 1 takes effect.
@@ -251,8 +254,8 @@ class World {
   // The contact pass of law L and its parts (contact_loop.hpp).
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
-  // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of kBondBlock
-  // bond indices (the particle front's hints with `front`'s cursor where not null, and the records'
+  // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of
+  // bond_block_ bond indices (the particle front's hints with `front`'s cursor where not null, and the records'
   // hint from kRecordsAheadMinBonds bonds, in either kind of block). True: an intact bond was not listed.
   template <class L, bool kSegment>
   bool bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
@@ -307,6 +310,7 @@ class World {
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)
   std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
   BondFrontPrefetch bond_front_;             // the particle front's plan (bond_kernel.hpp)
+  std::size_t bond_block_ = BondScratch::kEntries;  // this pass's bonds per fast-path block
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.

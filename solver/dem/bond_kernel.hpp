@@ -148,7 +148,7 @@ class BondFrontPrefetch {
   // the specimen gets no hints (fewer than kMinParticles particles).
   bool plan(const Particles& p, const Contact* bonds, std::size_t n, std::size_t block);
   // Before a block of bonds is evaluated and scattered whose bonds lie in [0, (blk + 1) * block) of
-  // the planned bonds (a block of kBondBlock bond indices is its blk; a block of the intact list is
+  // the planned bonds (a block of `block` bond indices is its blk; a block of the intact list is
   // the blk of its last bond): asks for the particles from the cursor up to front(blk). Reads the
   // plan only, so threads may share it, each with its own cursor.
   void ask(const Particles& p, std::size_t blk, Cursor& c) const;

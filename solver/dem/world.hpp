@@ -316,7 +316,7 @@ class World {
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.
   std::vector<std::uint8_t> bond_dormant_;
   // intact_list(): the kernel of a breaking specimen reads only the intact bonds' records, in blocks
-  // of kBondBlock intact bonds, instead of passing over every broken one (the scatter still walks
+  // of bond_block_ intact bonds, instead of passing over every broken one (the scatter still walks
   // every bond, in order). A hint: the scatter applies an intact bond missing from it through the full
   // law, and a listed bond that has broken is skipped by the kernel, so no number depends on it.
   static constexpr std::size_t kListedBroken = 32;

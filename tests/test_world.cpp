@@ -479,6 +479,18 @@ World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_bloc
   return w;
 }
 
+// Two breaking runs in the same state to the bit: the kernel's paths, the breaks, the rate holds,
+// the particles, bonds and law state, and the energy released.
+void expect_same_breaking_run(const World& other, const World& reference) {
+  EXPECT_EQ(other.listed_passes, reference.listed_passes);
+  EXPECT_EQ(other.broken_tension, reference.broken_tension);
+  EXPECT_EQ(other.broken_shear, reference.broken_shear);
+  EXPECT_EQ(other.rate_held, reference.rate_held);
+  EXPECT_EQ(other.exponent_bounded, reference.exponent_bounded);
+  EXPECT_EQ(other.state_hash(), reference.state_hash());
+  EXPECT_EQ(other.energy.released, reference.energy.released);
+}
+
 }  // namespace
 
 TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
@@ -936,14 +948,7 @@ TEST(BondFastPath, TheBlockSizeChangesNoBit) {
   if (threads_available()) cases.push_back({40, 2});
   for (const auto& [block, threads] : cases) {
     SCOPED_TRACE(testing::Message() << "blocks of " << block << " bonds, " << threads << " threads");
-    const World other = breaking_run(true, threads, threads > 1 ? 7 : 0, block);
-    EXPECT_EQ(other.listed_passes, whole.listed_passes);
-    EXPECT_EQ(other.broken_tension, whole.broken_tension);
-    EXPECT_EQ(other.broken_shear, whole.broken_shear);
-    EXPECT_EQ(other.rate_held, whole.rate_held);
-    EXPECT_EQ(other.exponent_bounded, whole.exponent_bounded);
-    EXPECT_EQ(other.state_hash(), whole.state_hash());
-    EXPECT_EQ(other.energy.released, whole.energy.released);
+    expect_same_breaking_run(breaking_run(true, threads, threads > 1 ? 7 : 0, block), whole);
   }
 }
 
@@ -959,13 +964,7 @@ TEST(Threads, TwoThreadsGiveTheStateOfOne) {
   for (const auto& [threads, segments] : {std::pair{2, 0}, std::pair{2, 7}, std::pair{3, 5}, std::pair{2, 31}}) {
     const World two = breaking_run(true, threads, segments);
     SCOPED_TRACE(testing::Message() << threads << " threads, " << segments << " segments");
-    EXPECT_EQ(two.listed_passes, one.listed_passes);
-    EXPECT_EQ(two.broken_tension, one.broken_tension);
-    EXPECT_EQ(two.broken_shear, one.broken_shear);
-    EXPECT_EQ(two.rate_held, one.rate_held);
-    EXPECT_EQ(two.exponent_bounded, one.exponent_bounded);
-    EXPECT_EQ(two.state_hash(), one.state_hash());
-    EXPECT_EQ(two.energy.released, one.energy.released);
+    expect_same_breaking_run(two, one);
     EXPECT_EQ(two.energy.friction, one.energy.friction);
     ASSERT_EQ(two.events.size(), one.events.size());
     for (std::size_t e = 0; e < one.events.size(); ++e) {

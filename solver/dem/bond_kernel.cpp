@@ -108,7 +108,7 @@ void copy_rows_i(const double* X, const double* V, const double* W, const double
     const __m256i d =
         _mm256_sub_epi32(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx + k)), _mm256_set1_epi32(lo));
     // Unsigned: an i below lo (the block's padding) is far out of the span.
-    const bool near = lo >= 0 && static_cast<std::size_t>(lo) + 8 <= particles &&
+    const bool near = static_cast<std::size_t>(lo) + 8 <= particles &&
                       _mm256_cmp_epu32_mask(d, _mm256_set1_epi32(kSpan), _MM_CMPINT_LT) == 0xFF;
     if (near) {
       const __m512i d64 = _mm512_cvtepu32_epi64(d);
@@ -127,15 +127,15 @@ void copy_rows_i(const double* X, const double* V, const double* W, const double
       _mm512_storeu_pd(s.r_i + k, _mm512_permutexvar_pd(d64, _mm512_loadu_pd(R + lo)));
       continue;
     }
-    copy_eight_rows(X, idx, k, s.x_i);
-    copy_eight_rows(V, idx, k, s.v_i);
-    if (W) copy_eight_rows(W, idx, k, s.w_i);
-    _mm512_storeu_pd(s.r_i + k, _mm512_i32gather_pd(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx + k)), R, 8));
 #else
     (void)particles;
+#endif
     copy_eight_rows(X, idx, k, s.x_i);
     copy_eight_rows(V, idx, k, s.v_i);
     if (W) copy_eight_rows(W, idx, k, s.w_i);
+#if defined(SHPB_KERNEL_AVX512)
+    _mm512_storeu_pd(s.r_i + k, _mm512_i32gather_pd(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(idx + k)), R, 8));
+#else
     for (std::ptrdiff_t m = k; m < k + 8; ++m) s.r_i[m] = R[idx[m]];
 #endif
   }

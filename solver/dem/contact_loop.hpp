@@ -174,7 +174,6 @@ void World::contact_pass() {
   intact_used_ = false;
   Vec3 point;
   const std::size_t n = bonds.size();
-  bond_block_ = bond_block_size(n, params.bond_block);
   const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && threads_available();
   if (threaded) plan_segments(static_cast<std::size_t>(params.segments > 0 ? params.segments : params.threads));
   if (threaded && segments_.usable) {
@@ -186,7 +185,7 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     BondFrontPrefetch::Cursor front;
-    const bool hints = bond_front_.plan(particles, bonds.data(), n, bond_block_);
+    const bool hints = bond_front_.plan(particles, bonds.data(), n, bond_block());
     if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0,
                               hints ? &front : nullptr))
       intact_stale_ = true;
@@ -263,7 +262,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   });
   // Each segment's own bonds and contacts (every border is read: run() returned). The particle
   // front's plan is made here, before the tasks share it.
-  const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block_);
+  const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -321,7 +320,7 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
                         const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                         std::int32_t j_end, BondFrontPrefetch::Cursor* front) {
   bool missed = false;
-  const std::size_t block = bond_block_;
+  const std::size_t block = bond_block();
   // The records' hint stays within [lo, hi): with threads, the bonds past hi are another segment's.
   // It asks for the records of the block that begins kRecordsAhead whole records' blocks on (the
   // same distance in bonds whatever the block).
@@ -479,7 +478,8 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
   };
   for (std::size_t b = begin; b < end; ++b) {
     Contact& c = bond[b];
-    std::size_t k = b - begin;  // kAllSimple: every bond of the range is intact and simple, entry b - begin
+    // The bond's scratch entry; kAllSimple: every bond of the range is intact and simple, entry b - begin.
+    const std::size_t k = kAllSimple ? b - begin : next;
     if constexpr (!kAllSimple) {
       // Broken bonds have no scratch entry; each intact one the kernel saw takes the next. Without a
       // list the kernel saw every intact bond; an intact bond missing from the intact list
@@ -489,7 +489,7 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
         entry = entry && next < entries && s.bond[next] == static_cast<std::int32_t>(b);
         missed |= c.h.bonded && !entry;
       }
-      k = entry ? next++ : next;
+      next += entry ? 1 : 0;
       if (!c.h.bonded) {
         if (dormant && dormant[b]) continue;  // cannot touch: the law would do nothing
         // Open without shear memory: the law would return at once (contact_evaluate's first test), so

@@ -255,7 +255,7 @@ class World {
   template <class L>
   void segmented_pass(const typename L::Params& law, LoopTotals& totals);  // threads > 1 (the task pool)
   // Bonds [lo, hi) in blocks: of the intact list where `intact` is not null, otherwise of
-  // bond_block_ bond indices (the particle front's hints with `front`'s cursor where not null, and the records'
+  // bond_block() bond indices (the particle front's hints with `front`'s cursor where not null, and the records'
   // hint from kRecordsAheadMinBonds bonds, in either kind of block). True: an intact bond was not listed.
   template <class L, bool kSegment>
   bool bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::int32_t>* intact,
@@ -309,14 +309,15 @@ class World {
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)
   std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
+  // The bonds per fast-path block of this world (bond_block_size: by the bond count unless asked).
+  std::size_t bond_block() const { return bond_block_size(bonds.size(), params.bond_block); }
   BondFrontPrefetch bond_front_;             // the particle front's plan (bond_kernel.hpp)
-  std::size_t bond_block_ = BondScratch::kEntries;  // this pass's bonds per fast-path block
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the
   // contact loop skips it. Empty or stale (another size than `bonds`): none is skipped.
   std::vector<std::uint8_t> bond_dormant_;
   // intact_list(): the kernel of a breaking specimen reads only the intact bonds' records, in blocks
-  // of bond_block_ intact bonds, instead of passing over every broken one (the scatter still walks
+  // of bond_block() intact bonds, instead of passing over every broken one (the scatter still walks
   // every bond, in order). A hint: the scatter applies an intact bond missing from it through the full
   // law, and a listed bond that has broken is skipped by the kernel, so no number depends on it.
   static constexpr std::size_t kListedBroken = 32;

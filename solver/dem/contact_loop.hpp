@@ -109,12 +109,44 @@ template <class L>
   return o.r.broke;
 }
 
+// The contacts that are not bonds are sorted by (i, j) like the bonds, and their j's lie in the
+// same band of particles, but no plan brings them in (the particle front follows the bonds' blocks):
+// from the front's size on, the loop over them asks for pair m + kPairsAhead's j as it evaluates
+// pair m. Measured within one process (on and off every 8 contact passes; docs/performance.md): the
+// contact pass took 0.973-0.999 of its time without on the paper specimen's bench, 0.996-1.001 over
+// a breaking SHPB run at resolution scale 1.6, and 0.997-1.009 from 6,358 particles down.
+constexpr std::size_t kPairsAhead = 16;
+
+// Asks for what the distance test of pair c reads of particle j: its position (24 bytes, which may
+// straddle two lines) and its radius. A hint: nothing computed depends on it.
+[[gnu::always_inline]] inline void prefetch_pair(const Particles& p, const Contact& c) {
+  const char* const x = reinterpret_cast<const char*>(p.x.data() + c.j);
+  __builtin_prefetch(x);
+  __builtin_prefetch(x + sizeof(Vec3) - 1);
+  __builtin_prefetch(p.radius.data() + c.j);
+}
+
 // The law state handed to a contact that is not a bond: zeros that its law never reads (it reads and
 // advances a state only for a bond), so that no null pointer reaches a law that reads its state.
 template <class L>
 struct NoState {
   double v[L::kBondState > 0 ? L::kBondState : 1] = {};
 };
+
+// The contacts [begin, end) of `pairs` through law L (contact_force), the j of each one kPairsAhead
+// on asked for ahead where `ahead` (loop::prefetch_pair); to_j: whether a pair's j is the caller's.
+template <class L, class ToJ>
+[[gnu::always_inline]] inline void contact_range(const typename L::Params& law, Particles& p, Contact* pairs,
+                                                 std::size_t begin, std::size_t end, bool ahead, double dt,
+                                                 bool rotation, LoopTotals& totals, ToJ&& to_j) {
+  NoState<L> none;
+  Vec3 point;
+  for (std::size_t m = begin; m < end; ++m) {
+    if (ahead && m + kPairsAhead < end) prefetch_pair(p, pairs[m + kPairsAhead]);
+    Contact& c = pairs[m];
+    contact_force<L>(law, p, c, none.v, dt, rotation, totals, point, to_j(c));
+  }
+}
 
 // What contact c would add to particle j this step, evaluated on copies of its history and law
 // state (nothing is written): the numbers contact_force gives j, for a thread that owns j but not
@@ -172,7 +204,6 @@ void World::contact_pass() {
   totals.events = &events;
   const std::size_t events_before = events.size();
   intact_used_ = false;
-  Vec3 point;
   const std::size_t n = bonds.size();
   const bool threaded = params.fast_bonds && L::kFastPath && params.threads > 1 && threads_available();
   if (threaded) plan_segments(static_cast<std::size_t>(params.segments > 0 ? params.segments : params.threads));
@@ -190,10 +221,9 @@ void World::contact_pass() {
                               hints ? &front : nullptr))
       intact_stale_ = true;
   }
-  if (!(threaded && segments_.usable)) {
-    loop::NoState<L> none;
-    for (auto& c : contacts) loop::contact_force<L>(law, particles, c, none.v, dt, rotation, totals, point);
-  }
+  if (!(threaded && segments_.usable))
+    loop::contact_range<L>(law, particles, contacts.data(), 0, contacts.size(), pairs_ahead(), dt, rotation, totals,
+                           [](const Contact&) { return true; });
   energy.friction += totals.friction;
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
@@ -263,6 +293,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   // Each segment's own bonds and contacts (every border is read: run() returned). The particle
   // front's plan is made here, before the tasks share it.
   const bool hints = bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
+  const bool ahead = pairs_ahead();
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -287,12 +318,8 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
                                     scratch, certify, speeds, hi, hints ? &front : nullptr);
     w.totals.terms = &w.contact_terms;
     apply(w.contact_j);
-    Vec3 point;
-    loop::NoState<L> none;
-    for (std::size_t m = segments_.contact_begin[s]; m < segments_.contact_begin[s + 1]; ++m) {
-      Contact& c = contacts[m];
-      loop::contact_force<L>(law, particles, c, none.v, dt, rotation, w.totals, point, c.j < hi);
-    }
+    loop::contact_range<L>(law, particles, contacts.data(), segments_.contact_begin[s], segments_.contact_begin[s + 1],
+                           ahead, dt, rotation, w.totals, [hi](const Contact& c) { return c.j < hi; });
   });
   // The serial loop's order: every bond's terms, segment by segment, then every contact's.
   for (const auto& w : segments_.work)
@@ -352,13 +379,21 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
                        const typename L::Params& law, LoopTotals& totals, BondScratch& s, bool certify, bool speeds,
                        std::int32_t j_end) {
   // The certificate reads the law state of the block's bonds past a static strength, a sparse walk
-  // the hardware prefetcher does not follow: ask for the block's state lines now, a kernel pass ahead
-  // (measured -1 to -2 % of the contact time of a wave 3 / 159e4 run).
+  // the hardware prefetcher does not follow, and the scatter then advances every intact bond's:
+  // ask for the block's state lines now, a kernel pass ahead (measured -1 to -2 % of the contact time
+  // of a wave 3 / 159e4 run). A bond's state (64 bytes for the filtered law) begins anywhere in a
+  // line and mostly ends in the next: the intact list's bonds are sparse, so both lines of each are
+  // asked for (the second took the contact pass to 0.979-0.990 of its time without it, in breaking
+  // runs at the paper's resolution and at scale 1.6; docs/performance.md), while the states of a
+  // block of bond indices tile their lines and each bond's first line covers them all.
   if constexpr (L::kBondState > 0)
     if (certify) {
       if (listed)
-        for (std::size_t t = 0; t < count; ++t)
-          __builtin_prefetch(bond_state.data() + static_cast<std::size_t>(listed[t]) * L::kBondState);
+        for (std::size_t t = 0; t < count; ++t) {
+          const double* const state = bond_state.data() + static_cast<std::size_t>(listed[t]) * L::kBondState;
+          __builtin_prefetch(state);
+          __builtin_prefetch(state + L::kBondState - 1);
+        }
       else
         for (std::size_t b = b0; b < b1; ++b) __builtin_prefetch(bond_state.data() + b * L::kBondState);
     }

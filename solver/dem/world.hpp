@@ -311,6 +311,9 @@ class World {
   std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
   // The bonds per fast-path block of this world (bond_block_size: by the bond count unless asked).
   std::size_t bond_block() const { return bond_block_size(bonds.size(), params.bond_block); }
+  // Whether the loop over the contacts that are not bonds asks for their j's ahead (loop::prefetch_pair):
+  // from the particle front's size, where the particles are beyond the caches.
+  bool pairs_ahead() const { return particles.size() >= BondFrontPrefetch::kMinParticles; }
   BondFrontPrefetch bond_front_;             // the particle front's plan (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the

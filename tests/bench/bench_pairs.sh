@@ -1,0 +1,33 @@
+#!/bin/bash
+# The contact loop of two builds in alternating pairs (OLD NEW, then NEW OLD, ...), one line per
+# round with each build's ns per contact-step and the round's ratio NEW / OLD, then the ratios'
+# median and mean with its standard error:
+#   tests/bench/bench_pairs.sh ROUNDS OLD_SHPB NEW_SHPB [shpb bench options...]
+# The options go to both builds' `shpb bench --json` (default: --packing paper.h5 --steps 500, the
+# paper specimen's genesis packing in the current folder, written by the first run that asks for
+# it). A round's two runs follow each other, so the VM's drifts between rounds fall out of its ratio;
+# what is left in the spread of the ratios is the noise within a round.
+set -euo pipefail
+[ $# -ge 3 ] || { echo "usage: $0 ROUNDS OLD_SHPB NEW_SHPB [shpb bench options...]" >&2; exit 2; }
+rounds=$1; old=$2; new=$3; shift 3
+[[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "$0: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }
+for b in "$old" "$new"; do
+  [ -x "$b" ] || { echo "$0: '$b' is not an executable" >&2; exit 2; }
+done
+options=("$@")
+[ ${#options[@]} -gt 0 ] || options=(--packing paper.h5 --steps 500)
+ns() { "$1" bench "${options[@]}" --json | python3 -c "import json, sys; print(json.load(sys.stdin)['ns_per_contact_step'])"; }
+ratios=()
+for r in $(seq 1 "$rounds"); do
+  if (( r % 2 )); then a=$(ns "$old"); b=$(ns "$new"); else b=$(ns "$new"); a=$(ns "$old"); fi
+  ratio=$(python3 -c "print(f'{$b / $a:.4f}')")
+  ratios+=("$ratio")
+  printf 'round %d  old %.2f ns  new %.2f ns  new/old %s\n' "$r" "$a" "$b" "$ratio"
+done
+python3 - "${ratios[@]}" <<'EOF'
+import statistics as st, sys
+x = [float(v) for v in sys.argv[1:]]
+se = st.stdev(x) / len(x) ** 0.5 if len(x) > 1 else float("nan")
+print(f"new/old over {len(x)} rounds: median {st.median(x):.3f}, mean {st.mean(x):.3f} +- {se:.3f}, "
+      f"range {min(x):.3f}-{max(x):.3f}")
+EOF

@@ -714,40 +714,42 @@ TEST(BondFastPath, ParticleIsRowsReachTheEntriesAlikeByPermutesAndByTransposes) 
     const char* name;
     std::vector<std::int32_t> bonds;
   };
+  enum Which : std::size_t { kFirst, kEvery17th, kLast };  // the cases' indices
   std::vector<Case> cases(3);
-  cases[0].name = "the first 120 intact bonds";
-  cases[1].name = "every 17th intact bond";
-  cases[2].name = "the last 120 intact bonds";
+  cases[kFirst].name = "the first 120 intact bonds";
+  cases[kEvery17th].name = "every 17th intact bond";
+  cases[kLast].name = "the last 120 intact bonds";
   std::vector<std::int32_t> intact;
   for (std::size_t b = 0; b < nb; ++b)
     if (w.bonds[b].h.bonded) intact.push_back(static_cast<std::int32_t>(b));
   ASSERT_GT(intact.size(), 17 * kBlock);
   for (std::size_t k = 0; k < kBlock; ++k) {
-    cases[0].bonds.push_back(intact[k]);
-    cases[1].bonds.push_back(intact[17 * k]);
-    cases[2].bonds.push_back(intact[intact.size() - kBlock + k]);
+    cases[kFirst].bonds.push_back(intact[k]);
+    cases[kEvery17th].bonds.push_back(intact[17 * k]);
+    cases[kLast].bonds.push_back(intact[intact.size() - kBlock + k]);
   }
-  for (const Case& c : cases) {
+  for (std::size_t which = kFirst; which <= kLast; ++which) {
+    const Case& c = cases[which];
     SCOPED_TRACE(c.name);
     auto listed = std::make_unique<BondScratch>(), block = std::make_unique<BondScratch>();
     const std::size_t n = intact_bond_forces(w.params.law, w.particles, w.bonds.data(), 0, c.bonds.size(),
                                              c.bonds.data(), w.params.dt, true, false, false, *listed);
     ASSERT_EQ(n, kBlock);
     const std::size_t near = near_groups(*listed, n);
-    if (c.name == cases[0].name) {
+    if (which == kFirst) {
       EXPECT_GE(near, kBlock / 8 - 2);
     }
-    if (c.name == cases[1].name) {
+    if (which == kEvery17th) {
       EXPECT_EQ(near, 0u);
     }
-    if (c.name == cases[2].name) {
+    if (which == kLast) {
       EXPECT_GT(static_cast<std::size_t>(listed->index_i[n - 1]) + 8, np) << "the last group is near the end";
       EXPECT_LT(near, kBlock / 8);
       EXPECT_GT(near, 0u);
     }
     // The consecutive intact bonds also as a block of bond indices (its broken bonds take no entry):
     // the same entries and forces.
-    const bool consecutive = c.name != cases[1].name;
+    const bool consecutive = which != kEvery17th;
     if (consecutive) {
       ASSERT_LE(static_cast<std::size_t>(c.bonds.back() - c.bonds.front()) + 1, BondScratch::kEntries);
       ASSERT_EQ(intact_bond_forces(w.params.law, w.particles, w.bonds.data(), c.bonds.front(), c.bonds.back() + 1,

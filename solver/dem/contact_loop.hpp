@@ -26,9 +26,10 @@ namespace loop {
 constexpr std::size_t kBondBlock = BondScratch::kEntries;  // the most bonds per fast-path block: 40 kB of scratch
 
 // The fast path's blocks of bonds [lo, hi) when the kernel reads the intact list (World::intact_list,
-// sorted): blocks of up to `block` of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1) for
-// each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks, from the block's
-// first listed bond (lo for the first block) to the next block's (hi after the last).
+// sorted): blocks of up to `block` of the listed bonds in [lo, hi). Calls fn(b0, b1, k0, k1, k_end)
+// for each, in order: list entries [k0, k1), and the bonds [b0, b1) the scatter walks, from the
+// block's first listed bond (lo for the first block) to the next block's (hi after the last); k_end
+// is the end of the entries of [lo, hi) (the records' hint stays below it).
 template <class Fn>
 void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::size_t hi, std::size_t block, Fn&& fn) {
   const auto at = [&](std::size_t b) {
@@ -40,7 +41,7 @@ void listed_blocks(const std::vector<std::int32_t>& list, std::size_t lo, std::s
     const std::size_t k1 = std::min(k_hi, k0 + block);
     const std::size_t b0 = k0 == k_lo ? lo : static_cast<std::size_t>(list[k0]);
     const std::size_t b1 = k1 == k_hi ? hi : static_cast<std::size_t>(list[k1]);
-    fn(b0, b1, k0, k1);
+    fn(b0, b1, k0, k1, k_hi);
     if (k1 == k_hi) return;
   }
 }
@@ -354,9 +355,8 @@ bool World::bond_blocks(std::size_t lo, std::size_t hi, const std::vector<std::i
   const bool ahead = bonds.size() >= kRecordsAheadMinBonds;  // the records beyond the caches
   constexpr std::size_t kAhead = kRecordsAhead * loop::kBondBlock;
   if (intact) {
-    const std::size_t m = static_cast<std::size_t>(
-        std::lower_bound(intact->begin(), intact->end(), static_cast<std::int32_t>(hi)) - intact->begin());
-    loop::listed_blocks(*intact, lo, hi, block, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1) {
+    loop::listed_blocks(*intact, lo, hi, block, [&](std::size_t b0, std::size_t b1, std::size_t k0, std::size_t k1,
+                                                    std::size_t m) {
       if (front && b1 > b0) bond_front_.ask(particles, (b1 - 1) / block, *front);
       if (ahead)
         prefetch_listed_records(bonds.data(), intact->data(), std::min(m, k0 + kAhead), std::min(m, k0 + kAhead + block));

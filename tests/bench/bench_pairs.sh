@@ -6,7 +6,9 @@
 # The options go to both builds' `shpb bench --json` (default: --packing paper.h5 --steps 500, the
 # paper specimen's genesis packing in the current folder, written by the first run that asks for
 # it). A round's two runs follow each other, so the VM's drifts between rounds fall out of its ratio;
-# what is left in the spread of the ratios is the noise within a round.
+# what is left in the spread of the ratios is the noise within a round. OLD_ARGS and NEW_ARGS add
+# options to one side only: `NEW_ARGS="--threads 2" tests/bench/bench_pairs.sh 8 build/api/shpb
+# build/api/shpb` gives two threads' time over one thread's, round by round.
 set -euo pipefail
 [ $# -ge 3 ] || { echo "usage: $0 ROUNDS OLD_SHPB NEW_SHPB [shpb bench options...]" >&2; exit 2; }
 rounds=$1; old=$2; new=$3; shift 3
@@ -16,10 +18,20 @@ for b in "$old" "$new"; do
 done
 options=("$@")
 [ ${#options[@]} -gt 0 ] || options=(--packing paper.h5 --steps 500)
-ns() { "$1" bench "${options[@]}" --json | python3 -c "import json, sys; print(json.load(sys.stdin)['ns_per_contact_step'])"; }
+read -r -a old_args <<< "${OLD_ARGS:-}"
+read -r -a new_args <<< "${NEW_ARGS:-}"
+# ns BINARY [extra options...]: one bench's ns per contact-step.
+ns() {
+  local bin=$1; shift
+  "$bin" bench "${options[@]}" "$@" --json | python3 -c "import json, sys; print(json.load(sys.stdin)['ns_per_contact_step'])"
+}
 ratios=()
 for r in $(seq 1 "$rounds"); do
-  if (( r % 2 )); then a=$(ns "$old"); b=$(ns "$new"); else b=$(ns "$new"); a=$(ns "$old"); fi
+  if (( r % 2 )); then
+    a=$(ns "$old" "${old_args[@]}"); b=$(ns "$new" "${new_args[@]}")
+  else
+    b=$(ns "$new" "${new_args[@]}"); a=$(ns "$old" "${old_args[@]}")
+  fi
   ratio=$(python3 -c "print(f'{$b / $a:.4f}')")
   ratios+=("$ratio")
   printf 'round %d  old %.2f ns  new %.2f ns  new/old %s\n' "$r" "$a" "$b" "$ratio"

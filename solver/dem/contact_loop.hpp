@@ -114,8 +114,10 @@ template <class L>
 // same band of particles, but no plan brings them in (the particle front follows the bonds' blocks):
 // from the front's size on, the loop over them asks for pair m + kPairsAhead's j as it evaluates
 // pair m. Measured within one process (on and off every 8 contact passes; docs/performance.md): the
-// contact pass took 0.973-0.999 of its time without on the paper specimen's bench, 0.996-1.001 over
-// a breaking SHPB run at resolution scale 1.6, and 0.997-1.009 from 6,358 particles down.
+// contact pass took 0.978-0.999 of its time without on the paper specimen's bench, 0.919-0.963 on
+// its 8x tile and 0.992 over a breaking SHPB run at the paper's resolution, but 0.996-1.001 over one
+// at resolution scale 1.6 (13,832 particles) and 0.997-1.009 from 6,358 particles down, where the
+// particles stay in the caches: hence the front's size.
 constexpr std::size_t kPairsAhead = 16;
 
 // Asks for what the distance test of pair c reads of particle j: its position (24 bytes, which may

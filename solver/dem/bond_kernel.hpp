@@ -70,7 +70,9 @@ struct alignas(64) BondScratch {
 // passes; docs/performance.md): the contact pass with half a record took 0.94-0.98 of its time
 // with the whole one on the paper bench (244,161 bonds), 0.86 at 8x, 0.956 at 183,010 bonds and
 // 0.99 at 113,444, but 1.06 at 34,826 and 1.05 at 7,263, where the shorter blocks' per-block
-// work costs more than the room gains. Results do not depend on the size.
+// work costs more than the room gains. Between, the bench's intact specimens gained a little
+// (0.92-1.01 from 62,312 to 98,365 bonds) and a breaking SHPB run of 76,020 bonds lost a little
+// (0.999-1.016), so the threshold stays above them. Results do not depend on the size.
 constexpr std::size_t kHalfBlockMinBonds = 100000;  // 4.8 MB of bond records
 inline std::size_t bond_block_size(std::size_t bonds, int asked) {
   if (asked > 0) return std::clamp<std::size_t>(static_cast<std::size_t>(asked), 8, BondScratch::kEntries);

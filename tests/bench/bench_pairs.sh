@@ -10,6 +10,7 @@
 # options to one side only: `NEW_ARGS="--threads 2" tests/bench/bench_pairs.sh 8 build/api/shpb
 # build/api/shpb` gives two threads' time over one thread's, round by round.
 set -euo pipefail
+source "$(cd "$(dirname "$0")" && pwd)/bench_lib.sh"
 [ $# -ge 3 ] || { echo "usage: $0 ROUNDS OLD_SHPB NEW_SHPB [shpb bench options...]" >&2; exit 2; }
 rounds=$1; old=$2; new=$3; shift 3
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "$0: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }
@@ -20,10 +21,10 @@ options=("$@")
 [ ${#options[@]} -gt 0 ] || options=(--packing paper.h5 --steps 500)
 read -r -a old_args <<< "${OLD_ARGS:-}"
 read -r -a new_args <<< "${NEW_ARGS:-}"
-# ns BINARY [extra options...]: one bench's ns per contact-step.
+# ns BINARY [extra options...]: one bench's ns per contact-step (bench_lib.sh).
 ns() {
   local bin=$1; shift
-  "$bin" bench "${options[@]}" "$@" --json | python3 -c "import json, sys; print(json.load(sys.stdin)['ns_per_contact_step'])"
+  bench_ns "$bin" bench "${options[@]}" "$@" --json
 }
 ratios=()
 for r in $(seq 1 "$rounds"); do

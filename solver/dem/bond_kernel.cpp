@@ -260,32 +260,67 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   const double *Wi0 = s.w_i[0], *Wi1 = s.w_i[1], *Wi2 = s.w_i[2], *Wj0 = s.w_j[0], *Wj1 = s.w_j[1], *Wj2 = s.w_j[2];
   const double* Ri = s.r_i;
 
+  // Three SIMD loops over the entries, each a part of the one bond's arithmetic in the full law's
+  // order, so the same bits as one loop. The work per bond is a chain of two square roots and two
+  // divisions (the distance and its inverse, then the shear force's rescaling into the new plane),
+  // and with the whole chain in one loop an iteration is long enough that the core holds about two
+  // of them at once and waits on the chain; split, each loop's chain is short and many iterations
+  // overlap (the contact pass took 0.96 of its time on the paper bench and the 1/8 bench, within
+  // one process; docs/performance.md). Between the loops the entries' columns hold the parts:
+  // force[] the unit normal n, normal[] the overlap delta, torque_i[0] and torque_j[0] the lever arms
+  // ai and aj, shear[] the old shear force rotated into the plane; the last loop overwrites each
+  // with the entry's results.
+  double *Nx = F0, *Ny = F1, *Nz = F2, *Delta = FN, *Ai = A0, *Aj = B0;
+
+  // The normal and the overlap.
 #pragma omp simd
   for (std::ptrdiff_t k = 0; k < n; ++k) {
     const double dx = Xj0[k] - Xi0[k], dy = Xj1[k] - Xi1[k], dz = Xj2[k] - Xi2[k];
     const double dist = std::sqrt((dx * dx + dy * dy) + dz * dz);
     const double inv = 1.0 / dist;
-    const double nx = dx * inv, ny = dy * inv, nz = dz * inv;
+    Nx[k] = dx * inv;
+    Ny[k] = dy * inv;
+    Nz[k] = dz * inv;
     const double ri = Ri[k], rj = R[J[k]];
     const double delta = ri + rj - dist;
-    const double ai = ri - 0.5 * delta, aj = rj - 0.5 * delta;
-
-    double vx = Vj0[k] - Vi0[k], vy = Vj1[k] - Vi1[k], vz = Vj2[k] - Vi2[k];
+    Delta[k] = delta;
     if constexpr (kRotation) {
-      const double wx = aj * Wj0[k] + ai * Wi0[k], wy = aj * Wj1[k] + ai * Wi1[k], wz = aj * Wj2[k] + ai * Wi2[k];
-      vx -= wy * nz - wz * ny;
-      vy -= wz * nx - wx * nz;
-      vz -= wx * ny - wy * nx;
+      Ai[k] = ri - 0.5 * delta;
+      Aj[k] = rj - 0.5 * delta;
     }
+  }
 
-    // rotate_into_plane, without its branches: fs = 0 gives fs_p = 0 and scale 1.
+  // rotate_into_plane, without its branches: fs = 0 gives fs_p = 0 and scale 1.
+#pragma omp simd
+  for (std::ptrdiff_t k = 0; k < n; ++k) {
+    const double nx = Nx[k], ny = Ny[k], nz = Nz[k];
     const double gx = S0[k], gy = S1[k], gz = S2[k];
     const double g2 = (gx * gx + gy * gy) + gz * gz;
     const double gn = (gx * nx + gy * ny) + gz * nz;
     const double px = gx - gn * nx, py = gy - gn * ny, pz = gz - gn * nz;
     const double p2 = (px * px + py * py) + pz * pz;
     const double scale = p2 > 0.0 ? std::sqrt(g2 / (p2 > 0.0 ? p2 : 1.0)) : 1.0;
-    const double rx = px * scale, ry = py * scale, rz = pz * scale;
+    S0[k] = px * scale;
+    S1[k] = py * scale;
+    S2[k] = pz * scale;
+  }
+
+  // The relative velocity at the contact, the springs and the outputs.
+#pragma omp simd
+  for (std::ptrdiff_t k = 0; k < n; ++k) {
+    const double nx = Nx[k], ny = Ny[k], nz = Nz[k];
+    const double delta = Delta[k];
+    double ai = 0.0, aj = 0.0;
+    double vx = Vj0[k] - Vi0[k], vy = Vj1[k] - Vi1[k], vz = Vj2[k] - Vi2[k];
+    if constexpr (kRotation) {
+      ai = Ai[k];
+      aj = Aj[k];
+      const double wx = aj * Wj0[k] + ai * Wi0[k], wy = aj * Wj1[k] + ai * Wi1[k], wz = aj * Wj2[k] + ai * Wi2[k];
+      vx -= wy * nz - wz * ny;
+      vy -= wz * nx - wx * nz;
+      vz -= wx * ny - wy * nx;
+    }
+    const double rx = S0[k], ry = S1[k], rz = S2[k];
 
     const double vn = (vx * nx + vy * ny) + vz * nz;
     const double tx = vx - vn * nx, ty = vy - vn * ny, tz = vz - vn * nz;

@@ -35,11 +35,11 @@ constexpr std::size_t kCertifyLanes = 8;
 struct alignas(64) BondScratch {
   static constexpr std::size_t kEntries = 128;
 
-  double force[3][kEntries] = {};     // on j (N); on i it is the negative
+  double force[3][kEntries] = {};     // on j (N); on i it is the negative. The kernel puts the unit normal first
   double torque_i[3][kEntries] = {};  // subtracted from particle i's torque (N m)
   double torque_j[3][kEntries] = {};  // subtracted from particle j's torque (N m)
   double shear[3][kEntries] = {};     // the bond's new shear force (N)
-  double normal[kEntries] = {};       // the normal spring force fn (N, compression positive)
+  double normal[kEntries] = {};       // the normal spring force fn (N, compression positive); first the overlap
   double delta0[kEntries] = {};       // the kernel's copy of the bonds' field
   // The kernel's copies of particle i's and j's position, velocity and spin (the spin only with
   // rotation) per entry, component major, copied from the particles' rows (with AVX-512 eight

@@ -467,12 +467,15 @@ TEST(Domain, ParticleLeavingTheDomainIsFrozenAndItsEnergyBooked) {
 namespace {
 
 // 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
-World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_block = 0) {
+World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_block = 0, int row_scatter = 0,
+                   bool rotation = true) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   w.params.fast_bonds = fast_bonds;
   w.params.threads = threads;
   w.params.segments = segments;  // many segments on this small specimen: their borders are exercised
   w.params.bond_block = bond_block;
+  w.params.row_scatter = row_scatter;
+  w.params.rotation = rotation;
   shake(w, 0.25, 11);
   start_with_step(w, 0.8);
   for (int s = 0; s < 400; ++s) w.step();
@@ -952,6 +955,36 @@ TEST(BondFastPath, TheBlockSizeChangesNoBit) {
     SCOPED_TRACE(testing::Message() << "blocks of " << block << " bonds, " << threads << " threads");
     expect_same_breaking_run(breaking_run(true, threads, threads > 1 ? 7 : 0, block), whole);
   }
+}
+
+// The scatter of blocks of all-simple bonds by rows in registers (scatter_simple_block): each bond's
+// shear force, forces and torques as the scatter's loop applies them, so runs with it on every such
+// block and with it off reach the same state to the bit through breakage (the law state advanced
+// beside it, beta' > 0), at one thread, in segments on two threads (j's sums only within a
+// segment) and without rotation. A wrong row (a permute index), a component left out or j's sum
+// past its segment each fail it. This specimen is below kRowScatterMinBonds: by default it is off.
+TEST(BondFastPath, TheScatterByRowsChangesNoBit) {
+  if (!row_scatter_built()) GTEST_SKIP() << "a build without AVX-512 has only the loop";
+  const World loop = breaking_run(true, 1, 0, 0, -1);
+  ASSERT_GT(loop.broken_tension + loop.broken_shear, 20);
+  ASSERT_GT(loop.rate_held, 0);
+  EXPECT_EQ(loop.row_blocks, 0);
+  EXPECT_LT(loop.bonds.size(), kRowScatterMinBonds);
+  EXPECT_EQ(breaking_run(true, 1).row_blocks, 0) << "off below kRowScatterMinBonds bonds";
+  const World rows = breaking_run(true, 1, 0, 0, 1);
+  // 240 blocks: the all-simple blocks of the steps before the breaks begin.
+  EXPECT_GT(rows.row_blocks, 200);
+  expect_same_breaking_run(rows, loop);
+  // Blocks of 40 bonds: groups of eight that end part-way through the scratch's columns.
+  expect_same_breaking_run(breaking_run(true, 1, 0, 40, 1), loop);
+  if (threads_available()) {
+    const World two = breaking_run(true, 2, 7, 0, 1);
+    EXPECT_GT(two.row_blocks, 200);
+    expect_same_breaking_run(two, loop);
+  }
+  const World still = breaking_run(true, 1, 0, 0, -1, false), still_rows = breaking_run(true, 1, 0, 0, 1, false);
+  ASSERT_GT(still_rows.row_blocks, 200);
+  expect_same_breaking_run(still_rows, still);
 }
 
 // The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a

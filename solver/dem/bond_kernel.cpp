@@ -407,6 +407,96 @@ void copy_state_columns(const double* state, std::size_t width, const BondScratc
     for (std::size_t c = 0; c < width; ++c) out[c * count + t] = row(t)[c];
 }
 
+bool row_scatter_built() {
+#if defined(SHPB_KERNEL_AVX512)
+  return true;
+#else
+  return false;
+#endif
+}
+
+void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, const BondScratch& s, Vec3* f,
+                          Vec3* torque, bool rotation, std::int32_t j_end) {
+#if defined(SHPB_KERNEL_AVX512)
+  static_assert(sizeof(Vec3) == 3 * sizeof(double), "a particle's row is three doubles");
+  const std::size_t count = end - begin;
+  const __mmask8 xyz = 0x7;
+  // Columns c[0..2][k0, k0 + 8) as four registers of two rows each: out[q] holds rows q and q + 4,
+  // each (c0, c1, c2, c2); the fourth lane is masked off wherever a row is used.
+  const __m512i lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0), hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+  const auto rows = [&](const double (*c)[BondScratch::kEntries], std::size_t k0, __m512d* out) {
+    const __m512d a = _mm512_loadu_pd(c[0] + k0), b = _mm512_loadu_pd(c[1] + k0), z = _mm512_loadu_pd(c[2] + k0);
+    const __m512d t0 = _mm512_unpacklo_pd(a, b), t1 = _mm512_unpackhi_pd(a, b);  // a0 b0 a2 b2 ..., a1 b1 ...
+    const __m512d t2 = _mm512_unpacklo_pd(z, z), t3 = _mm512_unpackhi_pd(z, z);
+    out[0] = _mm512_permutex2var_pd(t0, lo, t2);
+    out[2] = _mm512_permutex2var_pd(t0, hi, t2);
+    out[1] = _mm512_permutex2var_pd(t1, lo, t3);
+    out[3] = _mm512_permutex2var_pd(t1, hi, t3);
+  };
+  double* const F = f->data();
+  double* const T = torque->data();
+  std::int32_t run_i = -1;
+  __m256d fi = _mm256_setzero_pd(), ti = _mm256_setzero_pd();
+  const auto apply = [&](Contact& c, __m256d force, __m256d shear, __m256d ta, __m256d tb, bool rot) {
+    _mm256_mask_storeu_pd(c.h.fs.data(), xyz, shear);
+    if (c.i != run_i) {
+      if (run_i >= 0) {
+        _mm256_mask_storeu_pd(F + 3 * run_i, xyz, fi);
+        if (rot) _mm256_mask_storeu_pd(T + 3 * run_i, xyz, ti);
+      }
+      run_i = c.i;
+      fi = _mm256_maskz_loadu_pd(xyz, F + 3 * run_i);
+      if (rot) ti = _mm256_maskz_loadu_pd(xyz, T + 3 * run_i);
+    }
+    const bool to_j = c.j < j_end;
+    if (to_j) {
+      double* const fj = F + 3 * c.j;
+      _mm256_mask_storeu_pd(fj, xyz, _mm256_add_pd(_mm256_maskz_loadu_pd(xyz, fj), force));
+    }
+    fi = _mm256_sub_pd(fi, force);
+    if (rot) {
+      ti = _mm256_sub_pd(ti, ta);
+      if (to_j) {
+        double* const tj = T + 3 * c.j;
+        _mm256_mask_storeu_pd(tj, xyz, _mm256_sub_pd(_mm256_maskz_loadu_pd(xyz, tj), tb));
+      }
+    }
+  };
+  const auto half = [](__m512d z, int h) { return h ? _mm512_extractf64x4_pd(z, 1) : _mm512_castpd512_pd256(z); };
+  const auto groups = [&](auto rot) {
+    constexpr bool kRot = decltype(rot)::value;
+    for (std::size_t k0 = 0; k0 < count; k0 += 8) {
+      __m512d fr[4], sr[4], ar[4], br[4];
+      rows(s.force, k0, fr);
+      rows(s.shear, k0, sr);
+      if constexpr (kRot) {
+        rows(s.torque_i, k0, ar);
+        rows(s.torque_j, k0, br);
+      } else {
+        for (int q = 0; q < 4; ++q) ar[q] = br[q] = _mm512_setzero_pd();
+      }
+      const std::size_t g = std::min<std::size_t>(8, count - k0);
+      Contact* const c = bonds + begin + k0;
+#pragma GCC unroll 8
+      for (int m = 0; m < 8; ++m) {
+        if (static_cast<std::size_t>(m) >= g) break;
+        apply(c[m], half(fr[m % 4], m / 4), half(sr[m % 4], m / 4), half(ar[m % 4], m / 4), half(br[m % 4], m / 4),
+              kRot);
+      }
+    }
+  };
+  if (rotation) groups(std::true_type{});
+  else groups(std::false_type{});
+  if (run_i >= 0) {
+    _mm256_mask_storeu_pd(F + 3 * run_i, xyz, fi);
+    if (rotation) _mm256_mask_storeu_pd(T + 3 * run_i, xyz, ti);
+  }
+#else
+  (void)bonds, (void)begin, (void)end, (void)s, (void)f, (void)torque, (void)rotation, (void)j_end;
+  throw std::logic_error("scatter_simple_block: a build without AVX-512");
+#endif
+}
+
 namespace {
 
 // The cache lines holding elements [from, to) of `array`; `write`: the caller will store to them.

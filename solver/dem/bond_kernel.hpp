@@ -104,6 +104,23 @@ std::size_t intact_bond_forces_listed(const ContactLaw& law, const Particles& p,
 void copy_state_columns(const double* state, std::size_t width, const BondScratch& scratch,
                         const std::int32_t* pending, std::size_t count, double* out);
 
+// Applies the fast-path results of bonds [begin, end) of `bonds`, every one intact and simple, bond b
+// at scratch entry b - begin: its new shear force, its force added to particle j's and subtracted
+// from particle i's, and with rotation its torques, bond after bond, the same operations in the same
+// order as the scatter's loop (contact_loop.hpp), so the same bits; j's force and torque only for j
+// < j_end. With AVX-512 the scratch's columns of eight entries are transposed to rows of three in
+// registers and each bond's three components are read, added and written by one masked load, add and
+// store, where the loop takes one component at a time (about 30 loads and stores a bond against
+// 8). Only in a build with AVX-512 (row_scatter_built()). From kRowScatterMinBonds bonds
+// (WorldParams::row_scatter): measured within one process (docs/performance.md), the contact
+// pass took 0.94-0.96 of its time on the paper bench, 0.94 on the 8x tile and 0.97-0.99 at 62,312
+// and 98,365 bonds, but 1.003-1.075 at 34,826 and 1.09-1.10 at 2,494, where the loop's loads and
+// stores cost less than the transposes.
+constexpr std::size_t kRowScatterMinBonds = 50000;
+void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, const BondScratch& s, Vec3* f,
+                          Vec3* torque, bool rotation, std::int32_t j_end);
+bool row_scatter_built();
+
 // The bond records [from, to) asked for ahead of time, with write intent (the scatter writes their
 // shear force). The contact pass asks for the records of the block kRecordsAhead blocks ahead of
 // the one it evaluates: the stream of records is regular, but the hardware prefetcher does not

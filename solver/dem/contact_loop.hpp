@@ -14,6 +14,7 @@
 #include <climits>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "solver/dem/bond_kernel.hpp"
 #include "solver/dem/task_pool.hpp"
@@ -231,6 +232,7 @@ void World::contact_pass() {
   energy.released += totals.released;
   exponent_bounded += totals.bounded;
   rate_held += totals.held;
+  row_blocks += totals.row_blocks;
   past_static += totals.past_static + totals.held;
   broken_tension += totals.tension;
   broken_shear += totals.shear;
@@ -337,6 +339,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     }
     totals.bounded += w.totals.bounded;
     totals.held += w.totals.held;
+    totals.row_blocks += w.totals.row_blocks;
     totals.past_static += w.totals.past_static;
     totals.tension += w.totals.tension;
     totals.shear += w.totals.shear;
@@ -498,6 +501,21 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
   // the bonds' data pointers in locals (through the vectors' members the compiler would reload them
   // after each store of a force, since a double store might alias them).
   const bool advance = loop::state_advances<L>(law);  // then the kernel handed back the speeds
+  if constexpr (kAllSimple)
+    if (row_scatter()) {
+      // The law state first: it is the bond's own, apart from the forces.
+      if constexpr (L::kBondState > 0)
+        if (advance)
+          for (std::size_t b = begin; b < end; ++b) {
+            const std::size_t k = b - begin;
+            L::advance_bond_state(law, &bond_state[b * L::kBondState], s.speed_n[k],
+                                  Vec3(s.speed_t[0][k], s.speed_t[1][k], s.speed_t[2][k]));
+          }
+      scatter_simple_block(bonds.data(), begin, end, s, particles.f.data(), particles.torque.data(), params.rotation,
+                           kSegment ? j_end : std::numeric_limits<std::int32_t>::max());
+      ++totals.row_blocks;
+      return false;
+    }
   Vec3* const f = particles.f.data();
   Vec3* const torque = particles.torque.data();
   Contact* const bond = bonds.data();

@@ -45,6 +45,7 @@ struct LoopTotals {
   double released = 0.0;
   std::int64_t bounded = 0;
   std::int64_t held = 0;                                    // rate-certified bond-steps (World::rate_held)
+  std::int64_t row_blocks = 0;                              // blocks scattered by rows (World::row_blocks)
   std::int64_t past_static = 0;  // intact bond-steps at or past a static strength that the full law took (not held)
   std::int64_t tension = 0, shear = 0;                      // bonds broken in this pass
   std::vector<BreakEvent>* events = nullptr;                // where breaks are recorded (never null in a pass)
@@ -147,6 +148,10 @@ struct WorldParams {
   // Bonds per block of the fast path, 8 to BondScratch::kEntries; 0: by the bond count
   // (bond_block_size, bond_kernel.hpp). Results do not depend on it either (the tests set it).
   int bond_block = 0;
+  // The scatter of blocks whose bonds are all intact and simple by rows in registers
+  // (scatter_simple_block, bond_kernel.hpp): 0 from kRowScatterMinBonds bonds, 1 always, -1 never.
+  // Results do not depend on it (the tests set it).
+  int row_scatter = 0;
 };
 
 // True in builds with threads (SHPB_THREADS): WorldParams::threads > 1 takes effect.
@@ -186,6 +191,7 @@ class World {
   std::int64_t neighbour_builds = 0;
   std::int64_t listed_passes = 0;       // contact passes whose kernel read the intact list (intact_list())
   std::int64_t intact_list_builds = 0;  // times that list was made from the bonds
+  std::int64_t row_blocks = 0;          // blocks of all-simple bonds scattered by rows (row_scatter()); not state
   std::int64_t particles_lost = 0;  // frozen on leaving the domain (WorldParams::domain_radius)
   bool particles_awake = true;      // false: skip all particle work (set by a coupled body's stepper)
 
@@ -314,6 +320,11 @@ class World {
   // Whether the loop over the contacts that are not bonds asks for their j's ahead (loop::prefetch_pair):
   // from the particle front's size, where the particles are beyond the caches.
   bool pairs_ahead() const { return particles.size() >= BondFrontPrefetch::kMinParticles; }
+  // Whether blocks of all-simple bonds are scattered by rows (WorldParams::row_scatter).
+  bool row_scatter() const {
+    return row_scatter_built() &&
+           (params.row_scatter > 0 || (params.row_scatter == 0 && bonds.size() >= kRowScatterMinBonds));
+  }
   BondFrontPrefetch bond_front_;             // the particle front's plan (bond_kernel.hpp)
   std::vector<std::uint64_t> bond_keys_;     // sorted (i << 32 | j) of bonds, to exclude from contacts
   // 1: a broken bond that cannot touch before the next neighbour build (update_neighbours); the

@@ -468,8 +468,9 @@ namespace {
 
 // 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
 World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_block = 0, int row_scatter = 0,
-                   bool rotation = true) {
+                   bool rotation = true, const LawStyle* style = nullptr) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+  if (style) w.params.law_style = style;
   w.params.fast_bonds = fast_bonds;
   w.params.threads = threads;
   w.params.segments = segments;  // many segments on this small specimen: their borders are exercised
@@ -959,10 +960,11 @@ TEST(BondFastPath, TheBlockSizeChangesNoBit) {
 
 // The scatter of blocks of all-simple bonds by rows in registers (scatter_simple_block): each bond's
 // shear force, forces and torques as the scatter's loop applies them, so runs with it on every such
-// block and with it off reach the same state to the bit through breakage (the law state advanced
-// beside it, beta' > 0), at one thread, in segments on two threads (j's sums only within a
-// segment) and without rotation. A wrong row (a permute index), a component left out or j's sum
+// block and with it off reach the same state to the bit through breakage (the paper's law, whose
+// rate term the certificate holds), at one thread, in segments on two threads (j's sums only within
+// a segment) and without rotation. A wrong row (a permute index), a component left out or j's sum
 // past its segment each fail it. This specimen is below kRowScatterMinBonds: by default it is off.
+// A law whose state advances (the default filtered law at beta' > 0) keeps the loop.
 TEST(BondFastPath, TheScatterByRowsChangesNoBit) {
   if (!row_scatter_built()) GTEST_SKIP() << "a build without AVX-512 has only the loop";
   const World loop = breaking_run(true, 1, 0, 0, -1);
@@ -985,6 +987,10 @@ TEST(BondFastPath, TheScatterByRowsChangesNoBit) {
   const World still = breaking_run(true, 1, 0, 0, -1, false), still_rows = breaking_run(true, 1, 0, 0, 1, false);
   ASSERT_GT(still_rows.row_blocks, 200);
   expect_same_breaking_run(still_rows, still);
+  const World filtered = breaking_run(true, 1, 0, 0, 1, true, &default_law());
+  ASSERT_GT(filtered.rate_held, 0);
+  EXPECT_EQ(filtered.row_blocks, 0);
+  expect_same_breaking_run(filtered, breaking_run(true, 1, 0, 0, -1, true, &default_law()));
 }
 
 // The threads (SHPB_THREADS): each segment of particles sums its own forces in the serial loop's order, so a

@@ -501,16 +501,11 @@ bool World::scatter_bonds(std::size_t begin, std::size_t end, std::size_t entrie
   // the bonds' data pointers in locals (through the vectors' members the compiler would reload them
   // after each store of a force, since a double store might alias them).
   const bool advance = loop::state_advances<L>(law);  // then the kernel handed back the speeds
+  // By rows only where no law state advances: in a breaking beta' > 0 run, where the scatter
+  // advances every intact bond's state, the blocks by rows with the states in a pass of their own
+  // took the contact pass to 1.019 of its time (docs/performance.md).
   if constexpr (kAllSimple)
-    if (row_scatter()) {
-      // The law state first: it is the bond's own, apart from the forces.
-      if constexpr (L::kBondState > 0)
-        if (advance)
-          for (std::size_t b = begin; b < end; ++b) {
-            const std::size_t k = b - begin;
-            L::advance_bond_state(law, &bond_state[b * L::kBondState], s.speed_n[k],
-                                  Vec3(s.speed_t[0][k], s.speed_t[1][k], s.speed_t[2][k]));
-          }
+    if (!advance && row_scatter()) {
       scatter_simple_block(bonds.data(), begin, end, s, particles.f.data(), particles.torque.data(), params.rotation,
                            kSegment ? j_end : std::numeric_limits<std::int32_t>::max());
       ++totals.row_blocks;

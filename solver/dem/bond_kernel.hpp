@@ -111,11 +111,12 @@ void copy_state_columns(const double* state, std::size_t width, const BondScratc
 // < j_end. With AVX-512 the scratch's columns of eight entries are transposed to rows of three in
 // registers and each bond's three components are read, added and written by one masked load, add and
 // store, where the loop takes one component at a time (about 30 loads and stores a bond against
-// 8). Only in a build with AVX-512 (row_scatter_built()). From kRowScatterMinBonds bonds
-// (WorldParams::row_scatter): measured within one process (docs/performance.md), the contact
-// pass took 0.94-0.96 of its time on the paper bench, 0.94 on the 8x tile and 0.97-0.99 at 62,312
-// and 98,365 bonds, but 1.003-1.075 at 34,826 and 1.09-1.10 at 2,494, where the loop's loads and
-// stores cost less than the transposes.
+// 9). Only in a build with AVX-512 (row_scatter_built()). From kRowScatterMinBonds bonds
+// (WorldParams::row_scatter) and where no law state advances (the scatter's loop advances it bond
+// by bond; contact_loop.hpp): measured within one process (docs/performance.md), the contact pass
+// took 0.94-0.97 of its time on the paper bench, 0.94 on the 8x tile, 0.97-0.99 at 62,312 and
+// 98,365 bonds and 0.979 in the paper's static reference, but 1.003-1.075 at 34,826 bonds and
+// 1.09-1.10 at 7,263, where the loop's loads and stores cost less than the transposes.
 constexpr std::size_t kRowScatterMinBonds = 50000;
 void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, const BondScratch& s, Vec3* f,
                           Vec3* torque, bool rotation, std::int32_t j_end);

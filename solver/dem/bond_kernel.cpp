@@ -263,10 +263,11 @@ std::size_t intact_bond_forces_impl(const ContactLaw& law, const Particles& p, c
   // Three SIMD loops over the entries, each a part of the one bond's arithmetic in the full law's
   // order, so the same bits as one loop. The work per bond is a chain of two square roots and two
   // divisions (the distance and its inverse, then the shear force's rescaling into the new plane),
-  // and with the whole chain in one loop an iteration is long enough that the core holds about two
-  // of them at once and waits on the chain; split, each loop's chain is short and many iterations
-  // overlap (the contact pass took 0.96 of its time on the paper bench and the 1/8 bench, within
-  // one process; docs/performance.md). Between the loops the entries' columns hold the parts:
+  // and with the whole chain in one loop an iteration is so long that few overlap and the core
+  // waits on the chain (leaving out the rescaling's square root and division alone took the contact
+  // pass to 0.89-0.92 of its time); split, each loop's chain is short and its iterations overlap
+  // (the contact pass took 0.957-0.975 of its time on the paper bench and 0.956-0.958 on the 1/8
+  // bench, within one process; docs/performance.md). Between the loops the entries' columns hold the parts:
   // force[] the unit normal n, normal[] the overlap delta, torque_i[0] and torque_j[0] the lever arms
   // ai and aj, shear[] the old shear force rotated into the plane; the last loop overwrites each
   // with the entry's results.

@@ -436,15 +436,17 @@ void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, co
   };
   double* const F = f->data();
   double* const T = torque->data();
-  std::int32_t run_i = -1;
+  std::int32_t run_i = -1;  // the particle whose force and torque fi and ti hold (-1: none)
   __m256d fi = _mm256_setzero_pd(), ti = _mm256_setzero_pd();
+  const auto flush = [&] {
+    if (run_i < 0) return;
+    _mm256_mask_storeu_pd(F + 3 * run_i, xyz, fi);
+    if (rotation) _mm256_mask_storeu_pd(T + 3 * run_i, xyz, ti);
+  };
   const auto apply = [&](Contact& c, __m256d force, __m256d shear, __m256d ta, __m256d tb, bool rot) {
     _mm256_mask_storeu_pd(c.h.fs.data(), xyz, shear);
     if (c.i != run_i) {
-      if (run_i >= 0) {
-        _mm256_mask_storeu_pd(F + 3 * run_i, xyz, fi);
-        if (rot) _mm256_mask_storeu_pd(T + 3 * run_i, xyz, ti);
-      }
+      flush();
       run_i = c.i;
       fi = _mm256_maskz_loadu_pd(xyz, F + 3 * run_i);
       if (rot) ti = _mm256_maskz_loadu_pd(xyz, T + 3 * run_i);
@@ -467,14 +469,12 @@ void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, co
   const auto groups = [&](auto rot) {
     constexpr bool kRot = decltype(rot)::value;
     for (std::size_t k0 = 0; k0 < count; k0 += 8) {
-      __m512d fr[4], sr[4], ar[4], br[4];
+      __m512d fr[4], sr[4], ar[4] = {}, br[4] = {};  // the torques' rows only with rotation
       rows(s.force, k0, fr);
       rows(s.shear, k0, sr);
       if constexpr (kRot) {
         rows(s.torque_i, k0, ar);
         rows(s.torque_j, k0, br);
-      } else {
-        for (int q = 0; q < 4; ++q) ar[q] = br[q] = _mm512_setzero_pd();
       }
       const std::size_t g = std::min<std::size_t>(8, count - k0);
       Contact* const c = bonds + begin + k0;
@@ -488,10 +488,7 @@ void scatter_simple_block(Contact* bonds, std::size_t begin, std::size_t end, co
   };
   if (rotation) groups(std::true_type{});
   else groups(std::false_type{});
-  if (run_i >= 0) {
-    _mm256_mask_storeu_pd(F + 3 * run_i, xyz, fi);
-    if (rotation) _mm256_mask_storeu_pd(T + 3 * run_i, xyz, ti);
-  }
+  flush();
 #else
   (void)bonds, (void)begin, (void)end, (void)s, (void)f, (void)torque, (void)rotation, (void)j_end;
   throw std::logic_error("scatter_simple_block: a build without AVX-512");

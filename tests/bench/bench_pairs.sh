@@ -14,9 +14,7 @@ source "$(cd "$(dirname "$0")" && pwd)/bench_lib.sh"
 [ $# -ge 3 ] || { echo "usage: $0 ROUNDS OLD_SHPB NEW_SHPB [shpb bench options...]" >&2; exit 2; }
 rounds=$1; old=$2; new=$3; shift 3
 [[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "$0: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }
-for b in "$old" "$new"; do
-  [ -x "$b" ] || { echo "$0: '$b' is not an executable" >&2; exit 2; }
-done
+require_executables "$0" "$old" "$new"
 options=("$@")
 [ ${#options[@]} -gt 0 ] || options=(--packing paper.h5 --steps 500)
 read -r -a old_args <<< "${OLD_ARGS:-}"
@@ -40,7 +38,8 @@ done
 python3 - "${ratios[@]}" <<'EOF'
 import statistics as st, sys
 x = [float(v) for v in sys.argv[1:]]
-se = st.stdev(x) / len(x) ** 0.5 if len(x) > 1 else float("nan")
-print(f"new/old over {len(x)} rounds: median {st.median(x):.3f}, mean {st.mean(x):.3f} +- {se:.3f}, "
+# One round has no spread to give: its mean is printed without a standard error.
+se = f" +- {st.stdev(x) / len(x) ** 0.5:.3f}" if len(x) > 1 else " (one round: no standard error)"
+print(f"new/old over {len(x)} rounds: median {st.median(x):.3f}, mean {st.mean(x):.3f}{se}, "
       f"range {min(x):.3f}-{max(x):.3f}")
 EOF

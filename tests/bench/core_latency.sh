@@ -6,10 +6,12 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 rounds=${1:-3}; shift || true
+[[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "$0: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }
 bins=("$@"); [ ${#bins[@]} -gt 0 ] || bins=(build/api/shpb)
 packing=${PACKING:-paper.h5}
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 source "$here/bench_lib.sh"
+require_executables "$0" "${bins[@]}"
 build_core_latency "$tmp/core_latency"
 for r in $(seq 1 "$rounds"); do
   line="$(date +%H:%M:%S) load $(cut -d' ' -f1 /proc/loadavg) round_trip_ns $("$tmp/core_latency" | awk '{print $3}')"

@@ -16,13 +16,15 @@ here=$(cd "$(dirname "$0")" && pwd)
 repo=$(cd "$here/../.." && pwd)
 [ $# -eq 3 ] || { echo "usage: $0 ROUNDS OLD_SHPB NEW_SHPB" >&2; exit 2; }
 rounds=$1; bins=("$2" "$3"); names=(old new)
+[[ "$rounds" =~ ^[1-9][0-9]*$ ]] || { echo "$0: ROUNDS must be a positive integer, got '$rounds'" >&2; exit 2; }
+source "$here/bench_lib.sh"
+require_executables "$0" "${bins[@]}"
 packing=${PACKING:-paper.h5}
 work=${WORK:-$(mktemp -d)}
 if [ -d "$work" ] && [ -n "$(ls -A "$work")" ]; then
   echo "$0: WORK $work is not empty (each study needs a fresh data folder)" >&2; exit 2
 fi
 mkdir -p "$work"
-source "$here/bench_lib.sh"
 build_core_latency "$work/core_latency"
 printf '{"type": "static_ucs", "specimen": {"preset": "paper", "resolution_scale": 3, "seed": 1}}\n' > "$work/ucs3.json"
 for k in 0 1; do  # cache each build's packing of the UCS scene (not timed)

@@ -63,6 +63,7 @@ struct RunFlags {
   std::string start_folder;                                               // "" = no shared starts
   int threads = 0;  // --threads (0, not given: the CPUs this process may use, in a build with threads)
   std::map<std::string, double> limits;  // --limits: raised cost limits by name
+  std::string alternate;                 // --alternate KNOB=A,B ("" = none; solver::parse_alternation)
 };
 void declare_run(CLI::App& app, RunFlags& f);
 int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err);
@@ -121,6 +122,7 @@ struct BenchOptions {
   std::int64_t threads = 1;  // bond-kernel threads (SHPB_THREADS builds)
   std::int64_t segments = 0;  // the threaded pass's segments (0: its default)
   std::string packing;       // "" = genesis every time; else the packing's HDF5 file, made once
+  std::string alternate;     // --alternate KNOB=A,B ("" = none; solver::parse_alternation)
   bool json = false;
 };
 void declare_bench(CLI::App& app, BenchOptions& o);

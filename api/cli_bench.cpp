@@ -29,6 +29,7 @@
 
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
+#include "solver/io/run_output.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/dem/timestep.hpp"
 #include "solver/dem/world.hpp"
@@ -93,6 +94,10 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
                  "HDF5 file of the genesis packing: made if missing, loaded if there (its radii and seed "
                  "must match the other flags: the file is not checked against them)")
       ->type_name("FILE");
+  app.add_option("--alternate", o.alternate,
+                 "a measurement within one process: switch KNOB (threads, bond_block, row_scatter, prefetch; none changes a result) between A and B every 8 contact passes and time each value's passes apart; "
+                 "the first pass after each switch is left out (docs/performance.md)")
+      ->type_name("KNOB=A,B");
   app.add_flag("--json", o.json, "print the figures as JSON");
   app.footer(
       "Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm), shakes it\n"
@@ -105,6 +110,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
     throw UsageError("--threads: " + std::to_string(o.threads) +
                      ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");
   using Clock = std::chrono::steady_clock;
+  const solver::PassAlternation alternate =
+      o.alternate.empty() ? solver::PassAlternation{} : alternation_flag(o.alternate, static_cast<int>(o.threads));
 
   solver::SpecimenSpec spec = solver::paper_specimen();
   spec.seed = o.seed;
@@ -168,6 +175,7 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
   world.params.dt = est.chosen_s;
   world.start();
   world.profile = solver::StepProfile{};
+  world.params.alternate = alternate;
 
   const auto t0 = Clock::now();
   run_bench_steps(world, o.steps);
@@ -220,6 +228,8 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
       {"segments", o.segments},
       {"tile", o.tile},
   };
+  if (alternate.knob != solver::PassAlternation::Knob::none)
+    j["alternate"] = solver::alternation_json(alternate, world.profile);
   if (o.json) {
     out << j.dump(2) << "\n";
     return 0;

@@ -13,6 +13,8 @@
 #include <sstream>
 #include <thread>
 
+#include "solver/dem/world.hpp"
+
 namespace shpb::api {
 
 namespace {
@@ -68,6 +70,14 @@ std::string extra_reason(const CLI::App& app, const std::string& extra) {
 }
 
 }  // namespace
+
+solver::PassAlternation alternation_flag(const std::string& text, int threads) {
+  try {
+    return solver::parse_alternation(text, threads);
+  } catch (const std::invalid_argument& e) {
+    throw UsageError(std::string("--alternate: ") + e.what());
+  }
+}
 
 int usable_cpus() {
   cpu_set_t set;

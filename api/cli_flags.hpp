@@ -23,6 +23,12 @@
 #include <string>
 #include <vector>
 
+namespace shpb::solver {
+// solver/dem/world.hpp, not included here: files that include httplib (whose <resolv.h> defines the
+// macro _res) before this header would then compile Eigen after it, and Eigen names a parameter _res.
+struct PassAlternation;
+}
+
 namespace shpb::api {
 
 using Args = std::vector<std::string>;
@@ -37,6 +43,10 @@ class UsageError : public std::runtime_error {
 // $SLURM_CPUS_PER_TASK where that is set), at least 1: the threads a lone run takes by default
 // (`shpb run`, a worker's tail run).
 int usable_cpus();
+
+// `--alternate KNOB=A,B` of `shpb bench` and `shpb run` (solver::parse_alternation, the run's
+// `threads`): a UsageError naming the flag otherwise.
+solver::PassAlternation alternation_flag(const std::string& text, int threads);
 
 // The text as a base-10 integer in [lo, hi], whole string (no sign '+', no spaces); nullopt otherwise.
 std::optional<std::int64_t> parse_integer(const std::string& text, std::int64_t lo, std::int64_t hi);

@@ -188,6 +188,10 @@ void declare_run(CLI::App& app, RunFlags& f) {
               "side by side on one machine: --threads 1 each")
       ->default_str("the CPUs this process may use");
   add_limits(app, f.limits);
+  app.add_option("--alternate", f.alternate,
+                 "a measurement within one process: switch KNOB (threads, bond_block, row_scatter, prefetch; none changes a result) between A and B every 8 contact passes and time each value's passes apart; "
+                 "the first pass after each switch is left out (docs/performance.md)")
+      ->type_name("KNOB=A,B");
   std::string kinds;
   for (const solver::SceneKind* k : solver::scene_kinds())
     kinds += "\n  " + std::string(k->name) +
@@ -213,6 +217,7 @@ int cmd_run(const RunFlags& f, std::ostream& out, std::ostream& err) {
       throw UsageError("--threads: " + std::to_string(f.threads) +
                        ", this build has no threads (configure with -DSHPB_THREADS=ON); expected 1");
     options.threads = f.threads > 0 ? f.threads : solver::threads_available() ? usable_cpus() : 1;
+    if (!f.alternate.empty()) options.alternate = alternation_flag(f.alternate, options.threads);
     options.files = scene_file_access(f.scene);
     options.limits = cost_limits(f.limits);
     const json result = solver::run_scene(read_json_file(f.scene), options);

@@ -232,6 +232,7 @@ json run_scene(const Scene& requested, const RunOptions& options) {
   const Packing packing = scene_packing(s, options.packing_cache, stats, cached);
   World world = scene_world(s, packing);
   world.params.threads = options.threads;
+  world.params.alternate = options.alternate;
   measure_packing(packing, world, s.specimen, stats);
   RunContext context;
   if (!options.start_folder.empty()) {

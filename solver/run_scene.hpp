@@ -23,6 +23,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "solver/dem/world.hpp"
 #include "solver/errors.hpp"
 #include "solver/io/scene_json.hpp"
 #include "solver/version.hpp"
@@ -69,6 +70,7 @@ struct RunOptions {
   std::filesystem::path start_folder;
   double static_strength_MPa = std::numeric_limits<double>::quiet_NaN();  // DIF denominator if known
   int threads = 1;   // threads inside the run (SHPB_THREADS builds); the results do not depend on it
+  PassAlternation alternate;  // a measurement of the contact pass (`shpb run --alternate`); none by default
   FileAccess files;  // what the scene's wave file may be
   // Checked before any work when set (`shpb run`); a queued run was checked when its study was planned.
   std::optional<CostLimits> limits;

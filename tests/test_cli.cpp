@@ -61,7 +61,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
   const std::vector<std::pair<Args, std::string>> cases = {
       {{"run", "s.json", "--out", "d", "--thread", "2"},
        "shpb run: unknown flag --thread (expected one of: --help, --out, --static-strength-MPa, --packing-cache, "
-       "--start-folder, --threads, --limits)\n"},
+       "--start-folder, --threads, --limits, --alternate)\n"},
       {{"study", "submit", "x.json", "--bogus"},
        "shpb study submit: unknown flag --bogus (expected one of: --help, --limits, --new, --data)\n"},
       {{"study", "export", "1", "--format=csv", "--sumary"},
@@ -76,7 +76,7 @@ TEST(CommandLine, TypoedFlagIsExit2NamingTheFlag) {
        "--limits)\n"},
       {{"bench", "--tiles", "2"},
        "shpb bench: unknown flag --tiles (expected one of: --help, --particles, --steps, --genesis-pressure-GPa, "
-       "--seed, --tile, --threads, --segments, --packing, --json)\n"},
+       "--seed, --tile, --threads, --segments, --packing, --alternate, --json)\n"},
       {{"convergence", "s.json", "--scale", "1"},
        "shpb convergence: unknown flag --scale (expected one of: --help, --scales, --dt-factors, "
        "--rate-velocities, --out, --packing-cache, --json, --seeds)\n"},
@@ -121,6 +121,11 @@ TEST(CommandLine, ExtraArgumentsAndUnknownCommandsAreExit2) {
   }
 }
 
+// What every refused --alternate says it expected (solver::parse_alternation).
+const std::string kAlternateExpected =
+    "expected KNOB=A,B with KNOB one of threads, bond_block, row_scatter, prefetch and A, B two different integers "
+    "in its range\n";
+
 TEST(CommandLine, MalformedNumberNamesTheFlagAndTheValue) {
   const std::vector<std::pair<Args, std::string>> cases = {
       {{"run", "s.json", "--out", "d", "--threads", "x"}, "shpb run: --threads: 'x' is not an integer in [1, 256]\n"},
@@ -151,6 +156,23 @@ TEST(CommandLine, MalformedNumberNamesTheFlagAndTheValue) {
       {{"worker", "--max-runs", "-3"}, "shpb worker: --max-runs: '-3' is not an integer in [1, 1073741824]\n"},
       {{"worker", "--tail-threads", "-1"}, "shpb worker: --tail-threads: '-1' is not an integer in [0, 256]\n"},
       {{"pack", "--preset", "table2"}, "shpb pack: --preset: 'table2' is not one of: paper\n"},
+      // --alternate KNOB=A,B: the knob, then each value against the knob's range.
+      {{"bench", "--alternate", "rows=1,-1"},
+       "shpb bench: --alternate: 'rows=1,-1': 'rows' is not a knob; " + kAlternateExpected},
+      {{"bench", "--alternate", "row_scatter"},
+       "shpb bench: --alternate: 'row_scatter': no '='; " + kAlternateExpected},
+      {{"bench", "--alternate", "row_scatter=1"},
+       "shpb bench: --alternate: 'row_scatter=1': not two values; " + kAlternateExpected},
+      {{"bench", "--alternate", "row_scatter=1,2"},
+       "shpb bench: --alternate: 'row_scatter=1,2': row_scatter 2 is not one of -1 to 1; " + kAlternateExpected},
+      {{"bench", "--alternate", "prefetch=0,0"},
+       "shpb bench: --alternate: 'prefetch=0,0': the two values are the same; " + kAlternateExpected},
+      {{"bench", "--alternate", "prefetch=+0,-1"},
+       "shpb bench: --alternate: 'prefetch=+0,-1': '+0' is not an integer; " + kAlternateExpected},
+      {{"bench", "--alternate", "bond_block=4,64"},
+       "shpb bench: --alternate: 'bond_block=4,64': bond_block 4 is not 0 or one of 8 to 128; " + kAlternateExpected},
+      {{"run", "s.json", "--out", "d", "--threads", "1", "--alternate", "threads=1,2"},
+       "shpb run: --alternate: 'threads=1,2': threads 2 is not 1 or the run's threads (1); " + kAlternateExpected},
   };
   for (const auto& [args, line] : cases) {
     const Outcome r = run_shpb(args);

@@ -24,6 +24,7 @@
 #include "solver/dem/task_pool.hpp"
 #include "solver/dem/particle_kernel.hpp"
 #include "solver/laws/linear_bond.hpp"
+#include "solver/io/run_output.hpp"
 #include "solver/run_scene.hpp"
 #include "solver/dem/timestep.hpp"
 
@@ -517,6 +518,53 @@ TEST(BondFastPath, SameTrajectoryAsTheFullLawThroughBreakage) {
   EXPECT_LE(worst, 1e-12 * scale);
   EXPECT_EQ(fast.state_hash(), full.state_hash());
   EXPECT_EQ(fast.energy.released, full.energy.released);
+}
+
+// A measurement within one process (PassAlternation): each knob that changes no bit, switched every
+// 8 contact passes through a breaking run, gives the run without it to the bit. Every pass but the
+// first after each switch is timed, on its value's side (401 passes: start() and 400 steps; 51 of
+// them follow a switch), and the knob is the world's own again between passes.
+TEST(PassAlternation, EachKnobSwitchedEvery8PassesChangesNoBit) {
+  using Knob = PassAlternation::Knob;
+  const World plain = breaking_run(true, 1);
+  struct Case {
+    Knob knob;
+    int a, b, threads;
+  };
+  std::vector<Case> cases = {{Knob::row_scatter, -1, 1, 1}, {Knob::bond_block, 40, 0, 1}, {Knob::prefetch, 0, -1, 1}};
+  if (threads_available()) cases.push_back({Knob::threads, 2, 1, 2});
+  for (const Case& c : cases) {
+    SCOPED_TRACE(knob_name(c.knob));
+    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
+    w.params.threads = c.threads;
+    w.params.alternate.knob = c.knob;
+    w.params.alternate.values[0] = c.a;
+    w.params.alternate.values[1] = c.b;
+    shake(w, 0.25, 11);
+    start_with_step(w, 0.8);
+    for (int s = 0; s < 400; ++s) w.step();
+    expect_same_breaking_run(w, plain);
+    const std::int64_t* passes = w.profile.alternate_passes;
+    EXPECT_EQ(passes[0], 175);  // calls 1-7, 17-23, ..., 385-391: 25 runs of 7 (call 400 follows a switch)
+    EXPECT_EQ(passes[1], 175);  // calls 9-15, 25-31, ..., 393-399
+    EXPECT_GT(w.profile.alternate_s[0], 0.0);
+    EXPECT_GT(w.profile.alternate_s[1], 0.0);
+    EXPECT_EQ(w.params.threads, c.threads);
+    EXPECT_EQ(w.params.row_scatter, 0);
+    EXPECT_EQ(w.params.bond_block, 0);
+    EXPECT_EQ(w.params.prefetch, 0);
+    const nlohmann::json j = alternation_json(w.params.alternate, w.profile);
+    EXPECT_EQ(j["knob"], knob_name(c.knob));
+    EXPECT_EQ(j["passes"], nlohmann::json::array({175, 175}));
+    ASSERT_TRUE(j["ratio"].is_number());
+    EXPECT_NEAR(j["ratio"].get<double>(),
+                (w.profile.alternate_s[1] / 175.0) / (w.profile.alternate_s[0] / 175.0), 1e-12);
+  }
+  // With no timed pass on a side there is no ratio to give.
+  StepProfile none;
+  none.alternate_passes[0] = 3;
+  none.alternate_s[0] = 1.0;
+  EXPECT_TRUE(alternation_json(PassAlternation{}, none)["ratio"].is_null());
 }
 
 // The rate certificate's exponential (contact_law.hpp exp_lower_bound): below std::exp over the

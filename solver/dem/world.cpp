@@ -3,10 +3,13 @@
 #include "solver/dem/world.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstring>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
 #include "solver/fnv1a.hpp"
 #include "solver/errors.hpp"
@@ -231,7 +234,92 @@ void World::update_neighbours() {
   }
 }
 
-void World::compute_contact_forces() { params.law_style->contact_pass(*this); }
+const char* knob_name(PassAlternation::Knob knob) {
+  switch (knob) {
+    case PassAlternation::Knob::none: return "none";
+    case PassAlternation::Knob::threads: return "threads";
+    case PassAlternation::Knob::bond_block: return "bond_block";
+    case PassAlternation::Knob::row_scatter: return "row_scatter";
+    case PassAlternation::Knob::prefetch: return "prefetch";
+  }
+  return "none";
+}
+
+PassAlternation parse_alternation(const std::string& text, int max_threads) {
+  using Knob = PassAlternation::Knob;
+  const std::string expected =
+      "expected KNOB=A,B with KNOB one of threads, bond_block, row_scatter, prefetch and A, B two different "
+      "integers in its range";
+  const auto fail = [&](const std::string& why) {
+    throw std::invalid_argument("'" + text + "': " + why + "; " + expected);
+  };
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos) fail("no '='");
+  const std::string name = text.substr(0, eq), rest = text.substr(eq + 1);
+  PassAlternation a;
+  struct Range {
+    Knob knob;
+    const char* name;
+    int lo, hi;
+  };
+  const Range ranges[] = {{Knob::threads, "threads", 1, std::max(1, max_threads)},
+                          {Knob::bond_block, "bond_block", 0, static_cast<int>(BondScratch::kEntries)},
+                          {Knob::row_scatter, "row_scatter", -1, 1},
+                          {Knob::prefetch, "prefetch", -1, 0}};
+  const Range* range = nullptr;
+  for (const Range& r : ranges)
+    if (name == r.name) range = &r;
+  if (!range) fail("'" + name + "' is not a knob");
+  const std::size_t comma = rest.find(',');
+  if (comma == std::string::npos || rest.find(',', comma + 1) != std::string::npos) fail("not two values");
+  const std::string values[2] = {rest.substr(0, comma), rest.substr(comma + 1)};
+  for (int k = 0; k < 2; ++k) {
+    const std::string& v = values[k];
+    int x = 0;
+    const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+    if (v.empty() || ec != std::errc() || end != v.data() + v.size())
+      fail("'" + v + "' is not an integer");
+    const bool allowed = range->knob == Knob::threads      ? (x == 1 || x == range->hi)
+                         : range->knob == Knob::bond_block ? (x == 0 || (x >= 8 && x <= range->hi))
+                                                           : (x >= range->lo && x <= range->hi);
+    if (!allowed) {
+      const std::string allowed_values =
+          range->knob == Knob::threads
+              ? "1 or the run's threads (" + std::to_string(range->hi) + ")"
+              : range->knob == Knob::bond_block
+                  ? "0 or one of 8 to " + std::to_string(range->hi)
+                  : "one of " + std::to_string(range->lo) + " to " + std::to_string(range->hi);
+      fail(name + " " + v + " is not " + allowed_values);
+    }
+    a.values[k] = x;
+  }
+  if (a.values[0] == a.values[1]) fail("the two values are the same");
+  a.knob = range->knob;
+  return a;
+}
+
+void World::compute_contact_forces() {
+  const PassAlternation& a = params.alternate;
+  if (a.knob == PassAlternation::Knob::none) {
+    params.law_style->contact_pass(*this);
+    return;
+  }
+  int* const knob = a.knob == PassAlternation::Knob::threads       ? &params.threads
+                    : a.knob == PassAlternation::Knob::bond_block  ? &params.bond_block
+                    : a.knob == PassAlternation::Knob::row_scatter ? &params.row_scatter
+                                                                   : &params.prefetch;
+  const std::int64_t every = std::max(1, a.every), call = alternate_calls_++;
+  const int side = static_cast<int>((call / every) % 2);
+  const int kept = *knob;
+  *knob = a.values[side];
+  const auto t0 = Clock::now();
+  params.law_style->contact_pass(*this);
+  if (call % every != 0 || every == 1) {  // not the pass that made the new value's plans
+    profile.alternate_s[side] += seconds_since(t0);
+    ++profile.alternate_passes[side];
+  }
+  *knob = kept;  // the other stages see the world's own value
+}
 
 // Cuts the particles into `count` contiguous segments of about equal bond counts and finds each
 // segment's own bonds and contacts and its border (PassSegments). Made again at every neighbour

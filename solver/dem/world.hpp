@@ -119,7 +119,30 @@ struct EnergyLedger {
 struct StepProfile {  // wall-clock seconds spent in each stage since the world was made
   double integrate = 0.0, neighbours = 0.0, contacts = 0.0, walls = 0.0;
   double coupled = 0.0;  // the stage of a coupled body (the SHPB bars), booked by its stepper
+  // With WorldParams::alternate: the timed contact passes at each of its two values and their
+  // seconds (also in `contacts`, with the passes left out).
+  std::int64_t alternate_passes[2] = {0, 0};
+  double alternate_s[2] = {0.0, 0.0};
 };
+
+// A measurement within one process: the contact pass switches one of WorldParams' knobs that change
+// no bit (threads, bond_block, row_scatter, prefetch) between two values every `every` passes, and
+// StepProfile times the passes at each value apart, leaving out the first pass after each switch
+// (it makes the plans the new value needs: the segments, the particle front). Each run is then its
+// own pair: the VM's drifts, which move the same binary by 10-60 % between minutes, fall out of the
+// ratio of the two sides' mean pass times (docs/performance.md). Results do not depend on it.
+struct PassAlternation {
+  enum class Knob { none, threads, bond_block, row_scatter, prefetch };
+  Knob knob = Knob::none;
+  int values[2] = {0, 0};
+  int every = 8;
+};
+const char* knob_name(PassAlternation::Knob knob);
+// "KNOB=A,B" (`shpb bench` and `shpb run --alternate`): the knob and two different values in its
+// range (threads: 1 or max_threads, the run's own, so that no pass makes a new pool; bond_block: 0
+// or 8 to BondScratch::kEntries; row_scatter: -1, 0 or 1; prefetch: -1 or 0). Otherwise
+// std::invalid_argument, whose text names the text and what was expected.
+PassAlternation parse_alternation(const std::string& text, int max_threads);
 
 struct WorldParams {
   ContactLaw law;                              // the parameters every law reads
@@ -152,6 +175,13 @@ struct WorldParams {
   // (scatter_simple_block, bond_kernel.hpp): 0 from kRowScatterMinBonds bonds, 1 always, -1 never.
   // Results do not depend on it (the tests set it).
   int row_scatter = 0;
+  // The contact pass's hints to the memory system (the bond records ahead, the particle front, the
+  // j's of the contacts that are not bonds, the law state of a block): 0 each from its own size
+  // (docs/performance.md), -1 none. Hints only: results do not depend on it.
+  int prefetch = 0;
+  // See PassAlternation: none unless a measurement asks for it (`shpb bench` and `shpb run
+  // --alternate`).
+  PassAlternation alternate;
 };
 
 // True in builds with threads (SHPB_THREADS): WorldParams::threads > 1 takes effect.
@@ -319,7 +349,12 @@ class World {
   std::size_t bond_block() const { return bond_block_size(bonds.size(), params.bond_block); }
   // Whether the loop over the contacts that are not bonds asks for their j's ahead (loop::prefetch_pair):
   // from the particle front's size, where the particles are beyond the caches.
-  bool pairs_ahead() const { return particles.size() >= BondFrontPrefetch::kMinParticles; }
+  bool pairs_ahead() const { return params.prefetch >= 0 && particles.size() >= BondFrontPrefetch::kMinParticles; }
+  // Whether the contact pass asks for the bond records ahead (kRecordsAheadMinBonds) and for a
+  // block's law state (World::bond_block).
+  bool records_ahead() const { return params.prefetch >= 0 && bonds.size() >= kRecordsAheadMinBonds; }
+  bool state_ahead() const { return params.prefetch >= 0; }
+  std::int64_t alternate_calls_ = 0;  // contact passes since the world was made (PassAlternation)
   // Whether blocks of all-simple bonds are scattered by rows (WorldParams::row_scatter).
   bool row_scatter() const {
     return row_scatter_built() &&

@@ -30,6 +30,19 @@ json value_json(const ResultValue& v) {
 
 }  // namespace
 
+json alternation_json(const PassAlternation& a, const StepProfile& p) {
+  json j = {{"knob", knob_name(a.knob)},
+            {"values", {a.values[0], a.values[1]}},
+            {"every", a.every},
+            {"passes", {p.alternate_passes[0], p.alternate_passes[1]}},
+            {"seconds", {p.alternate_s[0], p.alternate_s[1]}},
+            {"ratio", nullptr}};
+  if (p.alternate_passes[0] > 0 && p.alternate_passes[1] > 0 && p.alternate_s[0] > 0.0)
+    j["ratio"] = (p.alternate_s[1] / static_cast<double>(p.alternate_passes[1])) /
+                 (p.alternate_s[0] / static_cast<double>(p.alternate_passes[0]));
+  return j;
+}
+
 json result_json(const RunRecord& rec, const json& scene, double static_strength_Pa) {
   const Scene& s = rec.scene;
   json r;
@@ -60,6 +73,7 @@ json result_json(const RunRecord& rec, const json& scene, double static_strength
                     {"contacts", prof.contacts},
                     {"walls", prof.walls},
                     {"bars", prof.coupled}};
+  if (rec.alternate.knob != PassAlternation::Knob::none) r["alternate"] = alternation_json(rec.alternate, prof);
   for (const ResultField& f : rec.fields) r[f.name] = value_json(f.value);
   if (*s.kind->static_reference && std::isfinite(static_strength_Pa) && static_strength_Pa > 0.0) {
     r[result_keys::kStaticStrength] = static_strength_Pa / 1e6;

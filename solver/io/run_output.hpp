@@ -23,6 +23,10 @@ namespace shpb::solver {
 
 // `scene` is the resolved scene as asked (resolution scale not yet applied: rec.scene has it applied).
 nlohmann::json result_json(const RunRecord& rec, const nlohmann::json& scene, double static_strength_Pa);
+// The measurement of a PassAlternation (StepProfile::alternate_passes, alternate_s): the knob, its
+// two values, every how many passes it switched, each value's timed passes and seconds, and
+// `ratio`, the second value's mean pass time over the first's (null while a side has no timed pass).
+nlohmann::json alternation_json(const PassAlternation& a, const StepProfile& p);
 void write_run_h5(const RunRecord& rec, const nlohmann::json& result, const std::filesystem::path& path);
 void write_xdmf(const RunRecord& rec, const std::filesystem::path& h5_path, const std::filesystem::path& xdmf_path);
 

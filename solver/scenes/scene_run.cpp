@@ -72,6 +72,7 @@ void finish_record(RunRecord& rec, const World& world, RunClock::time_point t0) 
   rec.particles_lost = world.particles_lost;
   rec.cracks = world.events;
   rec.profile = world.profile;
+  rec.alternate = world.params.alternate;
 }
 
 void take_snapshot(RunRecord& rec, const World& world) {

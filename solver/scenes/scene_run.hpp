@@ -33,6 +33,7 @@ struct RunRecord {
   std::vector<BreakEvent> cracks;
   std::vector<Snapshot> snapshots;
   StepProfile profile;
+  PassAlternation alternate;  // the world's measurement, if it was asked for one (profile has its times)
 
   std::vector<ResultField> fields;  // the kind's result.json fields
   std::vector<Dataset> datasets;    // the kind's run.h5 datasets, in writing order

@@ -253,6 +253,13 @@ int cmd_bench(const BenchOptions& o, std::ostream& out, std::ostream& /*err: not
   row("energy error", world.energy.relative_error(), "relative");
   out << "  profile: integrate " << fraction(pr.integrate) << ", neighbours " << fraction(pr.neighbours)
       << ", contacts " << fraction(pr.contacts) << ", walls " << fraction(pr.walls) << "\n";
+  if (j.contains("alternate")) {
+    const nlohmann::json& a = j["alternate"];
+    out << "  alternate " << a["knob"].get<std::string>() << " " << a["values"][0] << " / " << a["values"][1]
+        << ": " << a["passes"][0] << " / " << a["passes"][1] << " timed contact passes, mean pass time ratio ";
+    if (a["ratio"].is_number()) out << a["ratio"].get<double>() << " (second value over first)\n";
+    else out << "not known (a side has no timed pass)\n";
+  }
   return 0;
 }
 

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
 #include "api/service_cli.hpp"
@@ -179,6 +181,29 @@ TEST(CommandLine, MalformedNumberNamesTheFlagAndTheValue) {
     EXPECT_EQ(r.code, 2) << line;
     EXPECT_EQ(r.err, line);
   }
+}
+
+// `shpb bench --alternate`: the JSON's alternate block counts the timed passes of each side (41
+// passes: start() and 40 steps; every 8th follows a switch and is not timed) and the text says the same.
+TEST(CommandLine, BenchAlternateReportsEachSidesTimedPasses) {
+  const Args args = {"bench", "--particles", "600", "--genesis-pressure-GPa", "0.5", "--steps", "40", "--alternate",
+                     "prefetch=0,-1"};
+  Args json_args = args;
+  json_args.push_back("--json");
+  const Outcome r = run_shpb(json_args);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json a = nlohmann::json::parse(r.out)["alternate"];
+  EXPECT_EQ(a["knob"], "prefetch");
+  EXPECT_EQ(a["values"], nlohmann::json::array({0, -1}));
+  EXPECT_EQ(a["every"], 8);
+  EXPECT_EQ(a["passes"], nlohmann::json::array({21, 14}));  // calls 1-7, 17-23, 33-39; 9-15, 25-31
+  ASSERT_TRUE(a["ratio"].is_number());
+  EXPECT_GT(a["ratio"].get<double>(), 0.0);
+  const Outcome text = run_shpb(args);
+  ASSERT_EQ(text.code, 0) << text.err;
+  EXPECT_NE(text.out.find("alternate prefetch 0 / -1: 21 / 14 timed contact passes, mean pass time ratio "),
+            std::string::npos)
+      << text.out;
 }
 
 TEST(CommandLine, InputErrorsFoundByTheBodyHaveTheSameFormat) {

@@ -29,11 +29,11 @@
 
 #include "api/cli.hpp"
 #include "api/cli_flags.hpp"
-#include "solver/io/run_output.hpp"
 #include "solver/dem/packing.hpp"
 #include "solver/dem/timestep.hpp"
 #include "solver/dem/world.hpp"
 #include "solver/io/packing_file.hpp"
+#include "solver/io/run_output.hpp"
 
 namespace shpb::api {
 
@@ -94,10 +94,7 @@ void declare_bench(CLI::App& app, BenchOptions& o) {
                  "HDF5 file of the genesis packing: made if missing, loaded if there (its radii and seed "
                  "must match the other flags: the file is not checked against them)")
       ->type_name("FILE");
-  app.add_option("--alternate", o.alternate,
-                 "a measurement within one process: switch KNOB (threads, bond_block, row_scatter, prefetch; none changes a result) between A and B every 8 contact passes and time each value's passes apart; "
-                 "the first pass after each switch is left out (docs/performance.md)")
-      ->type_name("KNOB=A,B");
+  add_alternate(app, o.alternate);
   app.add_flag("--json", o.json, "print the figures as JSON");
   app.footer(
       "Generates a bonded specimen (default: the paper's, radii 0.15-0.225 mm, 12.7 x 12.7 mm), shakes it\n"

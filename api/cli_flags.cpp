@@ -71,6 +71,15 @@ std::string extra_reason(const CLI::App& app, const std::string& extra) {
 
 }  // namespace
 
+CLI::Option* add_alternate(CLI::App& app, std::string& target) {
+  return app
+      .add_option("--alternate", target,
+                  "a measurement within one process: switch KNOB (threads, bond_block, row_scatter, prefetch; "
+                  "none changes a result) between A and B every 8 contact passes and time each value's passes "
+                  "apart; the first pass after each switch is left out (docs/performance.md)")
+      ->type_name("KNOB=A,B");
+}
+
 solver::PassAlternation alternation_flag(const std::string& text, int threads) {
   try {
     return solver::parse_alternation(text, threads);

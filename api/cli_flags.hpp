@@ -44,8 +44,10 @@ class UsageError : public std::runtime_error {
 // (`shpb run`, a worker's tail run).
 int usable_cpus();
 
-// `--alternate KNOB=A,B` of `shpb bench` and `shpb run` (solver::parse_alternation, the run's
-// `threads`): a UsageError naming the flag otherwise.
+// `--alternate KNOB=A,B` of `shpb bench` and `shpb run`: the flag, read as text into `target`, and
+// its parse once the run's `threads` are known (solver::parse_alternation; a UsageError naming the
+// flag otherwise).
+CLI::Option* add_alternate(CLI::App& app, std::string& target);
 solver::PassAlternation alternation_flag(const std::string& text, int threads);
 
 // The text as a base-10 integer in [lo, hi], whole string (no sign '+', no spaces); nullopt otherwise.

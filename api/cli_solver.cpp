@@ -188,10 +188,7 @@ void declare_run(CLI::App& app, RunFlags& f) {
               "side by side on one machine: --threads 1 each")
       ->default_str("the CPUs this process may use");
   add_limits(app, f.limits);
-  app.add_option("--alternate", f.alternate,
-                 "a measurement within one process: switch KNOB (threads, bond_block, row_scatter, prefetch; none changes a result) between A and B every 8 contact passes and time each value's passes apart; "
-                 "the first pass after each switch is left out (docs/performance.md)")
-      ->type_name("KNOB=A,B");
+  add_alternate(app, f.alternate);
   std::string kinds;
   for (const solver::SceneKind* k : solver::scene_kinds())
     kinds += "\n  " + std::string(k->name) +

@@ -253,48 +253,41 @@ PassAlternation parse_alternation(const std::string& text, int max_threads) {
   const auto fail = [&](const std::string& why) {
     throw std::invalid_argument("'" + text + "': " + why + "; " + expected);
   };
+  const int threads = std::max(1, max_threads), block = static_cast<int>(BondScratch::kEntries);
+  struct Choice {
+    Knob knob;
+    const char* name;
+    std::string values;  // what `ok` accepts, in words
+    bool (*ok)(int value, int threads, int block);
+  };
+  const Choice choices[] = {
+      {Knob::threads, "threads", "1 or the run's threads (" + std::to_string(threads) + ")",
+       [](int x, int t, int) { return x == 1 || x == t; }},
+      {Knob::bond_block, "bond_block", "0 or one of 8 to " + std::to_string(block),
+       [](int x, int, int b) { return x == 0 || (x >= 8 && x <= b); }},
+      {Knob::row_scatter, "row_scatter", "one of -1 to 1", [](int x, int, int) { return x >= -1 && x <= 1; }},
+      {Knob::prefetch, "prefetch", "-1 or 0", [](int x, int, int) { return x == -1 || x == 0; }}};
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos) fail("no '='");
   const std::string name = text.substr(0, eq), rest = text.substr(eq + 1);
-  PassAlternation a;
-  struct Range {
-    Knob knob;
-    const char* name;
-    int lo, hi;
-  };
-  const Range ranges[] = {{Knob::threads, "threads", 1, std::max(1, max_threads)},
-                          {Knob::bond_block, "bond_block", 0, static_cast<int>(BondScratch::kEntries)},
-                          {Knob::row_scatter, "row_scatter", -1, 1},
-                          {Knob::prefetch, "prefetch", -1, 0}};
-  const Range* range = nullptr;
-  for (const Range& r : ranges)
-    if (name == r.name) range = &r;
-  if (!range) fail("'" + name + "' is not a knob");
+  const Choice* choice = nullptr;
+  for (const Choice& c : choices)
+    if (name == c.name) choice = &c;
+  if (!choice) fail("'" + name + "' is not a knob");
   const std::size_t comma = rest.find(',');
   if (comma == std::string::npos || rest.find(',', comma + 1) != std::string::npos) fail("not two values");
+  PassAlternation a;
   const std::string values[2] = {rest.substr(0, comma), rest.substr(comma + 1)};
   for (int k = 0; k < 2; ++k) {
     const std::string& v = values[k];
     int x = 0;
     const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
-    if (v.empty() || ec != std::errc() || end != v.data() + v.size())
-      fail("'" + v + "' is not an integer");
-    const bool allowed = range->knob == Knob::threads      ? (x == 1 || x == range->hi)
-                         : range->knob == Knob::bond_block ? (x == 0 || (x >= 8 && x <= range->hi))
-                                                           : (x >= range->lo && x <= range->hi);
-    if (!allowed) {
-      const std::string allowed_values =
-          range->knob == Knob::threads
-              ? "1 or the run's threads (" + std::to_string(range->hi) + ")"
-              : range->knob == Knob::bond_block
-                  ? "0 or one of 8 to " + std::to_string(range->hi)
-                  : "one of " + std::to_string(range->lo) + " to " + std::to_string(range->hi);
-      fail(name + " " + v + " is not " + allowed_values);
-    }
+    if (v.empty() || ec != std::errc() || end != v.data() + v.size()) fail("'" + v + "' is not an integer");
+    if (!choice->ok(x, threads, block)) fail(name + " " + v + " is not " + choice->values);
     a.values[k] = x;
   }
   if (a.values[0] == a.values[1]) fail("the two values are the same");
-  a.knob = range->knob;
+  a.knob = choice->knob;
   return a;
 }
 

@@ -345,6 +345,7 @@ class World {
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)
   std::int64_t drift_checked_step_ = -1;     // the step whose drift filled drift_moved_ (-1: none)
+  std::int64_t alternate_calls_ = 0;         // contact passes under WorldParams::alternate so far
   // The bonds per fast-path block of this world (bond_block_size: by the bond count unless asked).
   std::size_t bond_block() const { return bond_block_size(bonds.size(), params.bond_block); }
   // Whether the loop over the contacts that are not bonds asks for their j's ahead (loop::prefetch_pair):
@@ -354,7 +355,6 @@ class World {
   // block's law state (World::bond_block).
   bool records_ahead() const { return params.prefetch >= 0 && bonds.size() >= kRecordsAheadMinBonds; }
   bool state_ahead() const { return params.prefetch >= 0; }
-  std::int64_t alternate_calls_ = 0;  // contact passes since the world was made (PassAlternation)
   // Whether blocks of all-simple bonds are scattered by rows (WorldParams::row_scatter).
   bool row_scatter() const {
     return row_scatter_built() &&

@@ -469,7 +469,7 @@ namespace {
 
 // 400 steps of a specimen shaken hard enough that a few hundred bonds break, rate law on.
 World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_block = 0, int row_scatter = 0,
-                   bool rotation = true, const LawStyle* style = nullptr) {
+                   bool rotation = true, const LawStyle* style = nullptr, const PassAlternation& alternate = {}) {
   World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
   if (style) w.params.law_style = style;
   w.params.fast_bonds = fast_bonds;
@@ -478,6 +478,7 @@ World breaking_run(bool fast_bonds, int threads, int segments = 0, int bond_bloc
   w.params.bond_block = bond_block;
   w.params.row_scatter = row_scatter;
   w.params.rotation = rotation;
+  w.params.alternate = alternate;
   shake(w, 0.25, 11);
   start_with_step(w, 0.8);
   for (int s = 0; s < 400; ++s) w.step();
@@ -535,14 +536,11 @@ TEST(PassAlternation, EachKnobSwitchedEvery8PassesChangesNoBit) {
   if (threads_available()) cases.push_back({Knob::threads, 2, 1, 2});
   for (const Case& c : cases) {
     SCOPED_TRACE(knob_name(c.knob));
-    World w = specimen(ContactLaw{10.4e6, 3.82e6, 0.9, 4.1, 0.5, 40.0, 40.0});
-    w.params.threads = c.threads;
-    w.params.alternate.knob = c.knob;
-    w.params.alternate.values[0] = c.a;
-    w.params.alternate.values[1] = c.b;
-    shake(w, 0.25, 11);
-    start_with_step(w, 0.8);
-    for (int s = 0; s < 400; ++s) w.step();
+    PassAlternation alternate;
+    alternate.knob = c.knob;
+    alternate.values[0] = c.a;
+    alternate.values[1] = c.b;
+    const World w = breaking_run(true, c.threads, 0, 0, 0, true, nullptr, alternate);
     expect_same_breaking_run(w, plain);
     const std::int64_t* passes = w.profile.alternate_passes;
     EXPECT_EQ(passes[0], 175);  // calls 1-7, 17-23, ..., 385-391: 25 runs of 7 (call 400 follows a switch)

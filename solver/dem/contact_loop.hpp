@@ -220,7 +220,7 @@ void World::contact_pass() {
     const bool certify = rate_certificate<L>();
     const bool speeds = loop::fast_path_speeds<L>(law, certify);
     BondFrontPrefetch::Cursor front;
-    const bool hints = params.prefetch >= 0 && bond_front_.plan(particles, bonds.data(), n, bond_block());
+    const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), n, bond_block());
     if (bond_blocks<L, false>(0, n, intact_list(), law, totals, bond_scratch_, certify, speeds, 0,
                               hints ? &front : nullptr))
       intact_stale_ = true;
@@ -297,7 +297,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   });
   // Each segment's own bonds and contacts (every border is read: run() returned). The particle
   // front's plan is made here, before the tasks share it.
-  const bool hints = params.prefetch >= 0 && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
+  const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
   const bool ahead = pairs_ahead();
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
@@ -392,7 +392,7 @@ bool World::bond_block(std::size_t b0, std::size_t b1, const std::int32_t* liste
   // runs at the paper's resolution and at scale 1.6; docs/performance.md), while the states of a
   // block of bond indices tile their lines and each bond's first line covers them all.
   if constexpr (L::kBondState > 0)
-    if (certify && state_ahead()) {
+    if (certify && prefetching()) {
       if (listed)
         for (std::size_t t = 0; t < count; ++t) {
           const double* const state = bond_state.data() + static_cast<std::size_t>(listed[t]) * L::kBondState;

@@ -234,46 +234,66 @@ void World::update_neighbours() {
   }
 }
 
+namespace {
+
+// The knobs PassAlternation may switch: each one's name and its field of WorldParams.
+struct AlternateKnob {
+  PassAlternation::Knob knob;
+  const char* name;
+  int WorldParams::*field;
+};
+constexpr AlternateKnob kAlternateKnobs[] = {{PassAlternation::Knob::threads, "threads", &WorldParams::threads},
+                                             {PassAlternation::Knob::bond_block, "bond_block", &WorldParams::bond_block},
+                                             {PassAlternation::Knob::row_scatter, "row_scatter", &WorldParams::row_scatter},
+                                             {PassAlternation::Knob::prefetch, "prefetch", &WorldParams::prefetch}};
+
+const AlternateKnob* alternate_knob(PassAlternation::Knob knob) {
+  for (const AlternateKnob& k : kAlternateKnobs)
+    if (k.knob == knob) return &k;
+  return nullptr;
+}
+
+}  // namespace
+
 const char* knob_name(PassAlternation::Knob knob) {
-  switch (knob) {
-    case PassAlternation::Knob::none: return "none";
-    case PassAlternation::Knob::threads: return "threads";
-    case PassAlternation::Knob::bond_block: return "bond_block";
-    case PassAlternation::Knob::row_scatter: return "row_scatter";
-    case PassAlternation::Knob::prefetch: return "prefetch";
-  }
-  return "none";
+  const AlternateKnob* k = alternate_knob(knob);
+  return k ? k->name : "none";
 }
 
 PassAlternation parse_alternation(const std::string& text, int max_threads) {
   using Knob = PassAlternation::Knob;
+  std::string names;
+  for (const AlternateKnob& k : kAlternateKnobs) names += (names.empty() ? "" : ", ") + std::string(k.name);
   const std::string expected =
-      "expected KNOB=A,B with KNOB one of threads, bond_block, row_scatter, prefetch and A, B two different "
-      "integers in its range";
+      "expected KNOB=A,B with KNOB one of " + names + " and A, B two different integers in its range";
   const auto fail = [&](const std::string& why) {
     throw std::invalid_argument("'" + text + "': " + why + "; " + expected);
   };
   const int threads = std::max(1, max_threads), block = static_cast<int>(BondScratch::kEntries);
-  struct Choice {
-    Knob knob;
-    const char* name;
-    std::string values;  // what `ok` accepts, in words
-    bool (*ok)(int value, int threads, int block);
+  // What each knob accepts, as a test and in words.
+  const auto accepts = [&](Knob knob, int x) {
+    switch (knob) {
+      case Knob::threads: return x == 1 || x == threads;
+      case Knob::bond_block: return x == 0 || (x >= 8 && x <= block);
+      case Knob::row_scatter: return x >= -1 && x <= 1;
+      default: return x == -1 || x == 0;  // prefetch
+    }
   };
-  const Choice choices[] = {
-      {Knob::threads, "threads", "1 or the run's threads (" + std::to_string(threads) + ")",
-       [](int x, int t, int) { return x == 1 || x == t; }},
-      {Knob::bond_block, "bond_block", "0 or one of 8 to " + std::to_string(block),
-       [](int x, int, int b) { return x == 0 || (x >= 8 && x <= b); }},
-      {Knob::row_scatter, "row_scatter", "one of -1 to 1", [](int x, int, int) { return x >= -1 && x <= 1; }},
-      {Knob::prefetch, "prefetch", "-1 or 0", [](int x, int, int) { return x == -1 || x == 0; }}};
+  const auto accepted = [&](Knob knob) -> std::string {
+    switch (knob) {
+      case Knob::threads: return "1 or the run's threads (" + std::to_string(threads) + ")";
+      case Knob::bond_block: return "0 or one of 8 to " + std::to_string(block);
+      case Knob::row_scatter: return "one of -1 to 1";
+      default: return "-1 or 0";
+    }
+  };
   const std::size_t eq = text.find('=');
   if (eq == std::string::npos) fail("no '='");
   const std::string name = text.substr(0, eq), rest = text.substr(eq + 1);
-  const Choice* choice = nullptr;
-  for (const Choice& c : choices)
-    if (name == c.name) choice = &c;
-  if (!choice) fail("'" + name + "' is not a knob");
+  const AlternateKnob* knob = nullptr;
+  for (const AlternateKnob& k : kAlternateKnobs)
+    if (name == k.name) knob = &k;
+  if (!knob) fail("'" + name + "' is not a knob");
   const std::size_t comma = rest.find(',');
   if (comma == std::string::npos || rest.find(',', comma + 1) != std::string::npos) fail("not two values");
   PassAlternation a;
@@ -283,35 +303,33 @@ PassAlternation parse_alternation(const std::string& text, int max_threads) {
     int x = 0;
     const auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
     if (v.empty() || ec != std::errc() || end != v.data() + v.size()) fail("'" + v + "' is not an integer");
-    if (!choice->ok(x, threads, block)) fail(name + " " + v + " is not " + choice->values);
+    if (!accepts(knob->knob, x)) fail(name + " " + v + " is not " + accepted(knob->knob));
     a.values[k] = x;
   }
   if (a.values[0] == a.values[1]) fail("the two values are the same");
-  a.knob = choice->knob;
+  a.knob = knob->knob;
   return a;
 }
 
 void World::compute_contact_forces() {
   const PassAlternation& a = params.alternate;
-  if (a.knob == PassAlternation::Knob::none) {
+  const AlternateKnob* const switched = alternate_knob(a.knob);
+  if (!switched) {
     params.law_style->contact_pass(*this);
     return;
   }
-  int* const knob = a.knob == PassAlternation::Knob::threads       ? &params.threads
-                    : a.knob == PassAlternation::Knob::bond_block  ? &params.bond_block
-                    : a.knob == PassAlternation::Knob::row_scatter ? &params.row_scatter
-                                                                   : &params.prefetch;
-  const std::int64_t every = std::max(1, a.every), call = alternate_calls_++;
+  int& knob = params.*(switched->field);
+  const std::int64_t every = std::max(2, a.every), call = alternate_calls_++;
   const int side = static_cast<int>((call / every) % 2);
-  const int kept = *knob;
-  *knob = a.values[side];
+  const int kept = knob;
+  knob = a.values[side];
   const auto t0 = Clock::now();
   params.law_style->contact_pass(*this);
-  if (call % every != 0 || every == 1) {  // not the pass that made the new value's plans
+  if (call % every != 0) {  // not the pass that made the new value's plans
     profile.alternate_s[side] += seconds_since(t0);
     ++profile.alternate_passes[side];
   }
-  *knob = kept;  // the other stages see the world's own value
+  knob = kept;  // the other stages see the world's own value
 }
 
 // Cuts the particles into `count` contiguous segments of about equal bond counts and finds each

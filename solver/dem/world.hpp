@@ -135,7 +135,7 @@ struct PassAlternation {
   enum class Knob { none, threads, bond_block, row_scatter, prefetch };
   Knob knob = Knob::none;
   int values[2] = {0, 0};
-  int every = 8;
+  int every = 8;  // at least 2: the first pass after each switch is not timed
 };
 const char* knob_name(PassAlternation::Knob knob);
 // "KNOB=A,B" (`shpb bench` and `shpb run --alternate`): the knob and two different values in its
@@ -350,11 +350,12 @@ class World {
   std::size_t bond_block() const { return bond_block_size(bonds.size(), params.bond_block); }
   // Whether the loop over the contacts that are not bonds asks for their j's ahead (loop::prefetch_pair):
   // from the particle front's size, where the particles are beyond the caches.
-  bool pairs_ahead() const { return params.prefetch >= 0 && particles.size() >= BondFrontPrefetch::kMinParticles; }
-  // Whether the contact pass asks for the bond records ahead (kRecordsAheadMinBonds) and for a
-  // block's law state (World::bond_block).
-  bool records_ahead() const { return params.prefetch >= 0 && bonds.size() >= kRecordsAheadMinBonds; }
-  bool state_ahead() const { return params.prefetch >= 0; }
+  bool pairs_ahead() const { return prefetching() && particles.size() >= BondFrontPrefetch::kMinParticles; }
+  // Whether the contact pass gives the memory system any hint (WorldParams::prefetch): the particle
+  // front, a block's law state (World::bond_block) and those below.
+  bool prefetching() const { return params.prefetch >= 0; }
+  // Whether it asks for the bond records ahead (from kRecordsAheadMinBonds bonds).
+  bool records_ahead() const { return prefetching() && bonds.size() >= kRecordsAheadMinBonds; }
   // Whether blocks of all-simple bonds are scattered by rows (WorldParams::row_scatter).
   bool row_scatter() const {
     return row_scatter_built() &&

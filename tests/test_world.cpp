@@ -1061,6 +1061,68 @@ TEST(Threads, TwoThreadsGiveTheStateOfOne) {
   }
 }
 
+// The threaded pass's plan (PassSegments). In the border phase each task reads its border on
+// copies while the other tasks run their own bonds before their splits, so none of those may be
+// in a later border: each segment's split is its first bond that a later border reads (the last
+// segment's leaves it as many bonds after the phase as the others keep on average), and at two
+// segments most of the bonds run in that phase. The cut gives the segments equal work, a border
+// bond counted as kBorderCost own bonds, to within the bonds of one particle and 5 % (the borders
+// move with the cut, and the cut uses the borders of the plan before). A split past a bond that a
+// later border reads fails it.
+TEST(Threads, TheBorderPhaseRunsNoBondThatALaterBorderReads) {
+  if (!threads_available()) GTEST_SKIP() << "built without SHPB_THREADS";
+  for (const int segments : {2, 3, 7}) {
+    SCOPED_TRACE(testing::Message() << segments << " segments");
+    const World w = breaking_run(true, 2, segments);
+    const PassSegments& g = w.pass_segments();
+    ASSERT_TRUE(g.usable);
+    const std::size_t segs = g.work.size();
+    ASSERT_EQ(segs, static_cast<std::size_t>(segments));
+    ASSERT_EQ(g.bond_split.size(), segs);
+    auto owner = [&](std::size_t k) {
+      return static_cast<std::size_t>(std::upper_bound(g.bond_begin.begin(), g.bond_begin.end(), k) -
+                                      g.bond_begin.begin()) -
+             1;
+    };
+    std::vector<std::size_t> first_read(g.bond_begin.begin() + 1, g.bond_begin.end());
+    for (std::size_t s = 1; s < segs; ++s)
+      for (const std::int32_t k : g.bond_border[s]) {
+        const std::size_t o = owner(static_cast<std::size_t>(k));
+        ASSERT_LT(o, s);
+        first_read[o] = std::min(first_read[o], static_cast<std::size_t>(k));
+      }
+    std::size_t in_phase = 0, after = 0;
+    for (std::size_t s = 0; s < segs; ++s) {
+      EXPECT_LE(g.bond_begin[s], g.bond_split[s]);
+      EXPECT_LE(g.bond_split[s], g.bond_begin[s + 1]);
+      in_phase += g.bond_split[s] - g.bond_begin[s];
+      if (s + 1 < segs) {
+        EXPECT_EQ(g.bond_split[s], first_read[s]);
+        after += g.bond_begin[s + 1] - g.bond_split[s];
+      }
+    }
+    EXPECT_EQ(g.bond_begin[segs] - g.bond_split[segs - 1], after / (segs - 1));
+    // At 2 segments 70 % of this small specimen's bonds (at 7 the borders reach across most of each
+    // segment); at the paper's size the phase takes about 88 % of the pass.
+    if (segments == 2) EXPECT_GT(in_phase, w.bonds.size() * 6 / 10);
+    std::size_t per_particle = 0;  // the most bonds with one particle as i: a cut's step
+    for (std::size_t k = 0, run = 0; k < w.bonds.size(); ++k) {
+      run = k > 0 && w.bonds[k].i == w.bonds[k - 1].i ? run + 1 : 1;
+      per_particle = std::max(per_particle, run);
+    }
+    std::vector<double> work(segs);
+    double mean = 0.0;
+    for (std::size_t s = 0; s < segs; ++s) {
+      work[s] = static_cast<double>(g.bond_begin[s + 1] - g.bond_begin[s]) +
+                PassSegments::kBorderCost * static_cast<double>(g.bond_border[s].size());
+      mean += work[s] / static_cast<double>(segs);
+    }
+    for (std::size_t s = 0; s < segs; ++s) {
+      EXPECT_NEAR(work[s], mean, static_cast<double>(per_particle) + 0.05 * mean);
+    }
+  }
+}
+
 // The threaded pass's pool: every task of every run exactly once, on workers in range, run after
 // run (a helper that wakes late must not take a task of the next run or run one twice), including
 // more workers than this machine has cores.

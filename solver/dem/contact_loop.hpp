@@ -244,9 +244,11 @@ void World::contact_pass() {
 // alone writes its own bonds and contacts (those whose i is in it). So each particle's sums are
 // the serial loop's, bit for bit, whatever the threads or the segments, with no barrier between
 // tasks but one: first every task evaluates, on copies, the earlier segments' bonds and contacts
-// that reach its particles as j (the border, a few per cent of the bonds), then, once all have,
-// each applies those and runs its own bonds and contacts. The events and the friction and release
-// terms are joined in segment order afterwards: the serial loop's order.
+// that reach its particles as j (the border, a few per cent of the bonds), applies the bonds'
+// forces and runs its own bonds up to the first that a later border reads; then, once all have,
+// each runs the rest of its bonds, applies its border's contacts and runs its own contacts. The
+// events and the friction and release terms are joined in segment order afterwards: the serial
+// loop's order.
 template <class L>
 void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   using loop::kBondBlock;
@@ -260,7 +262,14 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   if (thread_scratch_.size() < threads) thread_scratch_.resize(threads);
   const std::uint8_t* const dormant = bond_dormant_.size() == bonds.size() ? bond_dormant_.data() : nullptr;
   const std::vector<std::int32_t>* const intact = intact_list();  // null: blocks of bond indices
-  // The border: earlier segments' bonds and contacts on this segment's particles, on copies.
+  // The particle front's plan is made before the tasks share it.
+  const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
+  const bool ahead = pairs_ahead();
+  std::vector<BondFrontPrefetch::Cursor>& fronts = segment_fronts_;
+  fronts.resize(count);
+  // The border phase. Each task evaluates, on copies, the earlier segments' bonds and contacts on
+  // its particles (its border), applies the bonds' forces, and runs its own bonds before its split
+  // (which no later border reads), while the other tasks read their borders.
   pool.run(count, [&](std::size_t s, int worker) {
     BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
     PassSegments::Work& w = segments_.work[s];
@@ -294,14 +303,6 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     for (const std::int32_t m : segments_.contact_border[s])
       if (loop::contact_force_on_j<L>(law, particles, contacts[static_cast<std::size_t>(m)], nullptr, dt, rotation, js))
         w.contact_j.push_back(js);
-  });
-  // Each segment's own bonds and contacts (every border is read: run() returned). The particle
-  // front's plan is made here, before the tasks share it.
-  const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
-  const bool ahead = pairs_ahead();
-  pool.run(count, [&](std::size_t s, int worker) {
-    BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
-    PassSegments::Work& w = segments_.work[s];
     const std::int32_t hi = segments_.particle_begin[s + 1];
     w.events.clear();
     w.bond_terms.clear();
@@ -310,19 +311,27 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     w.totals.events = &w.events;
     w.totals.terms = &w.bond_terms;
     // The border's forces on this segment's particles, in the serial loop's order.
-    auto apply = [&](const std::vector<JSideForce>& list) {
-      for (const JSideForce& e : list) {
-        particles.f[e.j] += e.force;
-        if (rotation) particles.torque[e.j] -= e.torque;
-      }
-    };
-    apply(w.bond_j);
-    BondFrontPrefetch::Cursor front{static_cast<std::size_t>(segments_.particle_begin[s]),
-                                    static_cast<std::size_t>(hi)};
-    w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_begin[s + 1], intact, law, w.totals,
-                                    scratch, certify, speeds, hi, hints ? &front : nullptr);
+    for (const JSideForce& e : w.bond_j) {
+      particles.f[e.j] += e.force;
+      if (rotation) particles.torque[e.j] -= e.torque;
+    }
+    fronts[s] = BondFrontPrefetch::Cursor{static_cast<std::size_t>(segments_.particle_begin[s]),
+                                          static_cast<std::size_t>(hi)};
+    w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_split[s], intact, law, w.totals, scratch,
+                                    certify, speeds, hi, hints ? &fronts[s] : nullptr);
+  });
+  // The rest of each segment's own bonds, then its contacts (every border is read: run() returned).
+  pool.run(count, [&](std::size_t s, int worker) {
+    BondScratch& scratch = thread_scratch_[static_cast<std::size_t>(worker)];
+    PassSegments::Work& w = segments_.work[s];
+    const std::int32_t hi = segments_.particle_begin[s + 1];
+    w.missed |= bond_blocks<L, true>(segments_.bond_split[s], segments_.bond_begin[s + 1], intact, law, w.totals,
+                                     scratch, certify, speeds, hi, hints ? &fronts[s] : nullptr);
     w.totals.terms = &w.contact_terms;
-    apply(w.contact_j);
+    for (const JSideForce& e : w.contact_j) {
+      particles.f[e.j] += e.force;
+      if (rotation) particles.torque[e.j] -= e.torque;
+    }
     loop::contact_range<L>(law, particles, contacts.data(), segments_.contact_begin[s], segments_.contact_begin[s + 1],
                            ahead, dt, rotation, w.totals, [hi](const Contact& c) { return c.j < hi; });
   });

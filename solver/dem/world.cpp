@@ -357,9 +357,21 @@ void World::plan_segments(std::size_t count) {
   g.usable = count > 1 && !bonds.empty() && sorted(bonds) && sorted(contacts);
   if (!g.usable) return;
   const auto n = static_cast<std::int32_t>(particles.size());
+  // Segment s's work: its own bonds and its border's, each border bond kBorderCost own bonds. The
+  // border counts are the last plan's where it had as many segments (they change little between
+  // neighbour builds), none at first.
+  std::vector<double> border(count, 0.0);
+  const bool known = g.bond_border.size() == count;
+  if (known)
+    for (std::size_t s = 0; s < count; ++s) border[s] = static_cast<double>(g.bond_border[s].size());
+  double total = static_cast<double>(bonds.size());
+  for (const double b : border) total += PassSegments::kBorderCost * b;
   g.particle_begin.assign(1, 0);
+  double own = 0.0;  // the own bonds of the segments before s
   for (std::size_t s = 1; s < count; ++s) {
-    const std::int32_t first = bonds[s * bonds.size() / count].i;
+    own += std::max(0.0, total / static_cast<double>(count) - PassSegments::kBorderCost * border[s - 1]);
+    const auto b = std::min(bonds.size() - 1, static_cast<std::size_t>(own));
+    const std::int32_t first = bonds[b].i;
     if (first > g.particle_begin.back()) g.particle_begin.push_back(first);
   }
   g.particle_begin.push_back(n);
@@ -387,7 +399,23 @@ void World::plan_segments(std::size_t count) {
   };
   split(bonds, g.bond_begin, g.bond_border);
   split(contacts, g.contact_begin, g.contact_border);
+  // Each segment's first bond that a later border reads; the last segment's split leaves it as
+  // many bonds after the border phase as the others keep on average.
+  g.bond_split.assign(g.bond_begin.begin() + 1, g.bond_begin.end());
+  for (std::size_t s = 1; s < segs; ++s)
+    for (const std::int32_t k : g.bond_border[s]) {
+      const std::size_t owner = segment_of(bonds[static_cast<std::size_t>(k)].i);
+      g.bond_split[owner] = std::min(g.bond_split[owner], static_cast<std::size_t>(k));
+    }
+  std::size_t after = 0;
+  for (std::size_t s = 0; s + 1 < segs; ++s) after += g.bond_begin[s + 1] - g.bond_split[s];
+  after /= std::max<std::size_t>(1, segs - 1);
+  g.bond_split[segs - 1] = g.bond_begin[segs] - std::min(after, g.bond_begin[segs] - g.bond_begin[segs - 1]);
   g.work.resize(segs);
+  if (!known && segs == count) {  // the first plan: cut again, now that the borders are known
+    g.builds = -1;
+    plan_segments(count);
+  }
 }
 
 TaskPool& World::task_pool() {
@@ -399,7 +427,8 @@ TaskPool& World::task_pool() {
 std::size_t PassSegments::bytes() const {
   const auto of = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   std::size_t n =
-      of(particle_begin) + of(bond_begin) + of(contact_begin) + of(bond_border) + of(contact_border) + of(work);
+      of(particle_begin) + of(bond_begin) + of(contact_begin) + of(bond_split) + of(bond_border) + of(contact_border) +
+      of(work);
   for (const auto& v : bond_border) n += of(v);
   for (const auto& v : contact_border) n += of(v);
   for (const Work& w : work)

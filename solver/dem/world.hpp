@@ -76,11 +76,20 @@ struct BreakEvent {
 };
 
 // The threaded contact pass's plan (World::plan_segments): the particles cut into contiguous
-// segments of about equal bond counts, each one task. Bonds and contacts are sorted by (i, j) with
-// i < j, so segment s owns bonds [bond_begin[s], bond_begin[s + 1]) (those whose i is in it), and
-// the earlier segments' bonds that reach one of its particles as j, its border, are listed in
-// bond_border[s] in bond order; contacts likewise.
+// segments, each one task. Bonds and contacts are sorted by (i, j) with i < j, so segment s owns
+// bonds [bond_begin[s], bond_begin[s + 1]) (those whose i is in it), and the earlier segments'
+// bonds that reach one of its particles as j, its border, are listed in bond_border[s] in bond
+// order; contacts likewise. A segment's own bonds before bond_split[s] are in no later segment's
+// border, so they run in the same task as its border (the border phase), the rest after every
+// border is read. The cut gives each segment about equal work, a border bond counted as
+// kBorderCost own bonds (from the last plan's borders; made twice the first time).
 struct PassSegments {
+  // A border bond's cost in own bonds. Through the listed kernel, each force stored for its
+  // particle j, a border bond took 38 ns against an own bond's 24 ns (the paper bench at 2
+  // segments), but the two tasks' times in one pass differ by more than that from pass to pass on
+  // this VM, and 0.5, 0.75, 1 and 1.5 left the same idle time within its spread
+  // (docs/performance.md, Threads).
+  static constexpr double kBorderCost = 1.0;
   struct Work {                                 // one segment's outputs of one pass
     std::vector<JSideForce> bond_j, contact_j;  // earlier segments' bonds and contacts on its particles, in order
     std::vector<BreakEvent> events;
@@ -90,6 +99,7 @@ struct PassSegments {
   };
   std::vector<std::int32_t> particle_begin;                            // segments + 1
   std::vector<std::size_t> bond_begin, contact_begin;                  // segments + 1
+  std::vector<std::size_t> bond_split;                                 // segments
   std::vector<std::vector<std::int32_t>> bond_border, contact_border;  // segments
   std::vector<Work> work;                                              // segments
   bool usable = false;  // false: the bonds or contacts are not sorted so, and the serial pass runs
@@ -251,6 +261,7 @@ class World {
   // Bytes the world holds on the heap (vector capacities: particles, bonds, contacts, law state,
   // scratch, neighbour bookkeeping); the state a step streams through, without the allocator's slack.
   std::size_t state_bytes() const;
+  const PassSegments& pass_segments() const { return segments_; }  // the threaded pass's plan
   // Whether the contact pass counts `past_static` (the fast path: params.fast_bonds and a law with
   // one); without it the count stays 0 whatever the bonds carry.
   bool counts_past_static() const;
@@ -341,6 +352,7 @@ class World {
   BondScratch bond_scratch_;
   std::vector<BondScratch> thread_scratch_;  // the threaded pass's, one block per thread
   PassSegments segments_;                    // the threaded pass's plan and per-segment buffers
+  std::vector<BondFrontPrefetch::Cursor> segment_fronts_;  // the threaded pass's particle front, per segment
   std::unique_ptr<TaskPool> pool_;           // the threaded pass's helpers (null: none yet)
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)

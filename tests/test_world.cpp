@@ -1104,7 +1104,9 @@ TEST(Threads, TheBorderPhaseRunsNoBondThatALaterBorderReads) {
     EXPECT_EQ(g.bond_begin[segs] - g.bond_split[segs - 1], after / (segs - 1));
     // At 2 segments 70 % of this small specimen's bonds (at 7 the borders reach across most of each
     // segment); at the paper's size the phase takes about 88 % of the pass.
-    if (segments == 2) EXPECT_GT(in_phase, w.bonds.size() * 6 / 10);
+    if (segments == 2) {
+      EXPECT_GT(in_phase, w.bonds.size() * 6 / 10);
+    }
     std::size_t per_particle = 0;  // the most bonds with one particle as i: a cut's step
     for (std::size_t k = 0, run = 0; k < w.bonds.size(); ++k) {
       run = k > 0 && w.bonds[k].i == w.bonds[k - 1].i ? run + 1 : 1;

@@ -360,16 +360,16 @@ void World::plan_segments(std::size_t count) {
   // Segment s's work: its own bonds and its border's, each border bond kBorderCost own bonds. The
   // border counts are the last plan's where it had as many segments (they change little between
   // neighbour builds), none at first.
-  std::vector<double> border(count, 0.0);
+  std::vector<double> borders(count, 0.0);
   const bool known = g.bond_border.size() == count;
   if (known)
-    for (std::size_t s = 0; s < count; ++s) border[s] = static_cast<double>(g.bond_border[s].size());
+    for (std::size_t s = 0; s < count; ++s) borders[s] = static_cast<double>(g.bond_border[s].size());
   double total = static_cast<double>(bonds.size());
-  for (const double b : border) total += PassSegments::kBorderCost * b;
+  for (const double b : borders) total += PassSegments::kBorderCost * b;
   g.particle_begin.assign(1, 0);
   double own = 0.0;  // the own bonds of the segments before s
   for (std::size_t s = 1; s < count; ++s) {
-    own += std::max(0.0, total / static_cast<double>(count) - PassSegments::kBorderCost * border[s - 1]);
+    own += std::max(0.0, total / static_cast<double>(count) - PassSegments::kBorderCost * borders[s - 1]);
     const auto b = std::min(bonds.size() - 1, static_cast<std::size_t>(own));
     const std::int32_t first = bonds[b].i;
     if (first > g.particle_begin.back()) g.particle_begin.push_back(first);

@@ -565,6 +565,31 @@ TEST(PassAlternation, EachKnobSwitchedEvery8PassesChangesNoBit) {
   EXPECT_TRUE(alternation_json(PassAlternation{}, none)["ratio"].is_null());
 }
 
+// With the threads switched, a step's particle passes (the drift and the end-of-step pass) take
+// the threads of its contact pass, so that the one-thread side is a whole one-thread step (with
+// the drift on two threads, its contact pass read half the particles from the other core's cache,
+// 1.2-1.5x a plain one-thread pass on the paper bench). Without an alternation they take the run's.
+TEST(PassAlternation, TheThreadsKnobSwitchesTheWholeStep) {
+  if (!threads_available()) GTEST_SKIP() << "built without SHPB_THREADS";
+  PassAlternation alternate;
+  alternate.knob = PassAlternation::Knob::threads;
+  alternate.values[0] = 2;
+  alternate.values[1] = 1;
+  World w = breaking_run(true, 2, 0, 0, 0, true, nullptr, alternate);
+  // 401 contact passes so far (calls 0-400), of which 350 timed: every 8th follows a switch.
+  ASSERT_EQ(w.profile.alternate_passes[0] + w.profile.alternate_passes[1], 350);
+  for (std::int64_t call = 401; call < 421; ++call) {
+    const int side = alternate.values[(call / 8) % 2];
+    EXPECT_EQ(w.particle_threads(false), side) << "the drift before contact pass " << call;
+    w.step();
+    EXPECT_EQ(w.particle_threads(true), side) << "the end-of-step pass after contact pass " << call;
+    EXPECT_EQ(w.params.threads, 2);
+  }
+  w.params.alternate = PassAlternation{};
+  EXPECT_EQ(w.particle_threads(false), 2);
+  EXPECT_EQ(w.particle_threads(true), 2);
+}
+
 // The rate certificate's exponential (contact_law.hpp exp_lower_bound): below std::exp over the
 // whole range of exponents, and within 1e-10 relative of it, ten times inside the 1e-9 margin that
 // makes its verdicts certain.

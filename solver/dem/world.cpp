@@ -116,7 +116,7 @@ void World::end_step() {
 // forces at t are used.
 void World::kick_drift(double dt) {
   const std::size_t n = particles.size();
-  const ParticleRanges r = particle_ranges();
+  const ParticleRanges r = particle_ranges(particle_threads(false));
   // Each particle on its own: threads change nothing but the time. Each task then asks the
   // neighbour list's question of the particles it has just moved, while they are in its cache:
   // update_neighbours takes the answers instead of a serial pass over every position.
@@ -136,10 +136,10 @@ void World::kick_drift(double dt) {
 // The particle passes' tasks with threads: the contact pass's segments while their plan is for
 // these particles, so that each segment's particles are drifted, summed and kicked on the core
 // that owns them (TaskPool: a task runs on its owner); chunks of 1024 otherwise.
-World::ParticleRanges World::particle_ranges() const {
+World::ParticleRanges World::particle_ranges(int threads) const {
   ParticleRanges r;
   const std::size_t n = particles.size();
-  r.threaded = params.threads > 1 && threads_available();
+  r.threaded = threads > 1 && threads_available();
   if (!r.threaded) return r;
   if (segments_.usable && segments_.particles == n && segments_.particle_begin.size() > 2) {
     r.begin = &segments_.particle_begin;
@@ -154,10 +154,11 @@ World::ParticleRanges World::particle_ranges() const {
 // (particle_kernel.hpp: SIMD lanes, the damping work summed in one fixed order).
 void World::damp_kick_and_check(double half_dt) {
   KickTotals t;
-  if (params.threads > 1 && threads_available() && params.damping == 0.0) {
+  const int threads = particle_threads(true);
+  if (threads > 1 && threads_available() && params.damping == 0.0) {
     // Without damping nothing is summed but the check: on threads, over the drift's ranges.
     const std::size_t n = particles.size();
-    const ParticleRanges r = particle_ranges();
+    const ParticleRanges r = particle_ranges(threads);
     kick_checks_.assign(r.count, 0.0);
     task_pool().run(r.count, [&](std::size_t c, int) {
       const auto [b, e] = r.range(c, n);
@@ -330,6 +331,18 @@ void World::compute_contact_forces() {
     ++profile.alternate_passes[side];
   }
   knob = kept;  // the other stages see the world's own value
+}
+
+// With `alternate` switching the threads, a step's particle passes take the threads of its contact
+// pass, so that the side of one thread is a whole one-thread step: with the drift on two threads,
+// the one-thread contact pass after it read half the particles from the other core's cache and
+// took 1.2-1.5x the time of a plain one-thread run's pass (the paper bench), which made two
+// threads look faster than they are (docs/performance.md, Threads).
+int World::particle_threads(bool contact_pass_done) const {
+  const PassAlternation& a = params.alternate;
+  if (a.knob != PassAlternation::Knob::threads) return params.threads;
+  const std::int64_t every = std::max(2, a.every), call = alternate_calls_ - (contact_pass_done ? 1 : 0);
+  return call < 0 ? params.threads : a.values[(call / every) % 2];
 }
 
 // Cuts the particles into `count` contiguous segments of about equal bond counts and finds each

@@ -262,6 +262,9 @@ class World {
   // scratch, neighbour bookkeeping); the state a step streams through, without the allocator's slack.
   std::size_t state_bytes() const;
   const PassSegments& pass_segments() const { return segments_; }  // the threaded pass's plan
+  // The threads of this step's particle passes, before or after its contact pass: params.threads,
+  // or with params.alternate switching the threads, the side of the step's contact pass.
+  int particle_threads(bool contact_pass_done) const;
   // Whether the contact pass counts `past_static` (the fast path: params.fast_bonds and a law with
   // one); without it the count stays 0 whatever the bonds carry.
   bool counts_past_static() const;
@@ -345,7 +348,7 @@ class World {
       return {c * kChunk, std::min(n, (c + 1) * kChunk)};
     }
   };
-  ParticleRanges particle_ranges() const;
+  ParticleRanges particle_ranges(int threads) const;
   TaskPool& task_pool();  // params.threads workers, made on first use
 
   VerletTracker verlet_;

@@ -337,7 +337,7 @@ void World::compute_contact_forces() {
 // pass, so that the side of one thread is a whole one-thread step: with the drift on two threads,
 // the one-thread contact pass after it read half the particles from the other core's cache and
 // took 1.2-1.5x the time of a plain one-thread run's pass (the paper bench), which made two
-// threads look faster than they are (docs/performance.md, Threads).
+// threads look faster than they are (docs/performance.md, "Within one process").
 int World::particle_threads(bool contact_pass_done) const {
   const PassAlternation& a = params.alternate;
   if (a.knob != PassAlternation::Knob::threads) return params.threads;
@@ -345,8 +345,9 @@ int World::particle_threads(bool contact_pass_done) const {
   return call < 0 ? params.threads : a.values[(call / every) % 2];
 }
 
-// Cuts the particles into `count` contiguous segments of about equal bond counts and finds each
-// segment's own bonds and contacts and its border (PassSegments). Made again at every neighbour
+// Cuts the particles into `count` contiguous segments of about equal work (own bonds, and border
+// bonds at PassSegments::kBorderCost) and finds each segment's own bonds and contacts, its border
+// and its split (PassSegments). Made again at every neighbour
 // build (the contacts change) and whenever the arrays it was made for change.
 void World::plan_segments(std::size_t count) {
   PassSegments& g = segments_;

@@ -60,7 +60,7 @@ def bound_mark(runs):
 
 def main(paper_path, tables):
     loaded = [(label, load(path)) for label, path in tables]
-    marked = [False]  # whether any value was marked as a lower bound
+    marked = False  # whether any value was marked as a lower bound
     head = "| wave | beta'_n | beta'_s | quantity | paper |"
     rule = "|---|---:|---:|---|---:|"
     for label, _ in loaded:
@@ -82,10 +82,10 @@ def main(paper_path, tables):
                 mean = statistics.fmean(values)
                 spread = f" ± {statistics.stdev(values):.2f}" if len(values) > 1 else ""
                 before, after = bound_mark(runs) if bounded else ("", "")
-                marked[0] |= bool(before or after)
+                marked = marked or bool(before or after)
                 line += f" {before}{mean:.3g}{spread}{after} | {before}{mean / paper:.2f} |"
             print(line)
-    if marked[0]:
+    if marked:
         print()
         print(">=: a lower bound: the incident pulse or the particle window set the peak, not the specimen's "
               "failure (the export's dif_is_lower_bound); a table whose export has no such column is not marked.")

@@ -265,8 +265,6 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   // The particle front's plan is made before the tasks share it.
   const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
   const bool ahead = pairs_ahead();
-  std::vector<BondFrontPrefetch::Cursor>& fronts = segment_fronts_;
-  fronts.resize(count);
   // The border phase. Each task evaluates, on copies, the earlier segments' bonds and contacts on
   // its particles (its border), applies the bonds' forces, and runs its own bonds before its split
   // (which no later border reads), while the other tasks read their borders.
@@ -315,10 +313,10 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
       particles.f[e.j] += e.force;
       if (rotation) particles.torque[e.j] -= e.torque;
     }
-    fronts[s] = BondFrontPrefetch::Cursor{static_cast<std::size_t>(segments_.particle_begin[s]),
-                                          static_cast<std::size_t>(hi)};
+    w.front = BondFrontPrefetch::Cursor{static_cast<std::size_t>(segments_.particle_begin[s]),
+                                        static_cast<std::size_t>(hi)};
     w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_split[s], intact, law, w.totals, scratch,
-                                    certify, speeds, hi, hints ? &fronts[s] : nullptr);
+                                    certify, speeds, hi, hints ? &w.front : nullptr);
   });
   // The rest of each segment's own bonds, then its contacts (every border is read: run() returned).
   pool.run(count, [&](std::size_t s, int worker) {
@@ -326,7 +324,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     PassSegments::Work& w = segments_.work[s];
     const std::int32_t hi = segments_.particle_begin[s + 1];
     w.missed |= bond_blocks<L, true>(segments_.bond_split[s], segments_.bond_begin[s + 1], intact, law, w.totals,
-                                     scratch, certify, speeds, hi, hints ? &fronts[s] : nullptr);
+                                     scratch, certify, speeds, hi, hints ? &w.front : nullptr);
     w.totals.terms = &w.contact_terms;
     for (const JSideForce& e : w.contact_j) {
       particles.f[e.j] += e.force;

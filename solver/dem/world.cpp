@@ -320,13 +320,13 @@ void World::compute_contact_forces() {
     return;
   }
   int& knob = params.*(switched->field);
-  const std::int64_t every = std::max(2, a.every), call = alternate_calls_++;
-  const int side = static_cast<int>((call / every) % 2);
+  const std::int64_t call = alternate_calls_++;
+  const int side = a.side(call);
   const int kept = knob;
   knob = a.values[side];
   const auto t0 = Clock::now();
   params.law_style->contact_pass(*this);
-  if (call % every != 0) {  // not the pass that made the new value's plans
+  if (a.timed(call)) {
     profile.alternate_s[side] += seconds_since(t0);
     ++profile.alternate_passes[side];
   }
@@ -341,8 +341,8 @@ void World::compute_contact_forces() {
 int World::particle_threads(bool contact_pass_done) const {
   const PassAlternation& a = params.alternate;
   if (a.knob != PassAlternation::Knob::threads) return params.threads;
-  const std::int64_t every = std::max(2, a.every), call = alternate_calls_ - (contact_pass_done ? 1 : 0);
-  return call < 0 ? params.threads : a.values[(call / every) % 2];
+  const std::int64_t call = alternate_calls_ - (contact_pass_done ? 1 : 0);
+  return call < 0 ? params.threads : a.values[a.side(call)];
 }
 
 // Cuts the particles into `count` contiguous segments of about equal work (own bonds, and border

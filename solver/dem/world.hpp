@@ -96,6 +96,7 @@ struct PassSegments {
     std::vector<std::pair<double, double>> bond_terms, contact_terms;  // LoopTotals::terms
     LoopTotals totals;
     bool missed = false;  // an intact bond missing from the intact list (World::intact_list)
+    BondFrontPrefetch::Cursor front;  // its particle front's cursor, from the border phase to the rest
   };
   std::vector<std::int32_t> particle_begin;                            // segments + 1
   std::vector<std::size_t> bond_begin, contact_begin;                  // segments + 1
@@ -146,6 +147,11 @@ struct PassAlternation {
   Knob knob = Knob::none;
   int values[2] = {0, 0};
   int every = 8;  // at least 2: the first pass after each switch is not timed
+  // The side (0 or 1) of the contact pass numbered `call` (from 0), and whether that pass is timed
+  // (not the first after a switch, which makes the new value's plans).
+  int side(std::int64_t call) const { return static_cast<int>((call / period()) % 2); }
+  bool timed(std::int64_t call) const { return call % period() != 0; }
+  std::int64_t period() const { return every < 2 ? 2 : every; }
 };
 const char* knob_name(PassAlternation::Knob knob);
 // "KNOB=A,B" (`shpb bench` and `shpb run --alternate`): the knob and two different values in its
@@ -355,7 +361,6 @@ class World {
   BondScratch bond_scratch_;
   std::vector<BondScratch> thread_scratch_;  // the threaded pass's, one block per thread
   PassSegments segments_;                    // the threaded pass's plan and per-segment buffers
-  std::vector<BondFrontPrefetch::Cursor> segment_fronts_;  // the threaded pass's particle front, per segment
   std::unique_ptr<TaskPool> pool_;           // the threaded pass's helpers (null: none yet)
   std::vector<double> kick_checks_;          // the threaded end-of-step pass's per-chunk checks
   std::vector<std::uint8_t> drift_moved_;    // per drift task: a particle moved past skin/2 (VerletTracker::moved)

@@ -112,8 +112,8 @@ std::vector<InputError> validate(const Scene& scene) {
 
 namespace {
 
-// Sizes measured on this solver (docs/performance.md: peak RSS per particle 3.4 kB at 6k particles,
-// 1.5 kB at 49k; the genesis of the packing included), rounded up.
+// Sizes measured on this solver (docs/performance.md, Memory: peak RSS per particle 3.7 kB at 6k particles,
+// 1.6 kB at 49k; the genesis of the packing included), rounded up.
 constexpr double kBytesPerParticle = 4000.0;
 constexpr double kBytesPerBarElement = 96.0;  // 12 doubles per node (bar.hpp)
 constexpr double kBytesPerSnapshotParticle = 64.0;

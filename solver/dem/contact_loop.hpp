@@ -265,6 +265,13 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
   // The particle front's plan is made before the tasks share it.
   const bool hints = prefetching() && bond_front_.plan(particles, bonds.data(), bonds.size(), bond_block());
   const bool ahead = pairs_ahead();
+  // A border's forces on its segment's particles, in the serial loop's order.
+  auto apply = [&](const std::vector<JSideForce>& list) {
+    for (const JSideForce& e : list) {
+      particles.f[e.j] += e.force;
+      if (rotation) particles.torque[e.j] -= e.torque;
+    }
+  };
   // The border phase. Each task evaluates, on copies, the earlier segments' bonds and contacts on
   // its particles (its border), applies the bonds' forces, and runs its own bonds before its split
   // (which no later border reads), while the other tasks read their borders.
@@ -308,11 +315,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     w.totals = LoopTotals{};
     w.totals.events = &w.events;
     w.totals.terms = &w.bond_terms;
-    // The border's forces on this segment's particles, in the serial loop's order.
-    for (const JSideForce& e : w.bond_j) {
-      particles.f[e.j] += e.force;
-      if (rotation) particles.torque[e.j] -= e.torque;
-    }
+    apply(w.bond_j);
     w.front = BondFrontPrefetch::Cursor{static_cast<std::size_t>(segments_.particle_begin[s]),
                                         static_cast<std::size_t>(hi)};
     w.missed = bond_blocks<L, true>(segments_.bond_begin[s], segments_.bond_split[s], intact, law, w.totals, scratch,
@@ -326,10 +329,7 @@ void World::segmented_pass(const typename L::Params& law, LoopTotals& totals) {
     w.missed |= bond_blocks<L, true>(segments_.bond_split[s], segments_.bond_begin[s + 1], intact, law, w.totals,
                                      scratch, certify, speeds, hi, hints ? &w.front : nullptr);
     w.totals.terms = &w.contact_terms;
-    for (const JSideForce& e : w.contact_j) {
-      particles.f[e.j] += e.force;
-      if (rotation) particles.torque[e.j] -= e.torque;
-    }
+    apply(w.contact_j);
     loop::contact_range<L>(law, particles, contacts.data(), segments_.contact_begin[s], segments_.contact_begin[s + 1],
                            ahead, dt, rotation, w.totals, [hi](const Contact& c) { return c.j < hi; });
   });

@@ -25,8 +25,10 @@ packing=${PACKING:-paper.h5}
 has_packing=()  # per build: 1 if its bench takes --packing, empty if not
 for k in 0 1; do
   help=$("${bins[$k]}" bench --help 2>&1 || true)
-  if [[ $help == *--packing* ]]; then has_packing[$k]=1; else has_packing[$k]=""; fi
+  if [[ $help == *--packing* ]]; then has_packing[$k]=1; fi
 done
+# bench K ARGS...: build K's `shpb bench` on the paper specimen, its ns per contact-step.
+bench() { local k=$1; shift; bench_ns "${bins[$k]}" bench ${has_packing[$k]:+--packing "$packing"} "$@"; }
 work=${WORK:-$(mktemp -d)}
 if [ -d "$work" ] && [ -n "$(ls -A "$work")" ]; then
   echo "$0: WORK $work is not empty (each study needs a fresh data folder)" >&2; exit 2
@@ -41,16 +43,16 @@ done
 one() {
   local k=$1 r=$2 b=${bins[$1]} n=${names[$1]}
   local t1 t2 trip quick ucs tile
-  t1=$(bench_ns "$b" bench ${has_packing[$k]:+--packing "$packing"} --steps 2000 --json)
+  t1=$(bench "$k" --steps 2000 --json)
   trip=$("$work/core_latency" | awk '{print $3}')
-  t2=$(bench_ns "$b" bench ${has_packing[$k]:+--packing "$packing"} --steps 1000 --threads 2 --json)
+  t2=$(bench "$k" --steps 1000 --threads 2 --json)
   /usr/bin/time -o "$work/quick-$n-$r.time" -f '%e %U' "$b" study run "$repo/studies/quick.json" \
     --data "$work/quick-$n-$r" --workers 1 > "$work/quick-$n-$r.out" 2>&1 ||
     { cat "$work/quick-$n-$r.out" >&2; exit 1; }
   quick=$(cat "$work/quick-$n-$r.time")
   "$b" run "$work/ucs3.json" --out "$work/ucs-$n-$r" --threads 1 --packing-cache "$work/packings-$n" > /dev/null
   ucs=$(python3 -c "import json,sys; print(round(json.load(open(sys.argv[1]))['wall_s'], 3))" "$work/ucs-$n-$r/result.json")
-  tile=$(bench_ns "$b" bench ${has_packing[$k]:+--packing "$packing"} --tile 2 --steps 400 --json)
+  tile=$(bench "$k" --tile 2 --steps 400 --json)
   echo "$(date +%H:%M:%S) $n round $r: T1 $t1 T2 $t2 ratio $(python3 -c "print(round($t1 / $t2, 3))")" \
     "round_trip_ns $trip | quick wall/user $quick s | ucs3 $ucs s | 8x $tile"
 }
